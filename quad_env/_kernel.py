@@ -1,0 +1,298 @@
+"""Compiled form of the linearising law (numba), evaluated at every RK4 stage.
+
+A scalar transcription of :mod:`quad_env.linearization` that reads MuJoCo's ``qpos``/``qvel``
+directly, converts frames with the functions of :mod:`quad_env.frames`, applies the law, mixes to
+rotor thrusts, saturates and writes ``ctrl``. ``tests/test_kernel.py`` holds it equal to the NumPy
+reference at random states. No allocation happens here: all buffers are owned by the caller.
+
+Array layouts (indices are the ``C_*``, ``P_*``, ``D_*`` constants below):
+
+* ``qpos`` = (x, y, z, q_w, q_x, q_y, q_z), world frame, MuJoCo quaternion.
+* ``qvel`` = (x', y', z', w_x, w_y, w_z), world velocity, body (FLU) rates.
+* ``cmd``: the virtual input in the world frame, z transition, yaw reference.
+* ``prm``: model parameters the law assumes, and the validity envelope.
+* ``diag``: outputs for ``info`` and observations.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from quad_env import frames
+from quad_env.params import QuadParams
+
+# cmd layout (world frame): v_x, v_y, the v_z filter state (v_f, v_f') at t0, the commanded
+# v_z, t0, the filter bandwidth (0: v_z held), yaw reference, yaw acceleration feedforward
+C_VX, C_VY, C_VZ0, C_VZD0, C_VZ1, C_T0, C_WF, C_YAW, C_VYAW = range(9)
+N_CMD = 9
+# prm layout
+(P_M, P_G, P_DX, P_DY, P_DZ, P_JX, P_JY, P_JZ, P_L, P_C, P_FMIN, P_FMAX, P_GAMMA_MAX, P_SMIN, P_KP_YAW,
+ P_KD_YAW) = range(16)  # fmt: skip
+N_PRM = 16
+# diag layout (world frame where a vector)
+(D_S, D_SDOT, D_GAMMA, D_QP, D_VALID, D_SAT, D_AX, D_AY, D_AZ, D_JX, D_JY, D_JZ, D_YAW, D_YAWRATE, D_VZ,
+ D_VZDOT, D_REASON) = range(17)  # fmt: skip
+N_DIAG = 17
+
+# D_REASON codes: why the law is invalid at this state.
+REASON_OK, REASON_TILT, REASON_THRUST, REASON_NONFINITE = 0, 1, 2, 3
+REASON_NAMES = {REASON_TILT: "singular_tilt", REASON_THRUST: "singular_thrust", REASON_NONFINITE: "nonfinite"}
+
+_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+_vec = _jit(frames.vec_s)
+_quat = _jit(frames.quat_mj_to_paper_s)
+
+
+def pack_params(p: QuadParams, max_tilt: float, min_thrust: float, yaw_gains: tuple[float, float]) -> np.ndarray:
+    """Pack the law's model parameters and validity envelope into the ``prm`` array.
+
+    Args:
+        p: Parameters the law assumes (the nominal model; scenarios change only the plant).
+        max_tilt: Largest tilt of the thrust axis [rad] for which the law is applied.
+        min_thrust: Smallest total thrust S [N] for which the law is applied.
+        yaw_gains: (k_p [1/s^2], k_d [1/s]) of the twist-angle PD law.
+    """
+    prm = np.zeros(N_PRM)
+    prm[P_M], prm[P_G] = p.mass, p.gravity
+    prm[P_DX], prm[P_DY], prm[P_DZ] = p.drag
+    prm[P_JX], prm[P_JY], prm[P_JZ] = p.inertia
+    prm[P_L], prm[P_C] = p.arm_length, p.yaw_moment_ratio
+    prm[P_FMIN], prm[P_FMAX] = p.rotor_thrust_min, p.rotor_thrust_max
+    prm[P_GAMMA_MAX] = -math.cos(max_tilt)
+    prm[P_SMIN] = min_thrust
+    prm[P_KP_YAW], prm[P_KD_YAW] = yaw_gains
+    return prm
+
+
+@_jit
+def _split(qpos, qvel):
+    """Paper-frame split (12)-(16) and thrust-axis rates (18)-(20) from MuJoCo state."""
+    q1, q2, q3, q4 = _quat(qpos[3], qpos[4], qpos[5], qpos[6])
+    qp = math.sqrt(q3 * q3 + q4 * q4)
+    inv_qp = 1.0 / qp if qp > 0.0 else math.inf
+    qz, qw = q3 * inv_qp, q4 * inv_qp
+    qx = qw * q1 - qz * q2
+    qy = qz * q1 + qw * q2
+    wx, wy, wz = _vec(qvel[3], qvel[4], qvel[5])
+    c = qw * qw - qz * qz
+    s = 2.0 * qz * qw
+    wtx = c * wx - s * wy
+    wty = s * wx + c * wy
+    wtz = (qy * wtx - qx * wty) * inv_qp
+    qxd = 0.5 * inv_qp * ((1.0 - qx * qx) * wtx - qx * qy * wty)
+    qyd = 0.5 * inv_qp * (-qx * qy * wtx + (1.0 - qy * qy) * wty)
+    return qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz
+
+
+@_jit
+def flat_outputs(qpos, qvel, thrust, thrust_rate, prm, diag):
+    """Flat-output derivatives x'', x''' (world) for a given total thrust S and rate S'.
+
+    Also fills gamma, q_p and the yaw angle/rate of ``diag``. Used for observations of every
+    action layer (with the applied S and S' = 0 for held wrench/rotor commands).
+    """
+    qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz = _split(qpos, qvel)
+    m = prm[P_M]
+    vxn, vyn, vzn = _vec(qvel[0], qvel[1], qvel[2])
+    gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
+    qpd = -(qx * qxd + qy * qyd) / qp
+    a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
+    ax = (-prm[P_DX] * vxn + a1 * thrust) / m
+    ay = (-prm[P_DY] * vyn + a2 * thrust) / m
+    az = (-prm[P_DZ] * vzn + m * prm[P_G] + gamma * thrust) / m
+    a1d = -2.0 * (qyd * qp + qy * qpd)
+    a2d = 2.0 * (qxd * qp + qx * qpd)
+    gd = 4.0 * (qx * qxd + qy * qyd)
+    jx = (-prm[P_DX] * ax + a1d * thrust + a1 * thrust_rate) / m
+    jy = (-prm[P_DY] * ay + a2d * thrust + a2 * thrust_rate) / m
+    jz = (-prm[P_DZ] * az + gd * thrust + gamma * thrust_rate) / m
+    diag[D_S] = thrust
+    diag[D_SDOT] = thrust_rate
+    diag[D_GAMMA] = gamma
+    diag[D_QP] = qp
+    diag[D_AX], diag[D_AY], diag[D_AZ] = _vec(ax, ay, az)
+    diag[D_JX], diag[D_JY], diag[D_JZ] = _vec(jx, jy, jz)
+    # world yaw psi = -phi (FLU z up vs FRD z down), same for its rate phi' = w_z - w~_z
+    diag[D_YAW] = -2.0 * math.atan2(qz, qw)
+    diag[D_YAWRATE] = -(wz - wtz)
+
+
+@_jit
+def vz_profile(t, cmd):
+    """World-frame z'' demand v_f and its derivatives v_f', v_f'' at time t.
+
+    v_f is the commanded v_z through the critically damped filter
+    v_f'' = w^2 (v_z - v_f) - 2 w v_f' (w = ``cmd[C_WF]``), solved in closed form from its state
+    (v_f, v_f') at t0 for v_z held since t0; with w = 0 v_z is applied as it is (held).
+    """
+    w, v1 = cmd[C_WF], cmd[C_VZ1]
+    if w <= 0.0:
+        return v1, 0.0, 0.0
+    tau = t - cmd[C_T0]
+    e0, ed0 = cmd[C_VZ0] - v1, cmd[C_VZD0]
+    k = ed0 + w * e0
+    ex = math.exp(-w * tau)
+    e = (e0 + k * tau) * ex
+    ed = (ed0 - w * k * tau) * ex
+    return v1 + e, ed, -w * w * e - 2.0 * w * ed
+
+
+@_jit
+def law(t, qpos, qvel, cmd, prm, ctrl, diag):
+    """Evaluate the linearising law at time t and write saturated rotor thrusts into ``ctrl``.
+
+    Returns True when the law was valid at this state (else ``ctrl`` holds a finite, saturated
+    fallback and ``diag[D_REASON]`` says why).
+    """
+    qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz = _split(qpos, qvel)
+    m = prm[P_M]
+    dx, dy, dz = prm[P_DX], prm[P_DY], prm[P_DZ]
+    vxn, vyn, vzn = _vec(qvel[0], qvel[1], qvel[2])
+    # World demand -> NED: (v_x, -v_y, -v_z); the same for v_z' and v_z''.
+    vz_w, vzd_w, vzdd_w = vz_profile(t, cmd)
+    v_x, v_y, v_z = _vec(cmd[C_VX], cmd[C_VY], vz_w)
+    v_zd, v_zdd = -vzd_w, -vzdd_w
+
+    gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
+    qpd = -(qx * qxd + qy * qyd) / qp
+    # Stage 1 (29): S, then S', S'' = s0 + su_x u_x + su_y u_y.
+    S = (m * v_z - m * prm[P_G] + dz * vzn) / gamma
+    a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
+    ax = (-dx * vxn + a1 * S) / m
+    ay = (-dy * vyn + a2 * S) / m
+    az = v_z
+    gd = 4.0 * (qx * qxd + qy * qyd)
+    Sd = (dz * az + m * v_zd - gd * S) / gamma
+    a1d = -2.0 * (qyd * qp + qy * qpd)
+    a2d = 2.0 * (qxd * qp + qx * qpd)
+    jx = (-dx * ax + a1d * S + a1 * Sd) / m
+    jy = (-dy * ay + a2d * S + a2 * Sd) / m
+    jz = v_zd
+    g0 = 4.0 * (qxd * qxd + qyd * qyd)
+    s0 = (dz * jz + m * v_zdd - g0 * S - 2.0 * gd * Sd) / gamma
+    sux = -4.0 * qx * S / gamma
+    suy = -4.0 * qy * S / gamma
+    # Stage 2: m x'''' = c + B u.
+    qpdd0 = -(qxd * qxd + qyd * qyd + qpd * qpd) / qp
+    qpdux, qpduy = -qx / qp, -qy / qp
+    a1dd0 = -2.0 * (2.0 * qyd * qpd + qy * qpdd0)
+    a2dd0 = 2.0 * (2.0 * qxd * qpd + qx * qpdd0)
+    A11, A12 = -2.0 * qy * qpdux, -2.0 * (qp + qy * qpduy)
+    A21, A22 = 2.0 * (qp + qx * qpdux), 2.0 * qx * qpduy
+    c1 = -dx * jx + a1dd0 * S + 2.0 * a1d * Sd + a1 * s0
+    c2 = -dy * jy + a2dd0 * S + 2.0 * a2d * Sd + a2 * s0
+    B11, B12 = S * A11 + a1 * sux, S * A12 + a1 * suy
+    B21, B22 = S * A21 + a2 * sux, S * A22 + a2 * suy
+    det = B11 * B22 - B12 * B21
+    r1, r2 = m * v_x - c1, m * v_y - c2
+    ux = (B22 * r1 - B12 * r2) / det
+    uy = (-B21 * r1 + B11 * r2) / det
+    # u -> w~' via (21): u = free + (1 / (2 q_p)) Z w~'  =>  w~' = 2 q_p Z^-1 (u - free),
+    # Z^-1 = I + q q^T / q_p^2 (Sherman-Morrison, det Z = q_p^2).
+    Z11, Z12, Z22 = 1.0 - qx * qx, -qx * qy, 1.0 - qy * qy
+    Zd11, Zd12, Zd22 = -2.0 * qx * qxd, -(qxd * qy + qx * qyd), -2.0 * qy * qyd
+    k = -qpd / (qp * qp)
+    f1 = 0.5 * ((k * Z11 + Zd11 / qp) * wtx + (k * Z12 + Zd12 / qp) * wty)
+    f2 = 0.5 * ((k * Z12 + Zd12 / qp) * wtx + (k * Z22 + Zd22 / qp) * wty)
+    e1, e2 = ux - f1, uy - f2
+    qq = (qx * e1 + qy * e2) / (qp * qp)
+    wtdx = 2.0 * qp * (e1 + qx * qq)
+    wtdy = 2.0 * qp * (e2 + qy * qq)
+    # (22) solved for body w': w' = R_phi^T (w~' - phi' R_phi' w), phi' = w_z - w~_z.
+    phid = wz - wtz
+    # R_phi' w = (-s wx - c wy, c wx - s wy)
+    hx = wtdx - phid * (-s * wx - c * wy)
+    hy = wtdy - phid * (c * wx - s * wy)
+    wdx = c * hx + s * hy
+    wdy = -s * hx + c * hy
+    # Yaw: phi'' = v_phi; w_z' = v_phi + d/dt w~_z (18).
+    phi = 2.0 * math.atan2(qz, qw)
+    err = phi + cmd[C_YAW]  # phi_ref = -psi_ref
+    err = (err + math.pi) % (2.0 * math.pi) - math.pi
+    v_phi = -prm[P_KP_YAW] * err - prm[P_KD_YAW] * phid - cmd[C_VYAW]
+    wtzd = (qyd * wtx + qy * wtdx - qxd * wty - qx * wtdy - wtz * qpd) / qp
+    wdz = v_phi + wtzd
+    # Euler (23): M = J w' + w x (J w).
+    Jx, Jy, Jz = prm[P_JX], prm[P_JY], prm[P_JZ]
+    Mx = Jx * wdx + (Jz - Jy) * wy * wz
+    My = Jy * wdy + (Jx - Jz) * wz * wx
+    Mz = Jz * wdz + (Jy - Jx) * wx * wy
+    # Mixer inverse of (2)-(5).
+    L, cc = prm[P_L], prm[P_C]
+    A = 0.5 * (S - Mz / cc)  # F1 + F3
+    Bs = 0.5 * (S + Mz / cc)  # F2 + F4
+    F1 = 0.5 * (A + My / L)
+    F3 = 0.5 * (A - My / L)
+    F2 = 0.5 * (Bs + Mx / L)
+    F4 = 0.5 * (Bs - Mx / L)
+
+    reason = REASON_OK
+    if not (gamma < prm[P_GAMMA_MAX]):
+        reason = REASON_TILT
+    elif not (prm[P_SMIN] < S):
+        reason = REASON_THRUST
+    elif not (math.isfinite(F1) and math.isfinite(F2) and math.isfinite(F3) and math.isfinite(F4)):
+        reason = REASON_NONFINITE
+    fmin, fmax = prm[P_FMIN], prm[P_FMAX]
+    sat = 0.0
+    if reason == REASON_OK:
+        F = (F1, F2, F3, F4)
+        for i in range(4):
+            f = F[i]
+            if f < fmin:
+                f = fmin
+                sat = 1.0
+            elif f > fmax:
+                f = fmax
+                sat = 1.0
+            ctrl[i] = f
+    else:
+        # Outside the envelope: a finite fallback (equal share of a clipped S, no torque); the
+        # env ends the episode after this physics step.
+        f = 0.25 * S if math.isfinite(S) else 0.0
+        f = min(max(f, fmin), fmax)
+        for i in range(4):
+            ctrl[i] = f
+    diag[D_S] = S
+    diag[D_SDOT] = Sd
+    diag[D_GAMMA] = gamma
+    diag[D_QP] = qp
+    diag[D_VALID] = 1.0 if reason == REASON_OK else 0.0
+    diag[D_SAT] = sat
+    diag[D_AX], diag[D_AY], diag[D_AZ] = _vec(ax, ay, az)
+    diag[D_JX], diag[D_JY], diag[D_JZ] = _vec(jx, jy, jz)
+    diag[D_YAW] = -phi
+    diag[D_YAWRATE] = -phid
+    diag[D_VZ] = vz_w
+    diag[D_VZDOT] = vzd_w
+    diag[D_REASON] = reason
+    return reason == REASON_OK
+
+
+# counters layout: law evaluations, evaluations with a saturated rotor, invalid evaluations,
+# reason of the first invalid evaluation
+K_EVAL, K_SAT, K_BAD, K_FIRST_BAD = range(4)
+N_COUNT = 4
+
+
+@_jit
+def law_stage(t, qpos, qvel, cmd, prm, ctrl, diag, counters):
+    """:func:`law` as called at an RK4 stage: also accumulates ``counters`` (``K_*``)."""
+    ok = law(t, qpos, qvel, cmd, prm, ctrl, diag)
+    counters[K_EVAL] += 1.0
+    counters[K_SAT] += diag[D_SAT]
+    if not ok:
+        if counters[K_BAD] == 0.0:
+            counters[K_FIRST_BAD] = diag[D_REASON]
+        counters[K_BAD] += 1.0
+
+
+@_jit
+def law_batch(t, qpos, qvel, cmd, prm, ctrl, diag):
+    """:func:`law` for N vehicles: arrays with a leading axis of length N, ``prm`` shared."""
+    n = qpos.shape[0]
+    for i in range(n):
+        law(t, qpos[i], qvel[i], cmd[i], prm, ctrl[i], diag[i])

@@ -1,0 +1,281 @@
+"""QuadEnv: a MuJoCo quadrotor whose default action layer is the exact linearisation [Buhl2011]."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from quad_env import _kernel as K
+from quad_env.layers import ActionLayer, LayerContext, Linearized, make_layer
+from quad_env.params import QuadParams
+from quad_env.physics import Physics
+from quad_env.references import Reference
+from quad_env.scenarios import Effects, Plant, Scenario, make_scenario
+from quad_env.tasks import Envelope, RewardWeights, make_task
+
+
+class QuadEnv(gym.Env):
+    r"""
+    ## Description
+    A quadrotor (AscTec Hummingbird in '+' configuration, parameters in
+    :class:`~quad_env.params.QuadParams`) simulated by MuJoCo. By default an agent commands the
+    *virtual inputs* of the exact input-output linearisation of Buhl, Fritsch & Lohmann (2011):
+    v = (x'''', y'''', z''). The law (thrust S from eq. 29, quaternion acceleration u from the
+    2x2 system of eq. 38, torque from eqs. 21-23, mixer eqs. 2-5) runs at every RK4 stage, so on
+    the nominal model the vehicle *is* two quadruple integrators and a double integrator, to
+    integrator precision. Tasks: ``Hover`` (reach and hold a set point from a perturbed start) and
+    ``Track`` (follow a reference with analytic derivatives up to the 4th). Scenarios add what
+    the model does not know (payload, lag, wind, drag, noise, delay).
+
+    ## Action Space
+    ``action_layer="linearized"`` (default), ``Box(-v_max, v_max)``, world frame:
+
+    | Num | Action                         | Default bound | Unit   |
+    |-----|--------------------------------|---------------|--------|
+    | 0   | v_x = x'''' (snap demand)      | +-100         | m/s^4  |
+    | 1   | v_y = y''''                    | +-100         | m/s^4  |
+    | 2   | v_z = z'' (acceleration demand)| +-5           | m/s^2  |
+    | (3) | yaw acceleration feedforward   | +-20          | rad/s^2 (``command_yaw=True``) |
+
+    ``"wrench"``: (S [N] in [0, 4 F_max], M_x, M_y, M_z [N m], body FLU). ``"rotors"``: four thrusts
+    [N] in [F_min, F_max] (front, left, rear, right). Out-of-bound actions are clipped (count in
+    ``info["action_clipped"]``); NaN or inf raises ``ValueError``. v_x, v_y are held over the agent
+    step; v_z passes through a known critically damped filter (20 rad/s) whose exact derivatives
+    keep the decoupling exact (``layer_options={"vz_transition": "hold"}`` applies it at once;
+    see :class:`~quad_env.layers.Linearized`).
+
+    ## Observation Space
+    ``Box(-inf, inf, (20,), float32)``, errors (actual minus reference) in the linearising
+    coordinates plus the reference feedforward; the table is in :mod:`quad_env.tasks`
+    (``OBS_NAMES``): e_p (3, m), e_v (3, m/s), e_a (3, m/s^2), e_j (3, m/s^3), yaw error (rad),
+    yaw rate (rad/s), reference acceleration (3, m/s^2), reference snap (3, m/s^4).
+
+    ## Rewards
+    Sum of named terms, each in ``info`` as ``reward_<name>``: ``alive`` (+0.5 while flying),
+    ``position`` (-2 ||e_p||), ``velocity`` (-0.2 ||e_v||), ``effort`` (-0.01 ||a / half-width||^2).
+    Weights: ``reward_weights=RewardWeights(...)``.
+
+    ## Starting State
+    At rest at the reference's start point, level, yaw = reference yaw, then perturbed uniformly
+    by ``reset_noise_scale`` times (0.3 m, 0.3 m/s, 0.15 rad tilt, pi/6 yaw, 0.3 rad/s).
+    ``reset_noise_scale=0`` starts exactly at rest on the start point. Defaults: Hover 1.0,
+    Track 0.1.
+
+    ## Episode End
+    Terminated (``info["termination_reason"]``): ``crash`` (z < 0.05 m), ``tilt`` (> max_tilt,
+    default 70 deg), ``arena`` (|x|, |y| > 4 m or z > 5 m), ``diverged`` (||e_p|| > 3 m),
+    ``nonfinite_state``, the law's singular set ``singular_tilt`` (gamma >= -cos max_tilt:
+    thrust axis towards horizontal, which also keeps q_p > 0.7 away from the upside-down
+    singularity q_p = 0) and ``singular_thrust`` (S <= 5 % m g: the 2x2 input matrix 2 S W is
+    singular at S = 0), ``nonfinite`` (law output), and ``saturation`` if
+    ``terminate_on_saturation``. Outside its envelope the law never writes NaN/inf: the rotors
+    get a finite fallback for the rest of that physics step and the episode ends. Truncated
+    only by time (``max_episode_steps`` = 500 agent steps = 10 s at registration).
+
+    ## Arguments
+    ``task`` ("track" | "hover"), ``reference`` ("figure8" (default), "lemniscate", "circle",
+    "random", or a Reference), ``action_layer`` ("linearized" | "wrench" | "rotors" | an
+    ActionLayer), ``layer_options`` (constructor arguments of the named layer, e.g.
+    ``{"law": "sampled", "law_dt": 0.002}``), ``scenario`` (name, Scenario or list; see
+    :data:`~quad_env.scenarios.SCENARIOS`), ``params`` (QuadParams the *law* assumes and the
+    plant is built from), ``ctrl_dt`` (agent period, 0.02 s), ``sim_dt`` (physics step,
+    0.005 s, must divide ctrl_dt), ``reset_noise_scale``, ``max_tilt`` [rad],
+    ``min_thrust_fraction``, ``arena``, ``yaw_gains`` ((k_p, k_d) of the twist PD law),
+    ``terminate_on_saturation``, ``reward_weights``, ``render_mode`` ("rgb_array" | "human"),
+    ``width``, ``height``, ``camera`` ("chase" | "side"). Unknown arguments raise ``TypeError``.
+
+    ## Info
+    ``time``, ``position`` and ``reference_position`` (world, m), ``velocity``, ``thrust`` S [N],
+    ``gamma``, ``q_p``, ``tilt`` [rad], ``rotor_thrusts`` [N], ``saturation`` (fraction of law
+    evaluations this step with a clipped rotor), ``linearization_valid``, ``virtual_input``,
+    ``action_clipped``, ``termination_reason``, ``reward_<term>``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        task: str = "track",
+        reference: str | Reference | None = None,
+        action_layer: str | ActionLayer = "linearized",
+        layer_options: Mapping[str, Any] | None = None,
+        scenario: str | Scenario | Iterable[str | Scenario] | None = None,
+        params: QuadParams | None = None,
+        ctrl_dt: float = 0.02,
+        sim_dt: float = 0.005,
+        reset_noise_scale: float | None = None,
+        max_tilt: float = math.radians(70.0),
+        min_thrust_fraction: float = 0.05,
+        arena: tuple[float, float, float] = (4.0, 4.0, 5.0),
+        yaw_gains: tuple[float, float] = (25.0, 10.0),
+        terminate_on_saturation: bool = False,
+        reward_weights: RewardWeights | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera: str = "chase",
+    ) -> None:
+        self.params = params if params is not None else QuadParams()
+        if not isinstance(self.params, QuadParams):
+            raise TypeError(f"params must be a QuadParams, got {type(self.params).__name__}")
+        self.ctrl_dt, self.sim_dt = float(ctrl_dt), float(sim_dt)
+        if not (math.isfinite(self.ctrl_dt) and math.isfinite(self.sim_dt) and 0 < self.sim_dt <= self.ctrl_dt):
+            raise ValueError(f"need 0 < sim_dt <= ctrl_dt, got sim_dt={sim_dt!r}, ctrl_dt={ctrl_dt!r}")
+        n_sub = self.ctrl_dt / self.sim_dt
+        if abs(n_sub - round(n_sub)) > 1e-9:
+            raise ValueError(f"sim_dt={sim_dt} must divide ctrl_dt={ctrl_dt}")
+        self.n_substeps = round(n_sub)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        if len(yaw_gains) != 2 or min(yaw_gains) < 0 or not all(map(math.isfinite, yaw_gains)):
+            raise ValueError(f"yaw_gains must be two finite numbers >= 0, got {yaw_gains!r}")
+        envelope = Envelope(max_tilt=max_tilt, min_thrust_fraction=min_thrust_fraction, arena=tuple(arena))
+        self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope)
+        self.scenario = make_scenario(scenario)
+        self.physics = Physics(self.params, self.sim_dt, motor_lag=self.scenario.needs_motor_lag)
+        self.plant = Plant(self.physics, self.params.drag)
+        prm = K.pack_params(self.params, max_tilt, min_thrust_fraction * self.params.hover_thrust, yaw_gains)
+        self.layer = make_layer(action_layer, dict(layer_options) if layer_options else None)
+        self.layer.bind(LayerContext(self.physics, self.params, prm, self.ctrl_dt, self.sim_dt))
+        self.action_space = self.layer.action_space
+        self.observation_space = self.task.observation_space
+        self.terminate_on_saturation = bool(terminate_on_saturation)
+        self.render_mode, self._render_size, self._camera = render_mode, (int(width), int(height)), camera
+        self._renderer = None
+        self._diag = np.zeros(K.N_DIAG)
+        self._neutral = self._neutral_action()
+        self._pending: list[np.ndarray] = []
+        self.fx = Effects()
+        self._needs_reset = True
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt)}
+
+    # gymnasium's MuJoCo envs expose these
+    @property
+    def model(self):
+        """The ``mujoco.MjModel``."""
+        return self.physics.model
+
+    @property
+    def data(self):
+        """The ``mujoco.MjData``."""
+        return self.physics.data
+
+    @property
+    def reference(self) -> Reference:
+        """The task's reference trajectory."""
+        return self.task.reference
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.fx = self.plant.reset(self.scenario, self.np_random)
+        self.physics.ctrl[:] = self.params.hover_thrust / 4.0
+        self.task.reset(self.np_random, self.physics)
+        self.layer.reset()
+        self._pending = [self._neutral.copy() for _ in range(self.fx.action_delay)]
+        self._needs_reset = False
+        self.layer.flat_outputs(self._diag)
+        obs = self.task.observe(self.physics.time, self.physics, self._diag)
+        return self._noisy(obs), self._info(obs, None, 0, {})
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode has terminated)")
+        checked, n_clipped = self.layer.check(action)
+        applied = self._delay(checked)
+        self.layer.counters[:] = 0.0
+        self.layer.begin(applied, self.physics.time)
+        reason = self._advance()
+        self.layer.flat_outputs(self._diag)
+        obs = self.task.observe(self.physics.time, self.physics, self._diag)
+        reason = reason or self.task.failure(self.physics, obs)
+        if reason is None and self.terminate_on_saturation and self.layer.counters[K.K_SAT] > 0:
+            reason = "saturation"
+        terms = self.task.reward_terms(obs, self.layer.effort(checked))
+        if reason is not None:
+            terms["alive"] = 0.0
+            self._needs_reset = True
+        info = self._info(obs, reason, n_clipped, terms)
+        if self.render_mode == "human":
+            self.render()
+        return self._noisy(obs), float(sum(terms.values())), reason is not None, False, info
+
+    def _advance(self) -> str | None:
+        """The physics steps of one agent step; returns a reason if the law left its envelope."""
+        ph, layer, plant = self.physics, self.layer, self.plant
+        model, data, counters, mj_step = ph.model, ph.data, layer.counters, mujoco.mj_step
+        hooks = layer.needs_substep_hook or plant.per_substep
+        with ph.installed(layer.callback):
+            for k in range(self.n_substeps):
+                if hooks:
+                    layer.before_substep(k, data.time)
+                    plant.before_substep(data.time)
+                mj_step(model, data)
+                if counters[K.K_BAD]:
+                    return K.REASON_NAMES[int(counters[K.K_FIRST_BAD])]
+        return None
+
+    def _delay(self, action: np.ndarray) -> np.ndarray:
+        if not self._pending:
+            return action
+        self._pending.append(action)
+        return self._pending.pop(0)
+
+    def _noisy(self, obs: np.ndarray) -> np.ndarray:
+        std = self.fx.noise_std
+        if std is None:
+            return obs
+        return (obs + std * self.np_random.standard_normal(obs.shape)).astype(np.float32)
+
+    def _neutral_action(self) -> np.ndarray:
+        """The action that holds hover: v = 0, S = m g, or m g / 4 per rotor."""
+        if isinstance(self.layer, Linearized):
+            return np.zeros(self.action_space.shape)
+        if self.layer.name == "wrench":
+            return np.array([self.params.hover_thrust, 0.0, 0.0, 0.0])
+        return np.full(4, self.params.hover_thrust / 4.0)
+
+    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float]) -> dict:
+        ph, d, c = self.physics, self._diag, self.layer.counters
+        info = {
+            "time": ph.time,
+            "position": ph.position(),
+            "reference_position": ph.position() - obs[0:3].astype(np.float64),
+            "velocity": ph.velocity(),
+            "thrust": float(d[K.D_S]),
+            "gamma": float(d[K.D_GAMMA]),
+            "q_p": float(d[K.D_QP]),
+            "tilt": ph.tilt(),
+            "rotor_thrusts": ph.rotor_thrusts(),
+            "saturation": float(c[K.K_SAT] / c[K.K_EVAL]) if c[K.K_EVAL] else 0.0,
+            "linearization_valid": bool(d[K.D_VALID]) and not c[K.K_BAD],
+            "virtual_input": self.layer.virtual_input,
+            "action_clipped": n_clipped,
+            "termination_reason": reason,
+        }
+        for name, value in terms.items():
+            info[f"reward_{name}"] = value
+        return info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            w, h = self._render_size
+            self._renderer = MujocoRenderer(self.model, self.data, None, w, h, camera_name=self._camera)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,287 @@
+"""Action layers: each owns its ``action_space`` and turns an action into rotor thrusts.
+
+* :class:`Linearized` (default) -- the action is the virtual input v = (v_x, v_y, v_z) =
+  (x'''', y'''', z'') in the world frame [m/s^4, m/s^4, m/s^2]; the exact linearising law of
+  [Buhl2011] turns it into rotor thrusts, by default at every RK4 stage (``law="exact"``).
+* :class:`Wrench` -- total thrust S [N] and body torques (M_x, M_y, M_z) [N m] in body FLU.
+* :class:`Rotors` -- the four rotor thrusts [N].
+
+Every layer clips out-of-bound actions to its Box (the number of clipped components is reported
+in ``info["action_clipped"]``) and refuses NaN or inf with a ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+from quad_env import _kernel as K
+from quad_env.params import QuadParams
+from quad_env.physics import ControlCallback, Physics
+
+
+@dataclass
+class LayerContext:
+    """What a layer needs from the env, handed over once at construction."""
+
+    physics: Physics
+    params: QuadParams  # the model the controller side assumes (nominal)
+    prm: np.ndarray  # packed law parameters (``_kernel.P_*``)
+    ctrl_dt: float
+    sim_dt: float
+
+
+class ActionLayer(abc.ABC):
+    """Turns actions into rotor thrusts. One object per env (it holds per-step buffers)."""
+
+    name: str = ""
+    action_space: spaces.Box
+
+    def __init__(self) -> None:
+        self.ctx: LayerContext | None = None
+        self.counters = np.zeros(K.N_COUNT)
+
+    def bind(self, ctx: LayerContext) -> None:
+        """Attach to an env; builds the action space and buffers."""
+        self.ctx = ctx
+        self.action_space = self._make_space(ctx)
+
+    @abc.abstractmethod
+    def _make_space(self, ctx: LayerContext) -> spaces.Box:
+        """The layer's action space for this env."""
+
+    def check(self, action: np.ndarray) -> tuple[np.ndarray, int]:
+        """Validate and clip an action. Returns (clipped float64 action, number clipped)."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"{self.name} action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"{self.name} action contains NaN or inf: {a}")
+        low, high = self._low, self._high
+        clipped = np.minimum(np.maximum(a, low), high)
+        return clipped, int(np.count_nonzero(clipped != a))
+
+    @property
+    def _low(self) -> np.ndarray:
+        return self.action_space.low.astype(np.float64)
+
+    @property
+    def _high(self) -> np.ndarray:
+        return self.action_space.high.astype(np.float64)
+
+    def effort(self, action: np.ndarray) -> float:
+        """Squared norm of the action relative to the Box half-width (0 at the Box centre)."""
+        half = 0.5 * (self._high - self._low)
+        mid = 0.5 * (self._high + self._low)
+        return float(np.sum(((action - mid) / half) ** 2))
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Called at env reset, after the state is set."""
+
+    @abc.abstractmethod
+    def begin(self, action: np.ndarray, t: float) -> None:
+        """Start an agent step at time t with a checked action."""
+
+    #: Installed as ``mjcb_control`` during the physics steps (None: ``ctrl`` held per step).
+    callback: ControlCallback | None = None
+
+    def before_substep(self, k: int, t: float) -> None:  # noqa: B027 - optional hook
+        """Called before physics step k of the agent step (sampled laws use it)."""
+
+    needs_substep_hook: bool = False
+
+    @abc.abstractmethod
+    def flat_outputs(self, diag: np.ndarray) -> None:
+        """Fill ``diag`` with S, S', x'', x''' (world) at the current state."""
+
+    @property
+    def virtual_input(self) -> np.ndarray | None:
+        """The virtual input v in force (world frame), or None for non-linearising layers."""
+        return None
+
+
+class Linearized(ActionLayer):
+    """Virtual input v = (x'''', y'''', z'') -> rotor thrusts through the exact law.
+
+    Args:
+        law: ``"exact"`` evaluates the law at every RK4 stage through ``mjcb_control`` (the
+            closed loop is then a smooth ODE and x'''' = v_x holds to integrator precision);
+            ``"sampled"`` evaluates it every ``law_dt`` and holds the rotor thrusts in between,
+            like a flight controller running at 1/law_dt.
+        law_dt: Period of the sampled law [s]; a multiple of ``sim_dt`` dividing ``ctrl_dt``.
+            Defaults to ``sim_dt``.
+        vz_transition: How a new v_z reaches the plant. ``"filter"`` (default) passes v_z
+            through the critically damped linear filter v_f'' = w^2 (v_z - v_f) - 2 w v_f'
+            (w = ``vz_bandwidth``), solved in closed form at every stage, and hands the law the
+            filter's exact v_f' and v_f'': S stays C^1, so x'''' = v_x holds exactly while v_z
+            changes, and z'' = v_f, z''' = v_f' (both in the observation: the filter state is
+            observed). ``"hold"`` applies v_z at once: S jumps with v_z, so x'' and y'' jump while
+            the thrust axis is tilted -- the coupling the paper's law removes only when v_z',
+            v_z'' are known. ``scripts/measure_exactness.py`` measures both.
+        vz_bandwidth: w of the v_z filter [rad/s].
+        v_max: Half-widths of the action Box (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2].
+        command_yaw: Adds a 4th action component: twist acceleration feedforward [rad/s^2],
+            added to the yaw PD law.
+    """
+
+    name = "linearized"
+
+    def __init__(
+        self,
+        law: str = "exact",
+        law_dt: float | None = None,
+        vz_transition: str = "filter",
+        vz_bandwidth: float = 20.0,
+        v_max: Sequence[float] = (100.0, 100.0, 5.0),
+        command_yaw: bool = False,
+        yaw_acc_max: float = 20.0,
+    ) -> None:
+        super().__init__()
+        if law not in ("exact", "sampled"):
+            raise ValueError(f"law must be 'exact' or 'sampled', got {law!r}")
+        if vz_transition not in ("filter", "hold"):
+            raise ValueError(f"vz_transition must be 'filter' or 'hold', got {vz_transition!r}")
+        if not (math.isfinite(vz_bandwidth) and vz_bandwidth > 0):
+            raise ValueError(f"vz_bandwidth must be finite and > 0, got {vz_bandwidth!r}")
+        self.vz_bandwidth = float(vz_bandwidth) if vz_transition == "filter" else 0.0
+        v_max = tuple(float(x) for x in v_max)
+        if len(v_max) != 3 or not all(math.isfinite(x) and x > 0 for x in v_max):
+            raise ValueError(f"v_max must be three positive finite numbers, got {v_max!r}")
+        self.law, self.law_dt, self.vz_transition = law, law_dt, vz_transition
+        self.v_max, self.command_yaw, self.yaw_acc_max = v_max, bool(command_yaw), float(yaw_acc_max)
+        self.cmd = np.zeros(K.N_CMD)
+        self.diag = np.zeros(K.N_DIAG)
+        self._scratch = np.zeros(4)
+        self._every = 1
+
+    def _make_space(self, ctx: LayerContext) -> spaces.Box:
+        high = np.array([*self.v_max, *((self.yaw_acc_max,) if self.command_yaw else ())], dtype=np.float32)
+        return spaces.Box(-high, high, dtype=np.float32)
+
+    def bind(self, ctx: LayerContext) -> None:
+        super().bind(ctx)
+        if self.law == "sampled":
+            law_dt = ctx.sim_dt if self.law_dt is None else float(self.law_dt)
+            every = round(law_dt / ctx.sim_dt)
+            if every < 1 or abs(every * ctx.sim_dt - law_dt) > 1e-9 * law_dt:
+                raise ValueError(f"law_dt={law_dt} must be a positive multiple of sim_dt={ctx.sim_dt}")
+            n_law = ctx.ctrl_dt / law_dt
+            if round(n_law) < 1 or abs(n_law - round(n_law)) > 1e-9:
+                raise ValueError(f"law_dt={law_dt} must divide ctrl_dt={ctx.ctrl_dt}")
+            self._every = every
+            self.needs_substep_hook = True
+            self.callback = None
+        elif self.law_dt is not None:
+            raise ValueError("law_dt applies to law='sampled' only")
+        else:
+            self.callback = self._make_callback()
+
+    def _make_callback(self) -> ControlCallback:
+        ph = self.ctx.physics
+        law_stage, qpos, qvel, cmd, prm = K.law_stage, ph.qpos, ph.qvel, self.cmd, self.ctx.prm
+        ctrl, diag, counters = ph.ctrl, self.diag, self.counters
+
+        def control(model: object, data: object) -> None:
+            law_stage(data.time, qpos, qvel, cmd, prm, ctrl, diag, counters)
+
+        return control
+
+    def reset(self) -> None:
+        # Start with v = 0 and the v_z filter at rest (z^(2) = z^(3) = 0): consistent with hover.
+        self.cmd[:] = 0.0
+        self.cmd[K.C_WF] = self.vz_bandwidth
+        self.counters[:] = 0.0
+
+    def begin(self, action: np.ndarray, t: float) -> None:
+        cmd = self.cmd
+        cmd[K.C_VZ0], cmd[K.C_VZD0], _ = K.vz_profile(t, cmd)  # filter state at t
+        cmd[K.C_VX], cmd[K.C_VY], cmd[K.C_VZ1] = action[0], action[1], action[2]
+        cmd[K.C_T0] = t
+        cmd[K.C_VYAW] = action[3] if self.command_yaw else 0.0
+
+    def before_substep(self, k: int, t: float) -> None:
+        if k % self._every == 0:
+            ph = self.ctx.physics
+            K.law_stage(t, ph.qpos, ph.qvel, self.cmd, self.ctx.prm, ph.ctrl, self.diag, self.counters)
+
+    def flat_outputs(self, diag: np.ndarray) -> None:
+        ph = self.ctx.physics
+        K.law(ph.data.time, ph.qpos, ph.qvel, self.cmd, self.ctx.prm, self._scratch, diag)
+
+    @property
+    def virtual_input(self) -> np.ndarray:
+        return np.array([self.cmd[K.C_VX], self.cmd[K.C_VY], self.cmd[K.C_VZ1]])
+
+
+class _HeldThrusts(ActionLayer):
+    """Layers whose rotor thrusts are held constant over the agent step."""
+
+    def _write(self, thrusts: np.ndarray) -> None:
+        p = self.ctx.params
+        clipped = np.clip(thrusts, p.rotor_thrust_min, p.rotor_thrust_max)
+        n_sat = int(np.count_nonzero(clipped != thrusts))
+        self.ctx.physics.ctrl[:] = clipped
+        self.counters[K.K_EVAL] += 1.0
+        self.counters[K.K_SAT] += 1.0 if n_sat else 0.0
+
+    def reset(self) -> None:
+        self.ctx.physics.ctrl[:] = self.ctx.params.hover_thrust / 4.0
+        self.counters[:] = 0.0
+
+    def flat_outputs(self, diag: np.ndarray) -> None:
+        ph = self.ctx.physics
+        K.flat_outputs(ph.qpos, ph.qvel, float(np.sum(ph.ctrl)), 0.0, self.ctx.prm, diag)
+        diag[K.D_VALID] = 1.0
+
+
+class Wrench(_HeldThrusts):
+    """Action (S [N], M_x, M_y, M_z [N m]): total thrust and body torques in body FLU."""
+
+    name = "wrench"
+
+    def _make_space(self, ctx: LayerContext) -> spaces.Box:
+        p = ctx.params
+        fmax = p.rotor_thrust_max
+        high = np.array([4 * fmax, p.arm_length * fmax, p.arm_length * fmax, 2 * p.yaw_moment_ratio * fmax])
+        low = np.array([4 * p.rotor_thrust_min, -high[1], -high[2], -high[3]])
+        self._mix = p.mixer_inverse @ np.diag([1.0, 1.0, -1.0, -1.0])  # FLU torques -> FRD
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+    def begin(self, action: np.ndarray, t: float) -> None:
+        self._write(self._mix @ action)
+
+
+class Rotors(_HeldThrusts):
+    """Action (F_1, F_2, F_3, F_4) [N]: front, left, rear, right rotor thrusts."""
+
+    name = "rotors"
+
+    def _make_space(self, ctx: LayerContext) -> spaces.Box:
+        p = ctx.params
+        return spaces.Box(
+            np.full(4, p.rotor_thrust_min, np.float32), np.full(4, p.rotor_thrust_max, np.float32), dtype=np.float32
+        )
+
+    def begin(self, action: np.ndarray, t: float) -> None:
+        self._write(action)
+
+
+LAYERS: dict[str, type[ActionLayer]] = {"linearized": Linearized, "wrench": Wrench, "rotors": Rotors}
+
+
+def make_layer(layer: str | ActionLayer, options: dict | None = None) -> ActionLayer:
+    """A layer by name (with constructor ``options``) or an :class:`ActionLayer` passed through."""
+    if isinstance(layer, ActionLayer):
+        if options:
+            raise ValueError("layer_options apply only when action_layer is given by name")
+        return layer
+    try:
+        cls = LAYERS[layer]
+    except KeyError:
+        raise ValueError(f"unknown action_layer {layer!r}; choose one of {sorted(LAYERS)}") from None
+    return cls(**(options or {}))

@@ -1,0 +1,162 @@
+"""Reference trajectories with analytic derivatives up to the 4th (world frame, SI units).
+
+A reference maps time t [s] to a (5, 3) array: rows are position, velocity, acceleration, jerk and
+snap of (x, y, z). Yaw reference is 0 for all built-in references (the paper's yaw is a separate
+loop). ``tests/test_references.py`` checks every derivative against finite differences.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Height of the centre of every built-in reference [m].
+DEFAULT_HEIGHT = 1.5
+
+
+class Reference(abc.ABC):
+    """Base: ``derivatives(t)`` returns the (5, 3) array of derivatives 0..4 at time t."""
+
+    @abc.abstractmethod
+    def derivatives(self, t: float) -> np.ndarray:
+        """Rows: position, velocity, acceleration, jerk, snap; columns x, y, z (world)."""
+
+    def reset(self, rng: np.random.Generator) -> None:  # noqa: B027 - optional hook
+        """Draw any random parameters (only seeded references use it)."""
+
+    def yaw(self, t: float) -> float:
+        """Yaw reference psi(t) [rad] (world frame, about +z)."""
+        return 0.0
+
+
+def _harmonic(amplitude: float, omega: float, phase: float, t: float) -> np.ndarray:
+    """Derivatives 0..4 of amplitude * sin(omega t + phase)."""
+    s, c = math.sin(omega * t + phase), math.cos(omega * t + phase)
+    w = omega
+    return amplitude * np.array([s, w * c, -w * w * s, -(w**3) * c, w**4 * s])
+
+
+@dataclass
+class SetPoint(Reference):
+    """A constant position (used by Hover)."""
+
+    position: tuple[float, float, float] = (0.0, 0.0, DEFAULT_HEIGHT)
+
+    def derivatives(self, t: float) -> np.ndarray:
+        out = np.zeros((5, 3))
+        out[0] = self.position
+        return out
+
+
+@dataclass
+class Figure8(Reference):
+    """Neural-Fly's figure-8 in the x-z plane: x = a sin(w t), z = h + b sin(2 w t)."""
+
+    a: float = 1.25
+    b: float = 0.75
+    omega: float = 1.0
+    height: float = DEFAULT_HEIGHT
+
+    def derivatives(self, t: float) -> np.ndarray:
+        out = np.zeros((5, 3))
+        out[:, 0] = _harmonic(self.a, self.omega, 0.0, t)
+        out[:, 2] = _harmonic(self.b, 2.0 * self.omega, 0.0, t)
+        out[0, 2] += self.height
+        return out
+
+
+@dataclass
+class Lemniscate(Reference):
+    """Horizontal lemniscate of Gerono: x = a sin(w t), y = (a/2) sin(2 w t), z = h."""
+
+    a: float = 1.25
+    omega: float = 1.0
+    height: float = DEFAULT_HEIGHT
+
+    def derivatives(self, t: float) -> np.ndarray:
+        out = np.zeros((5, 3))
+        out[:, 0] = _harmonic(self.a, self.omega, 0.0, t)
+        out[:, 1] = _harmonic(0.5 * self.a, 2.0 * self.omega, 0.0, t)
+        out[0, 2] = self.height
+        return out
+
+
+@dataclass
+class Circle(Reference):
+    """Horizontal circle of radius r, started at (r, 0, h): x = r cos(w t), y = r sin(w t)."""
+
+    radius: float = 1.0
+    omega: float = 1.0
+    height: float = DEFAULT_HEIGHT
+
+    def derivatives(self, t: float) -> np.ndarray:
+        out = np.zeros((5, 3))
+        out[:, 0] = _harmonic(self.radius, self.omega, math.pi / 2, t)
+        out[:, 1] = _harmonic(self.radius, self.omega, 0.0, t)
+        out[0, 2] = self.height
+        return out
+
+
+@dataclass
+class RandomSmooth(Reference):
+    """A smooth random trajectory: per axis a sum of ``n_terms`` seeded sinusoids.
+
+    Frequencies are drawn in [0.2, ``max_omega``] rad/s and amplitudes scaled so that the peak
+    horizontal excursion stays below ``extent`` [m] and the vertical below ``extent / 2``.
+    The start point is shifted to (0, 0, height). Drawn anew at every :meth:`reset`.
+    """
+
+    extent: float = 1.0
+    max_omega: float = 1.5
+    n_terms: int = 3
+    height: float = DEFAULT_HEIGHT
+    _terms: list[tuple[int, float, float, float]] = field(default_factory=list, repr=False)
+    _offset: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+
+    def __post_init__(self) -> None:
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._terms = []
+        for axis, scale in ((0, self.extent), (1, self.extent), (2, 0.5 * self.extent)):
+            amps = rng.uniform(0.2, 1.0, self.n_terms)
+            amps *= scale / amps.sum()
+            for amp in amps:
+                omega = rng.uniform(0.2, self.max_omega)
+                phase = rng.uniform(0.0, 2.0 * math.pi)
+                self._terms.append((axis, float(amp), float(omega), float(phase)))
+        self._offset = np.zeros(3)
+        self._offset = np.array([0.0, 0.0, self.height]) - self._raw(0.0)[0]
+
+    def _raw(self, t: float) -> np.ndarray:
+        out = np.zeros((5, 3))
+        for axis, amp, omega, phase in self._terms:
+            out[:, axis] += _harmonic(amp, omega, phase, t)
+        return out
+
+    def derivatives(self, t: float) -> np.ndarray:
+        out = self._raw(t)
+        out[0] += self._offset
+        return out
+
+
+REFERENCES: dict[str, type[Reference]] = {
+    "figure8": Figure8,
+    "lemniscate": Lemniscate,
+    "circle": Circle,
+    "random": RandomSmooth,
+    "setpoint": SetPoint,
+}
+
+
+def make_reference(reference: str | Reference) -> Reference:
+    """A reference by name (``REFERENCES``) or a :class:`Reference` instance passed through."""
+    if isinstance(reference, Reference):
+        return reference
+    try:
+        return REFERENCES[reference]()
+    except KeyError:
+        raise ValueError(f"unknown reference {reference!r}; choose one of {sorted(REFERENCES)}") from None

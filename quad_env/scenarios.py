@@ -1,0 +1,366 @@
+"""Scenarios: what the plant does that the analytic model (25)-(26) does not know.
+
+A scenario never touches the controller's model (``QuadParams`` given to the env stays nominal);
+it changes the *plant* at reset and adds effects during the episode. Scenarios compose:
+``Compose(Payload(), Wind("dryden", 8.5))``; named ones come from :data:`SCENARIOS` via
+``gym.make(..., scenario="wind_dryden_8.5")``. Every random draw uses the env's seeded generator.
+
+Magnitudes and their sources:
+
+* Payload +30 % mass at the centre of mass (inertia unchanged) -- the payload case RotorPy and
+  Neural-Fly evaluate [O'Connell et al., "Neural-Fly enables rapid learning for agile flight in
+  strong winds", Science Robotics 7(66), 2022].
+* Inertia +20 %, thrust coefficient -10 % -- typical identification/battery-sag errors; our choice.
+* Motor lag: first order, rise 30 ms, fall 60 ms (rotors spin down slower than up); "tens of ms"
+  as for small brushless rotors; RotorPy's Hummingbird uses 5 ms, a Crazyflie ~ 30-50 ms.
+* Wind at Neural-Fly's wind-tunnel speeds 0, 4.2, 8.5, 12.1 m/s, blowing horizontally with a
+  seeded heading. The force is the vehicle's own aerodynamics on the *air-relative* velocity:
+  the modelled linear drag D acts on (v - w), i.e. the plant gets an extra +D w the model does
+  not know (Hummingbird-scaled: 8.5 m/s -> 1.9 N = 0.39 m g). Kinds: constant; sinusoidal (speed
+  w0 (1 + 0.5 sin(2 pi 0.2 t + phase))); Dryden turbulence -- the mean wind plus first-order
+  Gauss-Markov gusts with the MIL-F-8785C low-altitude intensities and length scales at
+  h = 1.5 m (sigma_u = sigma_v = 0.2 W, sigma_w = 0.1 W, L_u = L_v = 11.9 m, L_w = 1.5 m,
+  time constants L / W), the first-order (longitudinal) Dryden form used for all axes.
+* Quadratic parasitic drag -c ||v - w|| (v - w) (per world axis c) with RotorPy's Hummingbird c_D = (0.5e-2, 0.5e-2,
+  1e-2) N/(m/s)^2, beyond the modelled linear D.
+* Observation noise: Gaussian, motion-capture quality (position 5 mm, velocity 2 cm/s,
+  acceleration 0.05 m/s^2, jerk 0.2 m/s^3, yaw 0.01 rad, yaw rate 0.02 rad/s).
+* One-step action delay: the action acts one agent step late (the first step gets the layer's
+  neutral action).
+* "hard": payload + motor lag + Dryden wind at 8.5 m/s + quadratic drag + noise + delay.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quad_env.physics import Physics
+
+QUADRATIC_DRAG = (0.5e-2, 0.5e-2, 1e-2)  # N/(m/s)^2 [RotorPy hummingbird c_Dx, c_Dy, c_Dz]
+NOISE_STD = np.array([0.005] * 3 + [0.02] * 3 + [0.05] * 3 + [0.2] * 3 + [0.01, 0.02] + [0.0] * 6)
+
+
+@dataclass
+class Effects:
+    """Everything the scenarios ask of the plant in one episode (filled at reset)."""
+
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+    thrust_scale: float = 1.0
+    motor_lag: tuple[float, float] | None = None  # (rise, fall) time constants [s]
+    quadratic_drag: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    winds: list[WindModel] = field(default_factory=list)
+    noise_std: np.ndarray | None = None
+    action_delay: int = 0
+
+    @property
+    def aero(self) -> bool:
+        """True when an aerodynamic force has to be computed every physics step."""
+        return bool(self.winds) or bool(np.any(self.quadratic_drag))
+
+
+class Scenario:
+    """Base scenario: changes nothing (the nominal plant)."""
+
+    name = "nominal"
+    #: True when the plant needs rotor activation states (built into the model once).
+    needs_motor_lag = False
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        """Add this scenario's effects for the next episode to ``fx``."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class Nominal(Scenario):
+    """The nominal model: the plant is exactly what the law assumes."""
+
+
+@dataclass(repr=True)
+class Payload(Scenario):
+    """Extra mass at the centre of mass (inertia unchanged)."""
+
+    mass_scale: float = 1.3
+    name: str = "payload"
+
+    def __post_init__(self) -> None:
+        _positive("mass_scale", self.mass_scale)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.mass_scale *= self.mass_scale
+
+
+@dataclass(repr=True)
+class InertiaError(Scenario):
+    """Inertia differs from the model by a factor."""
+
+    inertia_scale: float = 1.2
+    name: str = "inertia"
+
+    def __post_init__(self) -> None:
+        _positive("inertia_scale", self.inertia_scale)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.inertia_scale *= self.inertia_scale
+
+
+@dataclass(repr=True)
+class ThrustCoefficientError(Scenario):
+    """Rotor thrust and reaction torque per command differ from the model by a factor."""
+
+    thrust_scale: float = 0.9
+    name: str = "thrust_coeff"
+
+    def __post_init__(self) -> None:
+        _positive("thrust_scale", self.thrust_scale)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.thrust_scale *= self.thrust_scale
+
+
+@dataclass(repr=True)
+class MotorLag(Scenario):
+    """First-order rotor lag with separate rise and fall time constants [s]."""
+
+    rise: float = 0.03
+    fall: float = 0.06
+    name: str = "motor_lag"
+    needs_motor_lag = True
+
+    def __post_init__(self) -> None:
+        _positive("rise", self.rise)
+        _positive("fall", self.fall)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.motor_lag = (self.rise, self.fall)
+
+
+class WindModel:
+    """Wind velocity w(t) in the world frame for one episode."""
+
+    def __init__(self, kind: str, speed: float, heading: float, rng: np.random.Generator) -> None:
+        self.kind, self.speed = kind, speed
+        self.direction = np.array([math.cos(heading), math.sin(heading), 0.0])
+        self.phase = float(rng.uniform(0.0, 2.0 * math.pi))
+        self.rng = rng
+        self.gust = np.zeros(3)
+        # Dryden (MIL-F-8785C, low altitude, h = 1.5 m): intensities and time constants L / W.
+        w = max(speed, 1e-6)
+        self.sigma = np.array([0.2 * speed, 0.2 * speed, 0.1 * speed])
+        self.tau = np.array([11.9 / w, 11.9 / w, 1.5 / w])
+        if kind == "dryden":
+            self.gust = self.sigma * rng.standard_normal(3)  # stationary start
+        self._t = 0.0
+
+    def velocity(self, t: float) -> np.ndarray:
+        """Wind at time t; Dryden gusts advance by exact discretisation from the last call."""
+        if self.kind == "constant":
+            return self.speed * self.direction
+        if self.kind == "sinusoidal":
+            return self.speed * (1.0 + 0.5 * math.sin(2.0 * math.pi * 0.2 * t + self.phase)) * self.direction
+        dt = t - self._t
+        if dt > 0.0:
+            a = np.exp(-dt / self.tau)
+            self.gust = a * self.gust + self.sigma * np.sqrt(1.0 - a * a) * self.rng.standard_normal(3)
+            self._t = t
+        # Gusts (u, v) in the mean-wind frame, w vertical.
+        d = self.direction
+        lateral = np.array([-d[1], d[0], 0.0])
+        return self.speed * d + self.gust[0] * d + self.gust[1] * lateral + np.array([0.0, 0.0, self.gust[2]])
+
+
+@dataclass(repr=True)
+class Wind(Scenario):
+    """Horizontal wind of ``kind`` "constant", "sinusoidal" or "dryden" at ``speed`` [m/s]."""
+
+    kind: str = "constant"
+    speed: float = 8.5
+    name: str = "wind"
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("constant", "sinusoidal", "dryden"):
+            raise ValueError(f"wind kind must be constant, sinusoidal or dryden, got {self.kind!r}")
+        if not (math.isfinite(self.speed) and self.speed >= 0.0):
+            raise ValueError(f"wind speed must be finite and >= 0, got {self.speed!r}")
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        heading = float(rng.uniform(0.0, 2.0 * math.pi))
+        fx.winds.append(WindModel(self.kind, self.speed, heading, rng))
+
+
+@dataclass(repr=True)
+class QuadraticDrag(Scenario):
+    """Parasitic drag -c ||v - w|| (v - w), c per world axis, beyond the modelled linear D."""
+
+    coefficients: tuple[float, float, float] = QUADRATIC_DRAG
+    name: str = "quadratic_drag"
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.quadratic_drag = fx.quadratic_drag + np.asarray(self.coefficients, dtype=float)
+
+
+@dataclass(repr=True)
+class ObservationNoise(Scenario):
+    """Gaussian observation noise, ``scale`` times :data:`NOISE_STD`."""
+
+    scale: float = 1.0
+    name: str = "noise"
+
+    def __post_init__(self) -> None:
+        _positive("scale", self.scale)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.noise_std = self.scale * NOISE_STD
+
+
+@dataclass(repr=True)
+class ActionDelay(Scenario):
+    """The action acts ``steps`` agent steps late."""
+
+    steps: int = 1
+    name: str = "delay"
+
+    def __post_init__(self) -> None:
+        if int(self.steps) != self.steps or self.steps < 1:
+            raise ValueError(f"delay steps must be a positive integer, got {self.steps!r}")
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.action_delay = max(fx.action_delay, int(self.steps))
+
+
+class Compose(Scenario):
+    """Several scenarios at once (their effects multiply or add)."""
+
+    def __init__(self, *parts: Scenario, name: str | None = None) -> None:
+        self.parts = tuple(parts)
+        self.name = name or "+".join(p.name for p in parts)
+        self.needs_motor_lag = any(p.needs_motor_lag for p in parts)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        for p in self.parts:
+            p.apply(rng, fx)
+
+    def __repr__(self) -> str:
+        return f"Compose({', '.join(map(repr, self.parts))}, name={self.name!r})"
+
+
+@dataclass(repr=True)
+class DomainRandomization(Scenario):
+    """Training-time randomisation over the same knobs, drawn per episode (uniform ranges)."""
+
+    mass_scale: tuple[float, float] = (0.9, 1.4)
+    inertia_scale: tuple[float, float] = (0.8, 1.3)
+    thrust_scale: tuple[float, float] = (0.85, 1.05)
+    lag_rise: tuple[float, float] = (0.005, 0.05)
+    lag_fall_ratio: tuple[float, float] = (1.0, 2.5)
+    wind_speed: tuple[float, float] = (0.0, 12.1)
+    quadratic_drag_scale: tuple[float, float] = (0.0, 1.5)
+    noise_probability: float = 0.5
+    delay_probability: float = 0.3
+    name: str = "randomized"
+    needs_motor_lag = True
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        fx.mass_scale *= rng.uniform(*self.mass_scale)
+        fx.inertia_scale *= rng.uniform(*self.inertia_scale)
+        fx.thrust_scale *= rng.uniform(*self.thrust_scale)
+        rise = rng.uniform(*self.lag_rise)
+        fx.motor_lag = (rise, rise * rng.uniform(*self.lag_fall_ratio))
+        kind = ("constant", "sinusoidal", "dryden")[int(rng.integers(3))]
+        fx.winds.append(WindModel(kind, rng.uniform(*self.wind_speed), rng.uniform(0, 2 * math.pi), rng))
+        fx.quadratic_drag = fx.quadratic_drag + rng.uniform(*self.quadratic_drag_scale) * np.array(QUADRATIC_DRAG)
+        if rng.random() < self.noise_probability:
+            fx.noise_std = NOISE_STD.copy()
+        if rng.random() < self.delay_probability:
+            fx.action_delay = max(fx.action_delay, 1)
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+
+
+def _hard() -> Scenario:
+    return Compose(
+        Payload(), MotorLag(), Wind("dryden", 8.5), QuadraticDrag(), ObservationNoise(), ActionDelay(), name="hard"
+    )
+
+
+#: Named scenarios for ``gym.make(..., scenario=NAME)`` and the benchmark.
+SCENARIOS: dict[str, object] = {
+    "nominal": Nominal,
+    "payload": Payload,
+    "inertia": InertiaError,
+    "thrust_coeff": ThrustCoefficientError,
+    "motor_lag": MotorLag,
+    "quadratic_drag": QuadraticDrag,
+    "noise": ObservationNoise,
+    "delay": ActionDelay,
+    "hard": _hard,
+    "randomized": DomainRandomization,
+}
+for _kind in ("constant", "sinusoidal", "dryden"):
+    for _speed in (4.2, 8.5, 12.1):
+        SCENARIOS[f"wind_{_kind}_{_speed}"] = lambda k=_kind, s=_speed: Wind(k, s, name=f"wind_{k}_{s}")
+
+
+def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) -> Scenario:
+    """A scenario by name, an instance, or a list of either (composed). None means nominal."""
+    if scenario is None:
+        return Nominal()
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str):
+        if "+" in scenario:
+            return make_scenario(scenario.split("+"))
+        try:
+            factory = SCENARIOS[scenario]
+        except KeyError:
+            raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}") from None
+        made = factory()
+        made.name = scenario
+        return made
+    parts = [make_scenario(s) for s in scenario]
+    return parts[0] if len(parts) == 1 else Compose(*parts)
+
+
+class Plant:
+    """Applies an episode's :class:`Effects` to the MuJoCo model and during the physics steps."""
+
+    def __init__(self, physics: Physics, drag: tuple[float, float, float]) -> None:
+        self.physics = physics
+        self.drag = np.asarray(drag, dtype=float)
+        self.fx = Effects()
+        self.per_substep = False
+
+    def reset(self, scenario: Scenario, rng: np.random.Generator) -> Effects:
+        ph = self.physics
+        fx = Effects()
+        scenario.apply(rng, fx)
+        if fx.motor_lag is not None and not ph.has_motor_lag:
+            raise ValueError("this scenario needs rotor lag states; build the env with that scenario")
+        ph.restore_nominal()
+        ph.scale_plant(fx.mass_scale, fx.inertia_scale, fx.thrust_scale)
+        if ph.has_motor_lag:
+            ph.set_motor_lag(fx.motor_lag)
+        self.fx = fx
+        self.per_substep = fx.aero or fx.motor_lag is not None
+        return fx
+
+    def before_substep(self, t: float) -> None:
+        """Aerodynamic force for this physics step (held over it) and lag direction switching."""
+        fx, ph = self.fx, self.physics
+        if fx.aero:
+            wind = np.zeros(3)
+            for w in fx.winds:
+                wind += w.velocity(t)
+            rel = ph.qvel[0:3] - wind
+            # -D (v - w) - c ||v - w|| (v - w); the -D v part is the slide joints' damping.
+            ph.force[0:3] = self.drag * wind - fx.quadratic_drag * math.sqrt(rel @ rel) * rel
+        if fx.motor_lag is not None:
+            ph.update_motor_lag(fx.motor_lag)

@@ -1,0 +1,218 @@
+"""Tasks: start state, observation, reward terms and termination (no physics, no actions).
+
+Both built-in tasks follow a :class:`~quad_env.references.Reference`; they differ in the reference
+(a set point for Hover) and in how far the start is perturbed.
+
+Observation (float32, world frame, SI units). ``e_*`` are errors *actual minus reference*:
+
+=====  ===========================================  ========
+index  quantity                                     unit
+=====  ===========================================  ========
+0-2    e_p = p - p_ref  (x, y, z)                   m
+3-5    e_v = p' - p_ref'                            m/s
+6-8    e_a = p'' - p_ref''                          m/s^2
+9-11   e_j = p''' - p_ref'''                        m/s^3
+12     yaw error wrap(psi - psi_ref)                rad
+13     yaw rate psi'                                rad/s
+14-16  reference acceleration p_ref''               m/s^2
+17-19  reference snap p_ref''''                     m/s^4
+=====  ===========================================  ========
+
+p'' and p''' are the flat-output derivatives the nominal model gives for the measured state and
+the commanded thrust S (and S'): the linearising coordinates of [Buhl2011] (x, x', x'', x''' for
+x and y; z, z' for z, plus z'' and z''' which carry the state of the v_z blend).
+
+Reward, per agent step, the sum of the named terms (each also in ``info`` as ``reward_<name>``):
+
+* ``alive``    = +w_alive                         while not terminated
+* ``position`` = -w_position * ||e_p||            [m]
+* ``velocity`` = -w_velocity * ||e_v||            [m/s]
+* ``effort``   = -w_effort * ||action / half-width of the Box||^2
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from gymnasium import spaces
+
+from quad_env import _kernel as K
+from quad_env.physics import Physics
+from quad_env.references import Reference, SetPoint, make_reference
+
+OBS_DIM = 20
+OBS_NAMES = (
+    "e_x", "e_y", "e_z", "e_vx", "e_vy", "e_vz", "e_ax", "e_ay", "e_az", "e_jx", "e_jy", "e_jz",
+    "e_yaw", "yaw_rate", "ref_ax", "ref_ay", "ref_az", "ref_sx", "ref_sy", "ref_sz",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see module docstring)."""
+
+    alive: float = 0.5
+    position: float = 2.0
+    velocity: float = 0.2
+    effort: float = 0.01
+
+
+@dataclass(frozen=True)
+class StartNoise:
+    """Half-widths of the uniform start perturbations, multiplied by ``reset_noise_scale``."""
+
+    position: float = 0.3  # m, per axis
+    velocity: float = 0.3  # m/s, per axis
+    tilt: float = 0.15  # rad, roll and pitch
+    yaw: float = math.pi / 6  # rad
+    rates: float = 0.3  # rad/s, per axis
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Termination limits: physical failure and the law's validity envelope."""
+
+    max_tilt: float = math.radians(70.0)  # rad; also bounds the law's envelope (gamma < -cos)
+    min_thrust_fraction: float = 0.05  # S > fraction * m g for the law to be applied
+    arena: tuple[float, float, float] = (4.0, 4.0, 5.0)  # |x|, |y| and z upper limits [m]
+    floor: float = 0.05  # crash below this height [m]
+    max_tracking_error: float = 3.0  # ||e_p|| beyond this ends the episode as "diverged" [m]
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.max_tilt < math.pi / 2):
+            raise ValueError(f"max_tilt must be in (0, pi/2) rad, got {self.max_tilt!r}")
+        if not (0.0 < self.min_thrust_fraction < 1.0):
+            raise ValueError(f"min_thrust_fraction must be in (0, 1), got {self.min_thrust_fraction!r}")
+        if len(self.arena) != 3 or min(self.arena) <= 0.0:
+            raise ValueError(f"arena must be three positive numbers, got {self.arena!r}")
+        if not self.max_tracking_error > 0.0:
+            raise ValueError("max_tracking_error must be > 0")
+
+
+@dataclass
+class TrackingTask:
+    """Follow ``reference``; start at rest at its start point, perturbed by ``StartNoise``."""
+
+    reference: Reference
+    reset_noise_scale: float = 0.0
+    weights: RewardWeights = field(default_factory=RewardWeights)
+    start_noise: StartNoise = field(default_factory=StartNoise)
+    envelope: Envelope = field(default_factory=Envelope)
+    name: str = "track"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.reset_noise_scale) and self.reset_noise_scale >= 0.0):
+            raise ValueError(f"reset_noise_scale must be finite and >= 0, got {self.reset_noise_scale!r}")
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
+        self._obs = np.zeros(OBS_DIM)
+
+    # -- reset ----------------------------------------------------------------------------------
+    def reset(self, rng: np.random.Generator, physics: Physics) -> None:
+        """Draw the reference's random parameters and the perturbed start state."""
+        self.reference.reset(rng)
+        ref = self.reference.derivatives(0.0)
+        k, n = self.reset_noise_scale, self.start_noise
+        u = rng.uniform(-1.0, 1.0, 11) * k
+        pos = ref[0] + n.position * u[0:3]
+        vel = n.velocity * u[3:6]
+        roll, pitch, yaw = n.tilt * u[6], n.tilt * u[7], self.reference.yaw(0.0) + n.yaw * u[8]
+        rates = n.rates * rng.uniform(-1.0, 1.0, 3) * k if k > 0 else np.zeros(3)
+        physics.set_state(pos, vel, _quat_from_rpy(roll, pitch, yaw), rates)
+
+    # -- observation ----------------------------------------------------------------------------
+    def observe(self, t: float, physics: Physics, diag: np.ndarray) -> np.ndarray:
+        """Observation at time t from the state and the flat outputs in ``diag`` (``_kernel.D_*``)."""
+        ref = self.reference.derivatives(t)
+        o = self._obs
+        o[0:3] = physics.qpos[0:3] - ref[0]
+        o[3:6] = physics.qvel[0:3] - ref[1]
+        o[6] = diag[K.D_AX] - ref[2, 0]
+        o[7] = diag[K.D_AY] - ref[2, 1]
+        o[8] = diag[K.D_AZ] - ref[2, 2]
+        o[9] = diag[K.D_JX] - ref[3, 0]
+        o[10] = diag[K.D_JY] - ref[3, 1]
+        o[11] = diag[K.D_JZ] - ref[3, 2]
+        o[12] = _wrap(diag[K.D_YAW] - self.reference.yaw(t))
+        o[13] = diag[K.D_YAWRATE]
+        o[14:17] = ref[2]
+        o[17:20] = ref[4]
+        return o.astype(np.float32)
+
+    # -- reward and termination -----------------------------------------------------------------
+    def reward_terms(self, obs: np.ndarray, effort: float) -> dict[str, float]:
+        """Named reward terms for one agent step (sum = reward)."""
+        w = self.weights
+        return {
+            "alive": w.alive,
+            "position": -w.position * float(np.linalg.norm(obs[0:3])),
+            "velocity": -w.velocity * float(np.linalg.norm(obs[3:6])),
+            "effort": -w.effort * effort,
+        }
+
+    def failure(self, physics: Physics, obs: np.ndarray) -> str | None:
+        """Reason for a physical failure at the current state, or None."""
+        if not (np.isfinite(physics.qpos).all() and np.isfinite(physics.qvel).all()):
+            return "nonfinite_state"
+        env = self.envelope
+        x, y, z = physics.qpos[0:3]
+        if z < env.floor:
+            return "crash"
+        if physics.tilt() > env.max_tilt:
+            return "tilt"
+        if abs(x) > env.arena[0] or abs(y) > env.arena[1] or z > env.arena[2]:
+            return "arena"
+        if float(np.linalg.norm(obs[0:3])) > env.max_tracking_error:
+            return "diverged"
+        return None
+
+
+TASK_DEFAULTS = {
+    # name: (default reference, default reset_noise_scale)
+    "hover": ("setpoint", 1.0),
+    "track": ("figure8", 0.1),
+}
+
+
+def make_task(
+    task: str,
+    reference: str | Reference | None,
+    reset_noise_scale: float | None,
+    weights: RewardWeights | None,
+    envelope: Envelope,
+) -> TrackingTask:
+    """Build the named task (``TASK_DEFAULTS``), filling unset arguments with its defaults."""
+    try:
+        ref_default, noise_default = TASK_DEFAULTS[task]
+    except KeyError:
+        raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASK_DEFAULTS)}") from None
+    ref = make_reference(ref_default if reference is None else reference)
+    if task == "hover" and not isinstance(ref, SetPoint):
+        raise ValueError("task 'hover' holds a set point; pass a SetPoint reference or use task 'track'")
+    return TrackingTask(
+        reference=ref,
+        reset_noise_scale=noise_default if reset_noise_scale is None else float(reset_noise_scale),
+        weights=weights or RewardWeights(),
+        envelope=envelope,
+        name=task,
+    )
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """MuJoCo quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll), world frame."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
