@@ -41,7 +41,8 @@ N_DIAG = 17
 REASON_OK, REASON_TILT, REASON_THRUST, REASON_NONFINITE = 0, 1, 2, 3
 REASON_NAMES = {REASON_TILT: "singular_tilt", REASON_THRUST: "singular_thrust", REASON_NONFINITE: "nonfinite"}
 
-_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+# IEEE semantics (x / 0 -> inf, not an exception): singular states are detected on the result.
+_jit = numba.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _vec = _jit(frames.vec_s)
 _quat = _jit(frames.quat_mj_to_paper_s)
 
@@ -147,13 +148,20 @@ def law(t, qpos, qvel, cmd, prm, ctrl, diag):
     Returns True when the law was valid at this state (else ``ctrl`` holds a finite, saturated
     fallback and ``diag[D_REASON]`` says why).
     """
+    vz_w, vzd_w, vzdd_w = vz_profile(t, cmd)
+    return law_core(qpos, qvel, cmd[C_VX], cmd[C_VY], vz_w, vzd_w, vzdd_w, cmd[C_YAW], cmd[C_VYAW], prm, ctrl, diag)
+
+
+@_jit
+def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm, ctrl, diag):
+    """The law for explicit world-frame v = (v_x, v_y, v_z), v_z', v_z'', yaw reference and yaw
+    acceleration feedforward. See :func:`law`."""
     qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz = _split(qpos, qvel)
     m = prm[P_M]
     dx, dy, dz = prm[P_DX], prm[P_DY], prm[P_DZ]
     vxn, vyn, vzn = _vec(qvel[0], qvel[1], qvel[2])
     # World demand -> NED: (v_x, -v_y, -v_z); the same for v_z' and v_z''.
-    vz_w, vzd_w, vzdd_w = vz_profile(t, cmd)
-    v_x, v_y, v_z = _vec(cmd[C_VX], cmd[C_VY], vz_w)
+    v_x, v_y, v_z = _vec(vx_w, vy_w, vz_w)
     v_zd, v_zdd = -vzd_w, -vzdd_w
 
     gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
@@ -210,9 +218,9 @@ def law(t, qpos, qvel, cmd, prm, ctrl, diag):
     wdy = -s * hx + c * hy
     # Yaw: phi'' = v_phi; w_z' = v_phi + d/dt w~_z (18).
     phi = 2.0 * math.atan2(qz, qw)
-    err = phi + cmd[C_YAW]  # phi_ref = -psi_ref
+    err = phi + yaw_ref  # phi_ref = -psi_ref
     err = (err + math.pi) % (2.0 * math.pi) - math.pi
-    v_phi = -prm[P_KP_YAW] * err - prm[P_KD_YAW] * phid - cmd[C_VYAW]
+    v_phi = -prm[P_KP_YAW] * err - prm[P_KD_YAW] * phid - yaw_acc
     wtzd = (qyd * wtx + qy * wtdx - qxd * wty - qx * wtdy - wtz * qpd) / qp
     wdz = v_phi + wtzd
     # Euler (23): M = J w' + w x (J w).
@@ -281,13 +289,52 @@ N_COUNT = 4
 @_jit
 def law_stage(t, qpos, qvel, cmd, prm, ctrl, diag, counters):
     """:func:`law` as called at an RK4 stage: also accumulates ``counters`` (``K_*``)."""
-    ok = law(t, qpos, qvel, cmd, prm, ctrl, diag)
+    _count(law(t, qpos, qvel, cmd, prm, ctrl, diag), diag, counters)
+
+
+@_jit
+def _count(ok, diag, counters):
     counters[K_EVAL] += 1.0
     counters[K_SAT] += diag[D_SAT]
     if not ok:
         if counters[K_BAD] == 0.0:
             counters[K_FIRST_BAD] = diag[D_REASON]
         counters[K_BAD] += 1.0
+
+
+@_jit
+def error_law_stage(qpos, qvel, ref, gains, yaw_ref, dv, prm, ctrl, diag, counters):
+    """The paper's linear error laws (30), (32), (33) evaluated inside the exact loop.
+
+    With e = reference - actual (world frame): v_z = z_r'' + a_1 e_z' + a_0 e_z, and its exact
+    derivatives v_z' = z_r''' + a_1 (z_r'' - v_z) + a_0 e_z' (z'' = v_z under the law), v_z'' alike;
+    v_x = x_r'''' + b_3 e_x''' + b_2 e_x'' + b_1 e_x' + b_0 e_x (errata: b_2 multiplies the
+    acceleration error), y alike. x'' and x''' are the flat outputs for the S and S' this v_z
+    produces: a first law evaluation (v_x = v_y = 0, which they do not depend on) gives them.
+
+    Args:
+        ref: (5, 3) reference derivatives 0..4 at this stage's time (world).
+        gains: (a_0, a_1, b_0, b_1, b_2, b_3).
+        dv: Residual added to (v_x, v_y, v_z) (held, so it adds nothing to v_z', v_z'').
+    """
+    a0, a1, b0, b1, b2, b3 = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    vz = ref[2, 2] + a1 * (ref[1, 2] - qvel[2]) + a0 * (ref[0, 2] - qpos[2]) + dv[2]
+    vzd = ref[3, 2] + a1 * (ref[2, 2] - vz) + a0 * (ref[1, 2] - qvel[2])
+    vzdd = ref[4, 2] + a1 * (ref[3, 2] - vzd) + a0 * (ref[2, 2] - vz)
+    law_core(qpos, qvel, 0.0, 0.0, vz, vzd, vzdd, yaw_ref, 0.0, prm, ctrl, diag)
+    vx = (
+        ref[4, 0] + b3 * (ref[3, 0] - diag[D_JX]) + b2 * (ref[2, 0] - diag[D_AX])
+        + b1 * (ref[1, 0] - qvel[0]) + b0 * (ref[0, 0] - qpos[0]) + dv[0]
+    )  # fmt: skip
+    vy = (
+        ref[4, 1] + b3 * (ref[3, 1] - diag[D_JY]) + b2 * (ref[2, 1] - diag[D_AY])
+        + b1 * (ref[1, 1] - qvel[1]) + b0 * (ref[0, 1] - qpos[1]) + dv[1]
+    )  # fmt: skip
+    ok = law_core(qpos, qvel, vx, vy, vz, vzd, vzdd, yaw_ref, 0.0, prm, ctrl, diag)
+    diag[D_VZ] = vz
+    diag[D_VZDOT] = vzd
+    _count(ok, diag, counters)
+    return vx, vy, vz
 
 
 @_jit

@@ -144,7 +144,7 @@ class QuadEnv(gym.Env):
         self.plant = Plant(self.physics, self.params.drag)
         prm = K.pack_params(self.params, max_tilt, min_thrust_fraction * self.params.hover_thrust, yaw_gains)
         self.layer = make_layer(action_layer, dict(layer_options) if layer_options else None)
-        self.layer.bind(LayerContext(self.physics, self.params, prm, self.ctrl_dt, self.sim_dt))
+        self.layer.bind(LayerContext(self.physics, self.params, prm, self.ctrl_dt, self.sim_dt, self.task.reference))
         self.action_space = self.layer.action_space
         self.observation_space = self.task.observation_space
         self.terminate_on_saturation = bool(terminate_on_saturation)
@@ -247,7 +247,7 @@ class QuadEnv(gym.Env):
         info = {
             "time": ph.time,
             "position": ph.position(),
-            "reference_position": ph.position() - obs[0:3].astype(np.float64),
+            "reference_position": self.task.reference.derivatives(ph.time)[0],
             "velocity": ph.velocity(),
             "thrust": float(d[K.D_S]),
             "gamma": float(d[K.D_GAMMA]),

@@ -52,9 +52,10 @@ def build_mjcf(params: QuadParams, sim_dt: float, motor_lag: bool = False) -> st
         arms.append(f'<geom type="capsule" fromto="0 0 0 {px:.6g} {py:.6g} 0" size="0.008" rgba="0.3 0.3 0.35 1"/>')
         rotors.append(f'<geom type="cylinder" pos="{px:.6g} {py:.6g} 0.015" size="0.1 0.003" rgba="{rgba}"/>')
         sites.append(f'<site name="rotor{i}" pos="{px:.6g} {py:.6g} 0" size="0.01"/>')
-        dyn = ' dyntype="filter" dynprm="0.03"' if motor_lag else ""
+        # motor == general with unit gain; the lag-capable form adds a first-order activation
+        kind, dyn = ("general", ' dyntype="filter" dynprm="0.03" gainprm="1"') if motor_lag else ("motor", "")
         motors.append(
-            f'<motor name="rotor{i}" site="rotor{i}" gear="0 0 1 0 0 {sgn * c:.17g}"{dyn} '
+            f'<{kind} name="rotor{i}" site="rotor{i}" gear="0 0 1 0 0 {sgn * c:.17g}"{dyn} '
             f'ctrlrange="{params.rotor_thrust_min:.17g} {params.rotor_thrust_max:.17g}"/>'
         )
     nl = "\n        "
@@ -65,6 +66,7 @@ def build_mjcf(params: QuadParams, sim_dt: float, motor_lag: bool = False) -> st
   </option>
   <visual><global offwidth="1280" offheight="960"/><quality shadowsize="2048"/></visual>
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.1 0.1 0.15" width="256" height="1536"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3" width="512" height="512"/>
     <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>
   </asset>

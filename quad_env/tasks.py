@@ -138,6 +138,8 @@ class TrackingTask:
         o[13] = diag[K.D_YAWRATE]
         o[14:17] = ref[2]
         o[17:20] = ref[4]
+        if not np.isfinite(o).all():  # singular attitude (q_p = 0): flat outputs undefined
+            np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
         return o.astype(np.float32)
 
     # -- reward and termination -----------------------------------------------------------------

@@ -1,0 +1,43 @@
+"""The one controller interface shared by analytic baselines and trained agents.
+
+``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, None)`` is
+stable-baselines3's ``predict`` signature, so SB3 models, these controllers and
+``quad_env.evaluation.evaluate`` interoperate; ``reset()`` clears internal state (integrators,
+filters) at episode start. Observations may be one vector (20,) or a batch (n, 20).
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+
+class Controller(abc.ABC):
+    """Base class of the analytic controllers (and the adapter around trained agents)."""
+
+    #: Action layer the controller's actions are meant for ("linearized", "wrench", "rotors").
+    action_layer: str = "linearized"
+    name: str = "controller"
+
+    def reset(self) -> None:  # noqa: B027 - stateless controllers need nothing
+        """Forget internal state; called at every episode start."""
+
+    @abc.abstractmethod
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Action for a batch of observations (n, obs_dim) -> (n, action_dim)."""
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: object = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """SB3-style predict: one observation or a batch; returns (action, None)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        if episode_start is not None and np.any(episode_start):
+            self.reset()
+        action = self.act(obs[None] if single else obs)
+        return (action[0] if single else action).astype(np.float32), None

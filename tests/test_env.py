@@ -1,0 +1,251 @@
+"""Layer 2: the env's API -- checkers, determinism, reward terms, bad input, singular states."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import quad_env
+from quad_env.params import QuadParams
+from quad_env.tasks import OBS_DIM, OBS_NAMES
+
+LAYERS = ["linearized", "wrench", "rotors"]
+
+
+@pytest.mark.parametrize("env_id", quad_env.ENV_IDS)
+@pytest.mark.parametrize("layer", LAYERS)
+def test_gymnasium_check_env(env_id, layer):
+    env = gym.make(env_id, action_layer=layer)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # physical (non-[-1, 1]) action bounds are intended
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", quad_env.ENV_IDS)
+@pytest.mark.parametrize("layer", LAYERS)
+def test_sb3_check_env(env_id, layer):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sb3_check_env(gym.make(env_id, action_layer=layer).unwrapped, warn=False)
+
+
+def rollout(env, seed, n=60):
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(env.action_space.sample() * 0.05)
+        out.append(np.append(obs, r))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id", quad_env.ENV_IDS)
+def test_same_seed_same_rollout(env_id):
+    a = rollout(gym.make(env_id, scenario="hard"), 7)
+    b = rollout(gym.make(env_id, scenario="hard"), 7)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    c = rollout(gym.make(env_id, scenario="hard"), 8)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_reward_is_the_sum_of_its_terms_and_terms_are_in_info():
+    env = gym.make("quad_env/Track-v0")
+    env.reset(seed=0)
+    for _ in range(20):
+        _, r, _, _, info = env.step(env.action_space.sample() * 0.1)
+        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert set(terms) == {"reward_alive", "reward_position", "reward_velocity", "reward_effort"}
+        assert r == pytest.approx(sum(terms.values()), abs=1e-12)
+        assert terms["reward_position"] == pytest.approx(
+            -2.0 * np.linalg.norm(info["position"] - info["reference_position"]), rel=1e-5
+        )
+
+
+def test_observation_table_matches_space_and_meaning():
+    env = gym.make("quad_env/Track-v0", reset_noise_scale=0.0)
+    assert env.observation_space.shape == (OBS_DIM,) == (len(OBS_NAMES),)
+    obs, info = env.reset(seed=0)
+    o = dict(zip(OBS_NAMES, obs, strict=True))
+    # at rest on the figure-8 start (x = 1.25 sin t, z = 1.5 + 0.75 sin 2t): errors = -reference
+    assert o["e_x"] == 0.0 and o["e_z"] == 0.0
+    assert o["e_vx"] == pytest.approx(-1.25) and o["e_vz"] == pytest.approx(-1.5)
+    assert o["e_ax"] == pytest.approx(0.0, abs=1e-12) and o["e_jx"] == pytest.approx(1.25)
+    assert o["ref_sx"] == pytest.approx(0.0) and o["e_yaw"] == 0.0
+    np.testing.assert_allclose(info["reference_position"], [0.0, 0.0, 1.5])
+    for key in ("position", "thrust", "gamma", "q_p", "saturation", "linearization_valid", "tilt"):
+        assert key in info
+    assert info["thrust"] == pytest.approx(QuadParams().hover_thrust)
+    assert info["gamma"] == pytest.approx(-1.0) and info["q_p"] == pytest.approx(1.0)
+
+
+def test_reset_noise_scale_zero_starts_at_rest_on_the_start_point():
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0)
+    obs, info = env.reset(seed=11)
+    np.testing.assert_array_equal(obs[:6], 0.0)
+    noisy = gym.make("quad_env/Hover-v0")
+    obs, _ = noisy.reset(seed=11)
+    assert np.abs(obs[:3]).max() > 0.01
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nonfinite_actions_raise(bad):
+    env = gym.make("quad_env/Track-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([0.0, bad, 0.0], np.float32))
+
+
+def test_wrong_shape_raises_and_out_of_bounds_is_clipped_and_counted():
+    env = gym.make("quad_env/Track-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(4, np.float32))
+    _, _, _, _, info = env.step(np.array([500.0, -500.0, 0.0], np.float32))
+    assert info["action_clipped"] == 2
+    np.testing.assert_allclose(info["virtual_input"], [100.0, -100.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error"),
+    [
+        ({"not_an_argument": 1}, TypeError),
+        ({"sim_dt": 0.003}, ValueError),  # does not divide ctrl_dt
+        ({"sim_dt": -0.001}, ValueError),
+        ({"ctrl_dt": 0.01, "sim_dt": 0.02}, ValueError),
+        ({"action_layer": "thrusters"}, ValueError),
+        ({"reference": "spiral"}, ValueError),
+        ({"scenario": "tornado"}, ValueError),
+        ({"reset_noise_scale": -1.0}, ValueError),
+        ({"max_tilt": math.radians(95)}, ValueError),
+        ({"render_mode": "ascii"}, ValueError),
+        ({"layer_options": {"law": "euler"}}, ValueError),
+        ({"layer_options": {"law": "sampled", "law_dt": 0.0075}}, ValueError),
+        ({"layer_options": {"bogus": 1}}, TypeError),
+        ({"params": QuadParams().__dict__}, TypeError),
+    ],
+)
+def test_invalid_construction_raises(kwargs, error):
+    with pytest.raises(error):
+        gym.make("quad_env/Track-v0", **kwargs)
+
+
+def test_unknown_task_raises():
+    from quad_env.env import QuadEnv
+
+    with pytest.raises(ValueError, match="unknown task"):
+        QuadEnv(task="acrobatics")
+
+
+def test_step_before_reset_raises():
+    from quad_env.env import QuadEnv
+
+    with pytest.raises(RuntimeError, match="reset"):
+        QuadEnv().step(np.zeros(3, np.float32))
+
+
+def assert_safe_termination(env, info, reasons):
+    assert info["termination_reason"] in reasons
+    ph = env.unwrapped.physics
+    assert np.isfinite(ph.data.ctrl).all() and np.isfinite(ph.qpos).all() and np.isfinite(ph.qvel).all()
+
+
+def test_upside_down_start_terminates_as_singular_without_nan():
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0)
+    env.reset(seed=0)
+    env.unwrapped.physics.set_state([0, 0, 1.5], [0, 0, 0], [0, 1, 0, 0], [0, 0, 0])
+    _, _, terminated, _, info = env.step(np.zeros(3, np.float32))
+    assert terminated and not info["linearization_valid"]
+    assert_safe_termination(env, info, {"singular_tilt"})
+    with pytest.raises(RuntimeError):
+        env.step(np.zeros(3, np.float32))  # terminated episodes need a reset
+
+
+def test_commanded_free_fall_terminates_as_singular_thrust():
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0, layer_options={"v_max": (100, 100, 30)})
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.array([0.0, 0.0, -30.0], np.float32))
+    for _ in range(20):
+        if terminated:
+            break
+        _, _, terminated, _, info = env.step(np.array([0.0, 0.0, -30.0], np.float32))
+    assert terminated
+    assert_safe_termination(env, info, {"singular_thrust"})
+
+
+def test_runaway_tilt_terminates_with_a_reason():
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0)
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step(np.array([100.0, 0.0, 0.0], np.float32))
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert_safe_termination(env, info, {"singular_tilt", "tilt", "arena", "diverged"})
+
+
+def test_rotor_layers_hover_and_crash_is_reported():
+    env = gym.make("quad_env/Hover-v0", action_layer="rotors", reset_noise_scale=0.0)
+    env.reset(seed=0)
+    p = QuadParams()
+    for _ in range(50):
+        obs, _, terminated, _, info = env.step(np.full(4, p.hover_thrust / 4, np.float32))
+    assert not terminated and np.abs(obs[:3]).max() < 1e-5  # float32 rounding of m g / 4 only
+    for _ in range(200):
+        _, _, terminated, _, info = env.step(np.zeros(4, np.float32))
+        if terminated:
+            break
+    assert info["termination_reason"] == "crash"
+
+
+def test_terminate_on_saturation_option():
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0, terminate_on_saturation=True)
+    env.reset(seed=0)
+    terminated, k = False, 0
+    while not terminated and k < 100:
+        _, _, terminated, _, info = env.step(np.array([100.0, -100.0, 5.0], np.float32))
+        k += 1
+    assert info["termination_reason"] in {"saturation", "singular_tilt", "tilt"}
+    assert info["saturation"] > 0 or info["termination_reason"] != "saturation"
+
+
+def test_time_limit_truncates_at_500_steps():
+    from baselines import LinearErrorController
+
+    env = gym.make("quad_env/Track-v0")
+    ctrl = LinearErrorController()
+    obs, _ = env.reset(seed=0)
+    steps = 0
+    truncated = False
+    while not truncated:
+        obs, _, terminated, truncated, _ = env.step(ctrl.predict(obs)[0])
+        steps += 1
+        assert not terminated
+    assert steps == quad_env.MAX_EPISODE_STEPS
+
+
+def test_model_and_data_are_exposed():
+    import mujoco
+
+    env = gym.make("quad_env/Track-v0")
+    assert isinstance(env.unwrapped.model, mujoco.MjModel)
+    assert isinstance(env.unwrapped.data, mujoco.MjData)
+
+
+def test_render_rgb_array():
+    env = gym.make("quad_env/Track-v0", render_mode="rgb_array", width=96, height=64)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (64, 96, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # a scene, not a blank buffer
+    env.close()

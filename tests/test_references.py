@@ -1,0 +1,43 @@
+"""References: analytic derivatives against finite differences, seeding, start points."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quad_env.references import REFERENCES, Figure8, RandomSmooth, make_reference
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_derivatives_match_finite_differences(name):
+    ref = make_reference(name)
+    ref.reset(np.random.default_rng(0))
+    h = 1e-4
+    for t in (0.0, 0.37, 2.1, 5.5):
+        d = ref.derivatives(t)
+        assert d.shape == (5, 3)
+        for n in range(4):
+            fd = (ref.derivatives(t + h)[n] - ref.derivatives(t - h)[n]) / (2 * h)
+            np.testing.assert_allclose(d[n + 1], fd, rtol=1e-6, atol=1e-6 * max(1.0, np.abs(d[n + 1]).max()))
+
+
+def test_figure8_is_neural_fly():
+    d = Figure8().derivatives(0.4)
+    assert d[0, 0] == pytest.approx(1.25 * np.sin(0.4))
+    assert d[0, 2] == pytest.approx(1.5 + 0.75 * np.sin(0.8))
+    assert d[0, 1] == 0.0
+
+
+def test_random_reference_is_seeded_and_starts_at_the_centre():
+    a, b = RandomSmooth(), RandomSmooth()
+    a.reset(np.random.default_rng(5))
+    b.reset(np.random.default_rng(5))
+    np.testing.assert_array_equal(a.derivatives(1.3), b.derivatives(1.3))
+    np.testing.assert_allclose(a.derivatives(0.0)[0], [0.0, 0.0, 1.5], atol=1e-12)
+    b.reset(np.random.default_rng(6))
+    assert not np.allclose(a.derivatives(1.3), b.derivatives(1.3))
+
+
+def test_unknown_reference_raises():
+    with pytest.raises(ValueError, match="unknown reference"):
+        make_reference("spiral")
