@@ -1,6 +1,45 @@
-"""Analytic controllers sharing one interface (:class:`baselines.base.Controller`)."""
+"""Analytic controllers sharing one interface (:class:`baselines.base.Controller`).
+
+``make_controller(name, **kwargs)`` builds one by name (:data:`CONTROLLERS`):
+
+* ``linear_error`` -- the paper's linear error dynamics (30), (32), (33) as a policy at the agent
+  rate (the fair comparison with RL agents);
+* ``linear_error_in_loop`` -- the same law evaluated at every RK4 stage (its best case);
+* ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
+* ``pid`` -- a PX4-style cascaded PID on the wrench layer.
+"""
+
+from __future__ import annotations
+
+from typing import Any
 
 from baselines.base import Controller
-from baselines.linear_error import LinearErrorController
+from baselines.linear_error import InLoopLinearError, LinearErrorController
+from baselines.pid import CascadedPID
+from baselines.se3 import SE3Controller
 
-__all__ = ["Controller", "LinearErrorController"]
+CONTROLLERS: dict[str, type[Controller]] = {
+    "linear_error": LinearErrorController,
+    "linear_error_in_loop": InLoopLinearError,
+    "se3": SE3Controller,
+    "pid": CascadedPID,
+}
+
+
+def make_controller(name: str, **kwargs: Any) -> Controller:
+    """A baseline controller by name."""
+    try:
+        return CONTROLLERS[name](**kwargs)
+    except KeyError:
+        raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}") from None
+
+
+__all__ = [
+    "CONTROLLERS",
+    "CascadedPID",
+    "Controller",
+    "InLoopLinearError",
+    "LinearErrorController",
+    "SE3Controller",
+    "make_controller",
+]

@@ -18,7 +18,16 @@ class Controller(abc.ABC):
 
     #: Action layer the controller's actions are meant for ("linearized", "wrench", "rotors").
     action_layer: str = "linearized"
+    #: Observation the controller reads ("flat" or "full").
+    observation: str = "flat"
     name: str = "controller"
+
+    def env_kwargs(self) -> dict:
+        """Arguments the env must be built with for this controller (layer, observation)."""
+        kwargs: dict = {"action_layer": self.action_layer}
+        if self.observation != "flat":
+            kwargs["observation"] = self.observation
+        return kwargs
 
     def reset(self) -> None:  # noqa: B027 - stateless controllers need nothing
         """Forget internal state; called at every episode start."""

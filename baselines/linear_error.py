@@ -25,11 +25,15 @@ Two ways to run it:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from baselines.base import Controller
+from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.layers import ErrorLawInLoop
+from quad_env.references import Reference
+from quad_env.tasks import OBS_DIM
 
 
 def poly_from_poles(poles: Sequence[float]) -> np.ndarray:
@@ -45,6 +49,13 @@ class LinearErrorController(Controller):
         poles_xy: Four closed-loop poles [rad/s] of x and y (left half plane).
         poles_z: Two closed-loop poles [rad/s] of z.
         gains: Instead of poles: (a_0, a_1, b_0, b_1, b_2, b_3) directly.
+        vz_bandwidth: Bandwidth w of the env layer's v_z filter (0 if the layer holds v_z).
+            The policy commands v_z = v_d + (2/w) v_d' + v_d''/w^2, the exact inverse of the
+            filter w^2/(s + w)^2 applied to the designed demand v_d of (30) and its derivatives
+            (from the observed z^(2), z^(3) and the reference jerk and snap): the filter state's
+            mismatch then decays with the filter poles and z keeps its designed dynamics.
+        hold_dt: How long each action is held (the env's ctrl_dt); the z feedforward looks
+            hold_dt / 2 ahead to cancel the hold's mean delay (0: no look-ahead).
     """
 
     action_layer = "linearized"
@@ -55,7 +66,15 @@ class LinearErrorController(Controller):
         poles_xy: Sequence[float] = (-4.0, -4.0, -4.0, -4.0),
         poles_z: Sequence[float] = (-6.0, -6.0),
         gains: Sequence[float] | None = None,
+        vz_bandwidth: float = 20.0,
+        hold_dt: float = 0.02,
     ) -> None:
+        if not (np.isfinite(hold_dt) and hold_dt >= 0):
+            raise ValueError(f"hold_dt must be >= 0, got {hold_dt!r}")
+        self.hold_dt = float(hold_dt)
+        if not (np.isfinite(vz_bandwidth) and vz_bandwidth >= 0):
+            raise ValueError(f"vz_bandwidth must be >= 0, got {vz_bandwidth!r}")
+        self.vz_bandwidth = float(vz_bandwidth)
         if gains is None:
             if len(poles_xy) != 4 or len(poles_z) != 2:
                 raise ValueError("need four poles for x/y and two for z")
@@ -83,12 +102,85 @@ class LinearErrorController(Controller):
         a0, a1 = self.a
         b0, b1, b2, b3 = self.b
         ep, ev, ea, ej = obs[:, 0:3], obs[:, 3:6], obs[:, 6:9], obs[:, 9:12]
-        ref_acc, ref_snap = obs[:, 14:17], obs[:, 17:20]
+        ref_acc, ref_jerk, ref_snap = obs[:, 14:17], obs[:, 17:20], obs[:, 20:23]
         v = np.empty((len(obs), 3))
         v[:, 0:2] = ref_snap[:, 0:2] - b3 * ej[:, 0:2] - b2 * ea[:, 0:2] - b1 * ev[:, 0:2] - b0 * ep[:, 0:2]
-        v[:, 2] = ref_acc[:, 2] - a1 * ev[:, 2] - a0 * ep[:, 2]
+        # Held for one agent step, v acts on average T/2 late: the z feedforward looks T/2 ahead
+        # (Taylor series from the observed reference derivatives).
+        h = 0.5 * self.hold_dt
+        ff_acc = ref_acc[:, 2] + h * ref_jerk[:, 2] + 0.5 * h * h * ref_snap[:, 2]
+        ff_jerk = ref_jerk[:, 2] + h * ref_snap[:, 2]
+        v_d = ff_acc - a1 * ev[:, 2] - a0 * ep[:, 2]
+        if self.vz_bandwidth > 0:
+            w = self.vz_bandwidth
+            v_d_dot = ff_jerk - a1 * ea[:, 2] - a0 * ev[:, 2]
+            v_d_ddot = ref_snap[:, 2] - a1 * ej[:, 2] - a0 * ea[:, 2]
+            v_d = v_d + 2.0 / w * v_d_dot + v_d_ddot / (w * w)
+        v[:, 2] = v_d
         return v
 
-    def in_loop_layer(self, residual_max: Sequence[float] = (100.0, 100.0, 5.0)) -> ErrorLawInLoop:
+    def in_loop_layer(self, residual_max: Sequence[float] = (100.0, 100.0, 8.0)) -> ErrorLawInLoop:
         """An action layer running this law at every RK4 stage (zero action = this controller)."""
         return ErrorLawInLoop(self.gains, residual_max)
+
+
+def predict_closed_loop(
+    controller: Controller,
+    reference: Reference,
+    n_steps: int,
+    T: float,
+    vz_bandwidth: float,
+    p0: np.ndarray,
+    v0: np.ndarray,
+    action_high: np.ndarray | None = None,
+) -> np.ndarray:
+    """Positions of the *linear* closed loop: the controller on the exact integrator chains.
+
+    x and y are quadruple integrators, z a double integrator behind the layer's v_z filter (or
+    held v_z), each action held over T -- the plant the exact env must be on the nominal model.
+    The controller sees the observation the env would build from that linear state; its action
+    is clipped to +-``action_high`` (the env's Box) as the env does.
+
+    Returns:
+        (n_steps + 1, 3) positions, row 0 = p0 (start at rest, level).
+    """
+    A4, b4 = chain_matrices(4, T)
+    Az, bz = z_filter_matrices(vz_bandwidth, T) if vz_bandwidth > 0 else chain_matrices(2, T)
+    sx = np.array([p0[0], v0[0], 0.0, 0.0])
+    sy = np.array([p0[1], v0[1], 0.0, 0.0])
+    sz = np.zeros(len(bz))
+    sz[0], sz[1] = p0[2], v0[2]
+    obs = np.zeros(OBS_DIM)
+    out = [np.array([sx[0], sy[0], sz[0]])]
+    controller.reset()
+    for k in range(n_steps):
+        r = reference.derivatives(k * T)
+        z_full = np.array([sz[0], sz[1], *(sz[2:4] if len(sz) == 4 else (0.0, 0.0))])
+        for i, s in enumerate((sx, sy, z_full)):
+            obs[[i, 3 + i, 6 + i, 9 + i]] = s - r[:4, i]
+        obs[14:17], obs[17:20], obs[20:23] = r[2], r[3], r[4]
+        v = controller.predict(obs.astype(np.float32))[0].astype(np.float64)
+        if action_high is not None:
+            v = np.clip(v, -action_high, action_high)
+        sx, sy, sz = A4 @ sx + b4 * v[0], A4 @ sy + b4 * v[1], Az @ sz + bz * v[2]
+        out.append(np.array([sx[0], sy[0], sz[0]]))
+    return np.array(out)
+
+
+class InLoopLinearError(Controller):
+    """The linear error law at the physics rate: its env runs the law inside the exact loop.
+
+    ``env_kwargs()`` hands the env a fresh :class:`~quad_env.layers.ErrorLawInLoop` layer; the
+    policy itself only outputs a zero residual.
+    """
+
+    name = "linear_error_in_loop"
+
+    def __init__(self, **kwargs: Any) -> None:
+        self.law = LinearErrorController(**kwargs)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {"action_layer": self.law.in_loop_layer()}
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros((len(obs), 3))

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from quad_env import _kernel as K
-from quad_env.layers import ActionLayer, LayerContext, Linearized, make_layer
+from quad_env.layers import ActionLayer, LayerContext, make_layer
 from quad_env.params import QuadParams
 from quad_env.physics import Physics
 from quad_env.references import Reference
@@ -39,7 +39,7 @@ class QuadEnv(gym.Env):
     |-----|--------------------------------|---------------|--------|
     | 0   | v_x = x'''' (snap demand)      | +-100         | m/s^4  |
     | 1   | v_y = y''''                    | +-100         | m/s^4  |
-    | 2   | v_z = z'' (acceleration demand)| +-5           | m/s^2  |
+    | 2   | v_z = z'' (acceleration demand)| +-8           | m/s^2  |
     | (3) | yaw acceleration feedforward   | +-20          | rad/s^2 (``command_yaw=True``) |
 
     ``"wrench"``: (S [N] in [0, 4 F_max], M_x, M_y, M_z [N m], body FLU). ``"rotors"``: four thrusts
@@ -50,10 +50,10 @@ class QuadEnv(gym.Env):
     see :class:`~quad_env.layers.Linearized`).
 
     ## Observation Space
-    ``Box(-inf, inf, (20,), float32)``, errors (actual minus reference) in the linearising
+    ``Box(-inf, inf, (23,), float32)``, errors (actual minus reference) in the linearising
     coordinates plus the reference feedforward; the table is in :mod:`quad_env.tasks`
     (``OBS_NAMES``): e_p (3, m), e_v (3, m/s), e_a (3, m/s^2), e_j (3, m/s^3), yaw error (rad),
-    yaw rate (rad/s), reference acceleration (3, m/s^2), reference snap (3, m/s^4).
+    yaw rate (rad/s), reference acceleration (3, m/s^2), jerk (3, m/s^3) and snap (3, m/s^4).
 
     ## Rewards
     Sum of named terms, each in ``info`` as ``reward_<name>``: ``alive`` (+0.5 while flying),
@@ -86,14 +86,16 @@ class QuadEnv(gym.Env):
     plant is built from), ``ctrl_dt`` (agent period, 0.02 s), ``sim_dt`` (physics step,
     0.005 s, must divide ctrl_dt), ``reset_noise_scale``, ``max_tilt`` [rad],
     ``min_thrust_fraction``, ``arena``, ``yaw_gains`` ((k_p, k_d) of the twist PD law),
-    ``terminate_on_saturation``, ``reward_weights``, ``render_mode`` ("rgb_array" | "human"),
+    ``terminate_on_saturation``, ``reward_weights``, ``observation`` ("flat" | "full"),
+    ``render_mode`` ("rgb_array" | "human"),
     ``width``, ``height``, ``camera`` ("chase" | "side"). Unknown arguments raise ``TypeError``.
 
     ## Info
     ``time``, ``position`` and ``reference_position`` (world, m), ``velocity``, ``thrust`` S [N],
     ``gamma``, ``q_p``, ``tilt`` [rad], ``rotor_thrusts`` [N], ``saturation`` (fraction of law
     evaluations this step with a clipped rotor), ``linearization_valid``, ``virtual_input``,
-    ``action_clipped``, ``termination_reason``, ``reward_<term>``.
+    ``action_clipped``, ``effort`` (squared action / Box half-width), ``termination_reason``,
+    ``reward_<term>``.
 
     ## Version History
     * v0: initial release.
@@ -118,6 +120,7 @@ class QuadEnv(gym.Env):
         yaw_gains: tuple[float, float] = (25.0, 10.0),
         terminate_on_saturation: bool = False,
         reward_weights: RewardWeights | None = None,
+        observation: str = "flat",
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -138,7 +141,7 @@ class QuadEnv(gym.Env):
         if len(yaw_gains) != 2 or min(yaw_gains) < 0 or not all(map(math.isfinite, yaw_gains)):
             raise ValueError(f"yaw_gains must be two finite numbers >= 0, got {yaw_gains!r}")
         envelope = Envelope(max_tilt=max_tilt, min_thrust_fraction=min_thrust_fraction, arena=tuple(arena))
-        self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope)
+        self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope, observation)
         self.scenario = make_scenario(scenario)
         self.physics = Physics(self.params, self.sim_dt, motor_lag=self.scenario.needs_motor_lag)
         self.plant = Plant(self.physics, self.params.drag)
@@ -183,7 +186,9 @@ class QuadEnv(gym.Env):
         self._needs_reset = False
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
-        return self._noisy(obs), self._info(obs, None, 0, {})
+        info = self._info(obs, None, 0, {})
+        info["effort"] = 0.0
+        return self._noisy(obs), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._needs_reset:
@@ -198,11 +203,13 @@ class QuadEnv(gym.Env):
         reason = reason or self.task.failure(self.physics, obs)
         if reason is None and self.terminate_on_saturation and self.layer.counters[K.K_SAT] > 0:
             reason = "saturation"
-        terms = self.task.reward_terms(obs, self.layer.effort(checked))
+        effort = self.layer.effort(checked)
+        terms = self.task.reward_terms(obs, effort)
         if reason is not None:
             terms["alive"] = 0.0
             self._needs_reset = True
         info = self._info(obs, reason, n_clipped, terms)
+        info["effort"] = effort
         if self.render_mode == "human":
             self.render()
         return self._noisy(obs), float(sum(terms.values())), reason is not None, False, info
@@ -232,15 +239,12 @@ class QuadEnv(gym.Env):
         std = self.fx.noise_std
         if std is None:
             return obs
+        std = std[: len(obs)]
         return (obs + std * self.np_random.standard_normal(obs.shape)).astype(np.float32)
 
     def _neutral_action(self) -> np.ndarray:
-        """The action that holds hover: v = 0, S = m g, or m g / 4 per rotor."""
-        if isinstance(self.layer, Linearized):
-            return np.zeros(self.action_space.shape)
-        if self.layer.name == "wrench":
-            return np.array([self.params.hover_thrust, 0.0, 0.0, 0.0])
-        return np.full(4, self.params.hover_thrust / 4.0)
+        """The action that holds hover (what a delayed action line starts with)."""
+        return self.layer.neutral_action()
 
     def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float]) -> dict:
         ph, d, c = self.physics, self._diag, self.layer.counters

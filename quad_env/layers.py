@@ -85,6 +85,10 @@ class ActionLayer(abc.ABC):
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Called at env reset, after the state is set."""
 
+    def neutral_action(self) -> np.ndarray:
+        """The action that holds hover on the nominal model (v = 0 for the linearising layers)."""
+        return np.zeros(self.action_space.shape)
+
     @abc.abstractmethod
     def begin(self, action: np.ndarray, t: float) -> None:
         """Start an agent step at time t with a checked action."""
@@ -139,7 +143,7 @@ class Linearized(ActionLayer):
         law_dt: float | None = None,
         vz_transition: str = "filter",
         vz_bandwidth: float = 20.0,
-        v_max: Sequence[float] = (100.0, 100.0, 5.0),
+        v_max: Sequence[float] = (100.0, 100.0, 8.0),
         command_yaw: bool = False,
         yaw_acc_max: float = 20.0,
     ) -> None:
@@ -236,7 +240,7 @@ class ErrorLawInLoop(ActionLayer):
 
     name = "error_law_in_loop"
 
-    def __init__(self, gains: Sequence[float], residual_max: Sequence[float] = (100.0, 100.0, 5.0)) -> None:
+    def __init__(self, gains: Sequence[float], residual_max: Sequence[float] = (100.0, 100.0, 8.0)) -> None:
         super().__init__()
         self.gains = np.asarray(gains, dtype=float)
         if self.gains.shape != (6,) or not np.isfinite(self.gains).all():
@@ -321,6 +325,9 @@ class Wrench(_HeldThrusts):
     def begin(self, action: np.ndarray, t: float) -> None:
         self._write(self._mix @ action)
 
+    def neutral_action(self) -> np.ndarray:
+        return np.array([self.ctx.params.hover_thrust, 0.0, 0.0, 0.0])
+
 
 class Rotors(_HeldThrusts):
     """Action (F_1, F_2, F_3, F_4) [N]: front, left, rear, right rotor thrusts."""
@@ -335,6 +342,9 @@ class Rotors(_HeldThrusts):
 
     def begin(self, action: np.ndarray, t: float) -> None:
         self._write(action)
+
+    def neutral_action(self) -> np.ndarray:
+        return np.full(4, self.ctx.params.hover_thrust / 4.0)
 
 
 LAYERS: dict[str, type[ActionLayer]] = {"linearized": Linearized, "wrench": Wrench, "rotors": Rotors}

@@ -188,6 +188,7 @@ class Physics:
     def restore_nominal(self) -> None:
         """Undo every plant change of a previous episode."""
         self.nominal.restore(self.model, self.body_id)
+        mujoco.mj_setConst(self.model, self.data)
 
     def scale_plant(self, mass: float, inertia: float, thrust: float) -> None:
         """Scale the plant's mass, inertia and rotor thrust/torque per command from nominal."""
@@ -195,6 +196,7 @@ class Physics:
         m.body_mass[b] = n.mass * mass
         m.body_inertia[b] = n.inertia * inertia
         m.actuator_gear[:] = n.gear * thrust
+        mujoco.mj_setConst(m, self.data)  # MuJoCo caches inertia-derived constants
 
     def set_motor_lag(self, lag: tuple[float, float] | None) -> None:
         """Set the rotor time constants (None: 1 ms, effectively no lag, on a lag-capable model)."""

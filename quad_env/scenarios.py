@@ -41,7 +41,9 @@ import numpy as np
 from quad_env.physics import Physics
 
 QUADRATIC_DRAG = (0.5e-2, 0.5e-2, 1e-2)  # N/(m/s)^2 [RotorPy hummingbird c_Dx, c_Dy, c_Dz]
-NOISE_STD = np.array([0.005] * 3 + [0.02] * 3 + [0.05] * 3 + [0.2] * 3 + [0.01, 0.02] + [0.0] * 6)
+NOISE_STD = np.array([0.005] * 3 + [0.02] * 3 + [0.05] * 3 + [0.2] * 3 + [0.01, 0.02] + [0.0] * 9)
+# "full" observation: attitude 0.005, body rates 0.02 rad/s, reference velocity exact.
+NOISE_STD_FULL = np.concatenate([NOISE_STD, [0.005] * 4 + [0.02] * 3 + [0.0] * 3])
 
 
 @dataclass
@@ -215,7 +217,7 @@ class ObservationNoise(Scenario):
         _positive("scale", self.scale)
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.noise_std = self.scale * NOISE_STD
+        fx.noise_std = self.scale * NOISE_STD_FULL
 
 
 @dataclass(repr=True)
@@ -275,7 +277,7 @@ class DomainRandomization(Scenario):
         fx.winds.append(WindModel(kind, rng.uniform(*self.wind_speed), rng.uniform(0, 2 * math.pi), rng))
         fx.quadratic_drag = fx.quadratic_drag + rng.uniform(*self.quadratic_drag_scale) * np.array(QUADRATIC_DRAG)
         if rng.random() < self.noise_probability:
-            fx.noise_std = NOISE_STD.copy()
+            fx.noise_std = NOISE_STD_FULL.copy()
         if rng.random() < self.delay_probability:
             fx.action_delay = max(fx.action_delay, 1)
 

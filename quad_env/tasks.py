@@ -15,7 +15,17 @@ index  quantity                                     unit
 12     yaw error wrap(psi - psi_ref)                rad
 13     yaw rate psi'                                rad/s
 14-16  reference acceleration p_ref''               m/s^2
-17-19  reference snap p_ref''''                     m/s^4
+17-19  reference jerk p_ref'''                      m/s^3
+20-22  reference snap p_ref''''                     m/s^4
+=====  ===========================================  ========
+
+``observation="full"`` appends (for model-based controllers such as SE(3), or agents that want
+the raw attitude):
+
+=====  ===========================================  ========
+23-26  attitude quaternion (w, x, y, z), MuJoCo     -
+27-29  body rates (FLU)                             rad/s
+30-32  reference velocity p_ref'                    m/s
 =====  ===========================================  ========
 
 p'' and p''' are the flat-output derivatives the nominal model gives for the measured state and
@@ -42,10 +52,14 @@ from quad_env import _kernel as K
 from quad_env.physics import Physics
 from quad_env.references import Reference, SetPoint, make_reference
 
-OBS_DIM = 20
+OBS_DIM = 23  # "flat"
+#: Extra entries of ``observation="full"``: attitude, body rates and the reference velocity.
+FULL_OBS_NAMES = ("q_w", "q_x", "q_y", "q_z", "w_x", "w_y", "w_z", "ref_vx", "ref_vy", "ref_vz")
+OBSERVATIONS = {"flat": OBS_DIM, "full": OBS_DIM + len(FULL_OBS_NAMES)}
 OBS_NAMES = (
     "e_x", "e_y", "e_z", "e_vx", "e_vy", "e_vz", "e_ax", "e_ay", "e_az", "e_jx", "e_jy", "e_jz",
-    "e_yaw", "yaw_rate", "ref_ax", "ref_ay", "ref_az", "ref_sx", "ref_sy", "ref_sz",
+    "e_yaw", "yaw_rate", "ref_ax", "ref_ay", "ref_az", "ref_jx", "ref_jy", "ref_jz", "ref_sx", "ref_sy",
+    "ref_sz",
 )  # fmt: skip
 
 
@@ -101,12 +115,16 @@ class TrackingTask:
     start_noise: StartNoise = field(default_factory=StartNoise)
     envelope: Envelope = field(default_factory=Envelope)
     name: str = "track"
+    observation: str = "flat"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.reset_noise_scale) and self.reset_noise_scale >= 0.0):
             raise ValueError(f"reset_noise_scale must be finite and >= 0, got {self.reset_noise_scale!r}")
-        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), dtype=np.float32)
-        self._obs = np.zeros(OBS_DIM)
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {sorted(OBSERVATIONS)}, got {self.observation!r}")
+        dim = OBSERVATIONS[self.observation]
+        self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
+        self._obs = np.zeros(dim)
 
     # -- reset ----------------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, physics: Physics) -> None:
@@ -137,7 +155,12 @@ class TrackingTask:
         o[12] = _wrap(diag[K.D_YAW] - self.reference.yaw(t))
         o[13] = diag[K.D_YAWRATE]
         o[14:17] = ref[2]
-        o[17:20] = ref[4]
+        o[17:20] = ref[3]
+        o[20:23] = ref[4]
+        if len(o) > OBS_DIM:  # "full": attitude, body rates, reference velocity
+            o[23:27] = physics.qpos[3:7]
+            o[27:30] = physics.qvel[3:6]
+            o[30:33] = ref[1]
         if not np.isfinite(o).all():  # singular attitude (q_p = 0): flat outputs undefined
             np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
         return o.astype(np.float32)
@@ -183,6 +206,7 @@ def make_task(
     reset_noise_scale: float | None,
     weights: RewardWeights | None,
     envelope: Envelope,
+    observation: str = "flat",
 ) -> TrackingTask:
     """Build the named task (``TASK_DEFAULTS``), filling unset arguments with its defaults."""
     try:
@@ -198,6 +222,7 @@ def make_task(
         weights=weights or RewardWeights(),
         envelope=envelope,
         name=task,
+        observation=observation,
     )
 
 

@@ -118,3 +118,18 @@ def test_envs_in_one_process_do_not_disturb_each_other_or_other_mujoco_users():
         assert mujoco.get_mjcb_control() is None
         assert od.ctrl[0] == 0.0  # nobody's law wrote into the other model
     np.testing.assert_array_equal(np.array(out), alone)
+
+
+def test_plant_scaling_reaches_the_dynamics_and_restores():
+    ph = Physics(P, 0.005)
+    ph.set_state([0, 0, 1], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])
+    F = np.array([1.3, 1.2, 1.15, 1.2])
+    base = qacc(ph, F)
+    ph.scale_plant(1.3, 1.2, 0.9)
+    scaled = qacc(ph, F)
+    S = F.sum()
+    assert scaled[2] + P.gravity == pytest.approx((base[2] + P.gravity) * 0.9 / 1.3, rel=1e-10)
+    np.testing.assert_allclose(scaled[3:6], base[3:6] * 0.9 / 1.2, rtol=1e-10)
+    assert S > 0
+    ph.restore_nominal()
+    np.testing.assert_allclose(qacc(ph, F), base, rtol=1e-12)

@@ -1,0 +1,109 @@
+"""A cascaded PID in the structure of PX4's multicopter controllers, on the wrench layer.
+
+    position P      v_sp = p_r' + K_p (p_r - p)                         (MPC_XY_P, MPC_Z_P)
+    velocity PID    a_sp = p_r'' + K_v e_v + K_i int e_v + K_d d/dt e_v  (MPC_*_VEL_*_ACC)
+    thrust vector   F = m (a_sp + g e_3),  S = F . b_3,  b_3d = F / |F|, yaw from the reference
+    attitude P      w_sp = K_att 2 sign(q_e,w) q_e,vec  (quaternion error q_e = q^-1 q_d)
+    rate PID        M = J (K_w (w_sp - w) + K_wi int (w_sp - w)) + w x J w
+
+Position and velocity gains are PX4's defaults (MPC_XY_P 0.95, MPC_Z_P 1.0, MPC_XY_VEL_P_ACC 1.8,
+_I_ACC 0.4, _D_ACC 0.2, MPC_Z_VEL_P_ACC 4.0, _I_ACC 2.0; MC_ROLL_P/MC_PITCH_P 6.5, MC_YAW_P 2.8).
+PX4's rate gains act on normalised actuator outputs at 400+ Hz, so the rate loop here is retuned
+per unit inertia for this airframe at the agent rate (K_w = 20 1/s, K_wi = 5 1/s^2). Integrators
+are clamped (anti-windup) and cleared by :meth:`reset`. Needs ``observation="full"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from baselines.base import Controller
+from baselines.se3 import quat_to_rot
+from quad_env.params import QuadParams
+
+
+class CascadedPID(Controller):
+    """PX4-style cascaded PID (see module docstring).
+
+    Args:
+        params: Model the controller assumes.
+        hold_dt: Controller period (the env's ctrl_dt) for integrators and derivatives [s].
+    """
+
+    action_layer = "wrench"
+    observation = "full"
+    name = "pid"
+
+    def __init__(
+        self,
+        params: QuadParams | None = None,
+        hold_dt: float = 0.02,
+        k_pos: Sequence[float] = (0.95, 0.95, 1.0),
+        k_vel: Sequence[float] = (1.8, 1.8, 4.0),
+        k_vel_i: Sequence[float] = (0.4, 0.4, 2.0),
+        k_vel_d: Sequence[float] = (0.2, 0.2, 0.0),
+        k_att: Sequence[float] = (6.5, 6.5, 2.8),
+        k_rate: float = 20.0,
+        k_rate_i: float = 5.0,
+        i_limit: float = 2.0,
+    ) -> None:
+        self.params = params or QuadParams()
+        self.dt = float(hold_dt)
+        self.k_pos, self.k_vel = np.asarray(k_pos, float), np.asarray(k_vel, float)
+        self.k_vel_i, self.k_vel_d = np.asarray(k_vel_i, float), np.asarray(k_vel_d, float)
+        self.k_att = np.asarray(k_att, float)
+        self.k_rate, self.k_rate_i, self.i_limit = float(k_rate), float(k_rate_i), float(i_limit)
+        self.J = np.asarray(self.params.inertia)
+        self.reset()
+
+    def reset(self) -> None:
+        self._i_vel: np.ndarray | None = None
+        self._i_rate: np.ndarray | None = None
+        self._prev_ev: np.ndarray | None = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if obs.shape[1] < 33:
+            raise ValueError("CascadedPID needs observation='full' (33 entries)")
+        n = len(obs)
+        if self._i_vel is None or len(self._i_vel) != n:
+            self._i_vel, self._i_rate, self._prev_ev = np.zeros((n, 3)), np.zeros((n, 3)), None
+        m, g = self.params.mass, self.params.gravity
+        e_p, e_v, e_yaw = obs[:, 0:3], obs[:, 3:6], obs[:, 12]
+        ref_acc, ref_vel = obs[:, 14:17], obs[:, 30:33]
+        q, w = obs[:, 23:27], obs[:, 27:30]
+        vel = e_v + ref_vel
+        v_sp = ref_vel - self.k_pos * e_p
+        ev = v_sp - vel
+        self._i_vel = np.clip(self._i_vel + ev * self.dt, -self.i_limit, self.i_limit)
+        d_ev = np.zeros_like(ev) if self._prev_ev is None else (ev - self._prev_ev) / self.dt
+        self._prev_ev = ev
+        a_sp = ref_acc + self.k_vel * ev + self.k_vel_i * self._i_vel + self.k_vel_d * d_ev
+        F = m * (a_sp + np.array([0.0, 0.0, g]))
+        R = quat_to_rot(q)
+        S = np.einsum("ij,ij->i", F, R[:, :, 2])
+        # desired attitude: thrust along F, heading from the reference yaw
+        b3d = F / np.linalg.norm(F, axis=1, keepdims=True)
+        yaw_d = np.arctan2(R[:, 1, 0], R[:, 0, 0]) - e_yaw
+        c1 = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros(n)], -1)
+        b2d = np.cross(b3d, c1)
+        b2d /= np.linalg.norm(b2d, axis=1, keepdims=True)
+        Rd = np.stack([np.cross(b2d, b3d), b2d, b3d], axis=-1)
+        Re = np.einsum("nji,njk->nik", R, Rd)  # R^T R_d: the error rotation in body axes
+        qe = _rot_to_quat(Re)
+        w_sp = self.k_att * 2.0 * np.sign(qe[:, :1] + 1e-12) * qe[:, 1:]
+        ew = w_sp - w
+        self._i_rate = np.clip(self._i_rate + ew * self.dt, -self.i_limit, self.i_limit)
+        J = self.J
+        M = J * (self.k_rate * ew + self.k_rate_i * self._i_rate) + np.cross(w, J * w)
+        return np.column_stack([S, M])
+
+
+def _rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotation -> (n, 4) quaternion (w, x, y, z), w >= 0 (Shepperd's method via w)."""
+    w = 0.5 * np.sqrt(np.maximum(1.0 + R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2], 1e-12))
+    x = (R[:, 2, 1] - R[:, 1, 2]) / (4 * w)
+    y = (R[:, 0, 2] - R[:, 2, 0]) / (4 * w)
+    z = (R[:, 1, 0] - R[:, 0, 1]) / (4 * w)
+    return np.stack([w, x, y, z], -1)

@@ -1,0 +1,106 @@
+"""Geometric tracking control on SE(3) [Lee, Leok & McClamroch, CDC 2010] on the wrench layer.
+
+As robotics users know it from RotorPy's ``SE3Control`` (same structure and, per unit mass,
+RotorPy's Hummingbird gains: k_p = (6.5, 6.5, 15) 1/s^2, k_d = (4, 4, 9) 1/s, attitude
+k_R = 544 1/s^2, k_w = 46.64 1/s), with the reference's feedforward: the acceleration in the
+force, and the angular velocity the reference's jerk demands (Mellinger & Kumar 2011,
+h_w = (m / u_1) (j_r - (b_3d . j_r) b_3d), w_d = (-h_w . b_2d, h_w . b_1d, 0)). No integral
+action (as RotorPy's); the drag D is not compensated (as RotorPy's).
+
+    F_d = m (p_r'' - k_p e_p - k_d e_v + g e_3),  u_1 = F_d . b_3
+    b_3d = F_d / |F_d|,  b_2d = b_3d x c_1d / |b_3d x c_1d|,  b_1d = b_2d x b_3d
+    e_R = vee(R_d^T R - R^T R_d) / 2,  e_w = w - R^T R_d w_d
+    M = J (-k_R e_R - k_w e_w) + w x J w
+
+Needs ``observation="full"`` (attitude and body rates); actions are (S, M_x, M_y, M_z) in body
+FLU for ``action_layer="wrench"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from baselines.base import Controller
+from quad_env.params import QuadParams
+
+
+def quat_to_rot(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3), body -> world, from MuJoCo quaternions (n, 4) = (w, x, y, z)."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=1,
+    )
+
+
+def vee(S: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) skew-symmetric -> (n, 3)."""
+    return np.stack([S[:, 2, 1], S[:, 0, 2], S[:, 1, 0]], -1)
+
+
+class SE3Controller(Controller):
+    """Lee et al.'s geometric controller on the wrench layer.
+
+    Args:
+        params: Model the controller assumes (mass, inertia).
+        kp, kd: Position and velocity gains per unit mass (per axis).
+        kR, kw: Attitude and rate gains per unit inertia.
+        feedforward_rates: Use the reference jerk for the desired angular velocity (else w_d = 0).
+    """
+
+    action_layer = "wrench"
+    observation = "full"
+    name = "se3"
+
+    def __init__(
+        self,
+        params: QuadParams | None = None,
+        kp: Sequence[float] = (6.5, 6.5, 15.0),
+        kd: Sequence[float] = (4.0, 4.0, 9.0),
+        kR: float = 544.0,
+        kw: float = 46.64,
+        feedforward_rates: bool = True,
+    ) -> None:
+        self.params = params or QuadParams()
+        self.kp, self.kd = np.asarray(kp, float), np.asarray(kd, float)
+        self.kR, self.kw = float(kR), float(kw)
+        self.feedforward_rates = bool(feedforward_rates)
+        self.J = np.asarray(self.params.inertia)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if obs.shape[1] < 33:
+            raise ValueError("SE3Controller needs observation='full' (33 entries)")
+        m, g = self.params.mass, self.params.gravity
+        e_p, e_v, e_yaw = obs[:, 0:3], obs[:, 3:6], obs[:, 12]
+        ref_acc, ref_jerk = obs[:, 14:17], obs[:, 17:20]
+        R = quat_to_rot(obs[:, 23:27])
+        w = obs[:, 27:30]
+        F = m * (ref_acc - self.kp * e_p - self.kd * e_v + np.array([0.0, 0.0, g]))
+        b3 = R[:, :, 2]
+        u1 = np.einsum("ij,ij->i", F, b3)
+        b3d = F / np.linalg.norm(F, axis=1, keepdims=True)
+        yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+        yaw_d = yaw - e_yaw
+        c1d = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], -1)
+        b2d = np.cross(b3d, c1d)
+        b2d /= np.linalg.norm(b2d, axis=1, keepdims=True)
+        b1d = np.cross(b2d, b3d)
+        Rd = np.stack([b1d, b2d, b3d], axis=-1)
+        RdT_R = np.einsum("nji,njk->nik", Rd, R)
+        e_R = 0.5 * vee(RdT_R - np.transpose(RdT_R, (0, 2, 1)))
+        w_d = np.zeros_like(w)
+        if self.feedforward_rates:
+            h = (m / np.maximum(u1, 1e-6))[:, None] * (ref_jerk - np.einsum("ij,ij->i", b3d, ref_jerk)[:, None] * b3d)
+            w_d[:, 0] = -np.einsum("ij,ij->i", h, b2d)
+            w_d[:, 1] = np.einsum("ij,ij->i", h, b1d)
+        e_w = w - np.einsum("nji,njk,nk->ni", R, Rd, w_d)
+        J = self.J
+        M = J * (-self.kR * e_R - self.kw * e_w) + np.cross(w, J * w)
+        return np.column_stack([u1, M])

@@ -1,0 +1,426 @@
+"""One evaluation path for every controller: fixed seeds, per-episode records, summaries.
+
+Any object with ``predict(obs, deterministic=True) -> (action, state)`` (SB3 models, the
+baselines, the trained-agent adapters) and optionally ``reset()`` and ``env_kwargs()`` (what the
+env must be built with: action layer, observation) is evaluated the same way:
+
+* Seeds: evaluation episode i of a scenario uses seed ``EVAL_SEED_BASE + i``; training uses seeds
+  below ``EVAL_SEED_BASE`` (``agents.train`` enforces it), so the two never overlap. The same seed
+  gives every controller the same start state, reference draw and disturbance realisation.
+* Metrics per episode, over the window t >= ``warmup`` (default 3 s, after the start transient):
+  position RMSE ||p - p_ref||, max error, saturation fraction, control effort (squared action
+  relative to the Box half-width), return. A failed (terminated) episode is *not* dropped: the
+  rest of its window counts at the divergence bound (3 m), so failures raise the RMSE, and the
+  failure rate and termination reasons are reported beside it.
+* Summary per controller x scenario: mean with a 95 % Student-t confidence interval over episodes,
+  CVaR_0.2 (mean of the worst 20 % of episode RMSEs), failure rate.
+
+:func:`run_jobs` runs (controller, scenario, seed) jobs in a local process pool or on Ray; the
+results are the same records either way.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import math
+import os
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import quad_env  # noqa: F401 - registers the ids
+
+EVAL_SEED_BASE = 1_000_000
+FAILURE_ERROR = 3.0  # m: the "diverged" termination bound, charged for a failed episode's rest
+
+# Two-sided 95 % Student-t quantiles t_{0.975, df} for df = 1..30 (beyond: normal 1.96).
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+         2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+         2.052, 2.048, 2.045, 2.042)  # fmt: skip
+
+
+def eval_seeds(n: int) -> list[int]:
+    """The fixed evaluation seeds (disjoint from training seeds)."""
+    return [EVAL_SEED_BASE + i for i in range(n)]
+
+
+def mean_ci95(x: Sequence[float]) -> tuple[float, float]:
+    """Mean and half-width of its 95 % Student-t confidence interval (nan half-width for n < 2)."""
+    a = np.asarray(x, dtype=float)
+    if len(a) == 0:
+        return math.nan, math.nan
+    if len(a) < 2:
+        return float(a.mean()), math.nan
+    t = _T975[len(a) - 2] if len(a) - 1 <= len(_T975) else 1.96
+    return float(a.mean()), float(t * a.std(ddof=1) / math.sqrt(len(a)))
+
+
+def cvar(x: Sequence[float], alpha: float = 0.2) -> float:
+    """Mean of the worst ``alpha`` fraction (at least one) of the values."""
+    a = np.sort(np.asarray(x, dtype=float))[::-1]
+    k = max(1, math.ceil(alpha * len(a)))
+    return float(a[:k].mean())
+
+
+@dataclass
+class EpisodeRecord:
+    """One evaluated episode."""
+
+    controller: str
+    scenario: str
+    seed: int
+    rmse: float
+    max_error: float
+    failed: bool
+    termination_reason: str | None
+    steps: int
+    saturation: float
+    effort: float
+    episode_return: float
+    time: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    position: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
+    reference: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
+
+    def scalars(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("time", "position", "reference"):
+            d.pop(k)
+        return d
+
+
+def make_env(policy: Any, scenario: str, env_id: str, env_kwargs: dict | None) -> gym.Env:
+    """The env for ``policy`` (its ``env_kwargs()``, if any, over ``env_kwargs``) and ``scenario``."""
+    kwargs = dict(env_kwargs or {})
+    if hasattr(policy, "env_kwargs"):
+        kwargs.update(policy.env_kwargs())
+    kwargs["scenario"] = scenario
+    return gym.make(env_id, **kwargs)
+
+
+def run_episode(
+    policy: Any, env: gym.Env, seed: int, warmup: float = 3.0, name: str = "", scenario: str = ""
+) -> EpisodeRecord:
+    """Run one episode of ``policy`` on ``env`` from ``env.reset(seed=seed)``."""
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    dt = env.unwrapped.ctrl_dt
+    max_steps = env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 500
+    times, pos, ref, sat, effort = [], [], [], [], []
+    ret, reason, terminated, truncated = 0.0, None, False, False
+    while not (terminated or truncated):
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, r, terminated, truncated, info = env.step(action)
+        ret += float(r)
+        times.append(info["time"])
+        pos.append(info["position"])
+        ref.append(info["reference_position"])
+        sat.append(info["saturation"])
+        effort.append(info["effort"])
+        reason = info["termination_reason"]
+    t, p, pr = np.array(times), np.array(pos), np.array(ref)
+    err = np.linalg.norm(p - pr, axis=1)
+    window = err[t >= warmup - 1e-9]
+    n_window = max_steps - round(warmup / dt) + 1
+    if terminated:  # charge the rest of the window at the divergence bound
+        window = np.concatenate([window, np.full(max(0, n_window - len(window)), FAILURE_ERROR)])
+    rmse = float(np.sqrt(np.mean(window**2))) if len(window) else math.nan
+    return EpisodeRecord(
+        controller=name,
+        scenario=scenario,
+        seed=seed,
+        rmse=rmse,
+        max_error=float(window.max()) if len(window) else math.nan,
+        failed=bool(terminated),
+        termination_reason=reason,
+        steps=len(t),
+        saturation=float(np.mean(sat)),
+        effort=float(np.mean(effort)),
+        episode_return=ret,
+        time=t,
+        position=p,
+        reference=pr,
+    )
+
+
+def evaluate(
+    policy: Any,
+    name: str,
+    scenarios: Iterable[str] = ("nominal",),
+    n_episodes: int = 5,
+    env_id: str = "quad_env/Track-v0",
+    env_kwargs: dict | None = None,
+    warmup: float = 3.0,
+    progress: bool = False,
+) -> list[EpisodeRecord]:
+    """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process)."""
+    scenarios = list(scenarios)
+    records = []
+    bar = _progress(len(scenarios) * n_episodes, f"eval {name}", progress)
+    for scenario in scenarios:
+        env = make_env(policy, scenario, env_id, env_kwargs)
+        for seed in eval_seeds(n_episodes):
+            records.append(run_episode(policy, env, seed, warmup, name, scenario))
+            bar.update(1)
+        env.close()
+    bar.close()
+    return records
+
+
+# -- scale-out: independent jobs --------------------------------------------------------------
+@dataclass(frozen=True)
+class PolicySpec:
+    """A picklable recipe for a policy: ``factory`` is "module:function", called with kwargs."""
+
+    name: str
+    factory: str
+    kwargs: tuple[tuple[str, Any], ...] = ()
+
+    def build(self) -> Any:
+        module, _, func = self.factory.partition(":")
+        return getattr(importlib.import_module(module), func)(**dict(self.kwargs))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One evaluation job: a policy on a scenario for some seeds."""
+
+    policy: PolicySpec
+    scenario: str
+    seeds: tuple[int, ...]
+    env_id: str = "quad_env/Track-v0"
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    warmup: float = 3.0
+
+
+def run_job(job: Job) -> list[EpisodeRecord]:
+    """Run a job in this process (what pool and Ray workers call)."""
+    policy = job.policy.build()
+    env = make_env(policy, job.scenario, job.env_id, dict(job.env_kwargs))
+    out = [run_episode(policy, env, s, job.warmup, job.policy.name, job.scenario) for s in job.seeds]
+    env.close()
+    return out
+
+
+def run_jobs(
+    jobs: Sequence[Job], backend: str = "process", workers: int | None = None, progress: bool = True
+) -> list[EpisodeRecord]:
+    """Run independent jobs; results are in job order whatever the backend.
+
+    Args:
+        backend: "process" (a local process pool, the default), "serial" (this process), or
+            "ray" (an existing or local Ray cluster; ``pip install -e .[ray]``).
+        workers: Pool size (default: the machine's cores, at most the number of jobs).
+    """
+    jobs = list(jobs)
+    bar = _progress(len(jobs), "jobs", progress)
+    results: list[list[EpisodeRecord]] = [[] for _ in jobs]
+    if backend == "serial" or (backend == "process" and (workers == 1 or len(jobs) <= 1)):
+        for i, job in enumerate(jobs):
+            results[i] = run_job(job)
+            bar.update(1)
+    elif backend == "process":
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        n = min(workers or os.cpu_count() or 1, len(jobs))
+        with cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_one_thread) as pool:
+            futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+            for fut in cf.as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update(1)
+    elif backend == "ray":
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(address=os.environ.get("RAY_ADDRESS"), num_cpus=workers, include_dashboard=False,
+                     log_to_driver=False)  # fmt: skip
+        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": _ONE_THREAD})(run_job)
+        refs = [remote.remote(job) for job in jobs]
+        index = {ref: i for i, ref in enumerate(refs)}
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            results[index[done[0]]] = ray.get(done[0])
+            bar.update(1)
+    else:
+        raise ValueError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
+    bar.close()
+    return [r for rs in results for r in rs]
+
+
+# -- summaries, files, plots ------------------------------------------------------------------
+@dataclass
+class SummaryRow:
+    controller: str
+    scenario: str
+    episodes: int
+    rmse: float
+    rmse_ci: float
+    max_error: float
+    max_error_ci: float
+    cvar20_rmse: float
+    failure_rate: float
+    failures: str
+    saturation: float
+    effort: float
+
+
+def summarize(records: Sequence[EpisodeRecord]) -> list[SummaryRow]:
+    """One row per (controller, scenario), in first-seen order."""
+    groups: dict[tuple[str, str], list[EpisodeRecord]] = {}
+    for r in records:
+        groups.setdefault((r.controller, r.scenario), []).append(r)
+    rows = []
+    for (ctrl, scen), rs in groups.items():
+        rm, rci = mean_ci95([r.rmse for r in rs])
+        mm, mci = mean_ci95([r.max_error for r in rs])
+        reasons = Counter(r.termination_reason for r in rs if r.failed)
+        rows.append(
+            SummaryRow(
+                controller=ctrl,
+                scenario=scen,
+                episodes=len(rs),
+                rmse=rm,
+                rmse_ci=rci,
+                max_error=mm,
+                max_error_ci=mci,
+                cvar20_rmse=cvar([r.rmse for r in rs]),
+                failure_rate=sum(r.failed for r in rs) / len(rs),
+                failures=", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())) or "-",
+                saturation=float(np.mean([r.saturation for r in rs])),
+                effort=float(np.mean([r.effort for r in rs])),
+            )
+        )
+    return rows
+
+
+def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:
+    if math.isnan(ci):
+        return f"{mean * scale:.{digits}f}"
+    return f"{mean * scale:.{digits}f} ± {ci * scale:.{digits}f}"
+
+
+def to_markdown(rows: Sequence[SummaryRow]) -> str:
+    """Markdown table: RMSE and max error in cm (mean ± 95 % CI), CVaR, failures, saturation."""
+    lines = [
+        "| controller | scenario | episodes | RMSE [cm] | max error [cm] | CVaR20 RMSE [cm] | failed | "
+        "saturation | effort |",
+        "|---|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
+    for r in rows:
+        failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
+        lines.append(
+            f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
+            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
+            f"{r.saturation:.3f} | {r.effort:.3g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_results(records: Sequence[EpisodeRecord], out_dir: str | Path, plots: bool = True) -> list[SummaryRow]:
+    """Write episodes.csv, summary.csv, summary.md, episodes.npz (and plots) into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = summarize(records)
+    with open(out / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(records[0].scalars()))
+        w.writeheader()
+        for r in records:
+            w.writerow(r.scalars())
+    with open(out / "summary.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
+        w.writeheader()
+        for row in rows:
+            w.writerow(asdict(row))
+    (out / "summary.md").write_text(to_markdown(rows))
+    arrays = {}
+    for i, r in enumerate(records):
+        key = f"{i:04d}_{r.controller}_{r.scenario}_{r.seed}"
+        arrays[f"{key}_time"], arrays[f"{key}_position"], arrays[f"{key}_reference"] = r.time, r.position, r.reference
+    np.savez_compressed(out / "episodes.npz", **arrays)
+    if plots:
+        plot_all(records, rows, out)
+    return rows
+
+
+def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: Path) -> None:
+    """trajectories_<scenario>.png (top and side views), errors_<scenario>.png, rmse_by_scenario.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(r.scenario for r in records))
+    controllers = list(dict.fromkeys(r.controller for r in records))
+    for scen in scenarios:
+        first = {c: next(r for r in records if r.scenario == scen and r.controller == c) for c in controllers}
+        fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
+        ref = next(iter(first.values())).reference
+        top.plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="reference")
+        side.plot(ref[:, 0], ref[:, 2], "k--", lw=1, label="reference")
+        for c, r in first.items():
+            top.plot(r.position[:, 0], r.position[:, 1], lw=1.2, label=c)
+            side.plot(r.position[:, 0], r.position[:, 2], lw=1.2, label=c)
+        top.set(xlabel="x [m]", ylabel="y [m]", title=f"top view, {scen} (seed {first[controllers[0]].seed})")
+        side.set(xlabel="x [m]", ylabel="z [m]", title="side view")
+        for ax in (top, side):
+            ax.axis("equal")
+            ax.grid(alpha=0.3)
+        top.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"trajectories_{scen}.png", dpi=110)
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        for c, r in first.items():
+            ax.semilogy(r.time, np.maximum(np.linalg.norm(r.position - r.reference, axis=1), 1e-6), label=c)
+        ax.set(xlabel="t [s]", ylabel="||p - p_ref|| [m]", title=f"tracking error, {scen}")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"errors_{scen}.png", dpi=110)
+        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(scenarios) * len(controllers) / 2), 4))
+    width = 0.8 / len(controllers)
+    for j, c in enumerate(controllers):
+        vals = [next((r for r in rows if r.controller == c and r.scenario == s), None) for s in scenarios]
+        means = [v.rmse * 100 if v else np.nan for v in vals]
+        cis = [0.0 if (v is None or math.isnan(v.rmse_ci)) else v.rmse_ci * 100 for v in vals]
+        ax.bar(np.arange(len(scenarios)) + j * width, means, width, yerr=cis, capsize=2, label=c)
+    ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
+    ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title="position RMSE after warm-up")
+    ax.grid(alpha=0.3, axis="y", which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "rmse_by_scenario.png", dpi=110)
+    plt.close(fig)
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, desc: str, enabled: bool) -> Any:
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, leave=False)
+
+
+# Policies may be torch models: one math thread per worker (set before torch is imported).
+_ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _one_thread() -> None:
+    os.environ.update(_ONE_THREAD)

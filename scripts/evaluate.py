@@ -1,0 +1,66 @@
+"""Evaluate controllers on scenarios over the fixed evaluation seeds; write tables and plots.
+
+    python scripts/evaluate.py --controllers linear_error se3 --scenarios nominal payload hard
+    python scripts/evaluate.py --controllers linear_error --agent runs/<run>/final_model.zip
+    python scripts/evaluate.py --scenarios suite --episodes 10 --workers 2 --backend process
+
+Writes <out>/summary.md, summary.csv, episodes.csv, episodes.npz, trajectories_*.png,
+errors_*.png, rmse_by_scenario.png and command.txt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from quad_env.evaluation import Job, PolicySpec, eval_seeds, run_jobs, to_markdown, write_results
+from quad_env.scenarios import SCENARIOS
+
+#: The benchmark's scenario suite: nominal, every single disturbance, and the combined one.
+SUITE = (
+    "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_8.5", "wind_sinusoidal_8.5",
+    "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
+)  # fmt: skip
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--controllers", nargs="*", default=["linear_error", "linear_error_in_loop", "se3", "pid"],
+                    help="baseline names (baselines.CONTROLLERS)")  # fmt: skip
+    ap.add_argument("--agent", nargs="*", default=[], help="saved agents (final_model.zip of agents/train.py)")
+    names = ", ".join(sorted(SCENARIOS))
+    ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
+                    help=f"scenario names or 'suite' ({', '.join(SUITE)}); all: {names}")  # fmt: skip
+    ap.add_argument("--env-id", default="quad_env/Track-v0")
+    ap.add_argument("--episodes", type=int, default=5, help="evaluation seeds per scenario")
+    ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--out", default="results/eval")
+    ap.add_argument("--no-plots", action="store_true")
+    return ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    scenarios = list(SUITE) if args.scenarios == ["suite"] else args.scenarios
+    for s in scenarios:
+        if s not in SCENARIOS and "+" not in s:
+            raise SystemExit(f"unknown scenario {s!r}")
+    specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in args.controllers]
+    for path in args.agent:
+        label = Path(path).parent.name or Path(path).stem
+        specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
+    seeds = tuple(eval_seeds(args.episodes))
+    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in specs for s in scenarios]
+    records = run_jobs(jobs, backend=args.backend, workers=args.workers)
+    rows = write_results(records, args.out, plots=not args.no_plots)
+    Path(args.out, "command.txt").write_text(shlex.join([sys.executable, *sys.argv]) + "\n")
+    print(to_markdown(rows))
+    print(f"wrote {args.out}/")
+
+
+if __name__ == "__main__":
+    main()
