@@ -39,7 +39,7 @@ import quad_env  # noqa: F401 - registers the ids
 EVAL_SEED_BASE = 1_000_000
 FAILURE_ERROR = 3.0  # m: the "diverged" termination bound, charged for a failed episode's rest
 
-# Two-sided 95 % Student-t quantiles t_{0.975, df} for df = 1..30 (beyond: normal 1.96).
+# Two-sided 95 % Student-t quantiles t_{0.975, df} for df = 1..30 (beyond: an expansion).
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
          2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
          2.052, 2.048, 2.045, 2.042)  # fmt: skip
@@ -57,7 +57,12 @@ def mean_ci95(x: Sequence[float]) -> tuple[float, float]:
         return math.nan, math.nan
     if len(a) < 2:
         return float(a.mean()), math.nan
-    t = _T975[len(a) - 2] if len(a) - 1 <= len(_T975) else 1.96
+    df = len(a) - 1
+    if df <= len(_T975):
+        t = _T975[df - 1]
+    else:  # Cornish-Fisher expansion of the t quantile around the normal's 1.959964
+        z = 1.959964
+        t = z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
     return float(a.mean()), float(t * a.std(ddof=1) / math.sqrt(len(a)))
 
 

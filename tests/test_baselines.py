@@ -1,0 +1,99 @@
+"""Controllers: one conformance test for all, and the analytic controller's designed behaviour."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from baselines import CONTROLLERS, LinearErrorController, make_controller
+from baselines.linear_error import poly_from_poles, predict_closed_loop
+from quad_env.evaluation import evaluate, summarize
+from quad_env.params import QuadParams
+
+
+def env_for(ctrl, **kwargs):
+    return gym.make("quad_env/Hover-v0", reset_noise_scale=0.0, **{**ctrl.env_kwargs(), **kwargs})
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_conformance_interface_and_hover(name):
+    """Every controller: SB3-style predict on single and batched obs, reset, and at hover one
+    step commands exactly the hover thrust."""
+    ctrl = make_controller(name)
+    env = env_for(ctrl)
+    obs, _ = env.reset(seed=0)
+    action, state = ctrl.predict(obs, deterministic=True)
+    assert state is None and action.shape == env.action_space.shape and action.dtype == np.float32
+    batch, _ = ctrl.predict(np.stack([obs, obs]))
+    np.testing.assert_array_equal(batch[0], action)
+    ctrl.reset()
+    _, _, terminated, _, info = env.step(action)
+    assert not terminated
+    assert info["thrust"] == pytest.approx(QuadParams().hover_thrust, rel=1e-6)
+    np.testing.assert_allclose(info["rotor_thrusts"], QuadParams().hover_thrust / 4, rtol=1e-6)
+
+
+def test_unknown_controller_raises():
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("lqr")
+
+
+def test_gains_from_poles():
+    c = LinearErrorController(poles_xy=(-1, -2, -3, -4), poles_z=(-5, -6))
+    # (s+1)(s+2)(s+3)(s+4) = s^4 + 10 s^3 + 35 s^2 + 50 s + 24; (s+5)(s+6) = s^2 + 11 s + 30
+    np.testing.assert_allclose(c.b, [24, 50, 35, 10])
+    np.testing.assert_allclose(c.a, [30, 11])
+    np.testing.assert_allclose(poly_from_poles([-2 + 1j, -2 - 1j]), [5, 4])
+    with pytest.raises(ValueError):
+        LinearErrorController(poles_z=(1.0, -1.0))
+
+
+@pytest.mark.parametrize("reference", ["figure8", "circle", "lemniscate", "random"])
+def test_agent_rate_controller_matches_its_discrete_time_design(reference):
+    """On nominal, the env under the agent-rate controller is the linear closed loop
+    (integrator chains, held v, the layer's v_z filter, same gains, same action Box)."""
+    c = LinearErrorController()
+    env = gym.make("quad_env/Track-v0", reset_noise_scale=0.0, reference=reference)
+    obs, info = env.reset(seed=0)
+    positions = [info["position"]]
+    for _ in range(500):
+        obs, _, terminated, _, info = env.step(c.predict(obs)[0])
+        positions.append(info["position"])
+        assert not terminated
+    pred = predict_closed_loop(c, env.unwrapped.reference, 500, 0.02, 20.0, positions[0], np.zeros(3),
+                               env.action_space.high.astype(float))  # fmt: skip
+    assert np.abs(np.array(positions) - pred).max() <= 1e-6
+
+
+def test_agent_rate_figure8_rmse_below_1mm_after_warmup():
+    rows = summarize(evaluate(LinearErrorController(), "linear_error", ["nominal"], n_episodes=3))
+    assert rows[0].rmse <= 1e-3 and rows[0].failure_rate == 0.0
+
+
+def test_se3_tracks_nominal_figure8_and_pid_flies():
+    recs = evaluate(make_controller("se3"), "se3", ["nominal"], n_episodes=2)
+    recs += evaluate(make_controller("pid"), "pid", ["nominal"], n_episodes=2)
+    rows = {r.controller: r for r in summarize(recs)}
+    assert rows["se3"].failure_rate == 0 and rows["se3"].rmse < 0.10  # 7.0 cm measured
+    assert rows["pid"].failure_rate == 0 and rows["pid"].rmse < 0.30  # 19.7 cm measured
+
+
+SINGLE = ["payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_8.5", "wind_sinusoidal_8.5",
+          "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard"]  # fmt: skip
+
+
+def test_every_scenario_measurably_degrades_the_analytic_controller():
+    recs = evaluate(LinearErrorController(), "linear_error", ["nominal", *SINGLE], n_episodes=2)
+    rows = {r.scenario: r for r in summarize(recs)}
+    nominal = rows["nominal"].rmse
+    for name in SINGLE:
+        assert rows[name].rmse > 2.0 * nominal, name
+
+
+def test_in_loop_variant_is_at_least_as_good_on_nominal():
+    recs = evaluate(make_controller("linear_error_in_loop"), "in_loop", ["nominal"], n_episodes=2)
+    recs += evaluate(LinearErrorController(), "agent", ["nominal"], n_episodes=2)
+    rows = {r.controller: r for r in summarize(recs)}
+    assert rows["in_loop"].rmse <= rows["agent"].rmse * 1.01

@@ -1,0 +1,100 @@
+"""The evaluation harness: statistics, failure accounting, determinism, files, backends."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from baselines import LinearErrorController, make_controller
+from quad_env.evaluation import (
+    EVAL_SEED_BASE,
+    FAILURE_ERROR,
+    Job,
+    PolicySpec,
+    cvar,
+    eval_seeds,
+    evaluate,
+    mean_ci95,
+    run_jobs,
+    summarize,
+    to_markdown,
+    write_results,
+)
+
+
+def test_mean_ci95_matches_student_t():
+    rng = np.random.default_rng(0)
+    for n in (2, 5, 12, 31, 60):
+        x = rng.normal(size=n)
+        m, h = mean_ci95(x)
+        lo, hi = stats.t.interval(0.95, n - 1, loc=x.mean(), scale=stats.sem(x))
+        assert m == pytest.approx(x.mean())
+        assert h == pytest.approx((hi - lo) / 2, rel=1e-3)
+    assert math.isnan(mean_ci95([1.0])[1])
+
+
+def test_cvar():
+    assert cvar([1, 2, 3, 4, 5, 6, 7, 8, 9, 10]) == pytest.approx(9.5)
+    assert cvar([3.0]) == 3.0
+
+
+def test_seeds_are_fixed_and_disjoint_from_training():
+    assert eval_seeds(3) == [EVAL_SEED_BASE, EVAL_SEED_BASE + 1, EVAL_SEED_BASE + 2]
+
+
+class Falling:
+    """A policy that asks for free fall: the episode ends early (singular thrust or crash)."""
+
+    def predict(self, obs, deterministic=True):
+        return np.array([0.0, 0.0, -8.0], np.float32), None
+
+
+def test_failures_are_reported_and_charged_not_hidden():
+    recs = evaluate(Falling(), "falling", ["nominal"], n_episodes=2)
+    for r in recs:
+        assert r.failed and r.termination_reason is not None
+        assert r.rmse > 0.9 * FAILURE_ERROR and r.max_error == FAILURE_ERROR
+    row = summarize(recs)[0]
+    assert row.failure_rate == 1.0 and row.failures != "-"
+    assert "100%" in to_markdown([row])
+
+
+def test_same_seeds_identical_tables(tmp_path):
+    a = to_markdown(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
+    b = to_markdown(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
+    assert a == b
+
+
+def test_process_pool_and_serial_give_identical_records(tmp_path):
+    spec = PolicySpec("se3", "baselines:make_controller", (("name", "se3"),))
+    jobs = [Job(spec, s, tuple(eval_seeds(2))) for s in ("nominal", "wind_dryden_4.2")]
+    serial = run_jobs(jobs, backend="serial", progress=False)
+    pool = run_jobs(jobs, backend="process", workers=2, progress=False)
+    assert [r.scalars() for r in serial] == [r.scalars() for r in pool]
+    rows = write_results(serial, tmp_path / "out")
+    for name in ("summary.md", "summary.csv", "episodes.csv", "episodes.npz", "rmse_by_scenario.png",
+                 "trajectories_nominal.png", "errors_wind_dryden_4.2.png"):  # fmt: skip
+        assert (tmp_path / "out" / name).stat().st_size > 0, name
+    assert len(rows) == 2
+    saved = np.load(tmp_path / "out" / "episodes.npz")
+    assert len(saved.files) == 3 * len(serial)
+
+
+def test_ray_backend_matches_local(tmp_path):
+    ray = pytest.importorskip("ray")
+    spec = PolicySpec("le", "baselines:make_controller", (("name", "linear_error"),))
+    jobs = [Job(spec, s, tuple(eval_seeds(1))) for s in ("nominal", "payload")]
+    try:
+        via_ray = run_jobs(jobs, backend="ray", workers=2, progress=False)
+    finally:
+        ray.shutdown()
+    local = run_jobs(jobs, backend="serial", progress=False)
+    assert [r.scalars() for r in via_ray] == [r.scalars() for r in local]
+
+
+def test_controller_env_kwargs_are_applied():
+    rec = evaluate(make_controller("se3"), "se3", ["nominal"], n_episodes=1)[0]
+    assert not rec.failed and rec.rmse < 0.1

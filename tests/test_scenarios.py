@@ -1,0 +1,161 @@
+"""Scenarios: each effect reaches the plant as documented; composition; seeding; bad parameters."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from quad_env.params import QuadParams
+from quad_env.scenarios import (
+    NOISE_STD,
+    QUADRATIC_DRAG,
+    SCENARIOS,
+    ActionDelay,
+    Compose,
+    MotorLag,
+    Payload,
+    Wind,
+    WindModel,
+    make_scenario,
+)
+
+P = QuadParams()
+
+
+def hover(scenario, layer="linearized", **kw):
+    env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0, scenario=scenario, action_layer=layer, **kw)
+    env.reset(seed=0)
+    return env
+
+
+def test_payload_inertia_thrust_scaling_and_restore():
+    u = hover("payload").unwrapped
+    assert u.model.body_mass[u.physics.body_id] == pytest.approx(1.3 * P.mass)
+    u = hover(["inertia", "thrust_coeff"]).unwrapped
+    np.testing.assert_allclose(u.model.body_inertia[u.physics.body_id], 1.2 * np.array(P.inertia))
+    assert u.model.actuator_gear[0, 2] == pytest.approx(0.9)
+    u = hover("nominal").unwrapped
+    assert u.model.body_mass[u.physics.body_id] == pytest.approx(P.mass)
+
+
+def test_law_keeps_the_nominal_model_under_payload():
+    env = hover("payload")
+    _, _, _, _, info = env.step(np.zeros(3, np.float32))
+    # the law assumes the nominal mass: S = m g + d_z z' (its drag model), not 1.3 m g
+    assert info["velocity"][2] < 0  # the heavier vehicle sinks
+    assert info["thrust"] == pytest.approx(P.hover_thrust + P.drag[2] * info["velocity"][2], rel=1e-9)
+
+
+def test_motor_lag_is_first_order_with_rise_and_fall_constants():
+    env = hover(MotorLag(rise=0.03, fall=0.06), layer="rotors")
+    u = env.unwrapped
+    hov = P.hover_thrust / 4
+    env.step(np.full(4, hov + 1.0, np.float32))  # 20 ms at the higher command
+    rise = (u.data.act - hov) / 1.0
+    np.testing.assert_allclose(rise, 1 - np.exp(-0.02 / 0.03), rtol=2e-2)
+    start = u.data.act.copy()
+    env.step(np.full(4, hov, np.float32))
+    fall = (start - u.data.act) / (start - hov)
+    np.testing.assert_allclose(fall, 1 - np.exp(-0.02 / 0.06), rtol=2e-2)
+
+
+@pytest.mark.parametrize("kind", ["constant", "sinusoidal", "dryden"])
+def test_wind_force_is_drag_on_air_relative_velocity(kind):
+    env = hover(Wind(kind, 8.5))
+    env.step(np.zeros(3, np.float32))
+    u = env.unwrapped
+    w = sum(m.velocity(u.data.time - u.sim_dt) for m in u.fx.winds)  # the last physics step's wind
+    force = u.physics.force[0:3]
+    assert np.linalg.norm(force) > 0.5
+    # with no quadratic drag the scenario force is exactly D w (the -D v part is joint damping)
+    np.testing.assert_allclose(force, np.asarray(P.drag) * w, rtol=1e-9, atol=1e-12)
+
+
+def test_constant_wind_magnitude_and_quadratic_drag():
+    env = hover(["wind_constant_8.5", "quadratic_drag"])
+    env.step(np.zeros(3, np.float32))
+    u = env.unwrapped
+    w = u.fx.winds[0].velocity(0.0)
+    assert np.linalg.norm(w[:2]) == pytest.approx(8.5) and w[2] == 0.0
+    u.plant.before_substep(u.data.time)  # recompute the force at the current state
+    rel = u.physics.qvel[0:3] - w
+    expected = np.asarray(P.drag) * w - np.asarray(QUADRATIC_DRAG) * np.linalg.norm(rel) * rel
+    np.testing.assert_allclose(u.physics.force[0:3], expected, rtol=1e-12)
+
+
+def test_dryden_gusts_have_the_documented_statistics():
+    rng = np.random.default_rng(0)
+    wm = WindModel("dryden", 8.5, 0.0, rng)
+    t = np.arange(0, 400.0, 0.05)
+    g = np.array([wm.velocity(tt) - 8.5 * wm.direction for tt in t])
+    np.testing.assert_allclose(g.std(axis=0), [0.2 * 8.5, 0.2 * 8.5, 0.1 * 8.5], rtol=0.25)
+    # correlation time of the longitudinal gust ~ L_u / W = 1.4 s
+    x = g[:, 0] - g[:, 0].mean()
+    lag = round(1.4 / 0.05)
+    rho = np.dot(x[:-lag], x[lag:]) / np.dot(x, x)
+    assert 0.2 < rho < 0.55  # e^-1 = 0.37
+
+
+def test_observation_noise_statistics_and_seeding():
+    clean = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0)
+    noisy = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0, scenario="noise")
+    diffs = []
+    for seed in range(200):
+        diffs.append(noisy.reset(seed=seed)[0] - clean.reset(seed=seed)[0])
+    np.testing.assert_allclose(np.std(diffs, axis=0)[:14], NOISE_STD[:14], rtol=0.2)
+    a, _ = noisy.reset(seed=5)
+    b, _ = noisy.reset(seed=5)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_action_delay_acts_one_step_late():
+    env = hover(ActionDelay())
+    seq = [np.array([k, -k, 0.1 * k], np.float32) for k in range(1, 5)]
+    applied = [env.step(a)[4]["virtual_input"] for a in seq]
+    np.testing.assert_allclose(applied[0], 0.0)
+    for k in range(1, 4):
+        np.testing.assert_allclose(applied[k], seq[k - 1], rtol=1e-6)
+
+
+def test_hard_is_the_documented_composition():
+    hard = make_scenario("hard")
+    assert isinstance(hard, Compose) and hard.needs_motor_lag
+    names = [type(p).__name__ for p in hard.parts]
+    assert names == ["Payload", "MotorLag", "Wind", "QuadraticDrag", "ObservationNoise", "ActionDelay"]
+    u = hover("hard").unwrapped
+    assert u.fx.mass_scale == pytest.approx(1.3) and u.fx.action_delay == 1 and u.fx.motor_lag == (0.03, 0.06)
+
+
+def test_domain_randomization_draws_per_episode_and_is_seeded():
+    env = gym.make("quad_env/Track-v0", scenario="randomized")
+    u = env.unwrapped
+    masses = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        masses.append(u.model.body_mass[u.physics.body_id])
+    assert len(set(np.round(masses, 9))) == 5
+    assert all(0.9 * P.mass <= m <= 1.4 * P.mass for m in masses)
+    env.reset(seed=2)
+    assert u.model.body_mass[u.physics.body_id] == masses[2]
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_every_named_scenario_runs(name):
+    env = gym.make("quad_env/Track-v0", scenario=name)
+    env.reset(seed=1)
+    for _ in range(5):
+        obs, r, *_ = env.step(np.zeros(3, np.float32))
+    assert np.isfinite(obs).all() and np.isfinite(r)
+
+
+def test_composition_by_name_and_list_and_bad_input():
+    assert make_scenario("payload+delay").name == "payload+delay"
+    assert make_scenario(["payload", Payload(1.1)]).parts[1].mass_scale == 1.1
+    with pytest.raises(ValueError):
+        make_scenario("blizzard")
+    for bad in (lambda: Payload(-1.0), lambda: MotorLag(rise=0.0), lambda: Wind("gale", 3.0),
+                lambda: Wind("constant", -1.0), lambda: ActionDelay(0)):  # fmt: skip
+        with pytest.raises(ValueError):
+            bad()
