@@ -186,7 +186,7 @@ class QuadEnv(gym.Env):
         self._needs_reset = False
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
-        info = self._info(obs, None, 0, {})
+        info = self._info(obs, None, 0, {}, self.physics.tilt())
         info["effort"] = 0.0
         return self._noisy(obs), info
 
@@ -200,15 +200,16 @@ class QuadEnv(gym.Env):
         reason = self._advance()
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
-        reason = reason or self.task.failure(self.physics, obs)
+        pos_err, vel_err, tilt, failure = self.task.assess(self.physics, obs)
+        reason = reason or failure
         if reason is None and self.terminate_on_saturation and self.layer.counters[K.K_SAT] > 0:
             reason = "saturation"
         effort = self.layer.effort(checked)
-        terms = self.task.reward_terms(obs, effort)
+        terms = self.task.reward_terms(pos_err, vel_err, effort)
         if reason is not None:
             terms["alive"] = 0.0
             self._needs_reset = True
-        info = self._info(obs, reason, n_clipped, terms)
+        info = self._info(obs, reason, n_clipped, terms, tilt)
         info["effort"] = effort
         if self.render_mode == "human":
             self.render()
@@ -246,7 +247,7 @@ class QuadEnv(gym.Env):
         """The action that holds hover (what a delayed action line starts with)."""
         return self.layer.neutral_action()
 
-    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float]) -> dict:
+    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float], tilt: float) -> dict:
         ph, d, c = self.physics, self._diag, self.layer.counters
         info = {
             "time": ph.time,
@@ -256,7 +257,7 @@ class QuadEnv(gym.Env):
             "thrust": float(d[K.D_S]),
             "gamma": float(d[K.D_GAMMA]),
             "q_p": float(d[K.D_QP]),
-            "tilt": ph.tilt(),
+            "tilt": tilt,
             "rotor_thrusts": ph.rotor_thrusts(),
             "saturation": float(c[K.K_SAT] / c[K.K_EVAL]) if c[K.K_EVAL] else 0.0,
             "linearization_valid": bool(d[K.D_VALID]) and not c[K.K_BAD],

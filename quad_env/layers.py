@@ -133,6 +133,8 @@ class Linearized(ActionLayer):
         v_max: Half-widths of the action Box (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2].
         command_yaw: Adds a 4th action component: twist acceleration feedforward [rad/s^2],
             added to the yaw PD law.
+        native: Install the law as a compiled C callback (:mod:`quad_env._native`) where this
+            MuJoCo allows it; False forces the Python callback (bit-identical, slower).
     """
 
     name = "linearized"
@@ -146,6 +148,7 @@ class Linearized(ActionLayer):
         v_max: Sequence[float] = (100.0, 100.0, 8.0),
         command_yaw: bool = False,
         yaw_acc_max: float = 20.0,
+        native: bool = True,
     ) -> None:
         super().__init__()
         if law not in ("exact", "sampled"):
@@ -160,6 +163,7 @@ class Linearized(ActionLayer):
             raise ValueError(f"v_max must be three positive finite numbers, got {v_max!r}")
         self.law, self.law_dt, self.vz_transition = law, law_dt, vz_transition
         self.v_max, self.command_yaw, self.yaw_acc_max = v_max, bool(command_yaw), float(yaw_acc_max)
+        self.native = bool(native)
         self.cmd = np.zeros(K.N_CMD)
         self.diag = np.zeros(K.N_DIAG)
         self._scratch = np.zeros(4)
@@ -188,7 +192,12 @@ class Linearized(ActionLayer):
             self.callback = self._make_callback()
 
     def _make_callback(self) -> ControlCallback:
+        from quad_env import _native
+
         ph = self.ctx.physics
+        if self.native and _native.available(ph.data):
+            _native.attach(ph.data, self.cmd, self.ctx.prm, self.diag, self.counters)
+            return _native.callback()
         law_stage, qpos, qvel, cmd, prm = K.law_stage, ph.qpos, ph.qvel, self.cmd, self.ctx.prm
         ctrl, diag, counters = ph.ctrl, self.diag, self.counters
 
@@ -211,7 +220,7 @@ class Linearized(ActionLayer):
         cmd[K.C_VYAW] = action[3] if self.command_yaw else 0.0
 
     def before_substep(self, k: int, t: float) -> None:
-        if k % self._every == 0:
+        if self.law == "sampled" and k % self._every == 0:
             ph = self.ctx.physics
             K.law_stage(t, ph.qpos, ph.qvel, self.cmd, self.ctx.prm, ph.ctrl, self.diag, self.counters)
 

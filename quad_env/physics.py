@@ -61,6 +61,7 @@ def build_mjcf(params: QuadParams, sim_dt: float, motor_lag: bool = False) -> st
     nl = "\n        "
     return f"""<mujoco model="quad_env_hummingbird_plus">
   <compiler angle="radian" autolimits="true"/>
+  <size nuserdata="4"/>
   <option timestep="{sim_dt:.17g}" integrator="RK4" gravity="0 0 {-g:.17g}" density="0" viscosity="0">
     <flag contact="disable"/>
   </option>

@@ -125,6 +125,7 @@ class TrackingTask:
         dim = OBSERVATIONS[self.observation]
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self._obs = np.zeros(dim)
+        self._limits = self.limits
 
     # -- reset ----------------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, physics: Physics) -> None:
@@ -142,55 +143,93 @@ class TrackingTask:
     # -- observation ----------------------------------------------------------------------------
     def observe(self, t: float, physics: Physics, diag: np.ndarray) -> np.ndarray:
         """Observation at time t from the state and the flat outputs in ``diag`` (``_kernel.D_*``)."""
-        ref = self.reference.derivatives(t)
-        o = self._obs
-        o[0:3] = physics.qpos[0:3] - ref[0]
-        o[3:6] = physics.qvel[0:3] - ref[1]
-        o[6] = diag[K.D_AX] - ref[2, 0]
-        o[7] = diag[K.D_AY] - ref[2, 1]
-        o[8] = diag[K.D_AZ] - ref[2, 2]
-        o[9] = diag[K.D_JX] - ref[3, 0]
-        o[10] = diag[K.D_JY] - ref[3, 1]
-        o[11] = diag[K.D_JZ] - ref[3, 2]
-        o[12] = _wrap(diag[K.D_YAW] - self.reference.yaw(t))
-        o[13] = diag[K.D_YAWRATE]
-        o[14:17] = ref[2]
-        o[17:20] = ref[3]
-        o[20:23] = ref[4]
-        if len(o) > OBS_DIM:  # "full": attitude, body rates, reference velocity
-            o[23:27] = physics.qpos[3:7]
-            o[27:30] = physics.qvel[3:6]
-            o[30:33] = ref[1]
-        if not np.isfinite(o).all():  # singular attitude (q_p = 0): flat outputs undefined
-            np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
-        return o.astype(np.float32)
+        observe_row(physics.qpos, physics.qvel, diag, self.reference.derivatives(t), self.reference.yaw(t), self._obs)
+        return self._obs.astype(np.float32)
 
     # -- reward and termination -----------------------------------------------------------------
-    def reward_terms(self, obs: np.ndarray, effort: float) -> dict[str, float]:
+    @property
+    def limits(self) -> np.ndarray:
+        """The envelope packed for :func:`assess_row`."""
+        e = self.envelope
+        return np.array([e.floor, e.max_tilt, *e.arena, e.max_tracking_error], dtype=np.float64)
+
+    def assess(self, physics: Physics, obs: np.ndarray) -> tuple[float, float, float, str | None]:
+        """(||e_p||, ||e_v||, tilt, failure reason or None) at the current state."""
+        pe, ve, tilt, code = assess_row(physics.qpos, physics.qvel, obs.astype(np.float64), self._limits)
+        return pe, ve, tilt, (FAILURES[code] or None)
+
+    def reward_terms(self, position_error: float, velocity_error: float, effort: float) -> dict[str, float]:
         """Named reward terms for one agent step (sum = reward)."""
         w = self.weights
         return {
             "alive": w.alive,
-            "position": -w.position * float(np.linalg.norm(obs[0:3])),
-            "velocity": -w.velocity * float(np.linalg.norm(obs[3:6])),
+            "position": -w.position * position_error,
+            "velocity": -w.velocity * velocity_error,
             "effort": -w.effort * effort,
         }
 
-    def failure(self, physics: Physics, obs: np.ndarray) -> str | None:
-        """Reason for a physical failure at the current state, or None."""
-        if not (np.isfinite(physics.qpos).all() and np.isfinite(physics.qvel).all()):
-            return "nonfinite_state"
-        env = self.envelope
-        x, y, z = physics.qpos[0:3]
-        if z < env.floor:
-            return "crash"
-        if physics.tilt() > env.max_tilt:
-            return "tilt"
-        if abs(x) > env.arena[0] or abs(y) > env.arena[1] or z > env.arena[2]:
-            return "arena"
-        if float(np.linalg.norm(obs[0:3])) > env.max_tracking_error:
-            return "diverged"
-        return None
+
+# -- compiled row kernels (shared by QuadEnv and the batched QuadVectorEnv: identical numbers) ---
+FAILURES = ("", "nonfinite_state", "crash", "tilt", "arena", "diverged")
+
+
+@K._jit
+def observe_row(qpos, qvel, diag, ref, yaw_ref, out):
+    """Fill ``out`` (len 23 "flat" or 33 "full") from the state, flat outputs and reference."""
+    for i in range(3):
+        out[i] = qpos[i] - ref[0, i]
+        out[3 + i] = qvel[i] - ref[1, i]
+        out[14 + i] = ref[2, i]
+        out[17 + i] = ref[3, i]
+        out[20 + i] = ref[4, i]
+    out[6] = diag[K.D_AX] - ref[2, 0]
+    out[7] = diag[K.D_AY] - ref[2, 1]
+    out[8] = diag[K.D_AZ] - ref[2, 2]
+    out[9] = diag[K.D_JX] - ref[3, 0]
+    out[10] = diag[K.D_JY] - ref[3, 1]
+    out[11] = diag[K.D_JZ] - ref[3, 2]
+    out[12] = (diag[K.D_YAW] - yaw_ref + math.pi) % (2.0 * math.pi) - math.pi
+    out[13] = diag[K.D_YAWRATE]
+    if len(out) > OBS_DIM:  # "full": attitude, body rates, reference velocity
+        for i in range(4):
+            out[23 + i] = qpos[3 + i]
+        for i in range(3):
+            out[27 + i] = qvel[3 + i]
+            out[30 + i] = ref[1, i]
+    for i in range(len(out)):  # singular attitude (q_p = 0): flat outputs undefined
+        v = out[i]
+        if not math.isfinite(v):
+            out[i] = 0.0 if math.isnan(v) else (1e6 if v > 0 else -1e6)
+
+
+@K._jit
+def assess_row(qpos, qvel, obs, limits):
+    """(||e_p||, ||e_v||, tilt, failure code into FAILURES) for one vehicle.
+
+    ``limits`` = (floor, max_tilt, arena_x, arena_y, arena_z, max_tracking_error).
+    """
+    pe = math.sqrt(obs[0] * obs[0] + obs[1] * obs[1] + obs[2] * obs[2])
+    ve = math.sqrt(obs[3] * obs[3] + obs[4] * obs[4] + obs[5] * obs[5])
+    x, y = qpos[4], qpos[5]
+    c = 1.0 - 2.0 * (x * x + y * y)
+    tilt = math.acos(min(1.0, max(-1.0, c)))
+    finite = True
+    for i in range(7):
+        finite = finite and math.isfinite(qpos[i])
+    for i in range(6):
+        finite = finite and math.isfinite(qvel[i])
+    code = 0
+    if not finite:
+        code = 1
+    elif qpos[2] < limits[0]:
+        code = 2
+    elif tilt > limits[1]:
+        code = 3
+    elif abs(qpos[0]) > limits[2] or abs(qpos[1]) > limits[3] or qpos[2] > limits[4]:
+        code = 4
+    elif pe > limits[5]:
+        code = 5
+    return pe, ve, tilt, code
 
 
 TASK_DEFAULTS = {
@@ -224,10 +263,6 @@ def make_task(
         name=task,
         observation=observation,
     )
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:

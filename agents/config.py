@@ -1,0 +1,114 @@
+"""Training configuration as data: a dataclass, PPO hyperparameters from plain YAML per env id.
+
+``agents/hyperparams/ppo.yml`` is in rl-baselines3-zoo's format (one mapping per env id), so the
+same file serves ``python -m rl_zoo3.train --conf-file agents/hyperparams/ppo.yml``. Zoo-only keys
+(``n_timesteps``, ``policy``, ``n_envs``, ``normalize``) are read into :class:`TrainConfig`'s own
+fields; the rest are PPO's keyword arguments. No ``eval`` anywhere: ``policy_kwargs`` is a mapping.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
+ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs; saved resolved as ``config.yaml`` in its run directory.
+
+    Attributes:
+        env_id: Registered env id.
+        mode: "residual" (v = v_analytic + scale a) or "direct" (v = v_max a).
+        scenario: Training scenario (default "randomized": domain randomisation over all knobs).
+        total_timesteps: PPO timesteps.
+        seed: Training seed (< quad_env.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
+        n_envs: Envs per learner.
+        vec_env: "dummy" (one process; fastest here) or "subproc".
+        residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. To cancel a
+            disturbance acceleration d the residual must supply -b_2 d in snap (the analytic law's
+            acceleration feedback b_2 = 96 1/s^2 resists the tilt that d needs): 576 = 96 x 6 m/s^2
+            covers 12 m/s wind (4.7 m/s^2 on this airframe); 8 m/s^2 in z covers +30 % payload
+            (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
+        integral: Append the position-error integral to the observation.
+        residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2.
+        env_kwargs: Extra ``gym.make`` arguments.
+        ppo: PPO keyword arguments (from the YAML unless given).
+        log_std_init: Initial log std of the Gaussian policy (mode-specific default).
+        eval_freq: Timesteps between periodic evaluations (0: none).
+        eval_episodes: Evaluation seeds per scenario at each evaluation.
+        eval_scenarios: Scenarios of the periodic evaluation.
+        checkpoint_freq: Timesteps between checkpoints (0: none).
+        runs_dir: Parent of the run directories.
+        torch_threads: torch.set_num_threads (1 is fastest on this 2-core machine).
+        progress_bar: Show SB3's progress bar.
+    """
+
+    env_id: str = "quad_env/Track-v0"
+    mode: str = "residual"
+    scenario: str = "randomized"
+    total_timesteps: int = 200_000
+    seed: int = 0
+    n_envs: int = 4
+    vec_env: str = "dummy"
+    residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
+    integral: bool = True
+    residual_penalty: float = 1.0
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    ppo: dict[str, Any] = field(default_factory=dict)
+    log_std_init: float | None = None
+    eval_freq: int = 50_000
+    eval_episodes: int = 3
+    eval_scenarios: tuple[str, ...] = ("nominal", "hard")
+    checkpoint_freq: int = 100_000
+    runs_dir: str = "runs"
+    torch_threads: int = 1
+    progress_bar: bool = True
+    normalize_reward: bool = True
+
+    def __post_init__(self) -> None:
+        from quad_env.evaluation import EVAL_SEED_BASE
+
+        if self.mode not in ("residual", "direct"):
+            raise ValueError(f"mode must be 'residual' or 'direct', got {self.mode!r}")
+        if not (0 <= self.seed < EVAL_SEED_BASE):
+            raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
+        if self.vec_env not in ("dummy", "subproc"):
+            raise ValueError(f"vec_env must be 'dummy' or 'subproc', got {self.vec_env!r}")
+        if self.total_timesteps <= 0 or self.n_envs <= 0:
+            raise ValueError("total_timesteps and n_envs must be positive")
+        self.residual_scale = tuple(float(x) for x in self.residual_scale)
+        self.eval_scenarios = tuple(self.eval_scenarios)
+        if self.log_std_init is None:
+            # residual: explore gently around the analytic controller; direct: the usual start
+            self.log_std_init = -3.0 if self.mode == "residual" else -0.5
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["residual_scale"] = list(self.residual_scale)
+        d["eval_scenarios"] = list(self.eval_scenarios)
+        return d
+
+
+def load_hyperparams(env_id: str, path: str | Path = HYPERPARAMS) -> dict[str, Any]:
+    """The YAML entry for ``env_id`` (zoo format)."""
+    table = yaml.safe_load(Path(path).read_text())
+    if env_id not in table:
+        raise KeyError(f"no hyperparameters for {env_id!r} in {path}")
+    return dict(table[env_id])
+
+
+def resolve(config: TrainConfig, hyperparams_path: str | Path = HYPERPARAMS) -> TrainConfig:
+    """Fill ``config.ppo`` from the YAML (keeping explicitly given PPO arguments)."""
+    hp = load_hyperparams(config.env_id, hyperparams_path)
+    ppo = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    ppo.update(config.ppo)
+    ppo.setdefault("policy_kwargs", {})
+    ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "log_std_init": config.log_std_init}
+    return dataclasses.replace(config, ppo=ppo)

@@ -1,0 +1,78 @@
+"""A trained agent behind the shared controller interface (``predict`` / ``reset`` / ``env_kwargs``).
+
+:func:`load_policy` restores a run's model, its observation-normalisation statistics and its
+:class:`~agents.wrappers.AgentIO` (mode, residual scale, integral), so that
+``quad_env.evaluation`` runs it on the raw env exactly like the baselines.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.wrappers import AgentIO
+
+
+class AgentPolicy:
+    """SB3 model + normalisation + agent I/O as one controller."""
+
+    def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
+                 name: str = "agent", epsilon: float = 1e-8) -> None:  # fmt: skip
+        self.model, self.io, self.obs_rms = model, io, obs_rms
+        self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
+        self._env_kwargs = dict(env_kwargs)
+        self._fresh = True
+
+    def env_kwargs(self) -> dict:
+        return dict(self._env_kwargs)
+
+    def reset(self) -> None:
+        self._fresh = True
+
+    def _normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self.obs_rms is None:
+            return obs
+        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
+        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
+        obs = np.asarray(observation, dtype=np.float32)
+        aug = self.io.reset(obs) if self._fresh else self.io.observe(obs)
+        self._fresh = False
+        a, _ = self.model.predict(self._normalize(aug), deterministic=deterministic)
+        return self.io.action(a).astype(np.float32), None
+
+
+def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
+    """Load ``final_model.zip`` (or a checkpoint) of a run directory made by :mod:`agents.train`."""
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    path = Path(path)
+    run_dir = path.parent if path.parent.name != "checkpoints" else path.parent.parent
+    meta = yaml.safe_load((run_dir / "agent.yaml").read_text())
+    model = PPO.load(path, device="cpu")
+    stats = _matching_vecnormalize(path, run_dir)
+    obs_rms, clip_obs = None, 10.0
+    if stats is not None:
+        with open(stats, "rb") as f:
+            vn = pickle.load(f)
+        obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
+    io = AgentIO(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
+                 meta["integral"])  # fmt: skip
+    return AgentPolicy(model, io, obs_rms, clip_obs, meta.get("env_kwargs", {}), name or run_dir.name)
+
+
+def _matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
+    if path.parent.name == "checkpoints":  # rl_model_<n>_steps.zip -> rl_model_vecnormalize_<n>_steps.pkl
+        steps = path.stem.split("_")[-2]
+        cand = path.parent / f"rl_model_vecnormalize_{steps}_steps.pkl"
+        return cand if cand.exists() else None
+    cand = run_dir / "vecnormalize.pkl"
+    return cand if cand.exists() else None

@@ -1,0 +1,203 @@
+"""PPO training (stable-baselines3, torch on CPU) of direct and residual agents.
+
+A run lives in ``runs/{env}__{mode}__{seed}__{time}/``: ``config.yaml`` (the resolved
+:class:`~agents.config.TrainConfig`), ``command.txt``, ``agent.yaml`` (what
+:func:`agents.policy.load_policy` needs), ``tb/`` (TensorBoard: ``eval/``, ``reward/``,
+``track/``, ``diag/`` tags), ``checkpoints/`` (model + VecNormalize), ``final_model.zip``,
+``vecnormalize.pkl``, ``best_model.zip`` (best periodic evaluation) and ``train_time.txt``.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import quad_env  # noqa: F401
+from agents.config import TrainConfig, resolve
+from agents.policy import AgentPolicy
+from agents.wrappers import AgentEnv, AgentIO
+from quad_env.evaluation import evaluate, summarize
+
+_INFO_TAGS = {
+    "track/position_error": lambda i: float(np.linalg.norm(i["position"] - i["reference_position"])),
+    "diag/saturation": lambda i: i["saturation"],
+    "diag/thrust": lambda i: i["thrust"],
+    "diag/gamma": lambda i: i["gamma"],
+    "diag/tilt_deg": lambda i: float(np.degrees(i["tilt"])),
+    "diag/linearization_valid": lambda i: float(i["linearization_valid"]),
+    "diag/action_clipped": lambda i: float(i["action_clipped"]),
+}
+
+
+def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
+    """The agent I/O for this config and the metadata that restores it (``agent.yaml``)."""
+    probe = gym.make(config.env_id, **config.env_kwargs)
+    high = probe.action_space.high.astype(float)
+    ctrl_dt = probe.unwrapped.ctrl_dt
+    probe.close()
+    io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral)
+    meta = {
+        "mode": config.mode,
+        "action_high": high.tolist(),
+        "ctrl_dt": ctrl_dt,
+        "residual_scale": list(config.residual_scale),
+        "integral": config.integral,
+        "env_id": config.env_id,
+        "env_kwargs": config.env_kwargs,
+    }
+    return io, meta
+
+
+def make_vec_env(config: TrainConfig, scenario: str | None = None):
+    """The training VecEnv: AgentEnv-wrapped envs, Monitor, Dummy/SubprocVecEnv (no VecNormalize)."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    def wrap(env: gym.Env) -> gym.Env:
+        return AgentEnv(env, make_io(config)[0], config.residual_penalty)
+
+    return sb3_make_vec_env(
+        config.env_id,
+        n_envs=config.n_envs,
+        seed=config.seed,
+        env_kwargs={**config.env_kwargs, "scenario": scenario or config.scenario},
+        wrapper_class=wrap,
+        vec_env_cls=DummyVecEnv if config.vec_env == "dummy" else SubprocVecEnv,
+    )
+
+
+def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> list:
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+    class InfoLogger(BaseCallback):
+        """Per-rollout means of tracking error and linearisation diagnostics; failure rate."""
+
+        def _on_rollout_start(self) -> None:
+            self.sums: dict[str, list[float]] = defaultdict(list)
+            self.ends = {"terminated": 0, "episodes": 0}
+
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+                for tag, fn in _INFO_TAGS.items():
+                    self.sums[tag].append(fn(info))
+                for k, v in info.items():
+                    if k.startswith("reward_"):
+                        self.sums[f"reward/{k[7:]}"].append(v)
+                if done:
+                    self.ends["episodes"] += 1
+                    if info.get("termination_reason"):
+                        self.ends["terminated"] += 1
+                        self.sums[f"train/terminated_{info['termination_reason']}"].append(1.0)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            for tag, values in self.sums.items():
+                self.logger.record(tag, float(np.mean(values)) if not tag.startswith("train/terminated_")
+                                   else float(len(values)))  # fmt: skip
+            if self.ends["episodes"]:
+                self.logger.record("train/failure_rate", self.ends["terminated"] / self.ends["episodes"])
+
+    class PeriodicEval(BaseCallback):
+        """Evaluate the current policy through quad_env.evaluation on fixed evaluation seeds."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_eval, self.best = config.eval_freq, np.inf
+
+        def _on_step(self) -> bool:
+            if config.eval_freq and self.num_timesteps >= self.next_eval:
+                self.next_eval += config.eval_freq
+                self.evaluate_now()
+            return True
+
+        def evaluate_now(self) -> None:
+            io = AgentIO(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
+                         meta["integral"])  # fmt: skip
+            policy = AgentPolicy(self.model, io, vecnorm.obs_rms if vecnorm else None,
+                                 vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs)  # fmt: skip
+            rows = summarize(evaluate(policy, "agent", config.eval_scenarios, config.eval_episodes, config.env_id,
+                                      config.env_kwargs))  # fmt: skip
+            for r in rows:
+                self.logger.record(f"eval/rmse_{r.scenario}", r.rmse)
+                self.logger.record(f"eval/failure_rate_{r.scenario}", r.failure_rate)
+            mean = float(np.mean([r.rmse for r in rows]))
+            self.logger.record("eval/rmse_mean", mean)
+            if mean < self.best:
+                self.best = mean
+                self.model.save(run_dir / "best_model.zip")
+                if vecnorm is not None:
+                    vecnorm.save(str(run_dir / "best_vecnormalize.pkl"))
+
+    cbs: list = [InfoLogger(), PeriodicEval()]
+    if config.checkpoint_freq:
+        cbs.append(CheckpointCallback(max(1, config.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
+                                      save_vecnormalize=True))  # fmt: skip
+    return cbs
+
+
+def run_dir_for(config: TrainConfig) -> Path:
+    slug = config.env_id.replace("/", "_")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path(config.runs_dir) / f"{slug}__{config.mode}__{config.seed}__{stamp}"
+
+
+def train(config: TrainConfig, resume: str | Path | None = None, command: list[str] | None = None) -> Path:
+    """Train (or resume) one agent; returns its run directory."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(config.torch_threads)
+    config = resolve(config)
+    if resume is not None:
+        resume = Path(resume)
+        run_dir = resume.parent.parent if resume.parent.name == "checkpoints" else resume.parent
+    else:
+        run_dir = run_dir_for(config)
+        run_dir.mkdir(parents=True, exist_ok=False)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    cmd = shlex.join(command if command is not None else [sys.executable, *sys.argv])
+    with open(run_dir / "command.txt", "a") as f:
+        f.write(cmd + "\n")
+    io, meta = make_io(config)
+    (run_dir / "agent.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+
+    venv = make_vec_env(config)
+    if resume is not None:
+        from agents.policy import _matching_vecnormalize
+
+        stats = _matching_vecnormalize(resume, run_dir)
+        venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv, norm_reward=config.normalize_reward)
+        model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
+    else:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
+        model = PPO("MlpPolicy", venv, seed=config.seed, device="cpu", tensorboard_log=str(run_dir / "tb"),
+                    verbose=0, **config.ppo)  # fmt: skip
+        if config.mode == "residual":
+            # zero the mean head: at step 0 the deterministic agent is the analytic controller
+            with torch.no_grad():
+                model.policy.action_net.weight.zero_()
+                model.policy.action_net.bias.zero_()
+    t0 = time.perf_counter()
+    model.learn(
+        total_timesteps=config.total_timesteps,
+        callback=_callbacks(config, run_dir, meta, venv),
+        progress_bar=config.progress_bar,
+        reset_num_timesteps=resume is None,
+        tb_log_name="ppo",
+    )
+    wall = time.perf_counter() - t0
+    model.save(run_dir / "final_model.zip")
+    venv.save(str(run_dir / "vecnormalize.pkl"))
+    with open(run_dir / "train_time.txt", "a") as f:
+        f.write(f"{model.num_timesteps} timesteps {wall:.1f} s {model.num_timesteps / wall:.0f} steps/s\n")
+    venv.close()
+    return run_dir

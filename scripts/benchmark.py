@@ -1,0 +1,201 @@
+"""The benchmark: train (or load) direct and residual PPO agents, evaluate them with the baselines.
+
+    python scripts/benchmark.py                  # quick default (<= 10 min on 2 cores)
+    python scripts/benchmark.py --full           # 5 training seeds per mode, longer training, all scenarios
+    python scripts/benchmark.py --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
+
+Writes ``results/<name>/``: ``benchmark.md`` (tables and the verdict), ``summary.csv``,
+``episodes.csv``, ``episodes.npz``, plots, ``commands.txt`` and ``training.csv`` (wall time per run).
+
+Statistics: baselines are deterministic given the seed, so their 95 % CIs are over evaluation
+episodes; agents are summarised per training seed first (mean RMSE over that seed's evaluation
+episodes) and their CIs are over training seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import csv
+import multiprocessing as mp
+import os
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from quad_env.evaluation import (
+    EpisodeRecord,
+    Job,
+    PolicySpec,
+    eval_seeds,
+    mean_ci95,
+    run_jobs,
+    summarize,
+    to_markdown,
+    write_results,
+)
+
+QUICK_SCENARIOS = ("nominal", "payload", "motor_lag", "wind_constant_8.5", "wind_dryden_8.5", "hard")
+FULL_SCENARIOS = (
+    "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
+    "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
+)  # fmt: skip
+BASELINES = ("linear_error", "linear_error_in_loop", "se3", "pid")
+
+
+@dataclass(frozen=True)
+class Preset:
+    seeds: int
+    timesteps: int
+    scenarios: tuple[str, ...]
+    episodes: int
+
+
+PRESETS = {
+    "quick": Preset(seeds=1, timesteps=250_000, scenarios=QUICK_SCENARIOS, episodes=3),
+    "full": Preset(seeds=5, timesteps=1_000_000, scenarios=FULL_SCENARIOS, episodes=10),
+}
+
+
+def _train_one(args: tuple) -> tuple[str, str, int, float]:
+    mode, seed, timesteps, scenario, runs_dir = args
+    os.environ["OMP_NUM_THREADS"] = "1"
+    from agents.config import TrainConfig
+    from agents.train import train
+
+    cfg = TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, runs_dir=runs_dir,
+                      progress_bar=False, eval_freq=max(timesteps // 4, 1), checkpoint_freq=0)  # fmt: skip
+    t0 = time.perf_counter()
+    run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {mode} seed {seed})"])
+    return mode, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
+
+
+def train_agents(modes: list[str], seeds: int, timesteps: int, scenario: str, runs_dir: str, workers: int) -> list:
+    tasks = [(mode, seed, timesteps, scenario, runs_dir) for seed in range(seeds) for mode in modes]
+    out = []
+    with cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
+        for fut in cf.as_completed([pool.submit(_train_one, t) for t in tasks]):
+            mode, path, seed, wall = fut.result()
+            print(f"trained {mode} seed {seed} in {wall:.0f} s -> {path}", flush=True)
+            out.append((mode, path, seed, wall))
+    return sorted(out, key=lambda x: (x[0], x[2]))
+
+
+def agent_rows(records: list[EpisodeRecord], label: str, scenarios: list[str]) -> list[dict]:
+    """Per-seed means, then mean and 95 % CI over training seeds, for agents named label/s<k>."""
+    rows = []
+    for scen in scenarios:
+        per_seed: dict[str, list[EpisodeRecord]] = {}
+        for r in records:
+            if r.controller.startswith(label + "/") and r.scenario == scen:
+                per_seed.setdefault(r.controller, []).append(r)
+        if not per_seed:
+            continue
+        rmse = [np.mean([r.rmse for r in rs]) for rs in per_seed.values()]
+        fail = [np.mean([r.failed for r in rs]) for rs in per_seed.values()]
+        m, ci = mean_ci95(rmse)
+        rows.append({"controller": label, "scenario": scen, "seeds": len(rmse), "rmse": m, "rmse_ci": ci,
+                     "failure_rate": float(np.mean(fail))})  # fmt: skip
+    return rows
+
+
+def verdict(base: dict, res: dict) -> list[str]:
+    lines = []
+    if "hard" in base and "hard" in res:
+        cut = 1 - res["hard"] / base["hard"]
+        lines.append(f"- hard: residual PPO RMSE {res['hard'] * 100:.1f} cm vs analytic {base['hard'] * 100:.1f} cm: "
+                     f"{cut:+.0%} reduction (target >= 55 %): {'MET' if cut >= 0.55 else 'MISSED'}")  # fmt: skip
+    if "nominal" in base and "nominal" in res:
+        ratio = res["nominal"] / base["nominal"] - 1
+        lines.append(f"- nominal: residual PPO {res['nominal'] * 1000:.2f} mm vs analytic {base['nominal'] * 1000:.2f} "
+                     f"mm: {ratio:+.0%} (target <= +10 %): {'MET' if ratio <= 0.10 else 'MISSED'}")  # fmt: skip
+    if "wind_constant_8.5" in res:
+        w = res["wind_constant_8.5"]
+        lines.append(f"- constant 8.5 m/s wind: residual PPO {w * 100:.1f} cm (aim <= 10 cm): "
+                     f"{'MET' if w <= 0.10 else 'MISSED'}")  # fmt: skip
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--full", action="store_true", help="the full benchmark (several hours of CPU)")
+    ap.add_argument("--seeds", type=int, help="training seeds per mode (preset default)")
+    ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (preset default)")
+    ap.add_argument("--episodes", type=int, help="evaluation episodes per scenario (preset default)")
+    ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
+    ap.add_argument("--train-scenario", default="randomized", help="scenario the agents train on")
+    ap.add_argument("--modes", nargs="+", default=["residual", "direct"], choices=["residual", "direct"])
+    ap.add_argument("--agents", nargs="*", default=None,
+                    help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
+    ap.add_argument("--runs-dir", default="runs")
+    ap.add_argument("--out", default=None, help="results directory (default results/benchmark_<preset>)")
+    args = ap.parse_args(argv)
+    preset = PRESETS["full" if args.full else "quick"]
+    seeds = args.seeds or preset.seeds
+    timesteps = args.timesteps or preset.timesteps
+    episodes = args.episodes or preset.episodes
+    scenarios = list(args.scenarios or preset.scenarios)
+    out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
+    out.mkdir(parents=True, exist_ok=True)
+    commands = [shlex.join([sys.executable, *(argv if argv is not None else sys.argv)])]
+    t_start = time.perf_counter()
+
+    if args.agents is None:
+        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers)
+    else:
+        import yaml
+
+        trained = []
+        for k, path in enumerate(args.agents):
+            meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
+            trained.append((meta["mode"], path, k, float("nan")))
+    with open(out / "training.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
+        for mode, path, seed, wall in trained:
+            w.writerow([mode, seed, path, timesteps if args.agents is None else "", f"{wall:.1f}"])
+
+    specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
+    specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
+              for mode, path, seed, _ in trained]  # fmt: skip
+    jobs = [Job(spec, s, tuple(eval_seeds(episodes))) for spec in specs for s in scenarios]
+    records = run_jobs(jobs, backend=args.backend, workers=args.workers)
+    baseline_records = [r for r in records if "/" not in r.controller]
+    rows = write_results(records, out)
+    write_results(baseline_records, out / "baselines", plots=False)
+
+    base_rows = [r for r in summarize(baseline_records)]
+    agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
+    rmse = {r.scenario: r.rmse for r in base_rows if r.controller == "linear_error"}
+    res = {r["scenario"]: r["rmse"] for r in agents.get("residual", [])}
+
+    md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
+    md += [f"Agents: PPO, {timesteps:,} timesteps each, trained on `{args.train_scenario}`, {seeds} seed(s) per mode; "
+           f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
+           f"{time.perf_counter() - t_start:.0f} s.", ""]  # fmt: skip
+    md += ["## Verdict (residual PPO vs the agent-rate analytic controller)", "", *verdict(rmse, res), ""]
+    md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "",
+           "| agent | scenario | seeds | RMSE [cm] | failure rate |", "|---|---|---:|---:|---:|"]  # fmt: skip
+    for mode_rows in agents.values():
+        for r in mode_rows:
+            ci = "" if np.isnan(r["rmse_ci"]) else f" ± {r['rmse_ci'] * 100:.2f}"
+            md.append(f"| {r['controller']} | {r['scenario']} | {r['seeds']} | {r['rmse'] * 100:.2f}{ci} | "
+                      f"{r['failure_rate']:.0%} |")  # fmt: skip
+    md += ["", "## Baselines (95 % CI over evaluation episodes)", "", to_markdown(base_rows)]
+    md += ["## Every evaluated policy (agents per training seed)", "", to_markdown(rows)]
+    md += ["## Training", "", "| mode | seed | wall time [s] |", "|---|---:|---:|"]
+    md += [f"| {m} | {s} | {w:.0f} |" for m, _, s, w in trained]
+    (out / "benchmark.md").write_text("\n".join(md) + "\n")
+    (out / "commands.txt").write_text("\n".join(commands) + "\n")
+    print("\n".join(md))
+    print(f"\nwrote {out}/")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""Train a PPO agent (direct or residual) on a quad_env task.
+
+    python scripts/train.py --mode residual --scenario randomized --timesteps 200000 --seed 0
+    python scripts/train.py --mode direct --env-id quad_env/Hover-v0 --timesteps 50000
+    python scripts/train.py --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
+
+Each run writes runs/{env}__{mode}__{seed}__{time}/ (see agents/train.py); TensorBoard:
+``tensorboard --logdir runs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from agents.config import TrainConfig
+from agents.train import train
+
+
+def main(argv: list[str] | None = None) -> None:
+    d = TrainConfig()
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env-id", default=d.env_id)
+    ap.add_argument("--mode", choices=["residual", "direct"], default=d.mode)
+    ap.add_argument("--scenario", default=d.scenario, help="training scenario or 'randomized' (domain randomisation)")
+    ap.add_argument("--timesteps", type=int, default=d.total_timesteps)
+    ap.add_argument("--seed", type=int, default=d.seed)
+    ap.add_argument("--n-envs", type=int, default=d.n_envs)
+    ap.add_argument("--vec-env", choices=["dummy", "subproc"], default=d.vec_env)
+    ap.add_argument("--no-integral", action="store_true", help="no position-error integral in the observation")
+    ap.add_argument("--eval-freq", type=int, default=d.eval_freq)
+    ap.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
+    ap.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq)
+    ap.add_argument("--runs-dir", default=d.runs_dir)
+    ap.add_argument("--resume", default=None, help="checkpoint .zip to continue from (same run directory)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    config = TrainConfig(
+        env_id=args.env_id, mode=args.mode, scenario=args.scenario, total_timesteps=args.timesteps, seed=args.seed,
+        n_envs=args.n_envs, vec_env=args.vec_env, integral=not args.no_integral, eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, runs_dir=args.runs_dir,
+        progress_bar=not args.no_progress,
+    )  # fmt: skip
+    run_dir = train(config, resume=args.resume, command=[sys.executable, *(argv if argv is not None else sys.argv)])
+    print(run_dir)
+
+
+if __name__ == "__main__":
+    main()
