@@ -30,7 +30,8 @@ class TrainConfig:
         total_timesteps: PPO timesteps.
         seed: Training seed (< quad_env.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
         n_envs: Envs per learner.
-        vec_env: "dummy" (one process; fastest here) or "subproc".
+        vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
+            QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
         residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. To cancel a
             disturbance acceleration d the residual must supply -b_2 d in snap (the analytic law's
             acceleration feedback b_2 = 96 1/s^2 resists the tilt that d needs): 576 = 96 x 6 m/s^2
@@ -79,8 +80,8 @@ class TrainConfig:
             raise ValueError(f"mode must be 'residual' or 'direct', got {self.mode!r}")
         if not (0 <= self.seed < EVAL_SEED_BASE):
             raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
-        if self.vec_env not in ("dummy", "subproc"):
-            raise ValueError(f"vec_env must be 'dummy' or 'subproc', got {self.vec_env!r}")
+        if self.vec_env not in ("dummy", "subproc", "quad"):
+            raise ValueError(f"vec_env must be 'dummy', 'subproc' or 'quad', got {self.vec_env!r}")
         if self.total_timesteps <= 0 or self.n_envs <= 0:
             raise ValueError("total_timesteps and n_envs must be positive")
         self.residual_scale = tuple(float(x) for x in self.residual_scale)

@@ -33,7 +33,6 @@ _INFO_TAGS = {
     "diag/gamma": lambda i: i["gamma"],
     "diag/tilt_deg": lambda i: float(np.degrees(i["tilt"])),
     "diag/linearization_valid": lambda i: float(i["linearization_valid"]),
-    "diag/action_clipped": lambda i: float(i["action_clipped"]),
 }
 
 
@@ -57,9 +56,21 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
 
 
 def make_vec_env(config: TrainConfig, scenario: str | None = None):
-    """The training VecEnv: AgentEnv-wrapped envs, Monitor, Dummy/SubprocVecEnv (no VecNormalize)."""
+    """The training VecEnv (no VecNormalize): AgentEnv-wrapped envs with Monitor in a Dummy- or
+    SubprocVecEnv, or ``vec_env="quad"``: the batched QuadVectorEnv behind QuadSB3VecEnv."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if config.vec_env == "quad":
+        from agents.vec import QuadSB3VecEnv
+        from quad_env.vector import QuadVectorEnv
+
+        task = gym.spec(config.env_id).kwargs.get("task", "track")
+        venv = QuadVectorEnv(config.n_envs, threads=1, task=task, **{**config.env_kwargs, "scenario": scenario or
+                             config.scenario})  # fmt: skip
+        vec = QuadSB3VecEnv(venv, lambda: make_io(config)[0], config.residual_penalty)
+        vec.seed(config.seed)
+        return vec
 
     def wrap(env: gym.Env) -> gym.Env:
         return AgentEnv(env, make_io(config)[0], config.residual_penalty)
@@ -87,7 +98,10 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
         def _on_step(self) -> bool:
             for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
                 for tag, fn in _INFO_TAGS.items():
-                    self.sums[tag].append(fn(info))
+                    try:
+                        self.sums[tag].append(fn(info))
+                    except KeyError:  # an info without that diagnostic
+                        pass
                 for k, v in info.items():
                     if k.startswith("reward_"):
                         self.sums[f"reward/{k[7:]}"].append(v)

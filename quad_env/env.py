@@ -74,7 +74,7 @@ class QuadEnv(gym.Env):
     singularity q_p = 0) and ``singular_thrust`` (S <= 5 % m g: the 2x2 input matrix 2 S W is
     singular at S = 0), ``nonfinite`` (law output), and ``saturation`` if
     ``terminate_on_saturation``. Outside its envelope the law never writes NaN/inf: the rotors
-    get a finite fallback for the rest of that physics step and the episode ends. Truncated
+    get a finite fallback for the rest of that agent step and the episode ends. Truncated
     only by time (``max_episode_steps`` = 500 agent steps = 10 s at registration).
 
     ## Arguments
@@ -216,7 +216,11 @@ class QuadEnv(gym.Env):
         return self._noisy(obs), float(sum(terms.values())), reason is not None, False, info
 
     def _advance(self) -> str | None:
-        """The physics steps of one agent step; returns a reason if the law left its envelope."""
+        """The physics steps of one agent step; returns a reason if the law left its envelope.
+
+        Once the law is invalid the rotors hold its finite fallback to the end of the agent step
+        (the batched vector env does the same, so both give identical results).
+        """
         ph, layer, plant = self.physics, self.layer, self.plant
         model, data, counters, mj_step = ph.model, ph.data, layer.counters, mujoco.mj_step
         hooks = layer.needs_substep_hook or plant.per_substep
@@ -226,8 +230,8 @@ class QuadEnv(gym.Env):
                     layer.before_substep(k, data.time)
                     plant.before_substep(data.time)
                 mj_step(model, data)
-                if counters[K.K_BAD]:
-                    return K.REASON_NAMES[int(counters[K.K_FIRST_BAD])]
+        if counters[K.K_BAD]:
+            return K.REASON_NAMES[int(counters[K.K_FIRST_BAD])]
         return None
 
     def _delay(self, action: np.ndarray) -> np.ndarray:

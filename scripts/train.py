@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--timesteps", type=int, default=d.total_timesteps)
     ap.add_argument("--seed", type=int, default=d.seed)
     ap.add_argument("--n-envs", type=int, default=d.n_envs)
-    ap.add_argument("--vec-env", choices=["dummy", "subproc"], default=d.vec_env)
+    ap.add_argument("--vec-env", choices=["dummy", "subproc", "quad"], default=d.vec_env)
     ap.add_argument("--no-integral", action="store_true", help="no position-error integral in the observation")
     ap.add_argument("--eval-freq", type=int, default=d.eval_freq)
     ap.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
