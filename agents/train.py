@@ -9,6 +9,7 @@ A run lives in ``runs/{env}__{mode}__{seed}__{time}/``: ``config.yaml`` (the res
 
 from __future__ import annotations
 
+import contextlib
 import shlex
 import sys
 import time
@@ -98,10 +99,8 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
         def _on_step(self) -> bool:
             for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
                 for tag, fn in _INFO_TAGS.items():
-                    try:
+                    with contextlib.suppress(KeyError):  # an info without that diagnostic
                         self.sums[tag].append(fn(info))
-                    except KeyError:  # an info without that diagnostic
-                        pass
                 for k, v in info.items():
                     if k.startswith("reward_"):
                         self.sums[f"reward/{k[7:]}"].append(v)

@@ -135,7 +135,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
         obs = np.zeros((self.num_envs, *self.single_observation_space.shape), dtype=np.float32)
-        for i, (e, s) in enumerate(zip(self.envs, seeds, strict=True)):
+        for i, s in enumerate(seeds):
             obs[i] = self._reset_one(i, s)
         return obs, {}
 
