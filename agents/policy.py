@@ -76,3 +76,29 @@ def _matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
         return cand if cand.exists() else None
     cand = run_dir / "vecnormalize.pkl"
     return cand if cand.exists() else None
+
+
+def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:
+    """A VecEnv on which SB3's ``evaluate_policy(PPO.load(path), venv)`` runs a saved agent.
+
+    The run's AgentEnv wrapper and its frozen observation normalisation (no reward
+    normalisation), on ``scenario``.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.config import TrainConfig
+    from agents.train import make_vec_env
+
+    path = Path(path)
+    run_dir = path.parent if path.parent.name != "checkpoints" else path.parent.parent
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config = TrainConfig(env_id=cfg["env_id"], mode=cfg["mode"], scenario=scenario, n_envs=n_envs, seed=cfg["seed"],
+                         residual_scale=tuple(cfg["residual_scale"]), integral=cfg["integral"],
+                         env_kwargs=cfg["env_kwargs"], residual_penalty=0.0, vec_env="dummy")  # fmt: skip
+    venv = make_vec_env(config)
+    stats = _matching_vecnormalize(path, run_dir)
+    if stats is None:
+        return venv
+    venv = VecNormalize.load(str(stats), venv)
+    venv.training, venv.norm_reward = False, False
+    return venv

@@ -1,0 +1,129 @@
+"""Agents: the residual's zero point, save/load/resume/evaluate through the CLIs, SB3 and zoo clients."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from agents.config import TrainConfig, load_hyperparams, resolve
+from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
+from agents.wrappers import AgentEnv, AgentIO
+from baselines import LinearErrorController
+from quad_env.evaluation import evaluate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "hard"])
+def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
+    ref_env, base = gym.make("quad_env/Track-v0", scenario=scenario), LinearErrorController()
+    env = AgentEnv(
+        gym.make("quad_env/Track-v0", scenario=scenario), AgentIO("residual", ref_env.action_space.high, 0.02)
+    )
+    o1, _ = ref_env.reset(seed=3)
+    o2, _ = env.reset(seed=3)
+    steps, done = 0, False
+    while not done:
+        o1, r1, t1, tr1, i1 = ref_env.step(base.predict(o1)[0])
+        o2, r2, t2, tr2, i2 = env.step(np.zeros(3, np.float32))
+        np.testing.assert_array_equal(o1, o2[:23])
+        assert r1 == r2 and t1 == t2 and tr1 == tr2
+        np.testing.assert_array_equal(i1["position"], i2["position"])
+        steps, done = steps + 1, t1 or tr1
+    assert steps == 500
+
+
+def test_fresh_residual_agent_is_the_analytic_controller(tmp_path):
+    """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.train import make_io, make_vec_env
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path)))
+    venv = make_vec_env(cfg)
+    model = PPO("MlpPolicy", venv, device="cpu", **cfg.ppo)
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+    io, _ = make_io(cfg)
+    agent = AgentPolicy(model, io, None, 10.0, {})
+    a = [r.scalars() for r in evaluate(agent, "x", ["nominal", "hard"], 2)]
+    b = [r.scalars() for r in evaluate(LinearErrorController(), "x", ["nominal", "hard"], 2)]
+    assert a == b
+
+
+def test_direct_mode_rescales_to_the_box():
+    io = AgentIO("direct", np.array([100.0, 100.0, 8.0]), 0.02, integral=False)
+    io.reset(np.zeros(23, np.float32))
+    np.testing.assert_allclose(io.action(np.array([0.5, -1.0, 2.0])), [50.0, -100.0, 8.0])
+
+
+def test_config_validation_and_yaml():
+    hp = load_hyperparams("quad_env/Track-v0")
+    assert hp["policy"] == "MlpPolicy" and isinstance(hp["policy_kwargs"], dict)
+    assert "n_timesteps" not in resolve(TrainConfig()).ppo
+    with pytest.raises(ValueError):
+        TrainConfig(seed=2_000_000)  # evaluation seeds are reserved
+    with pytest.raises(ValueError):
+        TrainConfig(mode="hybrid")
+
+
+@pytest.mark.parametrize("vec_env", ["dummy", "quad"])
+def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
+    runs = tmp_path / "runs"
+    run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--eval-episodes", "1",
+        "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--vec-env", vec_env, "--no-progress")  # fmt: skip
+    (run_dir,) = runs.iterdir()
+    for name in ("config.yaml", "command.txt", "agent.yaml", "final_model.zip", "vecnormalize.pkl", "train_time.txt"):
+        assert (run_dir / name).exists(), name
+    assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
+    ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+    run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",
+        "--runs-dir", str(runs), "--vec-env", vec_env, "--no-progress")  # fmt: skip
+    lines = (run_dir / "train_time.txt").read_text().splitlines()
+    ckpt_steps, resumed = int(ckpt.stem.split("_")[-2]), int(lines[1].split()[0])
+    assert resumed >= ckpt_steps + 1024  # continued from the checkpoint's count, not from zero
+    assert len((run_dir / "command.txt").read_text().splitlines()) == 2
+    out = tmp_path / "eval"
+    proc = run("scripts/evaluate.py", "--controllers", "linear_error", "--agent", str(run_dir / "final_model.zip"),
+               "--scenarios", "nominal", "--episodes", "1", "--out", str(out), "--no-plots")  # fmt: skip
+    assert run_dir.name in proc.stdout
+    policy = load_policy(run_dir / "final_model.zip")
+    assert policy.io.mode == "residual" and policy.obs_rms is not None
+
+
+def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.train import train
+
+    cfg = TrainConfig(total_timesteps=1024, n_envs=1, eval_freq=0, checkpoint_freq=0, progress_bar=False,
+                      runs_dir=str(tmp_path), ppo={"n_steps": 512, "batch_size": 256})  # fmt: skip
+    run_dir = train(cfg, command=["test"])
+    venv = make_eval_vec_env(run_dir / "final_model.zip")
+    mean, std = evaluate_policy(PPO.load(run_dir / "final_model.zip", device="cpu"), venv, n_eval_episodes=2)
+    assert np.isfinite(mean) and np.isfinite(std)
+
+
+def test_rl_zoo_trains_by_id(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    run("-m", "rl_zoo3.train", "--algo", "ppo", "--env", "quad_env/Track-v0", "--gym-packages", "quad_env",
+        "--conf-file", "agents/hyperparams/ppo.yml", "-n", "1024", "--log-folder", str(tmp_path),
+        "--eval-freq", "-1")  # fmt: skip
+    assert list(tmp_path.rglob("quad_env-Track-v0.zip"))

@@ -1,0 +1,92 @@
+"""The batched vector env and the native law: same numbers as N single envs / the Python law."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from quad_env import _native
+from quad_env.env import QuadEnv
+from quad_env.params import QuadParams
+from quad_env.physics import Physics
+from quad_env.vector import QuadVectorEnv
+
+
+def test_native_offsets_are_resolved_and_verified():
+    off = _native.offsets()
+    assert off is not None and set(off) == {"qpos", "qvel", "ctrl", "userdata", "time"}
+    for lag in (False, True):  # models with and without actuator states (different aliasing)
+        assert _native.verify(Physics(QuadParams(), 0.005, lag).data)
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "hard"])
+def test_native_and_python_callbacks_are_bit_identical(scenario):
+    rng = np.random.default_rng(0)
+    actions = (rng.uniform(-1, 1, (150, 3)) * [30, 30, 3]).astype(np.float32)
+    runs = []
+    for native in (True, False):
+        env = QuadEnv(scenario=scenario, layer_options={"native": native})
+        out = [env.reset(seed=4)[0]]
+        for a in actions:
+            obs, r, terminated, _, _ = env.step(a)
+            out.append(np.append(obs, r))
+            if terminated:
+                break
+        runs.append(out)
+    assert len(runs[0]) == len(runs[1])
+    for x, y in zip(*runs, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_native_callback_is_restored_after_stepping():
+    env = QuadEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    assert mujoco.get_mjcb_control() is None
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "payload", "hard"])
+def test_vector_env_equals_n_single_envs(scenario):
+    n = 5
+    venv = QuadVectorEnv(n, threads=2, scenario=scenario)
+    singles = [QuadEnv(scenario=scenario) for _ in range(n)]
+    vobs, _ = venv.reset(seed=20)
+    np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
+    assert venv._fast.all() == (scenario != "hard")  # the batch path is really used where it can be
+    rng = np.random.default_rng(1)
+    for _ in range(80):
+        a = (rng.uniform(-1, 1, (n, 3)) * [40, 40, 4]).astype(np.float32)
+        vobs, vrew, vterm, vtrunc, info = venv.step(a)
+        for i, e in enumerate(singles):
+            obs, r, term, _, inf = e.step(a[i])
+            if term:
+                np.testing.assert_array_equal(info["final_obs"][i], obs)
+                obs, _ = e.reset()
+            np.testing.assert_array_equal(vobs[i], obs)
+            assert vrew[i] == r and vterm[i] == term
+            np.testing.assert_array_equal(info["position"][i], inf["position"] if not term else info["position"][i])
+    venv.close()
+
+
+def test_vector_env_autoresets_and_truncates():
+    venv = QuadVectorEnv(3, max_episode_steps=7)
+    venv.reset(seed=0)
+    for _ in range(7):
+        _, _, term, trunc, info = venv.step(np.zeros((3, 3), np.float32))
+    assert trunc.all() and not term.any() and info["_final_obs"].all()
+    with pytest.raises(ValueError, match="NaN"):
+        venv.step(np.full((3, 3), np.nan, np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((2, 3), np.float32))
+
+
+def test_make_vec_vector_entry_point():
+    v = gym.make_vec("quad_env/Track-v0", num_envs=3, vectorization_mode="vector_entry_point", scenario="payload")
+    assert isinstance(v, QuadVectorEnv) and v.observation_space.shape == (3, 23)
+    obs, _ = v.reset(seed=1)
+    obs, rew, *_ = v.step(np.zeros((3, 3), np.float32))
+    assert np.isfinite(obs).all() and rew.shape == (3,)
+    v.close()
