@@ -256,7 +256,7 @@ class QuadEnv(gym.Env):
         info = {
             "time": ph.time,
             "position": ph.position(),
-            "reference_position": self.task.reference.derivatives(ph.time)[0],
+            "reference_position": self.task.last_reference[0].copy(),
             "velocity": ph.velocity(),
             "thrust": float(d[K.D_S]),
             "gamma": float(d[K.D_GAMMA]),

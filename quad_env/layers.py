@@ -52,6 +52,10 @@ class ActionLayer(abc.ABC):
         """Attach to an env; builds the action space and buffers."""
         self.ctx = ctx
         self.action_space = self._make_space(ctx)
+        self._low = self.action_space.low.astype(np.float64)
+        self._high = self.action_space.high.astype(np.float64)
+        self._mid = 0.5 * (self._high + self._low)
+        self._half = 0.5 * (self._high - self._low)
 
     @abc.abstractmethod
     def _make_space(self, ctx: LayerContext) -> spaces.Box:
@@ -68,19 +72,9 @@ class ActionLayer(abc.ABC):
         clipped = np.minimum(np.maximum(a, low), high)
         return clipped, int(np.count_nonzero(clipped != a))
 
-    @property
-    def _low(self) -> np.ndarray:
-        return self.action_space.low.astype(np.float64)
-
-    @property
-    def _high(self) -> np.ndarray:
-        return self.action_space.high.astype(np.float64)
-
     def effort(self, action: np.ndarray) -> float:
         """Squared norm of the action relative to the Box half-width (0 at the Box centre)."""
-        half = 0.5 * (self._high - self._low)
-        mid = 0.5 * (self._high + self._low)
-        return float(np.sum(((action - mid) / half) ** 2))
+        return float(np.sum(((action - self._mid) / self._half) ** 2))
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Called at env reset, after the state is set."""

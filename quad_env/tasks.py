@@ -143,7 +143,8 @@ class TrackingTask:
     # -- observation ----------------------------------------------------------------------------
     def observe(self, t: float, physics: Physics, diag: np.ndarray) -> np.ndarray:
         """Observation at time t from the state and the flat outputs in ``diag`` (``_kernel.D_*``)."""
-        observe_row(physics.qpos, physics.qvel, diag, self.reference.derivatives(t), self.reference.yaw(t), self._obs)
+        self.last_reference = self.reference.derivatives(t)
+        observe_row(physics.qpos, physics.qvel, diag, self.last_reference, self.reference.yaw(t), self._obs)
         return self._obs.astype(np.float32)
 
     # -- reward and termination -----------------------------------------------------------------

@@ -21,6 +21,11 @@ import numpy as np
 import quad_env
 from baselines import LinearErrorController
 
+PEERS = """Peers' figures as reported in issue #4 (env steps/s on this 2-core machine; not re-measured here):
+RotorPy gym env 115 (1 env), 4.9k (64 batched); gym-pybullet-drones HoverAviary 972, CtrlAviary+PID 1.36k;
+crazyflow bare single world 2.4k, make_vec 0.6k (1), 32k (64), 209k (1024); Gymnasium Hopper-v5 4.2k.
+"""
+
 
 def bare_mj_step_seconds(model: mujoco.MjModel, n: int, repeats: int) -> float:
     data = mujoco.MjData(model)
@@ -56,6 +61,75 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
+def rollout_floor(n: int, n_steps: int, threads: int, repeats: int) -> float:
+    """Physics steps/s of bare ``mujoco.rollout``: n copies of the same model, no callback."""
+    from mujoco import rollout
+
+    model = gym.make("quad_env/Track-v0").unwrapped.model
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    d = mujoco.MjData(model)
+    d.qpos[2], d.qpos[3] = 1.5, 1.0
+    mujoco.mj_forward(model, d)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, d, state, spec)
+    init = np.tile(state, (n, 1))
+    ctrl = np.full((n, n_steps, model.nu), 0.25 * 0.5 * 9.81)
+    times = []
+    with rollout.Rollout(nthread=threads) as r:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            r.rollout([model] * n, datas, init, ctrl)
+            times.append(time.perf_counter() - t0)
+    return n * n_steps / statistics.median(times)
+
+
+def vector_steps_per_s(n: int, steps: int, threads: int, repeats: int) -> float:
+    from quad_env.vector import QuadVectorEnv
+
+    venv = QuadVectorEnv(n, threads=threads)
+    venv.reset(seed=0)
+    acts = np.zeros((n, 3), np.float32)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            venv.step(acts)
+        times.append(time.perf_counter() - t0)
+    venv.close()
+    return n * steps / statistics.median(times)
+
+
+def ppo_rows(timesteps: int) -> None:
+    """PPO timesteps/s per VecEnv kind, and the env's share of the wall time."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.config import TrainConfig, resolve
+    from agents.train import make_vec_env
+
+    torch.set_num_threads(1)
+    print("\n| PPO (residual, 4 envs, torch 1 thread) | timesteps/s | env alone [steps/s] | env share of wall time |")
+    print("|---|---:|---:|---:|")
+    for kind in ("dummy", "subproc", "quad"):
+        cfg = resolve(TrainConfig(n_envs=4, vec_env=kind, scenario="nominal"))
+        venv = VecNormalize(make_vec_env(cfg))
+        model = PPO("MlpPolicy", venv, device="cpu", **cfg.ppo)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=timesteps)
+        ppo_rate = model.num_timesteps / (time.perf_counter() - t0)
+        venv.reset()
+        acts = np.zeros((4, 3), np.float32)
+        t0 = time.perf_counter()
+        n = 2000
+        for _ in range(n):
+            venv.step(acts)
+        env_rate = 4 * n / (time.perf_counter() - t0)
+        venv.close()
+        print(f"| {kind} | {ppo_rate:,.0f} | {env_rate:,.0f} | {ppo_rate / env_rate:.0%} |")
+
+
 CASES = {
     "Track-v0, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
     "Track-v0, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
@@ -69,7 +143,11 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000, help="env steps per timed run")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
+    ap.add_argument("--vector", nargs="*", type=int, default=[1, 64, 1024], help="vector env sizes N")
+    ap.add_argument("--threads", type=int, default=2, help="threads of the vector env and of mujoco.rollout")
+    ap.add_argument("--ppo", type=int, default=0, help="also time PPO for this many timesteps per VecEnv kind")
     args = ap.parse_args(argv)
+    print(PEERS)
 
     base_env = gym.make("quad_env/Track-v0")
     model = base_env.unwrapped.model
@@ -91,6 +169,17 @@ def main(argv: list[str] | None = None) -> None:
     sec = env_step_seconds(env, args.steps, args.repeats, policy=LinearErrorController())
     print(f"| Track-v0, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
+    if args.vector:
+        print(f"\n| vector env (exact law, {args.threads} threads) | N | env steps/s | bare mujoco.rollout floor "
+              "[env steps/s] | ratio |")  # fmt: skip
+        print("|---|---:|---:|---:|---:|")
+        for n in args.vector:
+            steps = max(5, args.steps // max(1, n // 8))
+            floor = rollout_floor(n, 4 * steps, args.threads, args.repeats) / 4
+            vec = vector_steps_per_s(n, steps, args.threads, args.repeats)
+            print(f"| QuadVectorEnv | {n} | {vec:,.0f} | {floor:,.0f} | {vec / floor:.0%} |")
+    if args.ppo:
+        ppo_rows(args.ppo)
 
 
 if __name__ == "__main__":

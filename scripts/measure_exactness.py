@@ -21,7 +21,7 @@ from quad_env.chain import expm
 from quad_env.verification import aggressive_snap_sequence, open_loop_deviation
 
 
-def open_loop_rows(seeds: list[int]) -> None:
+def open_loop_rows(seeds: list[int]) -> list[tuple]:
     header = "| law | v_z | sim_dt [ms] | law_dt [ms] | v_z std [m/s^2] | max xy dev / displacement"
     print(header + " | max z dev [m] | max tilt [deg] |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")  # fmt: skip
@@ -32,6 +32,7 @@ def open_loop_rows(seeds: list[int]) -> None:
                 cases.append(("exact", transition, sim_dt, None, vz_std))
     for law_dt in (0.001, 0.002, 0.004, 0.01):
         cases.append(("sampled", "filter", 0.0005, law_dt, 0.0))
+    table = []
     for law, transition, sim_dt, law_dt, vz_std in cases:
         rel, z, tilt = [], [], []
         for seed in seeds:
@@ -47,6 +48,29 @@ def open_loop_rows(seeds: list[int]) -> None:
         ld = "-" if law_dt is None else f"{law_dt * 1e3:g}"
         print(f"| {law} | {transition} | {sim_dt * 1e3:g} | {ld} | {vz_std:g} | {max(rel):.2e} | {max(z):.2e} | "
               f"{min(tilt):.0f}-{max(tilt):.0f} |")  # fmt: skip
+        table.append((law, transition, sim_dt, law_dt, vz_std, max(rel)))
+    return table
+
+
+def plot(table: list[tuple], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for transition, vz_std, style in (("filter", 0.0, "o-"), ("filter", 1.0, "s-"), ("hold", 1.0, "x--")):
+        rows = [r for r in table if r[0] == "exact" and r[1] == transition and r[4] == vz_std]
+        ax.loglog([r[2] * 1e3 for r in rows], [r[5] for r in rows], style,
+                  label=f"exact law, v_z {transition}, v_z std {vz_std:g}")  # fmt: skip
+    rows = [r for r in table if r[0] == "sampled"]
+    ax.loglog([r[3] * 1e3 for r in rows], [r[5] for r in rows], "d-", label="sampled law (x-axis: law period)")
+    ax.set(xlabel="sim_dt (exact) or law period (sampled) [ms]", ylabel="max xy deviation / displacement",
+           title="flown vs integrator-chain prediction, 2 s, tilts > 30 deg")  # fmt: skip
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 def in_loop_rows() -> None:
@@ -73,9 +97,12 @@ def in_loop_rows() -> None:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=3, help="random input sequences per row (max over them)")
+    ap.add_argument("--plot", default=None, help="also write the convergence figure to this PNG")
     args = ap.parse_args(argv)
-    open_loop_rows(list(range(args.seeds)))
+    table = open_loop_rows(list(range(args.seeds)))
     in_loop_rows()
+    if args.plot:
+        plot(table, args.plot)
 
 
 if __name__ == "__main__":
