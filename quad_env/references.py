@@ -24,6 +24,10 @@ class Reference(abc.ABC):
     def derivatives(self, t: float) -> np.ndarray:
         """Rows: position, velocity, acceleration, jerk, snap; columns x, y, z (world)."""
 
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        """(n, 5, 3) derivatives at the times ``t`` (vectorised where the reference allows)."""
+        return np.stack([self.derivatives(float(ti)) for ti in t])
+
     def reset(self, rng: np.random.Generator) -> None:  # noqa: B027 - optional hook
         """Draw any random parameters (only seeded references use it)."""
 
@@ -39,6 +43,13 @@ def _harmonic(amplitude: float, omega: float, phase: float, t: float) -> np.ndar
     return amplitude * np.array([s, w * c, -w * w * s, -(w**3) * c, w**4 * s])
 
 
+def _harmonic_batch(amplitude: float, omega: float, phase: float, t: np.ndarray) -> np.ndarray:
+    """(n, 5) derivatives 0..4 of amplitude * sin(omega t + phase); same arithmetic as ``_harmonic``."""
+    s, c = np.sin(omega * t + phase), np.cos(omega * t + phase)
+    w = omega
+    return amplitude * np.stack([s, w * c, -w * w * s, -(w**3) * c, w**4 * s], axis=1)
+
+
 @dataclass
 class SetPoint(Reference):
     """A constant position (used by Hover)."""
@@ -48,6 +59,11 @@ class SetPoint(Reference):
     def derivatives(self, t: float) -> np.ndarray:
         out = np.zeros((5, 3))
         out[0] = self.position
+        return out
+
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(t), 5, 3))
+        out[:, 0] = self.position
         return out
 
 
@@ -67,6 +83,13 @@ class Figure8(Reference):
         out[0, 2] += self.height
         return out
 
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(t), 5, 3))
+        out[:, :, 0] = _harmonic_batch(self.a, self.omega, 0.0, t)
+        out[:, :, 2] = _harmonic_batch(self.b, 2.0 * self.omega, 0.0, t)
+        out[:, 0, 2] += self.height
+        return out
+
 
 @dataclass
 class Lemniscate(Reference):
@@ -83,6 +106,13 @@ class Lemniscate(Reference):
         out[0, 2] = self.height
         return out
 
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(t), 5, 3))
+        out[:, :, 0] = _harmonic_batch(self.a, self.omega, 0.0, t)
+        out[:, :, 1] = _harmonic_batch(0.5 * self.a, 2.0 * self.omega, 0.0, t)
+        out[:, 0, 2] = self.height
+        return out
+
 
 @dataclass
 class Circle(Reference):
@@ -97,6 +127,13 @@ class Circle(Reference):
         out[:, 0] = _harmonic(self.radius, self.omega, math.pi / 2, t)
         out[:, 1] = _harmonic(self.radius, self.omega, 0.0, t)
         out[0, 2] = self.height
+        return out
+
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(t), 5, 3))
+        out[:, :, 0] = _harmonic_batch(self.radius, self.omega, math.pi / 2, t)
+        out[:, :, 1] = _harmonic_batch(self.radius, self.omega, 0.0, t)
+        out[:, 0, 2] = self.height
         return out
 
 

@@ -33,13 +33,16 @@ import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
+from numba import carray
 
 from quad_env import MAX_EPISODE_STEPS, _native
 from quad_env import _kernel as K
 from quad_env.env import QuadEnv
 from quad_env.layers import Linearized
-from quad_env.references import RandomSmooth
+from quad_env.references import RandomSmooth, Reference
 from quad_env.tasks import FAILURES, assess_row, observe_row
+
+_BASE_YAW = Reference.yaw
 
 
 @K._jit
@@ -52,6 +55,16 @@ def _begin_batch(t, actions, cmd, counters):
         row[K.C_T0] = t[i]
         row[K.C_VYAW] = 0.0
         counters[i, :] = 0.0
+
+
+@K._jit
+def _gather(idx, a_qpos, a_qvel, a_time, qpos, qvel, t):
+    """Copy state and time of the envs in ``idx`` out of their MjData (raw addresses, no Python)."""
+    for j in range(len(idx)):
+        i = idx[j]
+        qpos[i] = carray(_native._f64_ptr(a_qpos[i]), 7)
+        qvel[i] = carray(_native._f64_ptr(a_qvel[i]), 6)
+        t[i] = carray(_native._f64_ptr(a_time[i]), 1)[0]
 
 
 @K._jit
@@ -104,7 +117,6 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                 e.layer.callback = e.layer._make_callback()  # re-attach to the rows
         self._native = self._batchable_layer and all(_native.available(e.data) for e in self.envs)
         self._callback = _native.callback() if self._native else None
-        self._qpos = [e.physics.qpos for e in self.envs]
         self._qpos_b = np.zeros((n, 7))
         self._qvel_b = np.zeros((n, 6))
         self._obs = np.zeros((n, obs_dim))
@@ -114,6 +126,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._yaw = np.zeros(n)
         self._steps = np.zeros(n, dtype=np.int64)
         self._prm = e0.layer.ctx.prm
+        self._term_on_sat = bool(e0.terminate_on_saturation)
         self._limits = e0.task._limits
         self._weights = e0.task.weights
         threads = threads or os.cpu_count() or 1
@@ -123,6 +136,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._chunks = [[(self.envs[i].model, self.envs[i].data) for i in c] for c in chunks if len(c)]
         self._shared_ref = not isinstance(e0.task.reference, RandomSmooth)
         self._fast = np.zeros(n, dtype=bool)
+        self._t = np.zeros(n)
+        if self._native:
+            off = _native.offsets()["time"]
+            self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self.envs], dtype=np.uint64)
+            self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self.envs], dtype=np.uint64)
+            self._a_time = np.array([e.data._address + off for e in self.envs], dtype=np.uint64)
 
     # -- reset --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -163,7 +182,9 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         slow = np.flatnonzero(~self._fast)
         if len(fast):
             self._step_fast(fast, a, obs, rewards, terminated, reasons)
-        info["position"] = np.array([e.physics.qpos[0:3] for e in self.envs])
+        if len(slow) or not self._native:
+            self._qpos_b[:] = [e.physics.qpos for e in self.envs]
+        info["position"] = self._qpos_b[:, 0:3].copy()
         info["reference_position"] = self._ref[:, 0].copy()
         info["thrust"] = self._diag[:, K.D_S].copy()
         info["gamma"] = self._diag[:, K.D_GAMMA].copy()
@@ -195,41 +216,37 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         envs = self.envs
         high = self.single_action_space.high.astype(np.float64)
         checked = np.clip(a[idx], -high, high)
-        t = np.array([envs[i].data.time for i in idx])
+        _gather(idx, self._a_qpos, self._a_qvel, self._a_time, self._qpos_b, self._qvel_b, self._t)
         cmd, counters = self._cmd[idx], self._counters[idx]
-        _begin_batch(t, checked, cmd, counters)
+        _begin_batch(self._t[idx], checked, cmd, counters)
         self._cmd[idx], self._counters[idx] = cmd, counters
         self._physics()
-        # gather the state, evaluate the reference, one compiled pass for the rest
-        for i in idx:
-            self._qpos_b[i] = envs[i].physics.qpos
-            self._qvel_b[i] = envs[i].physics.qvel
-        tt = np.array([envs[i].data.time for i in idx])
+        _gather(idx, self._a_qpos, self._a_qvel, self._a_time, self._qpos_b, self._qvel_b, self._t)
+        tt = self._t[idx]
         if self._shared_ref:
             ref = envs[0].task.reference
-            for j, i in enumerate(idx):
-                self._ref[i] = ref.derivatives(tt[j])
-                self._yaw[i] = ref.yaw(tt[j])
+            self._ref[idx] = ref.derivatives_batch(tt)
+            self._yaw[idx] = [ref.yaw(x) for x in tt] if type(ref).yaw is not _BASE_YAW else 0.0
         else:
             for j, i in enumerate(idx):
                 self._ref[i] = envs[i].task.reference.derivatives(tt[j])
                 self._yaw[i] = envs[i].task.reference.yaw(tt[j])
-        tfull = np.zeros(self.num_envs)
-        tfull[idx] = tt
-        _post_batch(idx, tfull, self._qpos_b, self._qvel_b, self._cmd, self._prm, self._ref, self._yaw,
+        _post_batch(idx, self._t, self._qpos_b, self._qvel_b, self._cmd, self._prm, self._ref, self._yaw,
                     self._limits, self._diag, self._obs, self._out, self._scratch)  # fmt: skip
         w = self._weights
         effort = np.sum((checked / high) ** 2, axis=1)
         pe, ve, code = self._out[idx, 0], self._out[idx, 1], self._out[idx, 3].astype(int)
         bad = self._counters[idx, K.K_BAD] > 0
-        for j, i in enumerate(idx):
+        sat = self._counters[idx, K.K_SAT] > 0
+        ending = np.flatnonzero(bad | (code != 0) | (sat & self._term_on_sat))
+        for j in ending:
+            i = idx[j]
             reason = K.REASON_NAMES[int(self._counters[i, K.K_FIRST_BAD])] if bad[j] else (FAILURES[code[j]] or None)
-            if reason is None and envs[i].terminate_on_saturation and self._counters[i, K.K_SAT] > 0:
+            if reason is None:
                 reason = "saturation"
             reasons[i] = reason
-            terminated[i] = reason is not None
-            if terminated[i]:
-                envs[i]._needs_reset = True
+            terminated[i] = True
+            envs[i]._needs_reset = True
         obs[idx] = self._obs[idx]
         alive = np.where(terminated[idx], 0.0, w.alive)
         rewards[idx] = alive - w.position * pe - w.velocity * ve - w.effort * effort

@@ -34,3 +34,15 @@ def test_bench_speed_cli():
 def test_measure_exactness_cli():
     proc = run("scripts/measure_exactness.py", "--seeds", "1")
     assert "| exact | filter | 5 |" in proc.stdout and "figure8" in proc.stdout
+
+
+def test_benchmark_cli_tiny(tmp_path):
+    out = tmp_path / "bench"
+    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
+               "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
+               "--workers", "2")  # fmt: skip
+    text = (out / "benchmark.md").read_text()
+    assert "## Verdict" in text and "| ppo_residual | hard |" in text and "| ppo_direct | nominal |" in text
+    for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png"):
+        assert (out / name).exists(), name
+    assert "wrote" in proc.stdout
