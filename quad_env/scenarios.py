@@ -71,6 +71,8 @@ class Scenario:
     name = "nominal"
     #: True when the plant needs rotor activation states (built into the model once).
     needs_motor_lag = False
+    #: True when the plant's parameters are drawn anew per episode (envs cannot share a model).
+    random_plant = False
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         """Add this scenario's effects for the next episode to ``fx``."""
@@ -242,6 +244,7 @@ class Compose(Scenario):
         self.parts = tuple(parts)
         self.name = name or "+".join(p.name for p in parts)
         self.needs_motor_lag = any(p.needs_motor_lag for p in parts)
+        self.random_plant = any(p.random_plant for p in parts)
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         for p in self.parts:
@@ -266,6 +269,7 @@ class DomainRandomization(Scenario):
     delay_probability: float = 0.3
     name: str = "randomized"
     needs_motor_lag = True
+    random_plant = True
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         fx.mass_scale *= rng.uniform(*self.mass_scale)

@@ -7,6 +7,7 @@ theirs), but a step of the batch is done in bulk:
 * actions are checked and clipped as one array;
 * the law's command rows of all envs live in one ``(N, N_CMD)`` array, started by one compiled
   call;
+* envs share one ``MjModel`` unless the scenario randomises the plant per episode;
 * the physics of the N ``MjData`` is stepped by a thread pool: ``mj_step`` releases the GIL and the
   law runs as the native ``mjcb_control`` (:mod:`quad_env._native`), so the threads really run in
   parallel and no Python runs per RK4 stage;
@@ -100,6 +101,11 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self.num_envs = int(num_envs)
         self.envs = [QuadEnv(**kwargs) for _ in range(self.num_envs)]
         e0 = self.envs[0]
+        if not e0.scenario.random_plant:
+            # Identical plants share one MjModel (cache-friendly, as mujoco.rollout does); resets
+            # write the same values into it, between steps, from this thread.
+            for e in self.envs[1:]:
+                e.physics.model = e0.physics.model
         self.single_observation_space, self.single_action_space = e0.observation_space, e0.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
