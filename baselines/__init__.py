@@ -5,6 +5,8 @@
 * ``linear_error`` -- the paper's linear error dynamics (30), (32), (33) as a policy at the agent
   rate (the fair comparison with RL agents);
 * ``linear_error_in_loop`` -- the same law evaluated at every RK4 stage (its best case);
+* ``linear_error_integral`` -- the same law plus a hand-tuned integral residual (what a residual
+  of the agents' structure can reach; not from the paper);
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """
@@ -14,13 +16,14 @@ from __future__ import annotations
 from typing import Any
 
 from baselines.base import Controller
-from baselines.linear_error import InLoopLinearError, LinearErrorController
+from baselines.linear_error import InLoopLinearError, LinearErrorController, LinearErrorIntegral
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error": LinearErrorController,
     "linear_error_in_loop": InLoopLinearError,
+    "linear_error_integral": LinearErrorIntegral,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -40,6 +43,7 @@ __all__ = [
     "Controller",
     "InLoopLinearError",
     "LinearErrorController",
+    "LinearErrorIntegral",
     "SE3Controller",
     "make_controller",
 ]

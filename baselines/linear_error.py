@@ -184,3 +184,40 @@ class InLoopLinearError(Controller):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.zeros((len(obs), 3))
+
+
+class LinearErrorIntegral(Controller):
+    """The agent-rate linear error law plus hand-tuned integral action, as a *residual*.
+
+    Not one of the paper's controllers: it shows what a residual of the agents' structure
+    (v = v_analytic + dv) can do against constant disturbances. With the disturbance estimate
+    d_hat = k int e_p dt (e_p = p - p_ref), the residual cancels the tilt the analytic law's
+    acceleration feedback b_2 resists: dv_xy = -b_2 d_hat_xy, dv_z = -kappa d_hat_z, where
+    kappa = 1 + 2 a_1 / w + a_0 / w^2 is the gain of the v_z filter inversion. Gains
+    k = (1, 1, 18) 1/s^3 (hand-tuned on the figure-8: faster xy integral action destabilises
+    the payload case). The integral starts at zero every episode (no anti-windup beyond the
+    episode).
+    """
+
+    name = "linear_error_integral"
+
+    def __init__(self, k: Sequence[float] = (1.0, 1.0, 18.0), **kwargs: Any) -> None:
+        self.law = LinearErrorController(**kwargs)
+        self.k = np.asarray(k, dtype=float)
+        a0, a1 = self.law.a
+        w = self.law.vz_bandwidth
+        self.kappa = 1.0 + 2.0 * a1 / w + a0 / (w * w) if w > 0 else 1.0
+        self._i: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._i = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self._i is None or len(self._i) != len(obs):
+            self._i = np.zeros((len(obs), 3))
+        self._i += obs[:, 0:3] * self.law.hold_dt
+        d_hat = self.k * self._i
+        v = self.law.act(obs)
+        v[:, 0:2] -= self.law.b[2] * d_hat[:, 0:2]
+        v[:, 2] -= self.kappa * d_hat[:, 2]
+        return v
