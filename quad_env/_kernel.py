@@ -335,11 +335,3 @@ def error_law_stage(qpos, qvel, ref, gains, yaw_ref, dv, prm, ctrl, diag, counte
     diag[D_VZDOT] = vzd
     _count(ok, diag, counters)
     return vx, vy, vz
-
-
-@_jit
-def law_batch(t, qpos, qvel, cmd, prm, ctrl, diag):
-    """:func:`law` for N vehicles: arrays with a leading axis of length N, ``prm`` shared."""
-    n = qpos.shape[0]
-    for i in range(n):
-        law(t, qpos[i], qvel[i], cmd[i], prm, ctrl[i], diag[i])

@@ -154,7 +154,7 @@ class QuadEnv(gym.Env):
         self.render_mode, self._render_size, self._camera = render_mode, (int(width), int(height)), camera
         self._renderer = None
         self._diag = np.zeros(K.N_DIAG)
-        self._neutral = self._neutral_action()
+        self._neutral = self.layer.neutral_action()  # what a delayed action line starts with
         self._pending: list[np.ndarray] = []
         self.fx = Effects()
         self._needs_reset = True
@@ -246,10 +246,6 @@ class QuadEnv(gym.Env):
             return obs
         std = std[: len(obs)]
         return (obs + std * self.np_random.standard_normal(obs.shape)).astype(np.float32)
-
-    def _neutral_action(self) -> np.ndarray:
-        """The action that holds hover (what a delayed action line starts with)."""
-        return self.layer.neutral_action()
 
     def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float], tilt: float) -> dict:
         ph, d, c = self.physics, self._diag, self.layer.counters

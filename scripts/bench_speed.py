@@ -130,6 +130,43 @@ def ppo_rows(timesteps: int) -> None:
         print(f"| {kind} | {ppo_rate:,.0f} | {env_rate:,.0f} | {ppo_rate / env_rate:.0%} |")
 
 
+def law_costs(n: int) -> tuple[float, float]:
+    """(us per compiled law evaluation in a numba loop, us of native callback per physics step)."""
+    import numba
+
+    from quad_env import _kernel as K
+    from quad_env import _native
+    from quad_env.env import QuadEnv
+
+    env = QuadEnv()
+    env.reset(seed=0)
+    layer, ph = env.layer, env.physics
+
+    @numba.njit
+    def loop(m, qpos, qvel, cmd, prm, ctrl, diag, counters):
+        for i in range(m):
+            K.law_stage(1e-3 * i, qpos, qvel, cmd, prm, ctrl, diag, counters)
+
+    args = (ph.qpos.copy(), ph.qvel.copy(), layer.cmd.copy(), layer.ctx.prm, np.zeros(4), np.zeros(K.N_DIAG),
+            np.zeros(K.N_COUNT))  # fmt: skip
+    loop(10, *args)
+    t0 = time.perf_counter()
+    loop(n, *args)
+    law = (time.perf_counter() - t0) / n * 1e6
+    per_step = []
+    for cb in (None, _native.callback()):
+        env.reset(seed=0)
+        prev = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(cb)
+        try:
+            t0 = time.perf_counter()
+            mujoco.mj_step(env.model, env.data, n // 10)
+            per_step.append((time.perf_counter() - t0) / (n // 10) * 1e6)
+        finally:
+            mujoco.set_mjcb_control(prev)
+    return law, per_step[1] - per_step[0]
+
+
 CASES = {
     "Track-v0, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
     "Track-v0, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
@@ -157,6 +194,9 @@ def main(argv: list[str] | None = None) -> None:
     euler = bare_mj_step_seconds(m_euler, args.steps * 4, args.repeats)
     print(f"bare mj_step, same model, RK4:   {1 / rk4:>10,.0f} physics steps/s ({rk4 * 1e6:.2f} us)")
     print(f"bare mj_step, same model, Euler: {1 / euler:>10,.0f} physics steps/s ({euler * 1e6:.2f} us)")
+    law, cb = law_costs(200_000)
+    print(f"compiled law, one evaluation (numba loop): {law:.3f} us; native callback, per physics step "
+          f"(4 evaluations + dispatch): {cb:.2f} us")  # fmt: skip
     print()
     print("| case | env steps/s | physics steps/env step | per-physics-step cost / bare RK4 mj_step |")
     print("|---|---:|---:|---:|")

@@ -213,10 +213,9 @@ def test_terminate_on_saturation_option():
     env.reset(seed=0)
     terminated, k = False, 0
     while not terminated and k < 100:
-        _, _, terminated, _, info = env.step(np.array([100.0, -100.0, 5.0], np.float32))
+        _, _, terminated, _, info = env.step(np.array([100.0, -100.0, -8.0], np.float32))
         k += 1
-    assert info["termination_reason"] in {"saturation", "singular_tilt", "tilt"}
-    assert info["saturation"] > 0 or info["termination_reason"] != "saturation"
+    assert terminated and info["termination_reason"] == "saturation" and info["saturation"] > 0
 
 
 def test_time_limit_truncates_at_500_steps():
