@@ -69,6 +69,20 @@ def _gather(idx, a_qpos, a_qvel, a_time, qpos, qvel, t):
 
 
 @K._jit
+def _scatter(idx, state, a_qpos, a_qvel, a_time):
+    """Write final rollout states (time, qpos, qvel) back into the envs' own MjData."""
+    for j in range(len(idx)):
+        i = idx[j]
+        qpos = carray(_native._f64_ptr(a_qpos[i]), 7)
+        qvel = carray(_native._f64_ptr(a_qvel[i]), 6)
+        carray(_native._f64_ptr(a_time[i]), 1)[0] = state[j, 0]
+        for k in range(7):
+            qpos[k] = state[j, 1 + k]
+        for k in range(6):
+            qvel[k] = state[j, 8 + k]
+
+
+@K._jit
 def _post_batch(idx, t, qpos, qvel, cmd, prm, ref, yaw_ref, limits, diag, obs, out, scratch):
     """Flat outputs, observation and assessment for the envs in ``idx`` (rows of the batch)."""
     for j in range(len(idx)):
@@ -143,11 +157,34 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._shared_ref = not isinstance(e0.task.reference, RandomSmooth)
         self._fast = np.zeros(n, dtype=bool)
         self._t = np.zeros(n)
+        self._rollout = None
+        if self._native:
+            self._setup_rollout(threads or os.cpu_count() or 1)
         if self._native:
             off = _native.offsets()["time"]
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self.envs], dtype=np.uint64)
             self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self.envs], dtype=np.uint64)
             self._a_time = np.array([e.data._address + off for e in self.envs], dtype=np.uint64)
+
+    def _setup_rollout(self, threads: int) -> None:
+        """Use mujoco.rollout (C threads, no Python per env) where the state is (time, qpos, qvel)."""
+        from mujoco import rollout
+
+        S = mujoco.mjtState
+        e0 = self.envs[0]
+        m = e0.model
+        if mujoco.mj_stateSize(m, S.mjSTATE_FULLPHYSICS) != 1 + m.nq + m.nv or m.nuserdata != _native.N_USERDATA:
+            return
+        self._spec_ctrl = int(S.mjSTATE_CTRL | S.mjSTATE_USERDATA)
+        n = self.num_envs
+        self._rollout = rollout.Rollout(nthread=max(1, int(threads)))
+        self._rdatas = [mujoco.MjData(m) for _ in range(max(1, int(threads)))]
+        self._init = np.zeros((n, 1 + m.nq + m.nv))
+        self._control = np.zeros((n, self.n_substeps, m.nu + m.nuserdata))
+        for i, e in enumerate(self.envs):
+            self._control[i, :, m.nu :] = e.data.userdata[: m.nuserdata]  # the law's array addresses
+        self._rstate = np.zeros((n, self.n_substeps, 1 + m.nq + m.nv))
+        self._models = [e.model for e in self.envs]
 
     # -- reset --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -226,7 +263,10 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         cmd, counters = self._cmd[idx], self._counters[idx]
         _begin_batch(self._t[idx], checked, cmd, counters)
         self._cmd[idx], self._counters[idx] = cmd, counters
-        self._physics()
+        if self._rollout is not None:
+            self._physics_rollout(idx)
+        else:
+            self._physics()
         _gather(idx, self._a_qpos, self._a_qvel, self._a_time, self._qpos_b, self._qvel_b, self._t)
         tt = self._t[idx]
         if self._shared_ref:
@@ -257,6 +297,24 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         alive = np.where(terminated[idx], 0.0, w.alive)
         rewards[idx] = alive - w.position * pe - w.velocity * ve - w.effort * effort
 
+    def _physics_rollout(self, idx: np.ndarray) -> None:
+        """The fast envs' physics steps as one mujoco.rollout call (native law, C threads)."""
+        init = self._init[idx]
+        init[:, 0] = self._t[idx]
+        init[:, 1:8] = self._qpos_b[idx]
+        init[:, 8:14] = self._qvel_b[idx]
+        control = self._control[idx]
+        models = self._models if len(idx) == self.num_envs else [self._models[i] for i in idx]
+        state = self._rstate[: len(idx)]
+        prev = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(self._callback)
+        try:
+            self._rollout.rollout(models, self._rdatas, init, control, control_spec=self._spec_ctrl,
+                                  nstep=self.n_substeps, state=state, skip_checks=True)  # fmt: skip
+        finally:
+            mujoco.set_mjcb_control(prev)
+        _scatter(idx, state[:, -1], self._a_qpos, self._a_qvel, self._a_time)
+
     def _physics(self) -> None:
         """All fast envs' physics steps of one agent step (threads; native law, GIL released)."""
         n_sub = self.n_substeps
@@ -277,6 +335,9 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         return self._fast[start : start + len(self._chunks[k])]
 
     def close(self, **kwargs: Any) -> None:
+        if self._rollout is not None:
+            self._rollout.close()
+            self._rollout = None
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None

@@ -61,8 +61,8 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
-def rollout_floor(n: int, n_steps: int, threads: int, repeats: int) -> float:
-    """Physics steps/s of bare ``mujoco.rollout``: n copies of the same model, no callback."""
+def _floor_timer(n: int, n_steps: int, threads: int):
+    """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback."""
     from mujoco import rollout
 
     model = gym.make("quad_env/Track-v0").unwrapped.model
@@ -75,29 +75,50 @@ def rollout_floor(n: int, n_steps: int, threads: int, repeats: int) -> float:
     mujoco.mj_getState(model, d, state, spec)
     init = np.tile(state, (n, 1))
     ctrl = np.full((n, n_steps, model.nu), 0.25 * 0.5 * 9.81)
-    times = []
-    with rollout.Rollout(nthread=threads) as r:
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            r.rollout([model] * n, datas, init, ctrl)
-            times.append(time.perf_counter() - t0)
-    return n * n_steps / statistics.median(times)
+    r = rollout.Rollout(nthread=threads)
+
+    def timed() -> float:
+        t0 = time.perf_counter()
+        r.rollout([model] * n, datas, init, ctrl)
+        return n * n_steps / (time.perf_counter() - t0)
+
+    return timed, r
 
 
-def vector_steps_per_s(n: int, steps: int, threads: int, repeats: int) -> float:
+def _vector_timer(n: int, steps: int, threads: int):
     from quad_env.vector import QuadVectorEnv
 
     venv = QuadVectorEnv(n, threads=threads)
     venv.reset(seed=0)
     acts = np.zeros((n, 3), np.float32)
-    times = []
-    for _ in range(repeats):
+
+    def timed() -> float:
         t0 = time.perf_counter()
         for _ in range(steps):
             venv.step(acts)
-        times.append(time.perf_counter() - t0)
+        return n * steps / (time.perf_counter() - t0)
+
+    return timed, venv
+
+
+def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -> tuple[float, float, float]:
+    """Round-robin medians (vector env steps/s, floor env steps/s, median of per-round ratios).
+
+    Each round times the bare rollout and then the vector env over ~``budget`` env steps each, so
+    both see the same machine state; the floor runs 4 physics steps per env step like the env.
+    """
+    steps = max(20, min(20_000, budget // n))
+    floor, r = _floor_timer(n, 4 * steps, threads)
+    vec, venv = _vector_timer(n, steps, threads)
+    floor(), vec()  # warm up (compilation, caches)
+    f, v = [], []
+    for _ in range(repeats):
+        f.append(floor() / 4)
+        v.append(vec())
+    r.close()
     venv.close()
-    return n * steps / statistics.median(times)
+    ratios = [a / b for a, b in zip(v, f, strict=True)]
+    return statistics.median(v), statistics.median(f), statistics.median(ratios)
 
 
 def ppo_rows(timesteps: int) -> None:
@@ -210,14 +231,12 @@ def main(argv: list[str] | None = None) -> None:
     print(f"| Track-v0, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
     if args.vector:
-        print(f"\n| vector env (exact law, {args.threads} threads) | N | env steps/s | bare mujoco.rollout floor "
-              "[env steps/s] | ratio |")  # fmt: skip
+        print(f"\n| vector env (exact law, {args.threads} threads; round-robin medians) | N | env steps/s | "
+              "bare mujoco.rollout floor [env steps/s] | median ratio |")  # fmt: skip
         print("|---|---:|---:|---:|---:|")
         for n in args.vector:
-            steps = max(5, args.steps // max(1, n // 8))
-            floor = rollout_floor(n, 4 * steps, args.threads, args.repeats) / 4
-            vec = vector_steps_per_s(n, steps, args.threads, args.repeats)
-            print(f"| QuadVectorEnv | {n} | {vec:,.0f} | {floor:,.0f} | {vec / floor:.0%} |")
+            vec, floor, ratio = vector_vs_floor(n, args.threads, args.repeats)
+            print(f"| QuadVectorEnv | {n} | {vec:,.0f} | {floor:,.0f} | {ratio:.0%} |")
     if args.ppo:
         ppo_rows(args.ppo)
 
