@@ -39,7 +39,7 @@ class QuadSB3VecEnv(VecEnv):
         self._t0 = time.time()
 
     def reset(self) -> np.ndarray:
-        seeds = [s if s is not None else None for s in self._seeds] if any(s is not None for s in self._seeds) else None
+        seeds = list(self._seeds) if any(s is not None for s in self._seeds) else None
         obs, _ = self.venv.reset(seed=seeds)
         self._reset_seeds()
         self._ret[:] = 0.0

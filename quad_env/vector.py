@@ -149,17 +149,19 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._term_on_sat = bool(e0.terminate_on_saturation)
         self._limits = e0.task._limits
         self._weights = e0.task.weights
-        threads = threads or os.cpu_count() or 1
-        self._threads = max(1, min(int(threads), self.num_envs))
-        self._pool = cf.ThreadPoolExecutor(self._threads) if self._threads > 1 else None
-        chunks = np.array_split(np.arange(self.num_envs), self._threads)
-        self._chunks = [[(self.envs[i].model, self.envs[i].data) for i in c] for c in chunks if len(c)]
+        self._threads = max(1, min(int(threads or os.cpu_count() or 1), self.num_envs))
         self._shared_ref = not isinstance(e0.task.reference, RandomSmooth)
         self._fast = np.zeros(n, dtype=bool)
         self._t = np.zeros(n)
         self._rollout = None
         if self._native:
-            self._setup_rollout(threads or os.cpu_count() or 1)
+            self._setup_rollout(self._threads)
+        # Fallback physics (no usable mujoco.rollout): a thread pool over the envs' own MjData.
+        self._pool = None
+        if self._rollout is None and self._threads > 1:
+            self._pool = cf.ThreadPoolExecutor(self._threads)
+        chunks = np.array_split(np.arange(self.num_envs), self._threads)
+        self._chunks = [[(self.envs[i].model, self.envs[i].data) for i in c] for c in chunks if len(c)]
         if self._native:
             off = _native.offsets()["time"]
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self.envs], dtype=np.uint64)
@@ -177,8 +179,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             return
         self._spec_ctrl = int(S.mjSTATE_CTRL | S.mjSTATE_USERDATA)
         n = self.num_envs
-        self._rollout = rollout.Rollout(nthread=max(1, int(threads)))
-        self._rdatas = [mujoco.MjData(m) for _ in range(max(1, int(threads)))]
+        self._rollout = rollout.Rollout(nthread=threads)
+        self._rdatas = [mujoco.MjData(m) for _ in range(threads)]
         self._init = np.zeros((n, 1 + m.nq + m.nv))
         self._control = np.zeros((n, self.n_substeps, m.nu + m.nuserdata))
         for i, e in enumerate(self.envs):

@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = write_results(records, out)
     write_results(baseline_records, out / "baselines", plots=False)
 
-    base_rows = [r for r in summarize(baseline_records)]
+    base_rows = summarize(baseline_records)
     agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
     rmse = {r.scenario: r.rmse for r in base_rows if r.controller == "linear_error"}
     res = {r["scenario"]: r["rmse"] for r in agents.get("residual", [])}

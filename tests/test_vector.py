@@ -67,7 +67,7 @@ def test_vector_env_equals_n_single_envs(scenario):
                 obs, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == term
-            np.testing.assert_array_equal(info["position"][i], inf["position"] if not term else info["position"][i])
+            np.testing.assert_array_equal(info["position"][i], inf["position"])  # before any autoreset
     venv.close()
 
 
