@@ -38,6 +38,16 @@ class TrainConfig:
             covers 12 m/s wind (4.7 m/s^2 on this airframe); 8 m/s^2 in z covers +30 % payload
             (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
         integral: Append the position-error integral to the observation.
+        observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
+            observation (empty: none); see :mod:`baselines.observer`.
+        actor_inputs: "disturbance" (the actor reads only the estimates, through
+            :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
+            residual), "all" (SB3's MlpPolicy on the whole observation) or "auto" (disturbance for
+            residual agents, all for direct ones).
+        actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
+            disturbance actor (what cancelling an acceleration needs is a linear map, and a linear
+            actor learned fastest: hard 0.49 m after 400k timesteps against 0.73 m for a 128 x 128
+            one, one seed each), the YAML's ``net_arch.pi`` otherwise.
         residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2.
         env_kwargs: Extra ``gym.make`` arguments.
         ppo: PPO keyword arguments (from the YAML unless given).
@@ -60,7 +70,10 @@ class TrainConfig:
     vec_env: str = "dummy"
     residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
     integral: bool = True
-    residual_penalty: float = 1.0
+    observer_taus: tuple[float, ...] = (0.5, 1.5)
+    actor_inputs: str = "auto"
+    actor_net: tuple[int, ...] | None = None
+    residual_penalty: float = 0.1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: dict[str, Any] = field(default_factory=dict)
     log_std_init: float | None = None
@@ -85,15 +98,30 @@ class TrainConfig:
         if self.total_timesteps <= 0 or self.n_envs <= 0:
             raise ValueError("total_timesteps and n_envs must be positive")
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
+        self.observer_taus = tuple(float(x) for x in self.observer_taus)
+        if self.actor_inputs == "auto":
+            self.actor_inputs = "disturbance" if self.mode == "residual" else "all"
+        if self.actor_inputs not in ("disturbance", "all"):
+            raise ValueError(f"actor_inputs must be 'disturbance', 'all' or 'auto', got {self.actor_inputs!r}")
+        if self.actor_inputs == "disturbance" and not self.observer_taus:
+            raise ValueError("actor_inputs='disturbance' needs observer_taus")
+        if self.actor_net is None and self.actor_inputs == "disturbance":
+            self.actor_net = ()
+        if self.actor_net is not None:
+            self.actor_net = tuple(int(x) for x in self.actor_net)
         self.eval_scenarios = tuple(self.eval_scenarios)
         if self.log_std_init is None:
-            # residual: explore gently around the analytic controller; direct: the usual start
-            self.log_std_init = -3.0 if self.mode == "residual" else -0.5
+            # residual: explore around the analytic controller (sigma = 0.22 of the residual range;
+            # at -3 hard stayed at 1.52 m after 300k timesteps, at -1.5 it reached 0.91 m, 128 x 128
+            # actor, one seed each); direct: the usual start
+            self.log_std_init = -1.5 if self.mode == "residual" else -0.5
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["residual_scale"] = list(self.residual_scale)
         d["eval_scenarios"] = list(self.eval_scenarios)
+        d["observer_taus"] = list(self.observer_taus)
+        d["actor_net"] = None if self.actor_net is None else list(self.actor_net)
         return d
 
 
@@ -112,4 +140,8 @@ def resolve(config: TrainConfig, hyperparams_path: str | Path = HYPERPARAMS) -> 
     ppo.update(config.ppo)
     ppo.setdefault("policy_kwargs", {})
     ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "log_std_init": config.log_std_init}
+    if config.actor_net is not None:
+        arch = ppo["policy_kwargs"].get("net_arch", {})
+        vf = list(arch.get("vf", [64, 64])) if isinstance(arch, dict) else list(arch)
+        ppo["policy_kwargs"]["net_arch"] = {"pi": list(config.actor_net), "vf": vf}
     return dataclasses.replace(config, ppo=ppo)

@@ -21,8 +21,8 @@ class AgentPolicy:
     """SB3 model + normalisation + agent I/O as one controller."""
 
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
-                 name: str = "agent", epsilon: float = 1e-8) -> None:  # fmt: skip
-        self.model, self.io, self.obs_rms = model, io, obs_rms
+                 name: str = "agent", epsilon: float = 1e-8, raw_columns: tuple[int, int] | None = None) -> None:  # fmt: skip
+        self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
         self._env_kwargs = dict(env_kwargs)
         self._fresh = True
@@ -36,8 +36,9 @@ class AgentPolicy:
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
             return obs
-        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
-        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+        from agents.residual_policy import normalize
+
+        return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns)
 
     def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
@@ -64,9 +65,10 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
         with open(stats, "rb") as f:
             vn = pickle.load(f)
         obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
-    io = AgentIO(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
-                 meta["integral"])  # fmt: skip
-    return AgentPolicy(model, io, obs_rms, clip_obs, meta.get("env_kwargs", {}), name or run_dir.name)
+    from agents.train import raw_columns
+
+    return AgentPolicy(model, AgentIO.from_meta(meta), obs_rms, clip_obs, meta.get("env_kwargs", {}),
+                       name or run_dir.name, raw_columns=raw_columns(meta))  # fmt: skip
 
 
 def _matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
@@ -94,6 +96,8 @@ def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int =
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     config = TrainConfig(env_id=cfg["env_id"], mode=cfg["mode"], scenario=scenario, n_envs=n_envs, seed=cfg["seed"],
                          residual_scale=tuple(cfg["residual_scale"]), integral=cfg["integral"],
+                         observer_taus=tuple(cfg.get("observer_taus", ())),
+                         actor_inputs=cfg.get("actor_inputs", "all"),
                          env_kwargs=cfg["env_kwargs"], residual_penalty=0.0, vec_env="dummy")  # fmt: skip
     venv = make_vec_env(config)
     stats = _matching_vecnormalize(path, run_dir)

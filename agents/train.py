@@ -42,17 +42,13 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     probe = gym.make(config.env_id, **config.env_kwargs)
     high = probe.action_space.high.astype(float)
     ctrl_dt = probe.unwrapped.ctrl_dt
+    vz_bandwidth = float(getattr(probe.unwrapped.layer, "vz_bandwidth", 20.0))
+    env_dim = probe.observation_space.shape[0]
     probe.close()
-    io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral)
-    meta = {
-        "mode": config.mode,
-        "action_high": high.tolist(),
-        "ctrl_dt": ctrl_dt,
-        "residual_scale": list(config.residual_scale),
-        "integral": config.integral,
-        "env_id": config.env_id,
-        "env_kwargs": config.env_kwargs,
-    }
+    io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
+                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth)  # fmt: skip
+    meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
+            "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim))}  # fmt: skip
     return io, meta
 
 
@@ -132,10 +128,9 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             return True
 
         def evaluate_now(self) -> None:
-            io = AgentIO(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
-                         meta["integral"])  # fmt: skip
-            policy = AgentPolicy(self.model, io, vecnorm.obs_rms if vecnorm else None,
-                                 vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs)  # fmt: skip
+            policy = AgentPolicy(self.model, AgentIO.from_meta(meta), vecnorm.obs_rms if vecnorm else None,
+                                 vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs,
+                                 raw_columns=raw_columns(meta))  # fmt: skip
             rows = summarize(evaluate(policy, "agent", config.eval_scenarios, config.eval_episodes, config.env_id,
                                       config.env_kwargs))  # fmt: skip
             for r in rows:
@@ -156,6 +151,11 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
     return cbs
 
 
+def raw_columns(meta: dict) -> tuple[int, int] | None:
+    """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
+    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") == "disturbance" else None
+
+
 def run_dir_for(config: TrainConfig) -> Path:
     slug = config.env_id.replace("/", "_")
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -167,6 +167,8 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.residual_policy import DisturbanceResidualPolicy, PartialVecNormalize
 
     torch.set_num_threads(config.torch_threads)
     config = resolve(config)
@@ -191,14 +193,23 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv, norm_reward=config.normalize_reward)
         model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
     else:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
-        model = PPO("MlpPolicy", venv, seed=config.seed, device="cpu", tensorboard_log=str(run_dir / "tb"),
-                    verbose=0, **config.ppo)  # fmt: skip
+        ppo = dict(config.ppo)
+        cols = raw_columns(meta)
+        if cols is not None:
+            venv = PartialVecNormalize(venv, cols, norm_obs=True, norm_reward=config.normalize_reward)
+            policy: Any = DisturbanceResidualPolicy
+            ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
+        else:
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
+            policy = "MlpPolicy"
+        model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0,
+                    **ppo)  # fmt: skip
         if config.mode == "residual":
             # zero the mean head: at step 0 the deterministic agent is the analytic controller
             with torch.no_grad():
                 model.policy.action_net.weight.zero_()
-                model.policy.action_net.bias.zero_()
+                if model.policy.action_net.bias is not None:
+                    model.policy.action_net.bias.zero_()
     t0 = time.perf_counter()
     model.learn(
         total_timesteps=config.total_timesteps,

@@ -12,6 +12,13 @@ trained.
 * ``integral=True`` appends the time integral of the position error (clipped to +-``i_max``
   m s), the obvious remedy for constant disturbances (wind, payload) that a memoryless policy
   cannot otherwise infer.
+* ``observer_taus`` (non-empty) appends the disturbance observer's estimates of the unmodelled
+  acceleration (:class:`baselines.observer.DisturbanceObserver`, one (x, y, z) triple per time
+  constant, m/s^2). They are zero on the nominal model whatever the tracking error, so a residual
+  that reads only them (``agents.residual_policy``, ``actor_inputs="disturbance"``) is the analytic
+  controller there.
+
+Observation layout: env observation, then the integral (3, if on), then the estimates (3 k).
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines import LinearErrorController
+from baselines.observer import DisturbanceObserver
 
 MODES = ("direct", "residual")
 
@@ -38,6 +46,8 @@ class AgentIO:
         residual_scale: Sequence[float] = (576.0, 576.0, 8.0),
         integral: bool = True,
         i_max: float = 2.0,
+        observer_taus: Sequence[float] = (),
+        vz_bandwidth: float = 20.0,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -47,35 +57,76 @@ class AgentIO:
         if self.scale.shape != self.action_high.shape:
             raise ValueError(f"residual_scale must have {len(self.action_high)} entries")
         self.ctrl_dt, self.integral, self.i_max = float(ctrl_dt), bool(integral), float(i_max)
-        self.base = LinearErrorController(hold_dt=ctrl_dt) if mode == "residual" else None
+        self.base = LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth) if mode == "residual" else None
+        self.observer_taus = tuple(float(t) for t in observer_taus)
+        self.observer = (
+            DisturbanceObserver(ctrl_dt, vz_bandwidth, self.observer_taus, v_max=self.action_high[:3])
+            if self.observer_taus
+            else None
+        )
         self._i = np.zeros(3)
         self._raw = None
 
+    @classmethod
+    def from_meta(cls, meta: dict) -> AgentIO:
+        """Rebuild from :meth:`meta` (a run's ``agent.yaml``; older runs lack the observer keys)."""
+        return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
+                   meta["integral"], observer_taus=meta.get("observer_taus", ()),
+                   vz_bandwidth=meta.get("vz_bandwidth", 20.0))  # fmt: skip
+
+    def meta(self) -> dict:
+        """What :meth:`from_meta` needs (plain YAML types)."""
+        return {
+            "mode": self.mode,
+            "action_high": self.action_high.astype(float).tolist(),
+            "ctrl_dt": self.ctrl_dt,
+            "residual_scale": self.scale.astype(float).tolist(),
+            "integral": self.integral,
+            "observer_taus": list(self.observer_taus),
+            "vz_bandwidth": self.base.vz_bandwidth if self.base is not None else 20.0,
+        }
+
     def obs_dim(self, env_dim: int) -> int:
-        return env_dim + (3 if self.integral else 0)
+        return env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0)
+
+    def observer_slice(self, env_dim: int) -> tuple[int, int]:
+        """Columns (start, stop) of the disturbance estimates in the agent observation."""
+        stop = self.obs_dim(env_dim)
+        return stop - (self.observer.dim if self.observer else 0), stop
 
     def reset(self, raw_obs: np.ndarray) -> np.ndarray:
         self._i[:] = 0.0
         if self.base is not None:
             self.base.reset()
+        if self.observer is not None:
+            self.observer.reset()
         return self.observe(raw_obs, accumulate=False)
 
     def observe(self, raw_obs: np.ndarray, accumulate: bool = True) -> np.ndarray:
         """Agent observation from the env's; integrates e_p over the last agent step."""
         self._raw = raw_obs
-        if not self.integral:
+        parts = [raw_obs]
+        if self.integral:
+            if accumulate:
+                self._i = np.clip(self._i + raw_obs[0:3] * self.ctrl_dt, -self.i_max, self.i_max)
+            parts.append(self._i)
+        if self.observer is not None:
+            parts.append(self.observer.update(raw_obs[None])[0])
+        if len(parts) == 1:
             return raw_obs
-        if accumulate:
-            self._i = np.clip(self._i + raw_obs[0:3] * self.ctrl_dt, -self.i_max, self.i_max)
-        return np.concatenate([raw_obs, self._i]).astype(np.float32)
+        return np.concatenate(parts).astype(np.float32)
 
     def action(self, a: np.ndarray) -> np.ndarray:
         """The env action (virtual input) for the policy's a in [-1, 1]^3."""
         a = np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
         if self.mode == "direct":
-            return a * self.action_high
-        base, _ = self.base.predict(self._raw)
-        return base + self.scale * a
+            v = a * self.action_high
+        else:
+            base, _ = self.base.predict(self._raw)
+            v = base + self.scale * a
+        if self.observer is not None:
+            self.observer.applied(v[None])
+        return v
 
 
 class AgentEnv(gym.Wrapper):

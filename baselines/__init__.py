@@ -7,6 +7,8 @@
 * ``linear_error_in_loop`` -- the same law evaluated at every RK4 stage (its best case);
 * ``linear_error_integral`` -- the same law plus a hand-tuned integral residual (what a residual
   of the agents' structure can reach; not from the paper);
+* ``linear_error_observer`` -- the same law plus a disturbance-observer residual (hand-designed,
+  exactly the paper's law on the nominal model; not from the paper);
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """
@@ -16,7 +18,12 @@ from __future__ import annotations
 from typing import Any
 
 from baselines.base import Controller
-from baselines.linear_error import InLoopLinearError, LinearErrorController, LinearErrorIntegral
+from baselines.linear_error import (
+    InLoopLinearError,
+    LinearErrorController,
+    LinearErrorIntegral,
+    LinearErrorObserver,
+)
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
 
@@ -24,6 +31,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error": LinearErrorController,
     "linear_error_in_loop": InLoopLinearError,
     "linear_error_integral": LinearErrorIntegral,
+    "linear_error_observer": LinearErrorObserver,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -44,6 +52,7 @@ __all__ = [
     "InLoopLinearError",
     "LinearErrorController",
     "LinearErrorIntegral",
+    "LinearErrorObserver",
     "SE3Controller",
     "make_controller",
 ]

@@ -221,3 +221,42 @@ class LinearErrorIntegral(Controller):
         v[:, 0:2] -= self.law.b[2] * d_hat[:, 0:2]
         v[:, 2] -= self.kappa * d_hat[:, 2]
         return v
+
+
+class LinearErrorObserver(Controller):
+    """The agent-rate linear error law plus a disturbance-observer residual (hand-designed).
+
+    Not one of the paper's controllers. :class:`~baselines.observer.DisturbanceObserver` estimates
+    the unmodelled acceleration d_hat from consecutive observations; the residual cancels it where
+    it enters the error dynamics. With true acceleration p'' = (model p'') + d the law's feedback
+    -b_2 e_a acts on the *model* acceleration, and the x/y error obeys
+    e'''' + b_3 e''' + b_2 e'' + b_1 e' + b_0 e = b_2 d + b_3 d' + d'' -- a constant d leaves
+    e = b_2 d / b_0 (0.375 m per m/s^2 with the default poles). dv_xy = -b_2 d_hat and
+    dv_z = -d_hat_z (the v_z filter passes constants) remove that. On the nominal model d_hat is
+    zero to float rounding, so this controller *is* :class:`LinearErrorController` there.
+
+    Args:
+        tau: The observer's low-pass time constant [s].
+        **kwargs: :class:`LinearErrorController` arguments.
+    """
+
+    name = "linear_error_observer"
+
+    def __init__(self, tau: float = 1.5, **kwargs: Any) -> None:
+        from baselines.observer import DisturbanceObserver
+
+        if not np.isscalar(tau):
+            raise ValueError(f"tau must be one number, got {tau!r}")
+        self.law = LinearErrorController(**kwargs)
+        self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, tau)
+
+    def reset(self) -> None:
+        self.observer.reset()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        d_hat = self.observer.update(obs)
+        v = self.law.act(obs)
+        v[:, 0:2] -= self.law.b[2] * d_hat[:, 0:2]
+        v[:, 2] -= d_hat[:, 2]
+        self.observer.applied(v)
+        return v

@@ -44,7 +44,7 @@ FULL_SCENARIOS = (
     "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
     "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
 )  # fmt: skip
-BASELINES = ("linear_error", "linear_error_in_loop", "se3", "pid")
+BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_integral", "se3", "pid")
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,8 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps=250_000, scenarios=QUICK_SCENARIOS, episodes=3),
-    "full": Preset(seeds=5, timesteps=1_000_000, scenarios=FULL_SCENARIOS, episodes=10),
+    "quick": Preset(seeds=1, timesteps=400_000, scenarios=QUICK_SCENARIOS, episodes=3),
+    "full": Preset(seeds=5, timesteps=500_000, scenarios=FULL_SCENARIOS, episodes=10),
 }
 
 

@@ -28,6 +28,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n-envs", type=int, default=d.n_envs)
     ap.add_argument("--vec-env", choices=["dummy", "subproc", "quad"], default=d.vec_env)
     ap.add_argument("--no-integral", action="store_true", help="no position-error integral in the observation")
+    ap.add_argument("--observer-taus", type=float, nargs="*", default=list(d.observer_taus),
+                    help="time constants [s] of the disturbance estimates in the observation (none: off)")
+    ap.add_argument("--actor-inputs", choices=["auto", "disturbance", "all"], default=d.actor_inputs,
+                    help="what the actor reads (auto: the estimates for residual agents, all for direct)")
+    ap.add_argument("--actor-net", type=int, nargs="*", default=None,
+                    help="actor hidden widths (none given: a linear actor; option absent: the YAML's)")
+    ap.add_argument("--log-std-init", type=float, default=None, help="initial log std of the policy")
+    ap.add_argument("--residual-penalty", type=float, default=d.residual_penalty)
     ap.add_argument("--eval-freq", type=int, default=d.eval_freq)
     ap.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
     ap.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq)
@@ -39,7 +47,9 @@ def main(argv: list[str] | None = None) -> None:
         env_id=args.env_id, mode=args.mode, scenario=args.scenario, total_timesteps=args.timesteps, seed=args.seed,
         n_envs=args.n_envs, vec_env=args.vec_env, integral=not args.no_integral, eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, runs_dir=args.runs_dir,
-        progress_bar=not args.no_progress,
+        progress_bar=not args.no_progress, observer_taus=tuple(args.observer_taus), actor_inputs=args.actor_inputs,
+        log_std_init=args.log_std_init, actor_net=None if args.actor_net is None else tuple(args.actor_net),
+        residual_penalty=args.residual_penalty,
     )  # fmt: skip
     run_dir = train(config, resume=args.resume, command=[sys.executable, *(argv if argv is not None else sys.argv)])
     print(run_dir)

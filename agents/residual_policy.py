@@ -1,0 +1,121 @@
+"""A residual policy that is the analytic controller wherever the model is right.
+
+PPO's usual actor reads the whole (normalised) observation, so a residual trained under domain
+randomisation also acts on the nominal model, where the analytic controller is already exact:
+the full-benchmark agents of the first round lost two orders of magnitude of nominal precision
+(0.03 cm -> 9 cm). Here the actor reads only the disturbance observer's estimates
+(:class:`baselines.observer.DisturbanceObserver`), which are zero on the nominal model, and is
+*odd-symmetric through zero by construction*: bias-free linear layers with tanh activations, so
+a zero estimate gives a zero residual whatever the weights. The critic reads everything.
+
+The estimates must reach the actor unshifted, so :class:`PartialVecNormalize` keeps SB3's running
+normalisation for every other column and only divides the estimate columns by a fixed scale.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import VecNormalize
+from torch import nn
+
+#: Fixed scale of the disturbance-estimate columns in the normalised observation [m/s^2].
+ESTIMATE_SCALE = 2.0
+
+
+class PartialVecNormalize(VecNormalize):
+    """VecNormalize that divides columns ``[start, stop)`` by ``scale`` instead of centering them."""
+
+    def __init__(self, venv: Any, raw: tuple[int, int], scale: float = ESTIMATE_SCALE, **kwargs: Any) -> None:
+        super().__init__(venv, **kwargs)
+        self.raw, self.raw_scale = (int(raw[0]), int(raw[1])), float(scale)
+
+    def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+        return normalize(obs, obs_rms.mean, obs_rms.var, self.clip_obs, self.epsilon, self.raw, self.raw_scale)
+
+    def _unnormalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+        out = super()._unnormalize_obs(obs, obs_rms)
+        a, b = self.raw
+        out[..., a:b] = obs[..., a:b] * self.raw_scale
+        return out
+
+
+def normalize(obs: np.ndarray, mean: np.ndarray, var: np.ndarray, clip: float, epsilon: float,
+              raw: tuple[int, int] | None = None, scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
+    """SB3's observation normalisation, with columns ``raw`` only scaled (shared by training and
+    :class:`agents.policy.AgentPolicy`, so a saved agent sees what it was trained on)."""
+    out = np.clip((obs - mean) / np.sqrt(var + epsilon), -clip, clip)
+    if raw is not None and raw[1] > raw[0]:
+        a, b = raw
+        out[..., a:b] = np.clip(obs[..., a:b] / scale, -clip, clip)
+    return out.astype(np.float32)
+
+
+class _SplitExtractor(nn.Module):
+    """Actor: bias-free tanh MLP on columns [start, stop); critic: the usual MLP on everything."""
+
+    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int]) -> None:
+        super().__init__()
+        self.start, self.stop = actor_columns
+        layers: list[nn.Module] = []
+        last = self.stop - self.start
+        for width in pi:
+            layers += [nn.Linear(last, width, bias=False), nn.Tanh()]
+            last = width
+        self.policy_net, self.latent_dim_pi = nn.Sequential(*layers), last
+        layers, last = [], feature_dim
+        for width in vf:
+            layers += [nn.Linear(last, width), nn.Tanh()]
+            last = width
+        self.value_net, self.latent_dim_vf = nn.Sequential(*layers), last
+
+    def forward(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        return self.forward_actor(features), self.forward_critic(features)
+
+    def forward_actor(self, features: th.Tensor) -> th.Tensor:
+        return self.policy_net(features[..., self.start : self.stop])
+
+    def forward_critic(self, features: th.Tensor) -> th.Tensor:
+        return self.value_net(features)
+
+
+class DisturbanceResidualPolicy(ActorCriticPolicy):
+    """Actor-critic whose mean action is an odd function of the observation's estimate columns.
+
+    Args:
+        actor_columns: (start, stop) of the columns the actor reads (the observer's estimates).
+        *args, **kwargs: :class:`~stable_baselines3.common.policies.ActorCriticPolicy` arguments;
+            ``net_arch`` as ``dict(pi=[...], vf=[...])`` or a list used for both.
+    """
+
+    def __init__(self, *args: Any, actor_columns: tuple[int, int], **kwargs: Any) -> None:
+        if kwargs.get("use_sde"):
+            raise ValueError("DisturbanceResidualPolicy supports Gaussian exploration only (use_sde=False)")
+        start, stop = int(actor_columns[0]), int(actor_columns[1])
+        if not 0 <= start < stop:
+            raise ValueError(f"actor_columns must be 0 <= start < stop, got {actor_columns!r}")
+        self.actor_columns = (start, stop)
+        super().__init__(*args, **kwargs)
+
+    def _build_mlp_extractor(self) -> None:
+        arch = self.net_arch
+        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
+        if self.actor_columns[1] > self.features_dim:
+            raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
+        self.mlp_extractor = _SplitExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        # The mean head without bias either, so that a zero estimate gives exactly a = 0.
+        head = nn.Linear(self.mlp_extractor.latent_dim_pi, self.action_net.out_features, bias=False)
+        nn.init.orthogonal_(head.weight, gain=0.01)
+        self.action_net = head.to(self.device)
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["actor_columns"] = self.actor_columns
+        return data
