@@ -21,7 +21,8 @@ class AgentPolicy:
     """SB3 model + normalisation + agent I/O as one controller."""
 
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
-                 name: str = "agent", epsilon: float = 1e-8, raw_columns: tuple[int, int] | None = None) -> None:  # fmt: skip
+                 name: str = "agent", epsilon: float = 1e-8,
+                 raw_columns: tuple[int, int] | None = None) -> None:  # fmt: skip
         self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
         self._env_kwargs = dict(env_kwargs)

@@ -156,6 +156,36 @@ def raw_columns(meta: dict) -> tuple[int, int] | None:
     return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") == "disturbance" else None
 
 
+def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str | None = None) -> tuple[Any, Any]:
+    """A fresh PPO model on ``venv`` wrapped in its observation normalisation; returns (model, venv).
+
+    ``config`` must be resolved (:func:`agents.config.resolve`). Residual agents start with a zeroed
+    mean head: before learning, the deterministic agent is the analytic controller.
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.residual_policy import DisturbanceResidualPolicy, PartialVecNormalize
+
+    ppo = dict(config.ppo)
+    cols = raw_columns(meta)
+    if cols is not None:
+        venv = PartialVecNormalize(venv, cols, norm_obs=True, norm_reward=config.normalize_reward)
+        policy: Any = DisturbanceResidualPolicy
+        ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
+    else:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
+        policy = "MlpPolicy"
+    model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo)
+    if config.mode == "residual":
+        with torch.no_grad():
+            model.policy.action_net.weight.zero_()
+            if model.policy.action_net.bias is not None:
+                model.policy.action_net.bias.zero_()
+    return model, venv
+
+
 def run_dir_for(config: TrainConfig) -> Path:
     slug = config.env_id.replace("/", "_")
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -167,8 +197,6 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
-
-    from agents.residual_policy import DisturbanceResidualPolicy, PartialVecNormalize
 
     torch.set_num_threads(config.torch_threads)
     config = resolve(config)
@@ -193,23 +221,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv, norm_reward=config.normalize_reward)
         model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
     else:
-        ppo = dict(config.ppo)
-        cols = raw_columns(meta)
-        if cols is not None:
-            venv = PartialVecNormalize(venv, cols, norm_obs=True, norm_reward=config.normalize_reward)
-            policy: Any = DisturbanceResidualPolicy
-            ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
-        else:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
-            policy = "MlpPolicy"
-        model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=str(run_dir / "tb"), verbose=0,
-                    **ppo)  # fmt: skip
-        if config.mode == "residual":
-            # zero the mean head: at step 0 the deterministic agent is the analytic controller
-            with torch.no_grad():
-                model.policy.action_net.weight.zero_()
-                if model.policy.action_net.bias is not None:
-                    model.policy.action_net.bias.zero_()
+        model, venv = new_model(config, venv, meta, str(run_dir / "tb"))
     t0 = time.perf_counter()
     model.learn(
         total_timesteps=config.total_timesteps,

@@ -61,8 +61,12 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
-def _floor_timer(n: int, n_steps: int, threads: int):
-    """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback."""
+def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None):
+    """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback.
+
+    ``per_call=None``: one call of ``n_steps`` physics steps; otherwise calls of ``per_call`` steps
+    (the env's granularity: one call per env step), each starting from the last call's states.
+    """
     from mujoco import rollout
 
     model = gym.make("quad_env/Track-v0").unwrapped.model
@@ -77,9 +81,19 @@ def _floor_timer(n: int, n_steps: int, threads: int):
     ctrl = np.full((n, n_steps, model.nu), 0.25 * 0.5 * 9.81)
     r = rollout.Rollout(nthread=threads)
 
+    models = [model] * n
+
     def timed() -> float:
         t0 = time.perf_counter()
-        r.rollout([model] * n, datas, init, ctrl)
+        if per_call is None:
+            r.rollout(models, datas, init, ctrl)
+        else:
+            x, c = init.copy(), np.ascontiguousarray(ctrl[:, :per_call])
+            out = np.zeros((n, per_call, init.shape[1]))
+            for _ in range(n_steps // per_call):
+                r.rollout(models, datas, x, c, control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=per_call,
+                          state=out, skip_checks=True)  # fmt: skip
+                x[:] = out[:, -1]
         return n * n_steps / (time.perf_counter() - t0)
 
     return timed, r
@@ -101,24 +115,33 @@ def _vector_timer(n: int, steps: int, threads: int):
     return timed, venv
 
 
-def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -> tuple[float, float, float]:
-    """Round-robin medians (vector env steps/s, floor env steps/s, median of per-round ratios).
+def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -> dict[str, float]:
+    """Round-robin medians of the vector env against two bare-rollout floors (env steps/s).
 
-    Each round times the bare rollout and then the vector env over ~``budget`` env steps each, so
-    both see the same machine state; the floor runs 4 physics steps per env step like the env.
+    Each round times both floors and then the vector env over ~``budget`` env steps each, so all
+    see the same machine state; the floors run 4 physics steps per env step like the env:
+    ``long`` as one rollout call over the whole budget, ``per_step`` as one call per env step
+    (the granularity an env stepped by an agent has; its per-call cost is part of the floor).
+    Returns the medians ``vec``, ``long``, ``per_step`` and the per-round ratio medians
+    ``ratio_long``, ``ratio_per_step``.
     """
     steps = max(20, min(20_000, budget // n))
-    floor, r = _floor_timer(n, 4 * steps, threads)
+    floor_long, r1 = _floor_timer(n, 4 * steps, threads)
+    floor_step, r2 = _floor_timer(n, 4 * steps, threads, per_call=4)
     vec, venv = _vector_timer(n, steps, threads)
-    floor(), vec()  # warm up (compilation, caches)
-    f, v = [], []
+    floor_long(), floor_step(), vec()  # warm up (compilation, caches)
+    fl, fs, v = [], [], []
     for _ in range(repeats):
-        f.append(floor() / 4)
+        fl.append(floor_long() / 4)
+        fs.append(floor_step() / 4)
         v.append(vec())
-    r.close()
+    r1.close()
+    r2.close()
     venv.close()
-    ratios = [a / b for a, b in zip(v, f, strict=True)]
-    return statistics.median(v), statistics.median(f), statistics.median(ratios)
+    med = statistics.median
+    return {"vec": med(v), "long": med(fl), "per_step": med(fs),
+            "ratio_long": med([a / b for a, b in zip(v, fl, strict=True)]),
+            "ratio_per_step": med([a / b for a, b in zip(v, fs, strict=True)])}  # fmt: skip
 
 
 def ppo_rows(timesteps: int) -> None:
@@ -204,8 +227,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--vector", nargs="*", type=int, default=[1, 64, 1024], help="vector env sizes N")
     ap.add_argument("--threads", type=int, default=2, help="threads of the vector env and of mujoco.rollout")
     ap.add_argument("--ppo", type=int, default=0, help="also time PPO for this many timesteps per VecEnv kind")
+    ap.add_argument("--peers", default=None, metavar="PYTHON",
+                    help="a Python with rotorpy / crazyflow: time them here (bench_peers.py)")  # fmt: skip
     args = ap.parse_args(argv)
     print(PEERS)
+    peers = run_peers(args.peers, args.repeats) if args.peers else []
 
     base_env = gym.make("quad_env/Track-v0")
     model = base_env.unwrapped.model
@@ -226,19 +252,51 @@ def main(argv: list[str] | None = None) -> None:
         sec = env_step_seconds(env, args.steps, args.repeats)
         n_sub = env.unwrapped.n_substeps
         print(f"| {name} | {1 / sec:,.0f} | {n_sub} | {sec / n_sub / rk4:.2f} |")
+        if name.startswith("Track-v0, default"):
+            single = 1 / sec
     env = gym.make("quad_env/Track-v0")
     sec = env_step_seconds(env, args.steps, args.repeats, policy=LinearErrorController())
     print(f"| Track-v0, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
     if args.vector:
         print(f"\n| vector env (exact law, {args.threads} threads; round-robin medians) | N | env steps/s | "
-              "bare mujoco.rollout floor [env steps/s] | median ratio |")  # fmt: skip
-        print("|---|---:|---:|---:|---:|")
+              "floor, one rollout call [env steps/s] | ratio | "
+              "floor, one call per env step [env steps/s] | ratio |")  # fmt: skip
+        print("|---|---:|---:|---:|---:|---:|---:|")
         for n in args.vector:
-            vec, floor, ratio = vector_vs_floor(n, args.threads, args.repeats)
-            print(f"| QuadVectorEnv | {n} | {vec:,.0f} | {floor:,.0f} | {ratio:.0%} |")
+            r = vector_vs_floor(n, args.threads, args.repeats)
+            print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
+                  f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
+    if peers:
+        print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v0 default (N = 1) / peer |")
+        print("|---|---:|---:|---:|")
+        for name, n, rate in peers:
+            print(
+                f"| {name} | {n} | {rate:,.0f} | {single / rate:.1f}x |"
+                if n == 1
+                else f"| {name} | {n} | {rate:,.0f} | |"
+            )
     if args.ppo:
         ppo_rows(args.ppo)
+
+
+def run_peers(python: str, repeats: int) -> list[tuple[str, int, float]]:
+    """Rows (name, N, env steps/s) from ``scripts/bench_peers.py`` run by another Python."""
+    import subprocess
+    from pathlib import Path
+
+    script = Path(__file__).with_name("bench_peers.py")
+    proc = subprocess.run([python, str(script), "--repeats", str(repeats)], capture_output=True, text=True, check=False)
+    rows = []
+    for line in proc.stdout.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[1].isdigit():
+            rows.append((cells[0], int(cells[1]), float(cells[2].replace(",", ""))))
+        elif line and not line.startswith("|"):
+            print(f"peers: {line}")
+    if proc.returncode != 0:
+        print(f"peers: {python} exited {proc.returncode}: {proc.stderr[-500:]}")
+    return rows
 
 
 if __name__ == "__main__":

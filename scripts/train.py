@@ -28,12 +28,26 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n-envs", type=int, default=d.n_envs)
     ap.add_argument("--vec-env", choices=["dummy", "subproc", "quad"], default=d.vec_env)
     ap.add_argument("--no-integral", action="store_true", help="no position-error integral in the observation")
-    ap.add_argument("--observer-taus", type=float, nargs="*", default=list(d.observer_taus),
-                    help="time constants [s] of the disturbance estimates in the observation (none: off)")
-    ap.add_argument("--actor-inputs", choices=["auto", "disturbance", "all"], default=d.actor_inputs,
-                    help="what the actor reads (auto: the estimates for residual agents, all for direct)")
-    ap.add_argument("--actor-net", type=int, nargs="*", default=None,
-                    help="actor hidden widths (none given: a linear actor; option absent: the YAML's)")
+    ap.add_argument(
+        "--observer-taus",
+        type=float,
+        nargs="*",
+        default=list(d.observer_taus),
+        help="time constants [s] of the disturbance estimates in the observation (none: off)",
+    )
+    ap.add_argument(
+        "--actor-inputs",
+        choices=["auto", "disturbance", "all"],
+        default=d.actor_inputs,
+        help="what the actor reads (auto: the estimates for residual agents, all for direct)",
+    )
+    ap.add_argument(
+        "--actor-net",
+        type=int,
+        nargs="*",
+        default=None,
+        help="actor hidden widths (none given: a linear actor; option absent: the YAML's)",
+    )
     ap.add_argument("--log-std-init", type=float, default=None, help="initial log std of the policy")
     ap.add_argument("--residual-penalty", type=float, default=d.residual_penalty)
     ap.add_argument("--eval-freq", type=int, default=d.eval_freq)

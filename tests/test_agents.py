@@ -47,24 +47,41 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
-def test_fresh_residual_agent_is_the_analytic_controller(tmp_path):
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "all"])
+def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline."""
-    import torch
-    from stable_baselines3 import PPO
+    from agents.train import make_io, make_vec_env, new_model, raw_columns
 
-    from agents.train import make_io, make_vec_env
-
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path)))
-    venv = make_vec_env(cfg)
-    model = PPO("MlpPolicy", venv, device="cpu", **cfg.ppo)
-    with torch.no_grad():
-        model.policy.action_net.weight.zero_()
-        model.policy.action_net.bias.zero_()
-    io, _ = make_io(cfg)
-    agent = AgentPolicy(model, io, None, 10.0, {})
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs))
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
     a = [r.scalars() for r in evaluate(agent, "x", ["nominal", "hard"], 2)]
     b = [r.scalars() for r in evaluate(LinearErrorController(), "x", ["nominal", "hard"], 2)]
     assert a == b
+
+
+def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
+    """Whatever its weights, the disturbance actor leaves the nominal model to the analytic law."""
+    import torch
+
+    from agents.train import make_io, make_vec_env, new_model, raw_columns
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path)))
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for p in model.policy.mlp_extractor.policy_net.parameters():
+            p.normal_()
+        model.policy.action_net.weight.normal_()  # |a| ~ 1 for estimates ~ 2 m/s^2: a strong residual
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    (a,) = evaluate(agent, "x", ["nominal"], 1)
+    (b,) = evaluate(LinearErrorController(), "x", ["nominal"], 1)
+    (c,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
+    (d,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
+    assert abs(a.rmse - b.rmse) < 0.01 * b.rmse
+    assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
 def test_direct_mode_rescales_to_the_box():
@@ -81,6 +98,12 @@ def test_config_validation_and_yaml():
         TrainConfig(seed=2_000_000)  # evaluation seeds are reserved
     with pytest.raises(ValueError):
         TrainConfig(mode="hybrid")
+    with pytest.raises(ValueError):
+        TrainConfig(actor_inputs="disturbance", observer_taus=())
+    with pytest.raises(ValueError):
+        TrainConfig(actor_inputs="some")
+    assert TrainConfig().actor_inputs == "disturbance" and TrainConfig().actor_net == ()  # linear actor
+    assert TrainConfig(mode="direct").actor_inputs == "all" and TrainConfig(mode="direct").actor_net is None
 
 
 @pytest.mark.parametrize("vec_env", ["dummy", "quad"])
