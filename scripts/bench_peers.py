@@ -54,9 +54,15 @@ def rotorpy_rows(sizes: list[int], calls: int, repeats: int) -> list[tuple[str, 
             "wind": torch.zeros(n, 3).double(),
             "rotor_speeds": torch.full((n, 4), 1788.53).double(),
         }
-        env = QuadrotorEnv(n, initial_states=x0, control_mode="cmd_motor_speeds", quad_params=quad_params,
-                           max_time=(calls * (repeats + 1)) / 100 + 1.0, sim_rate=100,
-                           render_mode="None")  # fmt: skip  (an episode outlasts the timing)
+        env = QuadrotorEnv(
+            n,
+            initial_states=x0,
+            control_mode="cmd_motor_speeds",
+            quad_params=quad_params,
+            max_time=(calls * (repeats + 1)) / 100 + 1.0,
+            sim_rate=100,
+            render_mode="None",
+        )  # fmt: skip  (an episode outlasts the timing)
         env.reset()
         action = np.zeros((n, 4), dtype=np.float32)
 
@@ -117,7 +123,7 @@ def main(argv: list[str] | None = None) -> list[tuple[str, int, float]]:
             rows += fn(sizes, args.calls, args.repeats)
         except ImportError as exc:
             print(f"{name}: not installed ({exc})")
-        except Exception as exc:  # noqa: BLE001 - report and go on with the other peer
+        except Exception as exc:  # report and go on with the other peer
             print(f"{name}: failed ({type(exc).__name__}: {exc})")
     print("| peer | N | env steps/s |")
     print("|---|---:|---:|")
