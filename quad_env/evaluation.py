@@ -391,19 +391,31 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
         fig.tight_layout()
         fig.savefig(out / f"errors_{scen}.png", dpi=110)
         plt.close(fig)
-    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(scenarios) * len(controllers) / 2), 4))
-    width = 0.8 / len(controllers)
-    for j, c in enumerate(controllers):
-        vals = [next((r for r in rows if r.controller == c and r.scenario == s), None) for s in scenarios]
-        means = [v.rmse * 100 if v else np.nan for v in vals]
-        cis = [0.0 if (v is None or math.isnan(v.rmse_ci)) else v.rmse_ci * 100 for v in vals]
+    bars = {c: {r.scenario: (r.rmse, r.rmse_ci) for r in rows if r.controller == c} for c in controllers}
+    plot_rmse_bars(bars, scenarios, out / "rmse_by_scenario.png")
+
+
+def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: Sequence[str], path: Path,
+                   title: str = "position RMSE after warm-up") -> None:  # fmt: skip
+    """Grouped bars, log scale: ``bars[controller][scenario] = (rmse [m], ci95 half-width [m])``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = max(1, len(bars))
+    fig, ax = plt.subplots(figsize=(min(18.0, max(6.0, 0.3 * len(scenarios) * n)), 4.5))
+    width = 0.8 / n
+    for j, (c, by_scen) in enumerate(bars.items()):
+        means = [by_scen[s][0] * 100 if s in by_scen else np.nan for s in scenarios]
+        cis = [0.0 if s not in by_scen or math.isnan(by_scen[s][1]) else by_scen[s][1] * 100 for s in scenarios]
         ax.bar(np.arange(len(scenarios)) + j * width, means, width, yerr=cis, capsize=2, label=c)
     ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
-    ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title="position RMSE after warm-up")
+    ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title=title)
     ax.grid(alpha=0.3, axis="y", which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, ncol=max(1, n // 8))
     fig.tight_layout()
-    fig.savefig(out / "rmse_by_scenario.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 

@@ -21,7 +21,8 @@ import numpy as np
 import quad_env
 from baselines import LinearErrorController
 
-PEERS = """Peers' figures as reported in issue #4 (env steps/s on this 2-core machine; not re-measured here):
+PEERS = """Peers' figures as reported in issue #4 (env steps/s on this 2-core machine; `--peers PYTHON`
+re-measures RotorPy and crazyflow in the same run, gym-pybullet-drones is not on PyPI):
 RotorPy gym env 115 (1 env), 4.9k (64 batched); gym-pybullet-drones HoverAviary 972, CtrlAviary+PID 1.36k;
 crazyflow bare single world 2.4k, make_vec 0.6k (1), 32k (64), 209k (1024); Gymnasium Hopper-v5 4.2k.
 """
@@ -267,6 +268,11 @@ def main(argv: list[str] | None = None) -> None:
             r = vector_vs_floor(n, args.threads, args.repeats)
             print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
                   f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
+        n = max(args.vector)
+        print(
+            f"\nQuadVectorEnv N = {n}: {rollout_share(n, args.threads):.0%} of step time inside the "
+            "mujoco.rollout call (cProfile, 40 steps); the rest is the Python and compiled code around it"
+        )
     if peers:
         print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v0 default (N = 1) / peer |")
         print("|---|---:|---:|---:|")
@@ -278,6 +284,30 @@ def main(argv: list[str] | None = None) -> None:
             )
     if args.ppo:
         ppo_rows(args.ppo)
+
+
+def rollout_share(n: int, threads: int, steps: int = 40) -> float:
+    """Fraction of QuadVectorEnv.step's time spent inside the mujoco.rollout call (cProfile)."""
+    import cProfile
+    import pstats
+
+    from quad_env.vector import QuadVectorEnv
+
+    venv = QuadVectorEnv(n, threads=threads)
+    venv.reset(seed=0)
+    acts = np.zeros((n, 3), np.float32)
+    for _ in range(5):
+        venv.step(acts)
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(steps):
+        venv.step(acts)
+    prof.disable()
+    venv.close()
+    stats = pstats.Stats(prof).stats  # {(file, line, name): (cc, nc, tottime, cumtime, callers)}
+    inside = sum(v[2] for k, v in stats.items() if "mujoco._rollout.rollout" in k[2])
+    total = sum(v[2] for v in stats.values())
+    return inside / total
 
 
 def run_peers(python: str, repeats: int) -> list[tuple[str, int, float]]:
@@ -292,7 +322,7 @@ def run_peers(python: str, repeats: int) -> list[tuple[str, int, float]]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 3 and cells[1].isdigit():
             rows.append((cells[0], int(cells[1]), float(cells[2].replace(",", ""))))
-        elif line and not line.startswith("|"):
+        elif line and not line.startswith("|") and "warp" not in line:  # crazyflow's optional GPU backend
             print(f"peers: {line}")
     if proc.returncode != 0:
         print(f"peers: {python} exited {proc.returncode}: {proc.stderr[-500:]}")

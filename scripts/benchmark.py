@@ -33,6 +33,7 @@ from quad_env.evaluation import (
     PolicySpec,
     eval_seeds,
     mean_ci95,
+    plot_rmse_bars,
     run_jobs,
     summarize,
     to_markdown,
@@ -174,6 +175,14 @@ def main(argv: list[str] | None = None) -> None:
     agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
     rmse = {r.scenario: r.rmse for r in base_rows if r.controller == "linear_error"}
     res = {r["scenario"]: r["rmse"] for r in agents.get("residual", [])}
+
+    summary_bars = {r.controller: {} for r in base_rows}
+    for r in base_rows:
+        summary_bars[r.controller][r.scenario] = (r.rmse, r.rmse_ci)
+    for mode, mode_rows in agents.items():
+        summary_bars[f"ppo_{mode} ({seeds} seeds)"] = {r["scenario"]: (r["rmse"], r["rmse_ci"]) for r in mode_rows}
+    plot_rmse_bars(summary_bars, scenarios, out / "rmse_summary.png",
+                   "position RMSE after warm-up (agents: mean and 95 % CI over training seeds)")  # fmt: skip
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
     md += [f"Agents: PPO, {timesteps:,} timesteps each, trained on `{args.train_scenario}`, {seeds} seed(s) per mode; "
