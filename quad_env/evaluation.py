@@ -355,6 +355,18 @@ def write_results(records: Sequence[EpisodeRecord], out_dir: str | Path, plots: 
     return rows
 
 
+def read_records(path: str | Path) -> list[EpisodeRecord]:
+    """Episode records (scalars only, no trajectories) back from an ``episodes.csv``."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            out.append(EpisodeRecord(
+                r["controller"], r["scenario"], int(r["seed"]), float(r["rmse"]), float(r["max_error"]),
+                r["failed"] == "True", r["termination_reason"] or None, int(r["steps"]), float(r["saturation"]),
+                float(r["effort"]), float(r["episode_return"])))  # fmt: skip
+    return out
+
+
 def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: Path) -> None:
     """trajectories_<scenario>.png (top and side views), errors_<scenario>.png, rmse_by_scenario.png."""
     import matplotlib

@@ -34,6 +34,7 @@ from quad_env.evaluation import (
     eval_seeds,
     mean_ci95,
     plot_rmse_bars,
+    read_records,
     run_jobs,
     summarize,
     to_markdown,
@@ -104,6 +105,18 @@ def agent_rows(records: list[EpisodeRecord], label: str, scenarios: list[str]) -
     return rows
 
 
+def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path) -> None:
+    """Bars per baseline and per agent mode (agents: mean and 95 % CI over training seeds)."""
+    bars: dict[str, dict[str, tuple[float, float]]] = {}
+    for r in summarize([r for r in records if "/" not in r.controller]):
+        bars.setdefault(r.controller, {})[r.scenario] = (r.rmse, r.rmse_ci)
+    for label in dict.fromkeys(r.controller.split("/")[0] for r in records if "/" in r.controller):
+        rows = agent_rows(records, label, scenarios)
+        seeds = max((x["seeds"] for x in rows), default=0)
+        bars[f"{label} ({seeds} seeds)"] = {x["scenario"]: (x["rmse"], x["rmse_ci"]) for x in rows}
+    plot_rmse_bars(bars, scenarios, path, "position RMSE after 3 s (agents: mean and 95 % CI over training seeds)")
+
+
 def verdict(base: dict, res: dict) -> list[str]:
     lines = []
     if "hard" in base and "hard" in res:
@@ -136,7 +149,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
     ap.add_argument("--runs-dir", default="runs")
     ap.add_argument("--out", default=None, help="results directory (default results/benchmark_<preset>)")
+    ap.add_argument("--replot", default=None, metavar="DIR",
+                    help="only redraw DIR/rmse_summary.png from DIR/episodes.csv")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.replot:
+        records = read_records(Path(args.replot) / "episodes.csv")
+        summary_plot(records, list(dict.fromkeys(r.scenario for r in records)), Path(args.replot) / "rmse_summary.png")
+        print(f"wrote {args.replot}/rmse_summary.png")
+        return
     preset = PRESETS["full" if args.full else "quick"]
     seeds = args.seeds or preset.seeds
     timesteps = args.timesteps or preset.timesteps
@@ -176,13 +196,7 @@ def main(argv: list[str] | None = None) -> None:
     rmse = {r.scenario: r.rmse for r in base_rows if r.controller == "linear_error"}
     res = {r["scenario"]: r["rmse"] for r in agents.get("residual", [])}
 
-    summary_bars = {r.controller: {} for r in base_rows}
-    for r in base_rows:
-        summary_bars[r.controller][r.scenario] = (r.rmse, r.rmse_ci)
-    for mode, mode_rows in agents.items():
-        summary_bars[f"ppo_{mode} ({seeds} seeds)"] = {r["scenario"]: (r["rmse"], r["rmse_ci"]) for r in mode_rows}
-    plot_rmse_bars(summary_bars, scenarios, out / "rmse_summary.png",
-                   "position RMSE after warm-up (agents: mean and 95 % CI over training seeds)")  # fmt: skip
+    summary_plot(records, scenarios, out / "rmse_summary.png")
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
     md += [f"Agents: PPO, {timesteps:,} timesteps each, trained on `{args.train_scenario}`, {seeds} seed(s) per mode; "

@@ -43,6 +43,10 @@ def test_benchmark_cli_tiny(tmp_path):
                "--workers", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
     assert "## Verdict" in text and "| ppo_residual | hard |" in text and "| ppo_direct | nominal |" in text
-    for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png"):
+    for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
+                 "rmse_summary.png"):  # fmt: skip
         assert (out / name).exists(), name
     assert "wrote" in proc.stdout
+    (out / "rmse_summary.png").unlink()
+    run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
+    assert (out / "rmse_summary.png").exists()
