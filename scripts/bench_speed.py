@@ -62,11 +62,12 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
-def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None):
+def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None, userdata: bool = False):
     """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback.
 
     ``per_call=None``: one call of ``n_steps`` physics steps; otherwise calls of ``per_call`` steps
     (the env's granularity: one call per env step), each starting from the last call's states.
+    ``userdata``: also set ``userdata`` at every step, as the env's rollout does (zeros here).
     """
     from mujoco import rollout
 
@@ -79,7 +80,10 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
     state = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, d, state, spec)
     init = np.tile(state, (n, 1))
-    ctrl = np.full((n, n_steps, model.nu), 0.25 * 0.5 * 9.81)
+    ctrl = np.full((n, n_steps, model.nu + (model.nuserdata if userdata else 0)), 0.25 * 0.5 * 9.81)
+    ctrl[:, :, model.nu :] = 0.0
+    S = mujoco.mjtState
+    ctrl_spec = int(S.mjSTATE_CTRL | S.mjSTATE_USERDATA) if userdata else int(S.mjSTATE_CTRL)
     r = rollout.Rollout(nthread=threads)
 
     models = [model] * n
@@ -92,8 +96,8 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
             x, c = init.copy(), np.ascontiguousarray(ctrl[:, :per_call])
             out = np.zeros((n, per_call, init.shape[1]))
             for _ in range(n_steps // per_call):
-                r.rollout(models, datas, x, c, control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=per_call,
-                          state=out, skip_checks=True)  # fmt: skip
+                r.rollout(models, datas, x, c, control_spec=ctrl_spec, nstep=per_call, state=out,
+                          skip_checks=True)  # fmt: skip
                 x[:] = out[:, -1]
         return n * n_steps / (time.perf_counter() - t0)
 
@@ -124,23 +128,28 @@ def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -
     ``long`` as one rollout call over the whole budget, ``per_step`` as one call per env step
     (the granularity an env stepped by an agent has; its per-call cost is part of the floor).
     Returns the medians ``vec``, ``long``, ``per_step`` and the per-round ratio medians
-    ``ratio_long``, ``ratio_per_step``.
+    ``ratio_long``, ``ratio_per_step``; ``per_step_userdata`` is the per-step floor that also sets
+    ``userdata`` at every step like the env (so env / it isolates the law's callback and the
+    Python around the call).
     """
     steps = max(20, min(20_000, budget // n))
     floor_long, r1 = _floor_timer(n, 4 * steps, threads)
     floor_step, r2 = _floor_timer(n, 4 * steps, threads, per_call=4)
+    floor_ud, r3 = _floor_timer(n, 4 * steps, threads, per_call=4, userdata=True)
     vec, venv = _vector_timer(n, steps, threads)
-    floor_long(), floor_step(), vec()  # warm up (compilation, caches)
-    fl, fs, v = [], [], []
+    floor_long(), floor_step(), floor_ud(), vec()  # warm up (compilation, caches)
+    fl, fs, fu, v = [], [], [], []
     for _ in range(repeats):
         fl.append(floor_long() / 4)
         fs.append(floor_step() / 4)
+        fu.append(floor_ud() / 4)
         v.append(vec())
     r1.close()
     r2.close()
+    r3.close()
     venv.close()
     med = statistics.median
-    return {"vec": med(v), "long": med(fl), "per_step": med(fs),
+    return {"vec": med(v), "long": med(fl), "per_step": med(fs), "per_step_userdata": med(fu),
             "ratio_long": med([a / b for a, b in zip(v, fl, strict=True)]),
             "ratio_per_step": med([a / b for a, b in zip(v, fs, strict=True)])}  # fmt: skip
 
@@ -264,10 +273,13 @@ def main(argv: list[str] | None = None) -> None:
               "floor, one rollout call [env steps/s] | ratio | "
               "floor, one call per env step [env steps/s] | ratio |")  # fmt: skip
         print("|---|---:|---:|---:|---:|---:|---:|")
+        ud = []
         for n in args.vector:
             r = vector_vs_floor(n, args.threads, args.repeats)
             print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
                   f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
+            ud.append(f"N = {n}: {r['per_step_userdata']:,.0f}")
+        print("\nfloor 2 also setting userdata every step, as the env's rollout does: " + ", ".join(ud))
         n = max(args.vector)
         print(
             f"\nQuadVectorEnv N = {n}: {rollout_share(n, args.threads):.0%} of step time inside the "
