@@ -64,20 +64,23 @@ PRESETS = {
 
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
-    mode, seed, timesteps, scenario, runs_dir = args
+    mode, seed, timesteps, scenario, runs_dir, extra = args
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.config import TrainConfig
     from agents.train import train
 
     cfg = TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, runs_dir=runs_dir,
-                      progress_bar=False, eval_freq=max(timesteps // 4, 1), checkpoint_freq=0)  # fmt: skip
+                      progress_bar=False, eval_freq=max(timesteps // 4, 1), checkpoint_freq=0,
+                      **dict(extra))  # fmt: skip
     t0 = time.perf_counter()
     run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {mode} seed {seed})"])
     return mode, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
 
 
-def train_agents(modes: list[str], seeds: int, timesteps: int, scenario: str, runs_dir: str, workers: int) -> list:
-    tasks = [(mode, seed, timesteps, scenario, runs_dir) for seed in range(seeds) for mode in modes]
+def train_agents(modes: list[str], seeds: int, timesteps: int, scenario: str, runs_dir: str, workers: int,
+                 extra: tuple = ()) -> list:  # fmt: skip
+    """Train seeds x modes agents in a process pool; ``extra``: (key, value) TrainConfig overrides."""
+    tasks = [(mode, seed, timesteps, scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
     out = []
     with cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
         for fut in cf.as_completed([pool.submit(_train_one, t) for t in tasks]):
@@ -145,6 +148,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--modes", nargs="+", default=["residual", "direct"], choices=["residual", "direct"])
     ap.add_argument("--agents", nargs="*", default=None,
                     help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
+    ap.add_argument("--observer-taus", type=float, nargs="*", default=None,
+                    help="time constants of the agents' disturbance estimates (default: TrainConfig's)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
     ap.add_argument("--runs-dir", default="runs")
@@ -168,7 +173,8 @@ def main(argv: list[str] | None = None) -> None:
     t_start = time.perf_counter()
 
     if args.agents is None:
-        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers)
+        extra = () if args.observer_taus is None else (("observer_taus", tuple(args.observer_taus)),)
+        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra)
     else:
         import yaml
 
