@@ -148,8 +148,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--modes", nargs="+", default=["residual", "direct"], choices=["residual", "direct"])
     ap.add_argument("--agents", nargs="*", default=None,
                     help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
-    ap.add_argument("--observer-taus", type=float, nargs="*", default=None,
-                    help="time constants of the agents' disturbance estimates (default: TrainConfig's)")
+    ap.add_argument(
+        "--observer-taus",
+        type=float,
+        nargs="*",
+        default=None,
+        help="time constants of the agents' disturbance estimates (default: TrainConfig's)",
+    )
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
     ap.add_argument("--runs-dir", default="runs")
