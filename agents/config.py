@@ -39,7 +39,11 @@ class TrainConfig:
             (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
-            observation (empty: none); see :mod:`baselines.observer`.
+            observation (empty: none); see :mod:`baselines.observer`. Default one, 1.5 s: with a
+            second, faster estimate (0.5 s) the residual agents tracked every single disturbance
+            better but crashed 1-3 of 10 ``hard`` evaluation episodes in the start transient
+            (hard 72.8 cm after 500k, 88.4 cm after 1M timesteps, 5 seeds each), with 1.5 s alone
+            none (40.0 cm); README, "The benchmark".
         actor_inputs: "disturbance" (the actor reads only the estimates, through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
             residual), "all" (SB3's MlpPolicy on the whole observation) or "auto" (disturbance for
@@ -70,7 +74,7 @@ class TrainConfig:
     vec_env: str = "dummy"
     residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
     integral: bool = True
-    observer_taus: tuple[float, ...] = (0.5, 1.5)
+    observer_taus: tuple[float, ...] = (1.5,)
     actor_inputs: str = "auto"
     actor_net: tuple[int, ...] | None = None
     residual_penalty: float = 0.1
