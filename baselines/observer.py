@@ -16,13 +16,13 @@ with, for x and y (e = actual - reference, reference snap taken linear over the 
 and for z the filter's exact discretisation (:func:`quad_env.chain.z_filter_matrices`) in place
 of the quartic chain. d_raw is low-passed with time constant ``tau`` (first order, exact
 discretisation), which sets the trade between lag and observation noise (the "noise" scenario's
-0.02 m/s velocity noise gives d_raw a standard deviation of 1.4 m/s^2 at T = 20 ms, 0.2 m/s^2
-after a 0.4 s filter).
+0.02 m/s velocity noise gives d_raw a standard deviation of sqrt(2) 0.02 / T = 1.4 m/s^2 at
+T = 20 ms, about 0.2 m/s^2 after a 0.4 s filter: computed from the noise level, not measured).
 
 Because the layer is exact, the estimate is zero on the nominal model up to float32 rounding of
-the observation (measured: 1.2e-6 m/s^2 through a perturbed start), whatever the tracking error -- unlike an error
-integral, it does not wind up during the start transient. That is what lets a residual built on
-it leave the analytic controller's nominal precision intact.
+the observation (measured: 1.2e-6 m/s^2 through a perturbed start), whatever the tracking
+error -- unlike an error integral, it does not wind up during the start transient. That is what
+lets a residual built on it leave the analytic controller's nominal precision intact.
 """
 
 from __future__ import annotations
