@@ -46,51 +46,85 @@ from quad_env.tasks import FAILURES, assess_row, observe_row
 _BASE_YAW = Reference.yaw
 
 
-@K._jit
-def _begin_batch(t, actions, cmd, counters):
-    for i in range(len(t)):
-        row = cmd[i]
-        v, vd, _ = K.vz_profile(t[i], row)
-        row[K.C_VZ0], row[K.C_VZD0] = v, vd
-        row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = actions[i, 0], actions[i, 1], actions[i, 2]
-        row[K.C_T0] = t[i]
-        row[K.C_VYAW] = 0.0
-        counters[i, :] = 0.0
+# State rows of the batch: (time, qpos[7], qvel[6]), the layout of mujoco.rollout's states.
+_NSTATE = 14
+# Ending codes of _post_batch: 0 none, 1..5 task failures (FAILURES), _LAW + reason, _SAT.
+_LAW, _SAT = 10, 20
 
 
 @K._jit
-def _gather(idx, a_qpos, a_qvel, a_time, qpos, qvel, t):
-    """Copy state and time of the envs in ``idx`` out of their MjData (raw addresses, no Python)."""
+def _pre_batch(idx, actions, high, state, cmd, counters, checked, init):
+    """Clip the actions, start the law's command rows at each env's time, and fill the rollout's
+    initial states (rows ``j`` of ``checked``/``init`` belong to env ``idx[j]``)."""
+    yaw_cmd = actions.shape[1] > 3
     for j in range(len(idx)):
         i = idx[j]
-        qpos[i] = carray(_native._f64_ptr(a_qpos[i]), 7)
-        qvel[i] = carray(_native._f64_ptr(a_qvel[i]), 6)
-        t[i] = carray(_native._f64_ptr(a_time[i]), 1)[0]
+        for k in range(actions.shape[1]):
+            checked[j, k] = min(max(actions[i, k], -high[k]), high[k])
+        row = cmd[i]
+        t = state[i, 0]
+        v, vd, _ = K.vz_profile(t, row)
+        row[K.C_VZ0], row[K.C_VZD0] = v, vd
+        row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = checked[j, 0], checked[j, 1], checked[j, 2]
+        row[K.C_T0] = t
+        row[K.C_VYAW] = checked[j, 3] if yaw_cmd else 0.0
+        for k in range(K.N_COUNT):
+            counters[i, k] = 0.0
+        for k in range(_NSTATE):
+            init[j, k] = state[i, k]
 
 
 @K._jit
-def _scatter(idx, state, a_qpos, a_qvel, a_time):
-    """Write final rollout states (time, qpos, qvel) back into the envs' own MjData."""
+def _post_batch(idx, final, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag,
+                counters, obs64, scratch, obs, rewards, ending, tilt):  # fmt: skip
+    """After the physics: store the final states, then flat outputs, observation, assessment,
+    reward and ending code of the envs in ``idx`` -- the same row kernels as ``QuadEnv.step``."""
+    for j in range(len(idx)):
+        i = idx[j]
+        for k in range(_NSTATE):
+            state[i, k] = final[j, k]
+        qpos, qvel = state[i, 1:8], state[i, 8:14]
+        K.law(state[i, 0], qpos, qvel, cmd[i], prm, scratch[i], diag[i])
+        o = obs64[i]
+        observe_row(qpos, qvel, diag[i], ref[i], yaw_ref[i], o)
+        for k in range(len(o)):
+            obs[i, k] = o[k]  # float32, as QuadEnv's observation
+            o[k] = obs[i, k]  # assessed on the float32 values, as QuadEnv.step does
+        pe, ve, tl, code = assess_row(qpos, qvel, o, limits)
+        effort = 0.0
+        for k in range(checked.shape[1]):
+            x = checked[j, k] / high[k]
+            effort += x * x
+        if counters[i, K.K_BAD] > 0:
+            code = _LAW + int(counters[i, K.K_FIRST_BAD])
+        elif code == 0 and term_on_sat and counters[i, K.K_SAT] > 0:
+            code = _SAT
+        ending[i] = code
+        tilt[i] = tl
+        alive = 0.0 if code != 0 else weights[0]
+        rewards[i] = alive - weights[1] * pe - weights[2] * ve - weights[3] * effort
+
+
+@K._jit
+def _write_states(idx, state, a_qpos, a_qvel, a_time):
+    """Write the state rows of the envs in ``idx`` into their own MjData (raw addresses)."""
     for j in range(len(idx)):
         i = idx[j]
         qpos = carray(_native._f64_ptr(a_qpos[i]), 7)
         qvel = carray(_native._f64_ptr(a_qvel[i]), 6)
-        carray(_native._f64_ptr(a_time[i]), 1)[0] = state[j, 0]
+        carray(_native._f64_ptr(a_time[i]), 1)[0] = state[i, 0]
         for k in range(7):
-            qpos[k] = state[j, 1 + k]
+            qpos[k] = state[i, 1 + k]
         for k in range(6):
-            qvel[k] = state[j, 8 + k]
+            qvel[k] = state[i, 8 + k]
 
 
-@K._jit
-def _post_batch(idx, t, qpos, qvel, cmd, prm, ref, yaw_ref, limits, diag, obs, out, scratch):
-    """Flat outputs, observation and assessment for the envs in ``idx`` (rows of the batch)."""
-    for j in range(len(idx)):
-        i = idx[j]
-        K.law(t[i], qpos[i], qvel[i], cmd[i], prm, scratch[i], diag[i])
-        observe_row(qpos[i], qvel[i], diag[i], ref[i], yaw_ref[i], obs[i])
-        pe, ve, tilt, code = assess_row(qpos[i], qvel[i], obs[i].astype(np.float32).astype(np.float64), limits)
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = pe, ve, tilt, code
+def _ending_reason(code: int) -> str:
+    if code >= _SAT:
+        return "saturation"
+    if code >= _LAW:
+        return K.REASON_NAMES[code - _LAW]
+    return FAILURES[code]
 
 
 class QuadVectorEnv(gym.vector.VectorEnv):
@@ -113,12 +147,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if kwargs.get("render_mode") is not None:
             raise ValueError("QuadVectorEnv does not render; render a single QuadEnv")
         self.num_envs = int(num_envs)
-        self.envs = [QuadEnv(**kwargs) for _ in range(self.num_envs)]
-        e0 = self.envs[0]
+        self._envs = [QuadEnv(**kwargs) for _ in range(self.num_envs)]
+        e0 = self._envs[0]
         if not e0.scenario.random_plant:
             # Identical plants share one MjModel (cache-friendly, as mujoco.rollout does); resets
             # write the same values into it, between steps, from this thread.
-            for e in self.envs[1:]:
+            for e in self._envs[1:]:
                 e.physics.model = e0.physics.model
         self.single_observation_space, self.single_action_space = e0.observation_space, e0.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -130,29 +164,37 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._cmd = np.zeros((n, K.N_CMD))
         self._diag = np.zeros((n, K.N_DIAG))
         self._counters = np.zeros((n, K.N_COUNT))
-        self._batchable_layer = all(isinstance(e.layer, Linearized) and e.layer.law == "exact" for e in self.envs)
+        self._batchable_layer = all(isinstance(e.layer, Linearized) and e.layer.law == "exact" for e in self._envs)
         if self._batchable_layer:
-            for i, e in enumerate(self.envs):
+            for i, e in enumerate(self._envs):
                 e.layer.cmd, e.layer.diag, e.layer.counters = self._cmd[i], self._diag[i], self._counters[i]
                 e.layer.callback = e.layer._make_callback()  # re-attach to the rows
-        self._native = self._batchable_layer and all(_native.available(e.data) for e in self.envs)
+        self._native = self._batchable_layer and all(_native.available(e.data) for e in self._envs)
         self._callback = _native.callback() if self._native else None
-        self._qpos_b = np.zeros((n, 7))
-        self._qvel_b = np.zeros((n, 6))
-        self._obs = np.zeros((n, obs_dim))
-        self._out = np.zeros((n, 4))
+        # Batch state (time, qpos, qvel) per env: the truth for envs on the fast path, whose own
+        # MjData is brought up to date only when something outside the batch needs it (the
+        # ``envs`` property, a fallback physics step); ``_stale`` marks those rows.
+        self._state = np.zeros((n, _NSTATE))
+        self._init = np.zeros((n, _NSTATE))
+        self._checked = np.zeros((n, self.single_action_space.shape[0]))
+        self._stale = np.zeros(n, dtype=bool)
+        self._obs64 = np.zeros((n, obs_dim))
         self._scratch = np.zeros((n, 4))
         self._ref = np.zeros((n, 5, 3))
         self._yaw = np.zeros(n)
+        self._ending = np.zeros(n, dtype=np.int64)
+        self._tilt = np.zeros(n)
         self._steps = np.zeros(n, dtype=np.int64)
         self._prm = e0.layer.ctx.prm
         self._term_on_sat = bool(e0.terminate_on_saturation)
         self._limits = e0.task._limits
-        self._weights = e0.task.weights
+        w = e0.task.weights
+        self._weights = np.array([w.alive, w.position, w.velocity, w.effort])
+        self._high = self.single_action_space.high.astype(np.float64)
         self._threads = max(1, min(int(threads or os.cpu_count() or 1), self.num_envs))
         self._shared_ref = not isinstance(e0.task.reference, RandomSmooth)
         self._fast = np.zeros(n, dtype=bool)
-        self._t = np.zeros(n)
+        self._all = np.arange(n)
         self._rollout = None
         if self._native:
             self._setup_rollout(self._threads)
@@ -161,32 +203,49 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if self._rollout is None and self._threads > 1:
             self._pool = cf.ThreadPoolExecutor(self._threads)
         chunks = np.array_split(np.arange(self.num_envs), self._threads)
-        self._chunks = [[(self.envs[i].model, self.envs[i].data) for i in c] for c in chunks if len(c)]
+        self._chunks = [[(self._envs[i].model, self._envs[i].data) for i in c] for c in chunks if len(c)]
         if self._native:
             off = _native.offsets()["time"]
-            self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self.envs], dtype=np.uint64)
-            self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self.envs], dtype=np.uint64)
-            self._a_time = np.array([e.data._address + off for e in self.envs], dtype=np.uint64)
+            self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self._envs], dtype=np.uint64)
+            self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self._envs], dtype=np.uint64)
+            self._a_time = np.array([e.data._address + off for e in self._envs], dtype=np.uint64)
+
+    @property
+    def envs(self) -> list[QuadEnv]:
+        """The sub-envs, their MjData brought up to date with the batch first."""
+        self._sync()
+        return self._envs
+
+    def _sync(self, idx: np.ndarray | None = None) -> None:
+        """Write the batch state of stale envs (all, or those in ``idx``) into their MjData."""
+        stale = self._stale if idx is None else self._stale[idx]
+        if stale.any():
+            rows = np.flatnonzero(self._stale) if idx is None else idx[stale]
+            _write_states(rows, self._state, self._a_qpos, self._a_qvel, self._a_time)
+            self._stale[rows] = False
+
+    def _read_state(self, i: int) -> None:
+        d = self._envs[i].data
+        self._state[i, 0], self._state[i, 1:8], self._state[i, 8:14] = d.time, d.qpos, d.qvel
+        self._stale[i] = False
 
     def _setup_rollout(self, threads: int) -> None:
         """Use mujoco.rollout (C threads, no Python per env) where the state is (time, qpos, qvel)."""
         from mujoco import rollout
 
         S = mujoco.mjtState
-        e0 = self.envs[0]
-        m = e0.model
-        if mujoco.mj_stateSize(m, S.mjSTATE_FULLPHYSICS) != 1 + m.nq + m.nv or m.nuserdata != _native.N_USERDATA:
+        m = self._envs[0].model
+        if mujoco.mj_stateSize(m, S.mjSTATE_FULLPHYSICS) != _NSTATE or m.nuserdata != _native.N_USERDATA:
             return
         self._spec_ctrl = int(S.mjSTATE_CTRL | S.mjSTATE_USERDATA)
         n = self.num_envs
         self._rollout = rollout.Rollout(nthread=threads)
         self._rdatas = [mujoco.MjData(m) for _ in range(threads)]
-        self._init = np.zeros((n, 1 + m.nq + m.nv))
         self._control = np.zeros((n, self.n_substeps, m.nu + m.nuserdata))
-        for i, e in enumerate(self.envs):
+        for i, e in enumerate(self._envs):
             self._control[i, :, m.nu :] = e.data.userdata[: m.nuserdata]  # the law's array addresses
-        self._rstate = np.zeros((n, self.n_substeps, 1 + m.nq + m.nv))
-        self._models = [e.model for e in self.envs]
+        self._rstate = np.zeros((n, self.n_substeps, _NSTATE))
+        self._models = [e.model for e in self._envs]
 
     # -- reset --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -204,11 +263,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         return obs, {}
 
     def _reset_one(self, i: int, seed: int | None) -> np.ndarray:
-        e = self.envs[i]
+        e = self._envs[i]
         o, _ = e.reset(seed=seed)
         self._steps[i] = 0
         fx = e.fx
         self._fast[i] = self._native and not (e.plant.per_substep or fx.noise_std is not None or fx.action_delay)
+        self._read_state(i)
         return o
 
     # -- step ---------------------------------------------------------------------------------
@@ -219,25 +279,24 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if not np.isfinite(a).all():
             raise ValueError("actions contain NaN or inf")
         n = self.num_envs
-        obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
+        obs = np.empty((n, *self.single_observation_space.shape), dtype=np.float32)
         rewards, terminated = np.zeros(n), np.zeros(n, dtype=bool)
         reasons = np.full(n, None, dtype=object)
-        info: dict[str, Any] = {}
-        fast = np.flatnonzero(self._fast)
+        fast = self._all if self._fast.all() else np.flatnonzero(self._fast)
         slow = np.flatnonzero(~self._fast)
         if len(fast):
             self._step_fast(fast, a, obs, rewards, terminated, reasons)
-        if len(slow) or not self._native:
-            self._qpos_b[:] = [e.physics.qpos for e in self.envs]
-        info["position"] = self._qpos_b[:, 0:3].copy()
-        info["reference_position"] = self._ref[:, 0].copy()
-        info["thrust"] = self._diag[:, K.D_S].copy()
-        info["gamma"] = self._diag[:, K.D_GAMMA].copy()
-        info["tilt"] = self._out[:, 2].copy()
-        info["linearization_valid"] = (self._diag[:, K.D_VALID] > 0) & (self._counters[:, K.K_BAD] == 0)
-        info["saturation"] = self._counters[:, K.K_SAT] / np.maximum(self._counters[:, K.K_EVAL], 1.0)
+        info: dict[str, Any] = {
+            "position": self._state[:, 1:4].copy(),
+            "reference_position": self._ref[:, 0].copy(),
+            "thrust": self._diag[:, K.D_S].copy(),
+            "gamma": self._diag[:, K.D_GAMMA].copy(),
+            "tilt": self._tilt.copy(),
+            "linearization_valid": (self._diag[:, K.D_VALID] > 0) & (self._counters[:, K.K_BAD] == 0),
+            "saturation": self._counters[:, K.K_SAT] / np.maximum(self._counters[:, K.K_EVAL], 1.0),
+        }
         for i in slow:
-            obs[i], rewards[i], terminated[i], _, inf = self.envs[i].step(a[i].astype(np.float32))
+            obs[i], rewards[i], terminated[i], _, inf = self._envs[i].step(a[i].astype(np.float32))
             reasons[i] = inf["termination_reason"]
             for key in ("position", "reference_position", "thrust", "gamma", "tilt", "linearization_valid",
                         "saturation"):  # fmt: skip
@@ -258,55 +317,37 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         return obs, rewards, terminated, truncated, info
 
     def _step_fast(self, idx, a, obs, rewards, terminated, reasons) -> None:
-        envs = self.envs
-        high = self.single_action_space.high.astype(np.float64)
-        checked = np.clip(a[idx], -high, high)
-        _gather(idx, self._a_qpos, self._a_qvel, self._a_time, self._qpos_b, self._qvel_b, self._t)
-        cmd, counters = self._cmd[idx], self._counters[idx]
-        _begin_batch(self._t[idx], checked, cmd, counters)
-        self._cmd[idx], self._counters[idx] = cmd, counters
-        if self._rollout is not None:
-            self._physics_rollout(idx)
-        else:
-            self._physics()
-        _gather(idx, self._a_qpos, self._a_qvel, self._a_time, self._qpos_b, self._qvel_b, self._t)
-        tt = self._t[idx]
+        """The envs in ``idx`` (all on the batch path): two compiled passes around the physics."""
+        m = len(idx)
+        every = m == self.num_envs  # the common case: whole arrays, no gathered copies
+        checked = self._checked if every else np.empty((m, a.shape[1]))
+        init = self._init if every else np.empty((m, _NSTATE))
+        _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, checked, init)
+        final = self._physics_rollout(idx, init, every) if self._rollout is not None else self._physics_fallback(idx)
+        tt = final[:, 0]
         if self._shared_ref:
-            ref = envs[0].task.reference
+            ref = self._envs[0].task.reference
             self._ref[idx] = ref.derivatives_batch(tt)
-            self._yaw[idx] = [ref.yaw(x) for x in tt] if type(ref).yaw is not _BASE_YAW else 0.0
+            if type(ref).yaw is not _BASE_YAW:
+                self._yaw[idx] = [ref.yaw(x) for x in tt]
         else:
             for j, i in enumerate(idx):
-                self._ref[i] = envs[i].task.reference.derivatives(tt[j])
-                self._yaw[i] = envs[i].task.reference.yaw(tt[j])
-        _post_batch(idx, self._t, self._qpos_b, self._qvel_b, self._cmd, self._prm, self._ref, self._yaw,
-                    self._limits, self._diag, self._obs, self._out, self._scratch)  # fmt: skip
-        w = self._weights
-        effort = np.sum((checked / high) ** 2, axis=1)
-        pe, ve, code = self._out[idx, 0], self._out[idx, 1], self._out[idx, 3].astype(int)
-        bad = self._counters[idx, K.K_BAD] > 0
-        sat = self._counters[idx, K.K_SAT] > 0
-        ending = np.flatnonzero(bad | (code != 0) | (sat & self._term_on_sat))
-        for j in ending:
-            i = idx[j]
-            reason = K.REASON_NAMES[int(self._counters[i, K.K_FIRST_BAD])] if bad[j] else (FAILURES[code[j]] or None)
-            if reason is None:
-                reason = "saturation"
-            reasons[i] = reason
+                self._ref[i] = self._envs[i].task.reference.derivatives(tt[j])
+                self._yaw[i] = self._envs[i].task.reference.yaw(tt[j])
+        _post_batch(idx, final, self._state, self._cmd, self._prm, self._ref, self._yaw, self._limits, self._weights,
+                    checked, self._high, self._term_on_sat, self._diag, self._counters, self._obs64, self._scratch,
+                    obs, rewards, self._ending, self._tilt)  # fmt: skip
+        self._stale[idx] = True
+        for i in idx[self._ending[idx] != 0]:
+            reasons[i] = _ending_reason(int(self._ending[i]))
             terminated[i] = True
-            envs[i]._needs_reset = True
-        obs[idx] = self._obs[idx]
-        alive = np.where(terminated[idx], 0.0, w.alive)
-        rewards[idx] = alive - w.position * pe - w.velocity * ve - w.effort * effort
+            self._envs[i]._needs_reset = True
 
-    def _physics_rollout(self, idx: np.ndarray) -> None:
-        """The fast envs' physics steps as one mujoco.rollout call (native law, C threads)."""
-        init = self._init[idx]
-        init[:, 0] = self._t[idx]
-        init[:, 1:8] = self._qpos_b[idx]
-        init[:, 8:14] = self._qvel_b[idx]
-        control = self._control[idx]
-        models = self._models if len(idx) == self.num_envs else [self._models[i] for i in idx]
+    def _physics_rollout(self, idx: np.ndarray, init: np.ndarray, every: bool) -> np.ndarray:
+        """The envs' physics steps as one mujoco.rollout call (native law, C threads); returns the
+        final states (a row per env of ``idx``)."""
+        control = self._control if every else self._control[idx]
+        models = self._models if every else [self._models[i] for i in idx]
         state = self._rstate[: len(idx)]
         prev = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(self._callback)
@@ -315,10 +356,11 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                                   nstep=self.n_substeps, state=state, skip_checks=True)  # fmt: skip
         finally:
             mujoco.set_mjcb_control(prev)
-        _scatter(idx, state[:, -1], self._a_qpos, self._a_qvel, self._a_time)
+        return state[:, -1]
 
-    def _physics(self) -> None:
-        """All fast envs' physics steps of one agent step (threads; native law, GIL released)."""
+    def _physics_fallback(self, idx: np.ndarray) -> np.ndarray:
+        """All fast envs' physics steps on their own MjData (threads; native law, GIL released)."""
+        self._sync(idx)
         n_sub = self.n_substeps
         prev = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(self._callback)
@@ -331,6 +373,11 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                     f.result()
         finally:
             mujoco.set_mjcb_control(prev)
+        final = np.empty((len(idx), _NSTATE))
+        for j, i in enumerate(idx):
+            d = self._envs[i].data
+            final[j, 0], final[j, 1:8], final[j, 8:14] = d.time, d.qpos, d.qvel
+        return final
 
     def _fast_ids(self, k: int) -> np.ndarray:
         start = sum(len(c) for c in self._chunks[:k])
@@ -343,7 +390,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        for e in self.envs:
+        for e in self._envs:
             e.close()
 
 

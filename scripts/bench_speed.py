@@ -62,31 +62,51 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
-def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None, userdata: bool = False):
-    """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback.
+def _start_states(model: mujoco.MjModel, n: int, start: str) -> np.ndarray:
+    """(n, nstate) full-physics start states of the floor's rollouts.
+
+    ``"env"``: the vector env's own reset states (Track-v0, seeds 0..n-1, as ``_vector_timer``
+    resets it): small tilts, velocities and body rates. ``"rest"``: exact hover attitude at zero
+    velocity and zero body rates, where MuJoCo's step is measurably cheaper (5-10 % in round-robin
+    runs here; a tilt alone or body rates alone already cost as much as the env's states), so a
+    floor started there overstates the bare physics speed of the states an env visits.
+    """
+    from quad_env.env import QuadEnv
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    out = np.zeros((n, mujoco.mj_stateSize(model, spec)))
+    if start == "rest":
+        d = mujoco.MjData(model)
+        d.qpos[2], d.qpos[3] = 1.5, 1.0
+        mujoco.mj_getState(model, d, out[0], spec)
+        out[1:] = out[0]
+        return out
+    env = QuadEnv()
+    for i in range(n):
+        env.reset(seed=i)
+        mujoco.mj_getState(env.model, env.data, out[i], spec)
+    return out
+
+
+def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None, start: str = "env"):
+    """A timer of bare ``mujoco.rollout``: n copies of the same model, no callback, the rotors
+    at constant hover thrust, started from :func:`_start_states` (``start``).
 
     ``per_call=None``: one call of ``n_steps`` physics steps; otherwise calls of ``per_call`` steps
     (the env's granularity: one call per env step), each starting from the last call's states.
-    ``userdata``: also set ``userdata`` at every step, as the env's rollout does (zeros here).
+    Every call starts from the same states, so each timed run does the same work.
     """
     from mujoco import rollout
 
+    from quad_env.params import QuadParams
+
     model = gym.make("quad_env/Track-v0").unwrapped.model
     datas = [mujoco.MjData(model) for _ in range(threads)]
-    d = mujoco.MjData(model)
-    d.qpos[2], d.qpos[3] = 1.5, 1.0
-    mujoco.mj_forward(model, d)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.zeros(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, d, state, spec)
-    init = np.tile(state, (n, 1))
-    ctrl = np.full((n, n_steps, model.nu + (model.nuserdata if userdata else 0)), 0.25 * 0.5 * 9.81)
-    ctrl[:, :, model.nu :] = 0.0
-    S = mujoco.mjtState
-    ctrl_spec = int(S.mjSTATE_CTRL | S.mjSTATE_USERDATA) if userdata else int(S.mjSTATE_CTRL)
+    init = _start_states(model, n, start)
+    ctrl = np.full((n, n_steps, model.nu), QuadParams().hover_thrust / 4.0)
     r = rollout.Rollout(nthread=threads)
-
     models = [model] * n
+    spec = int(mujoco.mjtState.mjSTATE_CTRL)
 
     def timed() -> float:
         t0 = time.perf_counter()
@@ -96,8 +116,7 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
             x, c = init.copy(), np.ascontiguousarray(ctrl[:, :per_call])
             out = np.zeros((n, per_call, init.shape[1]))
             for _ in range(n_steps // per_call):
-                r.rollout(models, datas, x, c, control_spec=ctrl_spec, nstep=per_call, state=out,
-                          skip_checks=True)  # fmt: skip
+                r.rollout(models, datas, x, c, control_spec=spec, nstep=per_call, state=out, skip_checks=True)
                 x[:] = out[:, -1]
         return n * n_steps / (time.perf_counter() - t0)
 
@@ -121,37 +140,37 @@ def _vector_timer(n: int, steps: int, threads: int):
 
 
 def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -> dict[str, float]:
-    """Round-robin medians of the vector env against two bare-rollout floors (env steps/s).
+    """Round-robin medians of the vector env against bare-rollout floors (env steps/s).
 
-    Each round times both floors and then the vector env over ~``budget`` env steps each, so all
-    see the same machine state; the floors run 4 physics steps per env step like the env:
-    ``long`` as one rollout call over the whole budget, ``per_step`` as one call per env step
-    (the granularity an env stepped by an agent has; its per-call cost is part of the floor).
-    Returns the medians ``vec``, ``long``, ``per_step`` and the per-round ratio medians
-    ``ratio_long``, ``ratio_per_step``; ``per_step_userdata`` is the per-step floor that also sets
-    ``userdata`` at every step like the env (so env / it isolates the law's callback and the
-    Python around the call).
+    Each round times the floors and then the vector env over ~``budget`` env steps each, so all
+    see the same machine state; the floors run 4 physics steps per env step like the env and start
+    from the env's own reset states: ``long`` as one rollout call over the whole budget,
+    ``per_step`` as one call per env step (the granularity an env stepped by an agent has; its
+    per-call cost is part of the floor). ``per_step_rest`` is the per-step floor started at exact
+    rest (the floor of earlier runs; see :func:`_start_states`). Returns the medians ``vec``,
+    ``long``, ``per_step``, ``per_step_rest`` and the per-round ratio medians ``ratio_long``,
+    ``ratio_per_step``, ``ratio_per_step_rest``.
     """
     steps = max(20, min(20_000, budget // n))
-    floor_long, r1 = _floor_timer(n, 4 * steps, threads)
-    floor_step, r2 = _floor_timer(n, 4 * steps, threads, per_call=4)
-    floor_ud, r3 = _floor_timer(n, 4 * steps, threads, per_call=4, userdata=True)
-    vec, venv = _vector_timer(n, steps, threads)
-    floor_long(), floor_step(), floor_ud(), vec()  # warm up (compilation, caches)
-    fl, fs, fu, v = [], [], [], []
+    timers = {
+        "long": _floor_timer(n, 4 * steps, threads),
+        "per_step": _floor_timer(n, 4 * steps, threads, per_call=4),
+        "per_step_rest": _floor_timer(n, 4 * steps, threads, per_call=4, start="rest"),
+        "vec": _vector_timer(n, steps, threads),
+    }
+    for timed, _ in timers.values():
+        timed()  # warm up (compilation, caches)
+    rates: dict[str, list[float]] = {k: [] for k in timers}
     for _ in range(repeats):
-        fl.append(floor_long() / 4)
-        fs.append(floor_step() / 4)
-        fu.append(floor_ud() / 4)
-        v.append(vec())
-    r1.close()
-    r2.close()
-    r3.close()
-    venv.close()
+        for k, (timed, _) in timers.items():
+            rates[k].append(timed() / (1 if k == "vec" else 4))
+    for _, closer in timers.values():
+        closer.close()
     med = statistics.median
-    return {"vec": med(v), "long": med(fl), "per_step": med(fs), "per_step_userdata": med(fu),
-            "ratio_long": med([a / b for a, b in zip(v, fl, strict=True)]),
-            "ratio_per_step": med([a / b for a, b in zip(v, fs, strict=True)])}  # fmt: skip
+    out = {k: med(v) for k, v in rates.items()}
+    for k in ("long", "per_step", "per_step_rest"):
+        out[f"ratio_{k}"] = med([a / b for a, b in zip(rates["vec"], rates[k], strict=True)])
+    return out
 
 
 def ppo_rows(timesteps: int) -> None:
@@ -273,13 +292,14 @@ def main(argv: list[str] | None = None) -> None:
               "floor, one rollout call [env steps/s] | ratio | "
               "floor, one call per env step [env steps/s] | ratio |")  # fmt: skip
         print("|---|---:|---:|---:|---:|---:|---:|")
-        ud = []
+        rest = []
         for n in args.vector:
             r = vector_vs_floor(n, args.threads, args.repeats)
             print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
                   f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
-            ud.append(f"N = {n}: {r['per_step_userdata']:,.0f}")
-        print("\nfloor 2 also setting userdata every step, as the env's rollout does: " + ", ".join(ud))
+            rest.append(f"N = {n}: {r['per_step_rest']:,.0f} ({r['ratio_per_step_rest']:.0%})")
+        print("\nfloors start from the env's reset states; the per-step floor started at exact rest (hover, zero "
+              "rates; cheaper for MuJoCo) and the env's ratio to it: " + ", ".join(rest))
         n = max(args.vector)
         print(
             f"\nQuadVectorEnv N = {n}: {rollout_share(n, args.threads):.0%} of step time inside the "

@@ -48,26 +48,50 @@ def test_native_callback_is_restored_after_stepping():
     assert mujoco.get_mjcb_control() is None
 
 
-@pytest.mark.parametrize("scenario", ["nominal", "payload", "hard"])
-def test_vector_env_equals_n_single_envs(scenario):
+@pytest.mark.parametrize(
+    ("scenario", "options", "rollout"),
+    [
+        ("nominal", {}, True),
+        ("payload", {}, True),
+        ("hard", {}, True),
+        ("nominal", {"layer_options": {"command_yaw": True}}, True),  # 4th action: twist acceleration
+        ("payload", {}, False),  # no mujoco.rollout: the thread pool over the envs' own MjData
+    ],
+)
+def test_vector_env_equals_n_single_envs(scenario, options, rollout, monkeypatch):
+    if not rollout:
+        monkeypatch.setattr(QuadVectorEnv, "_setup_rollout", lambda self, threads: None)
     n = 5
-    venv = QuadVectorEnv(n, threads=2, scenario=scenario)
-    singles = [QuadEnv(scenario=scenario) for _ in range(n)]
+    venv = QuadVectorEnv(n, threads=2, scenario=scenario, **options)
+    if scenario != "hard":  # hard's motor lag adds actuator states: no rollout, all envs stepped singly
+        assert (venv._rollout is not None) == rollout
+    singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
     assert venv._fast.all() == (scenario != "hard")  # the batch path is really used where it can be
     rng = np.random.default_rng(1)
+    high = np.array([40, 40, 4, 10][: venv.single_action_space.shape[0]])
+    ends = 0
     for _ in range(80):
-        a = (rng.uniform(-1, 1, (n, 3)) * [40, 40, 4]).astype(np.float32)
+        a = (rng.uniform(-1, 1, (n, len(high))) * high).astype(np.float32)
         vobs, vrew, vterm, vtrunc, info = venv.step(a)
         for i, e in enumerate(singles):
             obs, r, term, _, inf = e.step(a[i])
             if term:
+                ends += 1
                 np.testing.assert_array_equal(info["final_obs"][i], obs)
+                assert info["final_info"][i]["termination_reason"] == inf["termination_reason"]
                 obs, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == term
-            np.testing.assert_array_equal(info["position"][i], inf["position"])  # before any autoreset
+            for key in ("position", "reference_position", "thrust", "gamma", "tilt", "linearization_valid"):
+                np.testing.assert_array_equal(info[key][i], inf[key])  # before any autoreset
+    assert ends > 0 or options  # the ending and autoreset path was exercised (yaw case: no ending)
+    # The sub-envs' own MjData are brought up to date when read through ``envs``.
+    for e, s in zip(venv.envs, singles, strict=True):
+        np.testing.assert_array_equal(e.data.qpos, s.data.qpos)
+        np.testing.assert_array_equal(e.data.qvel, s.data.qvel)
+        assert e.data.time == s.data.time
     venv.close()
 
 

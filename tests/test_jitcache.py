@@ -1,0 +1,33 @@
+"""Numba's on-disk cache is checked against all compiled sources of the package."""
+
+from __future__ import annotations
+
+import shutil
+
+from quad_env import _jitcache
+from quad_env import _kernel as K
+from quad_env import tasks, vector
+
+
+def test_cached_functions_carry_the_package_stamp():
+    assert _jitcache.CACHE  # this numba has the locator hook
+    for fn in (K.law, K.law_stage, tasks.observe_row, vector._post_batch):
+        locator = fn._cache._impl._locator
+        assert getattr(locator, "quad_env_stamped", False), fn
+        assert locator.get_source_stamp() == _jitcache.package_stamp()
+
+
+def test_stamp_changes_with_any_compiled_source(tmp_path, monkeypatch):
+    for name in _jitcache.SOURCES:
+        shutil.copy(_jitcache._PKG / name, tmp_path / name)
+    monkeypatch.setattr(_jitcache, "_PKG", tmp_path)
+    _jitcache.package_stamp.cache_clear()
+    try:
+        before = _jitcache.package_stamp()
+        path = tmp_path / "_kernel.py"  # a change to the law alone must invalidate vector.py's cache too
+        path.write_text(path.read_text() + "\n# edited\n")
+        _jitcache.package_stamp.cache_clear()
+        assert _jitcache.package_stamp() != before
+    finally:
+        monkeypatch.undo()
+        _jitcache.package_stamp.cache_clear()
