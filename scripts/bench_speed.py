@@ -298,8 +298,10 @@ def main(argv: list[str] | None = None) -> None:
             print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
                   f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
             rest.append(f"N = {n}: {r['per_step_rest']:,.0f} ({r['ratio_per_step_rest']:.0%})")
-        print("\nfloors start from the env's reset states; the per-step floor started at exact rest (hover, zero "
-              "rates; cheaper for MuJoCo) and the env's ratio to it: " + ", ".join(rest))
+        print(
+            "\nfloors start from the env's reset states; the per-step floor started at exact rest (hover, zero "
+            "rates; cheaper for MuJoCo) and the env's ratio to it: " + ", ".join(rest)
+        )
         n = max(args.vector)
         print(
             f"\nQuadVectorEnv N = {n}: {rollout_share(n, args.threads):.0%} of step time inside the "

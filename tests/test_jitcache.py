@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import shutil
 
-from quad_env import _jitcache
+from quad_env import _jitcache, tasks, vector
 from quad_env import _kernel as K
-from quad_env import tasks, vector
 
 
 def test_cached_functions_carry_the_package_stamp():
