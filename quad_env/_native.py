@@ -23,6 +23,7 @@ import functools
 import mujoco
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import carray, types
 from numba.extending import intrinsic
 
@@ -59,6 +60,21 @@ def _f64_ptr(typingctx, addr):
 
     def codegen(context, builder, signature, args):
         return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _call_vv(typingctx, fn, a, b):
+    """Call the C function ``void fn(void*, void*)`` at address ``fn`` (e.g. ``mj_step(m, d)``)."""
+    sig = types.void(types.uint64, types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        i8p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i8p])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], i8p), builder.inttoptr(args[2], i8p)])
+        return context.get_dummy_value()
 
     return sig, codegen
 
@@ -196,3 +212,39 @@ def attach(data: mujoco.MjData, cmd: np.ndarray, prm: np.ndarray, diag: np.ndarr
     if len(data.userdata) < N_USERDATA:
         raise ValueError(f"the model needs <size nuserdata='{N_USERDATA}'/>")
     data.userdata[:N_USERDATA] = [float(a.ctypes.data) for a in (cmd, prm, diag, counters)]
+
+
+@functools.cache
+def mj_step_address() -> int | None:
+    """Address of ``mj_step`` in the MuJoCo library these bindings use (None if not found).
+
+    Compiled code calls it directly (:func:`_call_vv`), so the vector env can step and evaluate
+    its envs in one GIL-free compiled loop per thread. It must be the very library the bindings
+    loaded, or ``mjcb_control`` (a global of that library) would not be the one the bindings set:
+    the check sets a callback through the bindings and reads it back through this handle.
+    """
+    import glob
+    import os
+
+    here = os.path.dirname(mujoco.__file__)
+    names = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+    paths = sorted(p for pat in names for p in glob.glob(os.path.join(here, pat)))
+    cb = callback() if offsets() is not None else None
+    if cb is None:
+        return None
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+            step = ctypes.cast(lib.mj_step, ctypes.c_void_p).value
+            slot = ctypes.c_void_p.in_dll(lib, "mjcb_control")
+        except (OSError, AttributeError, ValueError):
+            continue
+        prev = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(cb)
+        try:
+            same = slot.value == ctypes.cast(cb, ctypes.c_void_p).value
+        finally:
+            mujoco.set_mjcb_control(prev)
+        if same and step:
+            return int(step)
+    return None

@@ -4,17 +4,22 @@
 Each sub-env is a full :class:`~quad_env.env.QuadEnv` (reset, seeding, scenarios, tasks are
 theirs), but a step of the batch is done in bulk:
 
-* actions are checked and clipped as one array;
-* the law's command rows of all envs live in one ``(N, N_CMD)`` array, started by one compiled
-  call;
+* one compiled pass clips the actions, starts the law's command rows (one ``(N, N_CMD)`` array)
+  and writes the rollout's initial states;
 * envs share one ``MjModel`` unless the scenario randomises the plant per episode;
-* the physics of the N ``MjData`` is stepped by a thread pool: ``mj_step`` releases the GIL and the
-  law runs as the native ``mjcb_control`` (:mod:`quad_env._native`), so the threads really run in
-  parallel and no Python runs per RK4 stage;
-* flat outputs, observations, errors and termination checks of all envs are one compiled pass over
-  the same row kernels the single env uses (:func:`quad_env.tasks.observe_row`,
-  :func:`~quad_env.tasks.assess_row`), so the same seeds give the same numbers as N single envs
-  (``tests/test_vector.py``).
+* the physics of all batch envs is one ``mujoco.rollout`` call (C threads, the law as the native
+  ``mjcb_control`` of :mod:`quad_env._native`, its per-env arrays found through ``userdata``), so
+  no Python runs per env or per RK4 stage; where rollout cannot hold the state (actuator states),
+  a thread pool steps the envs' own ``MjData`` (``mj_step`` releases the GIL);
+* a second compiled pass stores the final states and computes flat outputs, observations,
+  errors, rewards and ending codes with the same row kernels the single env uses
+  (:func:`quad_env.tasks.observe_row`, :func:`~quad_env.tasks.assess_row`), so the same seeds
+  give the same numbers as N single envs (``tests/test_vector.py``).
+
+Between steps the batch's state array is the truth for these envs: their own ``MjData`` is
+written only when something outside the batch reads it -- the :attr:`QuadVectorEnv.envs` property
+brings every sub-env up to date first (writing and reading back 1024 ``MjData`` at every step
+cost ~0.5 ms, 2-3 % of a step at N = 1024, cProfile).
 
 Envs whose episode needs Python during the physics steps (wind, drag or lag scenarios, a sampled
 or in-loop law, noise, delay, or a non-linearising layer) are stepped one by one through their own
@@ -27,6 +32,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+import queue
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -50,26 +56,59 @@ _BASE_YAW = Reference.yaw
 _NSTATE = 14
 # Ending codes of _post_batch: 0 none, 1..5 task failures (FAILURES), _LAW + reason, _SAT.
 _LAW, _SAT = 10, 20
+# Work items per thread of the native path (dynamic balance vs ~10 us of dispatch per item).
+_CHUNKS_PER_THREAD = 4
+
+
+@K._inline
+def _pre_row(i, j, actions, high, t, cmd, counters, checked):
+    """Clip env ``i``'s action into ``checked[j]`` and start its command row at time t."""
+    for k in range(actions.shape[1]):
+        checked[j, k] = min(max(actions[i, k], -high[k]), high[k])
+    row = cmd[i]
+    v, vd, _ = K.vz_profile(t, row)
+    row[K.C_VZ0], row[K.C_VZD0] = v, vd
+    row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = checked[j, 0], checked[j, 1], checked[j, 2]
+    row[K.C_T0] = t
+    row[K.C_VYAW] = checked[j, 3] if actions.shape[1] > 3 else 0.0
+    for k in range(K.N_COUNT):
+        counters[i, k] = 0.0
+
+
+@K._inline
+def _post_row(i, j, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag, counters,
+              obs64, scratch, obs, rewards, ending, tilt):  # fmt: skip
+    """Flat outputs, observation, assessment, reward and ending code of env ``i`` (state row i
+    already final) -- the same row kernels as ``QuadEnv.step``."""
+    qpos, qvel = state[i, 1:8], state[i, 8:14]
+    K.law(state[i, 0], qpos, qvel, cmd[i], prm, scratch[i], diag[i])
+    o = obs64[i]
+    observe_row(qpos, qvel, diag[i], ref[i], yaw_ref[i], o)
+    for k in range(len(o)):
+        obs[i, k] = o[k]  # float32, as QuadEnv's observation
+        o[k] = obs[i, k]  # assessed on the float32 values, as QuadEnv.step does
+    pe, ve, tl, code = assess_row(qpos, qvel, o, limits)
+    effort = 0.0
+    for k in range(checked.shape[1]):
+        x = checked[j, k] / high[k]
+        effort += x * x
+    if counters[i, K.K_BAD] > 0:
+        code = _LAW + int(counters[i, K.K_FIRST_BAD])
+    elif code == 0 and term_on_sat and counters[i, K.K_SAT] > 0:
+        code = _SAT
+    ending[i] = code
+    tilt[i] = tl
+    alive = 0.0 if code != 0 else weights[0]
+    rewards[i] = alive - weights[1] * pe - weights[2] * ve - weights[3] * effort
 
 
 @K._jit
 def _pre_batch(idx, actions, high, state, cmd, counters, checked, init):
-    """Clip the actions, start the law's command rows at each env's time, and fill the rollout's
-    initial states (rows ``j`` of ``checked``/``init`` belong to env ``idx[j]``)."""
-    yaw_cmd = actions.shape[1] > 3
+    """:func:`_pre_row` for the envs in ``idx`` and the rollout's initial states (rows ``j`` of
+    ``checked``/``init`` belong to env ``idx[j]``)."""
     for j in range(len(idx)):
         i = idx[j]
-        for k in range(actions.shape[1]):
-            checked[j, k] = min(max(actions[i, k], -high[k]), high[k])
-        row = cmd[i]
-        t = state[i, 0]
-        v, vd, _ = K.vz_profile(t, row)
-        row[K.C_VZ0], row[K.C_VZD0] = v, vd
-        row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = checked[j, 0], checked[j, 1], checked[j, 2]
-        row[K.C_T0] = t
-        row[K.C_VYAW] = checked[j, 3] if yaw_cmd else 0.0
-        for k in range(K.N_COUNT):
-            counters[i, k] = 0.0
+        _pre_row(i, j, actions, high, state[i, 0], cmd, counters, checked)
         for k in range(_NSTATE):
             init[j, k] = state[i, k]
 
@@ -77,32 +116,53 @@ def _pre_batch(idx, actions, high, state, cmd, counters, checked, init):
 @K._jit
 def _post_batch(idx, final, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag,
                 counters, obs64, scratch, obs, rewards, ending, tilt):  # fmt: skip
-    """After the physics: store the final states, then flat outputs, observation, assessment,
-    reward and ending code of the envs in ``idx`` -- the same row kernels as ``QuadEnv.step``."""
+    """After the physics: store the final states, then :func:`_post_row` for the envs in ``idx``."""
     for j in range(len(idx)):
         i = idx[j]
         for k in range(_NSTATE):
             state[i, k] = final[j, k]
-        qpos, qvel = state[i, 1:8], state[i, 8:14]
-        K.law(state[i, 0], qpos, qvel, cmd[i], prm, scratch[i], diag[i])
-        o = obs64[i]
-        observe_row(qpos, qvel, diag[i], ref[i], yaw_ref[i], o)
-        for k in range(len(o)):
-            obs[i, k] = o[k]  # float32, as QuadEnv's observation
-            o[k] = obs[i, k]  # assessed on the float32 values, as QuadEnv.step does
-        pe, ve, tl, code = assess_row(qpos, qvel, o, limits)
-        effort = 0.0
-        for k in range(checked.shape[1]):
-            x = checked[j, k] / high[k]
-            effort += x * x
-        if counters[i, K.K_BAD] > 0:
-            code = _LAW + int(counters[i, K.K_FIRST_BAD])
-        elif code == 0 and term_on_sat and counters[i, K.K_SAT] > 0:
-            code = _SAT
-        ending[i] = code
-        tilt[i] = tl
-        alive = 0.0 if code != 0 else weights[0]
-        rewards[i] = alive - weights[1] * pe - weights[2] * ve - weights[3] * effort
+        _post_row(i, j, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag, counters,
+                  obs64, scratch, obs, rewards, ending, tilt)  # fmt: skip
+
+
+@K._jit
+def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, actions, high, state, cmd, counters,
+                  checked, prm, ref, yaw_ref, limits, weights, term_on_sat, diag, obs64, scratch, obs, rewards, ending,
+                  tilt):  # fmt: skip
+    """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``d_addr``):
+    :func:`_pre_row`, their state and law arrays into the data, ``nsub`` calls of ``mj_step``
+    (the law runs as the native ``mjcb_control``), the final state back, :func:`_post_row`.
+    What ``mujoco.rollout`` does, plus the passes around it, with no GIL and no Python per env.
+
+    ``m_addr[i]``: env i's MjModel; ``off``: byte offsets of time, qpos, qvel, ctrl, userdata in
+    struct mjData; ``userdata[i]``: the addresses of env i's law arrays (``_native.attach``).
+    """
+    t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
+    qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
+    qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
+    ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
+    ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
+    for j in range(lo, hi):
+        i = idx[j]
+        _pre_row(i, j, actions, high, state[i, 0], cmd, counters, checked)
+        t_d[0] = state[i, 0]
+        for k in range(7):
+            qpos[k] = state[i, 1 + k]
+        for k in range(6):
+            qvel[k] = state[i, 8 + k]
+        for k in range(4):
+            ctrl[k] = 0.0  # as rollout's zero control: the law writes ctrl at the first stage
+        for k in range(_native.N_USERDATA):
+            ud[k] = userdata[i, k]
+        for _ in range(nsub):
+            _native._call_vv(step_fn, m_addr[i], d_addr)
+        state[i, 0] = t_d[0]
+        for k in range(7):
+            state[i, 1 + k] = qpos[k]
+        for k in range(6):
+            state[i, 8 + k] = qvel[k]
+        _post_row(i, j, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag, counters,
+                  obs64, scratch, obs, rewards, ending, tilt)  # fmt: skip
 
 
 @K._jit
@@ -196,11 +256,16 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._fast = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
         self._rollout = None
+        self._step_fn = None
         if self._native:
+            self._setup_native(self._threads)
+        if self._native and self._step_fn is None:
             self._setup_rollout(self._threads)
         # Fallback physics (no usable mujoco.rollout): a thread pool over the envs' own MjData.
         self._pool = None
-        if self._rollout is None and self._threads > 1:
+        if self._step_fn is not None and self._threads > 1:
+            self._pool = cf.ThreadPoolExecutor(self._threads - 1)  # this thread runs a share too
+        elif self._rollout is None and self._threads > 1:
             self._pool = cf.ThreadPoolExecutor(self._threads)
         chunks = np.array_split(np.arange(self.num_envs), self._threads)
         self._chunks = [[(self._envs[i].model, self._envs[i].data) for i in c] for c in chunks if len(c)]
@@ -209,6 +274,13 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_time = np.array([e.data._address + off for e in self._envs], dtype=np.uint64)
+
+    @property
+    def physics_path(self) -> str:
+        """How batch envs are stepped: ``"native"`` (compiled loops calling ``mj_step``, one per
+        thread), ``"rollout"`` (``mujoco.rollout``) or ``"threads"`` (a thread pool over the envs'
+        own MjData, where the state holds more than time, qpos and qvel)."""
+        return "native" if self._step_fn is not None else "rollout" if self._rollout is not None else "threads"
 
     @property
     def envs(self) -> list[QuadEnv]:
@@ -228,6 +300,23 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         d = self._envs[i].data
         self._state[i, 0], self._state[i, 1:8], self._state[i, 8:14] = d.time, d.qpos, d.qvel
         self._stale[i] = False
+
+    def _setup_native(self, threads: int) -> None:
+        """Step the batch with compiled loops calling ``mj_step`` directly (one MjData per thread)."""
+        m = self._envs[0].model
+        step = _native.mj_step_address()
+        if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != _NSTATE:
+            return
+        off = _native.offsets()
+        self._off = np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64)
+        self._tdatas = [mujoco.MjData(m) for _ in range(threads)]
+        if not all(_native.verify(d) for d in self._tdatas):
+            return
+        self._d_addr = [d._address for d in self._tdatas]
+        self._m_addr = np.array([e.model._address for e in self._envs], dtype=np.uint64)
+        self._userdata = np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs])
+        self._sim_dt = float(m.opt.timestep)
+        self._step_fn = step
 
     def _setup_rollout(self, threads: int) -> None:
         """Use mujoco.rollout (C threads, no Python per env) where the state is (time, qpos, qvel)."""
@@ -317,14 +406,31 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         return obs, rewards, terminated, truncated, info
 
     def _step_fast(self, idx, a, obs, rewards, terminated, reasons) -> None:
-        """The envs in ``idx`` (all on the batch path): two compiled passes around the physics."""
+        """The envs in ``idx`` (all on the batch path): compiled passes around the physics."""
         m = len(idx)
         every = m == self.num_envs  # the common case: whole arrays, no gathered copies
         checked = self._checked if every else np.empty((m, a.shape[1]))
-        init = self._init if every else np.empty((m, _NSTATE))
-        _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, checked, init)
-        final = self._physics_rollout(idx, init, every) if self._rollout is not None else self._physics_fallback(idx)
-        tt = final[:, 0]
+        if self._step_fn is not None:
+            self._step_native(idx, a, checked, obs, rewards)
+        else:
+            init = self._init if every else np.empty((m, _NSTATE))
+            _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, checked, init)
+            if self._rollout is not None:
+                final = self._physics_rollout(idx, init, every)
+            else:
+                final = self._physics_fallback(idx)
+            self._references(idx, final[:, 0])
+            _post_batch(idx, final, self._state, self._cmd, self._prm, self._ref, self._yaw, self._limits,
+                        self._weights, checked, self._high, self._term_on_sat, self._diag, self._counters,
+                        self._obs64, self._scratch, obs, rewards, self._ending, self._tilt)  # fmt: skip
+        self._stale[idx] = True
+        for i in idx[self._ending[idx] != 0]:
+            reasons[i] = _ending_reason(int(self._ending[i]))
+            terminated[i] = True
+            self._envs[i]._needs_reset = True
+
+    def _references(self, idx: np.ndarray, tt: np.ndarray) -> None:
+        """Reference derivatives and yaw of the envs in ``idx`` at their times ``tt``."""
         if self._shared_ref:
             ref = self._envs[0].task.reference
             self._ref[idx] = ref.derivatives_batch(tt)
@@ -334,14 +440,47 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             for j, i in enumerate(idx):
                 self._ref[i] = self._envs[i].task.reference.derivatives(tt[j])
                 self._yaw[i] = self._envs[i].task.reference.yaw(tt[j])
-        _post_batch(idx, final, self._state, self._cmd, self._prm, self._ref, self._yaw, self._limits, self._weights,
-                    checked, self._high, self._term_on_sat, self._diag, self._counters, self._obs64, self._scratch,
-                    obs, rewards, self._ending, self._tilt)  # fmt: skip
-        self._stale[idx] = True
-        for i in idx[self._ending[idx] != 0]:
-            reasons[i] = _ending_reason(int(self._ending[i]))
-            terminated[i] = True
-            self._envs[i]._needs_reset = True
+
+    def _step_native(self, idx, a, checked, obs, rewards) -> None:
+        """One agent step of the envs in ``idx``: a :func:`_native_chunk` per thread (GIL-free)."""
+        # The reference is needed at the step's end inside the loop: MuJoCo advances time by
+        # time += timestep per physics step, so the end time is known exactly beforehand (checked).
+        t_end = self._state[idx, 0]
+        for _ in range(self.n_substeps):
+            t_end = t_end + self._sim_dt
+        self._references(idx, t_end)
+        # A few chunks per thread, taken from a shared queue: a thread slowed by the machine
+        # takes fewer (the step waits for the slowest thread).
+        n_threads = len(self._d_addr)
+        bounds = np.linspace(0, len(idx), _CHUNKS_PER_THREAD * n_threads + 1).astype(np.int64)
+        todo = queue.SimpleQueue()
+        for k in range(len(bounds) - 1):
+            todo.put(k)
+        args = (self._step_fn, self._m_addr, self._off, self.n_substeps, self._userdata, a, self._high, self._state,
+                self._cmd, self._counters, checked, self._prm, self._ref, self._yaw, self._limits, self._weights,
+                self._term_on_sat, self._diag, self._obs64, self._scratch, obs, rewards, self._ending,
+                self._tilt)  # fmt: skip
+
+        def run(thread: int) -> None:
+            d_addr = self._d_addr[thread]
+            while True:
+                try:
+                    k = todo.get_nowait()
+                except queue.Empty:
+                    return
+                _native_chunk(idx, bounds[k], bounds[k + 1], args[0], args[1], d_addr, *args[2:])
+
+        prev = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(self._callback)
+        try:
+            futs = [self._pool.submit(run, k) for k in range(1, n_threads)] if self._pool else []
+            run(0)
+            for f in futs:
+                f.result()
+        finally:
+            mujoco.set_mjcb_control(prev)
+        if not np.array_equal(self._state[idx, 0], t_end):
+            raise RuntimeError("MuJoCo's time advanced differently than predicted; the reference would be off")
 
     def _physics_rollout(self, idx: np.ndarray, init: np.ndarray, every: bool) -> np.ndarray:
         """The envs' physics steps as one mujoco.rollout call (native law, C threads); returns the

@@ -303,10 +303,9 @@ def main(argv: list[str] | None = None) -> None:
             "rates; cheaper for MuJoCo) and the env's ratio to it: " + ", ".join(rest)
         )
         n = max(args.vector)
-        print(
-            f"\nQuadVectorEnv N = {n}: {rollout_share(n, args.threads):.0%} of step time inside the "
-            "mujoco.rollout call (cProfile, 40 steps); the rest is the Python and compiled code around it"
-        )
+        path, share = physics_share(n, args.threads)
+        print(f"\nQuadVectorEnv N = {n}: physics path {path!r}; {share:.0%} of step time in its physics section "
+              "(cProfile, 40 steps); the rest is the Python around it (info, endings, autoreset)")  # fmt: skip
     if peers:
         print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v0 default (N = 1) / peer |")
         print("|---|---:|---:|---:|")
@@ -320,8 +319,12 @@ def main(argv: list[str] | None = None) -> None:
         ppo_rows(args.ppo)
 
 
-def rollout_share(n: int, threads: int, steps: int = 40) -> float:
-    """Fraction of QuadVectorEnv.step's time spent inside the mujoco.rollout call (cProfile)."""
+def physics_share(n: int, threads: int, steps: int = 40) -> tuple[str, float]:
+    """(physics path, fraction of QuadVectorEnv.step's time in its physics section) by cProfile.
+
+    The physics section is ``_step_native`` on the native path (the compiled per-thread loops,
+    which also hold the passes before and after the physics) or the ``mujoco.rollout`` call.
+    """
     import cProfile
     import pstats
 
@@ -337,11 +340,13 @@ def rollout_share(n: int, threads: int, steps: int = 40) -> float:
     for _ in range(steps):
         venv.step(acts)
     prof.disable()
+    path = venv.physics_path
     venv.close()
     stats = pstats.Stats(prof).stats  # {(file, line, name): (cc, nc, tottime, cumtime, callers)}
-    inside = sum(v[2] for k, v in stats.items() if "mujoco._rollout.rollout" in k[2])
-    total = sum(v[2] for v in stats.values())
-    return inside / total
+    key = "_step_native" if path == "native" else "mujoco._rollout.rollout"
+    inside = sum(v[3] for k, v in stats.items() if key in k[2])
+    total = sum(v[3] for k, v in stats.items() if k[2] == "step" and k[0].endswith("vector.py"))
+    return path, inside / total
 
 
 def run_peers(python: str, repeats: int) -> list[tuple[str, int, float]]:

@@ -49,22 +49,25 @@ def test_native_callback_is_restored_after_stepping():
 
 
 @pytest.mark.parametrize(
-    ("scenario", "options", "rollout"),
+    ("scenario", "options", "path"),
     [
-        ("nominal", {}, True),
-        ("payload", {}, True),
-        ("hard", {}, True),
-        ("nominal", {"layer_options": {"command_yaw": True}}, True),  # 4th action: twist acceleration
-        ("payload", {}, False),  # no mujoco.rollout: the thread pool over the envs' own MjData
+        ("nominal", {}, "native"),
+        ("payload", {}, "native"),  # per-episode plants: one MjModel per env
+        ("hard", {}, "threads"),  # motor lag adds actuator states; all its envs are stepped singly
+        ("nominal", {"layer_options": {"command_yaw": True}}, "native"),  # 4th action: twist acceleration
+        ("nominal", {}, "rollout"),
+        ("payload", {}, "rollout"),
+        ("payload", {}, "threads"),
     ],
 )
-def test_vector_env_equals_n_single_envs(scenario, options, rollout, monkeypatch):
-    if not rollout:
+def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
+    if path != "native":
+        monkeypatch.setattr(QuadVectorEnv, "_setup_native", lambda self, threads: None)
+    if path == "threads":
         monkeypatch.setattr(QuadVectorEnv, "_setup_rollout", lambda self, threads: None)
     n = 5
     venv = QuadVectorEnv(n, threads=2, scenario=scenario, **options)
-    if scenario != "hard":  # hard's motor lag adds actuator states: no rollout, all envs stepped singly
-        assert (venv._rollout is not None) == rollout
+    assert venv.physics_path == path
     singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
