@@ -452,7 +452,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         # A few chunks per thread, taken from a shared queue: a thread slowed by the machine
         # takes fewer (the step waits for the slowest thread).
         n_threads = len(self._d_addr)
-        bounds = np.linspace(0, len(idx), _CHUNKS_PER_THREAD * n_threads + 1).astype(np.int64)
+        n_chunks = max(1, min(_CHUNKS_PER_THREAD * n_threads, len(idx) // 16))  # no tiny items
+        bounds = np.linspace(0, len(idx), n_chunks + 1).astype(np.int64)
         todo = queue.SimpleQueue()
         for k in range(len(bounds) - 1):
             todo.put(k)

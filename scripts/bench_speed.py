@@ -203,8 +203,14 @@ def ppo_rows(timesteps: int) -> None:
         print(f"| {kind} | {ppo_rate:,.0f} | {env_rate:,.0f} | {ppo_rate / env_rate:.0%} |")
 
 
-def law_costs(n: int) -> tuple[float, float]:
-    """(us per compiled law evaluation in a numba loop, us of native callback per physics step)."""
+def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
+    """(us per compiled law evaluation in a numba loop, us of native callback per physics step).
+
+    The loop figure is the best of 5 runs of ``n`` evaluations. The callback figure is the median
+    over ``rounds`` of the difference between ``mj_step`` with and without the native callback,
+    timed back to back from the same reset state (short runs, so the law stays in its envelope);
+    one pair is too noisy on a shared machine (a single pair has come out negative).
+    """
     import numba
 
     from quad_env import _kernel as K
@@ -223,21 +229,29 @@ def law_costs(n: int) -> tuple[float, float]:
     args = (ph.qpos.copy(), ph.qvel.copy(), layer.cmd.copy(), layer.ctx.prm, np.zeros(4), np.zeros(K.N_DIAG),
             np.zeros(K.N_COUNT))  # fmt: skip
     loop(10, *args)
-    t0 = time.perf_counter()
-    loop(n, *args)
-    law = (time.perf_counter() - t0) / n * 1e6
-    per_step = []
-    for cb in (None, _native.callback()):
+    best = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        loop(n, *args)
+        best.append((time.perf_counter() - t0) / n * 1e6)
+
+    steps = 2000
+
+    def timed(cb) -> float:
         env.reset(seed=0)
         prev = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(cb)
         try:
             t0 = time.perf_counter()
-            mujoco.mj_step(env.model, env.data, n // 10)
-            per_step.append((time.perf_counter() - t0) / (n // 10) * 1e6)
+            mujoco.mj_step(env.model, env.data, steps)
+            return (time.perf_counter() - t0) / steps * 1e6
         finally:
             mujoco.set_mjcb_control(prev)
-    return law, per_step[1] - per_step[0]
+
+    cb = _native.callback()
+    timed(cb)
+    diffs = [timed(cb) - timed(None) for _ in range(rounds)]
+    return min(best), statistics.median(diffs)
 
 
 CASES = {
