@@ -269,6 +269,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
     ap.add_argument("--vector", nargs="*", type=int, default=[1, 64, 1024], help="vector env sizes N")
     ap.add_argument("--threads", type=int, default=2, help="threads of the vector env and of mujoco.rollout")
+    ap.add_argument("--vector-budget", type=int, default=200_000, help="env steps per timed vector/floor run")
     ap.add_argument("--ppo", type=int, default=0, help="also time PPO for this many timesteps per VecEnv kind")
     ap.add_argument("--peers", default=None, metavar="PYTHON",
                     help="a Python with rotorpy / crazyflow: time them here (bench_peers.py)")  # fmt: skip
@@ -308,7 +309,7 @@ def main(argv: list[str] | None = None) -> None:
         print("|---|---:|---:|---:|---:|---:|---:|")
         rest = []
         for n in args.vector:
-            r = vector_vs_floor(n, args.threads, args.repeats)
+            r = vector_vs_floor(n, args.threads, args.repeats, args.vector_budget)
             print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
                   f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
             rest.append(f"N = {n}: {r['per_step_rest']:,.0f} ({r['ratio_per_step_rest']:.0%})")

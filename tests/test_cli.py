@@ -27,8 +27,10 @@ def test_evaluate_cli(tmp_path):
 
 
 def test_bench_speed_cli():
-    proc = run("scripts/bench_speed.py", "--steps", "200", "--repeats", "1")
+    proc = run("scripts/bench_speed.py", "--steps", "200", "--repeats", "1", "--vector", "1", "32",
+               "--vector-budget", "2000")  # fmt: skip
     assert "bare mj_step" in proc.stdout and "env steps/s" in proc.stdout
+    assert "| QuadVectorEnv | 32 |" in proc.stdout and "physics path 'native'" in proc.stdout
 
 
 def test_measure_exactness_cli():
