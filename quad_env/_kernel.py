@@ -168,11 +168,7 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     """The law for explicit world-frame v = (v_x, v_y, v_z), v_z', v_z'', yaw reference and yaw
     acceleration feedforward. See :func:`law`."""
     qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz = _split(qpos, qvel)
-    # Reciprocals taken once: the law is a long dependency chain, and a product has a fraction of
-    # a division's latency (the state-independent ones run in parallel with the chain).
     m = prm[P_M]
-    im, iL, icc = 1.0 / m, 1.0 / prm[P_L], 1.0 / prm[P_C]
-    iqp = 1.0 / qp
     dx, dy, dz = prm[P_DX], prm[P_DY], prm[P_DZ]
     vxn, vyn, vzn = _vec(qvel[0], qvel[1], qvel[2])
     # World demand -> NED: (v_x, -v_y, -v_z); the same for v_z' and v_z''.
@@ -180,28 +176,27 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     v_zd, v_zdd = -vzd_w, -vzdd_w
 
     gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
-    ig = 1.0 / gamma
-    qpd = -(qx * qxd + qy * qyd) * iqp
+    qpd = -(qx * qxd + qy * qyd) / qp
     # Stage 1 (29): S, then S', S'' = s0 + su_x u_x + su_y u_y.
-    S = (m * v_z - m * prm[P_G] + dz * vzn) * ig
+    S = (m * v_z - m * prm[P_G] + dz * vzn) / gamma
     a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
-    ax = (-dx * vxn + a1 * S) * im
-    ay = (-dy * vyn + a2 * S) * im
+    ax = (-dx * vxn + a1 * S) / m
+    ay = (-dy * vyn + a2 * S) / m
     az = v_z
     gd = 4.0 * (qx * qxd + qy * qyd)
-    Sd = (dz * az + m * v_zd - gd * S) * ig
+    Sd = (dz * az + m * v_zd - gd * S) / gamma
     a1d = -2.0 * (qyd * qp + qy * qpd)
     a2d = 2.0 * (qxd * qp + qx * qpd)
-    jx = (-dx * ax + a1d * S + a1 * Sd) * im
-    jy = (-dy * ay + a2d * S + a2 * Sd) * im
+    jx = (-dx * ax + a1d * S + a1 * Sd) / m
+    jy = (-dy * ay + a2d * S + a2 * Sd) / m
     jz = v_zd
     g0 = 4.0 * (qxd * qxd + qyd * qyd)
-    s0 = (dz * jz + m * v_zdd - g0 * S - 2.0 * gd * Sd) * ig
-    sux = -4.0 * qx * S * ig
-    suy = -4.0 * qy * S * ig
+    s0 = (dz * jz + m * v_zdd - g0 * S - 2.0 * gd * Sd) / gamma
+    sux = -4.0 * qx * S / gamma
+    suy = -4.0 * qy * S / gamma
     # Stage 2: m x'''' = c + B u.
-    qpdd0 = -(qxd * qxd + qyd * qyd + qpd * qpd) * iqp
-    qpdux, qpduy = -qx * iqp, -qy * iqp
+    qpdd0 = -(qxd * qxd + qyd * qyd + qpd * qpd) / qp
+    qpdux, qpduy = -qx / qp, -qy / qp
     a1dd0 = -2.0 * (2.0 * qyd * qpd + qy * qpdd0)
     a2dd0 = 2.0 * (2.0 * qxd * qpd + qx * qpdd0)
     A11, A12 = -2.0 * qy * qpdux, -2.0 * (qp + qy * qpduy)
@@ -210,20 +205,19 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     c2 = -dy * jy + a2dd0 * S + 2.0 * a2d * Sd + a2 * s0
     B11, B12 = S * A11 + a1 * sux, S * A12 + a1 * suy
     B21, B22 = S * A21 + a2 * sux, S * A22 + a2 * suy
-    idet = 1.0 / (B11 * B22 - B12 * B21)
+    det = B11 * B22 - B12 * B21
     r1, r2 = m * v_x - c1, m * v_y - c2
-    ux = (B22 * r1 - B12 * r2) * idet
-    uy = (-B21 * r1 + B11 * r2) * idet
+    ux = (B22 * r1 - B12 * r2) / det
+    uy = (-B21 * r1 + B11 * r2) / det
     # u -> w~' via (21): u = free + (1 / (2 q_p)) Z w~'  =>  w~' = 2 q_p Z^-1 (u - free),
     # Z^-1 = I + q q^T / q_p^2 (Sherman-Morrison, det Z = q_p^2).
-    iqp2 = iqp * iqp
     Z11, Z12, Z22 = 1.0 - qx * qx, -qx * qy, 1.0 - qy * qy
     Zd11, Zd12, Zd22 = -2.0 * qx * qxd, -(qxd * qy + qx * qyd), -2.0 * qy * qyd
-    k = -qpd * iqp2
-    f1 = 0.5 * ((k * Z11 + Zd11 * iqp) * wtx + (k * Z12 + Zd12 * iqp) * wty)
-    f2 = 0.5 * ((k * Z12 + Zd12 * iqp) * wtx + (k * Z22 + Zd22 * iqp) * wty)
+    k = -qpd / (qp * qp)
+    f1 = 0.5 * ((k * Z11 + Zd11 / qp) * wtx + (k * Z12 + Zd12 / qp) * wty)
+    f2 = 0.5 * ((k * Z12 + Zd12 / qp) * wtx + (k * Z22 + Zd22 / qp) * wty)
     e1, e2 = ux - f1, uy - f2
-    qq = (qx * e1 + qy * e2) * iqp2
+    qq = (qx * e1 + qy * e2) / (qp * qp)
     wtdx = 2.0 * qp * (e1 + qx * qq)
     wtdy = 2.0 * qp * (e2 + qy * qq)
     # (22) solved for body w': w' = R_phi^T (w~' - phi' R_phi' w), phi' = w_z - w~_z.
@@ -238,7 +232,7 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     err = phi + yaw_ref  # phi_ref = -psi_ref
     err = (err + math.pi) % (2.0 * math.pi) - math.pi
     v_phi = -prm[P_KP_YAW] * err - prm[P_KD_YAW] * phid - yaw_acc
-    wtzd = (qyd * wtx + qy * wtdx - qxd * wty - qx * wtdy - wtz * qpd) * iqp
+    wtzd = (qyd * wtx + qy * wtdx - qxd * wty - qx * wtdy - wtz * qpd) / qp
     wdz = v_phi + wtzd
     # Euler (23): M = J w' + w x (J w).
     Jx, Jy, Jz = prm[P_JX], prm[P_JY], prm[P_JZ]
@@ -246,12 +240,13 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     My = Jy * wdy + (Jx - Jz) * wz * wx
     Mz = Jz * wdz + (Jy - Jx) * wx * wy
     # Mixer inverse of (2)-(5).
-    A = 0.5 * (S - Mz * icc)  # F1 + F3
-    Bs = 0.5 * (S + Mz * icc)  # F2 + F4
-    F1 = 0.5 * (A + My * iL)
-    F3 = 0.5 * (A - My * iL)
-    F2 = 0.5 * (Bs + Mx * iL)
-    F4 = 0.5 * (Bs - Mx * iL)
+    L, cc = prm[P_L], prm[P_C]
+    A = 0.5 * (S - Mz / cc)  # F1 + F3
+    Bs = 0.5 * (S + Mz / cc)  # F2 + F4
+    F1 = 0.5 * (A + My / L)
+    F3 = 0.5 * (A - My / L)
+    F2 = 0.5 * (Bs + Mx / L)
+    F4 = 0.5 * (Bs - Mx / L)
 
     reason = REASON_OK
     if not (gamma < prm[P_GAMMA_MAX]):
