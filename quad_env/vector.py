@@ -19,7 +19,8 @@ theirs), but a step of the batch is done in bulk:
 Between steps the batch's state array is the truth for these envs: their own ``MjData`` is
 written only when something outside the batch reads it -- the :attr:`QuadVectorEnv.envs` property
 brings every sub-env up to date first (writing and reading back 1024 ``MjData`` at every step
-cost ~0.5 ms, 2-3 % of a step at N = 1024, cProfile).
+cost ~0.5 ms, 2-3 % of a step at N = 1024, cProfile). Writes into a sub-env's ``MjData`` between steps are
+not read back into the batch (reset the env instead).
 
 Envs whose episode needs Python during the physics steps (wind, drag or lag scenarios, a sampled
 or in-loop law, noise, delay, or a non-linearising layer) are stepped one by one through their own
