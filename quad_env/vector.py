@@ -19,7 +19,7 @@ theirs), but a step of the batch is done in bulk:
 Between steps the batch's state array is the truth for these envs: their own ``MjData`` is
 written only when something outside the batch reads it -- the :attr:`QuadVectorEnv.envs` property
 brings every sub-env up to date first (writing and reading back 1024 ``MjData`` at every step
-cost ~0.5 ms, 2-3 % of a step at N = 1024, cProfile). Writes into a sub-env's ``MjData`` between steps are
+cost ~0.7 ms, 2-3 % of a step at N = 1024, cProfile). Writes into a sub-env's ``MjData`` between steps are
 not read back into the batch (reset the env instead).
 
 Envs whose episode needs Python during the physics steps (wind, drag or lag scenarios, a sampled
@@ -59,6 +59,26 @@ _NSTATE = 14
 _LAW, _SAT = 10, 20
 # Work items per thread of the native path (dynamic balance vs ~10 us of dispatch per item).
 _CHUNKS_PER_THREAD = 4
+
+
+@K._inline
+def _put_state(state, i, t, qpos, qvel):
+    """State row i -> MjData views (time cell, qpos, qvel)."""
+    t[0] = state[i, 0]
+    for k in range(7):
+        qpos[k] = state[i, 1 + k]
+    for k in range(6):
+        qvel[k] = state[i, 8 + k]
+
+
+@K._inline
+def _get_state(state, i, t, qpos, qvel):
+    """MjData views (time cell, qpos, qvel) -> state row i."""
+    state[i, 0] = t[0]
+    for k in range(7):
+        state[i, 1 + k] = qpos[k]
+    for k in range(6):
+        state[i, 8 + k] = qvel[k]
 
 
 @K._inline
@@ -146,22 +166,14 @@ def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, act
     for j in range(lo, hi):
         i = idx[j]
         _pre_row(i, j, actions, high, state[i, 0], cmd, counters, checked)
-        t_d[0] = state[i, 0]
-        for k in range(7):
-            qpos[k] = state[i, 1 + k]
-        for k in range(6):
-            qvel[k] = state[i, 8 + k]
+        _put_state(state, i, t_d, qpos, qvel)
         for k in range(4):
             ctrl[k] = 0.0  # as rollout's zero control: the law writes ctrl at the first stage
         for k in range(_native.N_USERDATA):
             ud[k] = userdata[i, k]
         for _ in range(nsub):
             _native._call_vv(step_fn, m_addr[i], d_addr)
-        state[i, 0] = t_d[0]
-        for k in range(7):
-            state[i, 1 + k] = qpos[k]
-        for k in range(6):
-            state[i, 8 + k] = qvel[k]
+        _get_state(state, i, t_d, qpos, qvel)
         _post_row(i, j, state, cmd, prm, ref, yaw_ref, limits, weights, checked, high, term_on_sat, diag, counters,
                   obs64, scratch, obs, rewards, ending, tilt)  # fmt: skip
 
@@ -171,13 +183,8 @@ def _write_states(idx, state, a_qpos, a_qvel, a_time):
     """Write the state rows of the envs in ``idx`` into their own MjData (raw addresses)."""
     for j in range(len(idx)):
         i = idx[j]
-        qpos = carray(_native._f64_ptr(a_qpos[i]), 7)
-        qvel = carray(_native._f64_ptr(a_qvel[i]), 6)
-        carray(_native._f64_ptr(a_time[i]), 1)[0] = state[i, 0]
-        for k in range(7):
-            qpos[k] = state[i, 1 + k]
-        for k in range(6):
-            qvel[k] = state[i, 8 + k]
+        t = carray(_native._f64_ptr(a_time[i]), 1)
+        _put_state(state, i, t, carray(_native._f64_ptr(a_qpos[i]), 7), carray(_native._f64_ptr(a_qvel[i]), 6))
 
 
 def _ending_reason(code: int) -> str:
@@ -297,9 +304,13 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             _write_states(rows, self._state, self._a_qpos, self._a_qvel, self._a_time)
             self._stale[rows] = False
 
-    def _read_state(self, i: int) -> None:
+    def _data_state(self, i: int, out: np.ndarray) -> None:
+        """Env i's own MjData state (time, qpos, qvel) into the row ``out``."""
         d = self._envs[i].data
-        self._state[i, 0], self._state[i, 1:8], self._state[i, 8:14] = d.time, d.qpos, d.qvel
+        out[0], out[1:8], out[8:14] = d.time, d.qpos, d.qvel
+
+    def _read_state(self, i: int) -> None:
+        self._data_state(i, self._state[i])
         self._stale[i] = False
 
     def _setup_native(self, threads: int) -> None:
@@ -317,6 +328,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._m_addr = np.array([e.model._address for e in self._envs], dtype=np.uint64)
         self._userdata = np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs])
         self._sim_dt = float(m.opt.timestep)
+        self._bounds: dict[int, np.ndarray] = {}  # work-item bounds per number of batch envs
         self._step_fn = step
 
     def _setup_rollout(self, threads: int) -> None:
@@ -453,8 +465,10 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         # A few chunks per thread, taken from a shared queue: a thread slowed by the machine
         # takes fewer (the step waits for the slowest thread).
         n_threads = len(self._d_addr)
-        n_chunks = max(1, min(_CHUNKS_PER_THREAD * n_threads, len(idx) // 16))  # no tiny items
-        bounds = np.linspace(0, len(idx), n_chunks + 1).astype(np.int64)
+        bounds = self._bounds.get(len(idx))
+        if bounds is None:
+            n_chunks = max(1, min(_CHUNKS_PER_THREAD * n_threads, len(idx) // 16))  # no tiny items
+            bounds = self._bounds[len(idx)] = np.linspace(0, len(idx), n_chunks + 1).astype(np.int64)
         todo = queue.SimpleQueue()
         for k in range(len(bounds) - 1):
             todo.put(k)
@@ -516,8 +530,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             mujoco.set_mjcb_control(prev)
         final = np.empty((len(idx), _NSTATE))
         for j, i in enumerate(idx):
-            d = self._envs[i].data
-            final[j, 0], final[j, 1:8], final[j, 8:14] = d.time, d.qpos, d.qvel
+            self._data_state(i, final[j])
         return final
 
     def _fast_ids(self, k: int) -> np.ndarray:

@@ -67,9 +67,9 @@ def _start_states(model: mujoco.MjModel, n: int, start: str) -> np.ndarray:
 
     ``"env"``: the vector env's own reset states (Track-v0, seeds 0..n-1, as ``_vector_timer``
     resets it): small tilts, velocities and body rates. ``"rest"``: exact hover attitude at zero
-    velocity and zero body rates, where MuJoCo's step is measurably cheaper (5-10 % in round-robin
-    runs here; a tilt alone or body rates alone already cost as much as the env's states), so a
-    floor started there overstates the bare physics speed of the states an env visits.
+    velocity and zero body rates, where MuJoCo's step is usually cheaper (5-18 % faster in six of
+    seven runs here, 2 % slower in one), so a floor started there overstates the bare physics speed
+    of the states an env visits.
     """
     from quad_env.env import QuadEnv
 
@@ -94,7 +94,7 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
 
     ``per_call=None``: one call of ``n_steps`` physics steps; otherwise calls of ``per_call`` steps
     (the env's granularity: one call per env step), each starting from the last call's states.
-    Every call starts from the same states, so each timed run does the same work.
+    Every timed run starts from the same states, so each does the same work.
     """
     from mujoco import rollout
 

@@ -87,7 +87,8 @@ def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
                 obs, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == term
-            for key in ("position", "reference_position", "thrust", "gamma", "tilt", "linearization_valid"):
+            for key in ("position", "reference_position", "thrust", "gamma", "tilt", "linearization_valid",
+                        "saturation"):  # fmt: skip
                 np.testing.assert_array_equal(info[key][i], inf[key])  # before any autoreset
     assert ends > 0 or options  # the ending and autoreset path was exercised (yaw case: no ending)
     # The sub-envs' own MjData are brought up to date when read through ``envs``.
