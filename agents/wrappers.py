@@ -31,6 +31,7 @@ from gymnasium import spaces
 
 from baselines import LinearErrorController
 from baselines.observer import DisturbanceObserver
+from quad_env.tasks import OBS
 
 MODES = ("direct", "residual")
 
@@ -108,7 +109,7 @@ class AgentIO:
         parts = [raw_obs]
         if self.integral:
             if accumulate:
-                self._i = np.clip(self._i + raw_obs[0:3] * self.ctrl_dt, -self.i_max, self.i_max)
+                self._i = np.clip(self._i + raw_obs[OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
             parts.append(self._i)
         if self.observer is not None:
             parts.append(self.observer.update(raw_obs[None])[0])

@@ -31,9 +31,9 @@ import numpy as np
 
 from baselines.base import Controller
 from quad_env.chain import chain_matrices, z_filter_matrices
-from quad_env.layers import ErrorLawInLoop
+from quad_env.layers import DEFAULT_V_MAX, ErrorLawInLoop
 from quad_env.references import Reference
-from quad_env.tasks import OBS_DIM
+from quad_env.tasks import OBS, OBS_DIM
 
 
 def poly_from_poles(poles: Sequence[float]) -> np.ndarray:
@@ -101,8 +101,8 @@ class LinearErrorController(Controller):
         # obs holds errors actual - reference; the paper's e is reference - actual.
         a0, a1 = self.a
         b0, b1, b2, b3 = self.b
-        ep, ev, ea, ej = obs[:, 0:3], obs[:, 3:6], obs[:, 6:9], obs[:, 9:12]
-        ref_acc, ref_jerk, ref_snap = obs[:, 14:17], obs[:, 17:20], obs[:, 20:23]
+        ep, ev, ea, ej = obs[:, OBS.e_p], obs[:, OBS.e_v], obs[:, OBS.e_a], obs[:, OBS.e_j]
+        ref_acc, ref_jerk, ref_snap = obs[:, OBS.ref_acc], obs[:, OBS.ref_jerk], obs[:, OBS.ref_snap]
         v = np.empty((len(obs), 3))
         v[:, 0:2] = ref_snap[:, 0:2] - b3 * ej[:, 0:2] - b2 * ea[:, 0:2] - b1 * ev[:, 0:2] - b0 * ep[:, 0:2]
         # Held for one agent step, v acts on average T/2 late: the z feedforward looks T/2 ahead
@@ -119,7 +119,7 @@ class LinearErrorController(Controller):
         v[:, 2] = v_d
         return v
 
-    def in_loop_layer(self, residual_max: Sequence[float] = (100.0, 100.0, 8.0)) -> ErrorLawInLoop:
+    def in_loop_layer(self, residual_max: Sequence[float] = DEFAULT_V_MAX) -> ErrorLawInLoop:
         """An action layer running this law at every RK4 stage (zero action = this controller)."""
         return ErrorLawInLoop(self.gains, residual_max)
 
@@ -157,8 +157,8 @@ def predict_closed_loop(
         r = reference.derivatives(k * T)
         z_full = np.array([sz[0], sz[1], *(sz[2:4] if len(sz) == 4 else (0.0, 0.0))])
         for i, s in enumerate((sx, sy, z_full)):
-            obs[[i, 3 + i, 6 + i, 9 + i]] = s - r[:4, i]
-        obs[14:17], obs[17:20], obs[20:23] = r[2], r[3], r[4]
+            obs[[OBS.e_p.start + i, OBS.e_v.start + i, OBS.e_a.start + i, OBS.e_j.start + i]] = s - r[:4, i]
+        obs[OBS.ref_acc], obs[OBS.ref_jerk], obs[OBS.ref_snap] = r[2], r[3], r[4]
         v = controller.predict(obs.astype(np.float32))[0].astype(np.float64)
         if action_high is not None:
             v = np.clip(v, -action_high, action_high)
@@ -215,7 +215,7 @@ class LinearErrorIntegral(Controller):
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self._i is None or len(self._i) != len(obs):
             self._i = np.zeros((len(obs), 3))
-        self._i += obs[:, 0:3] * self.law.hold_dt
+        self._i += obs[:, OBS.e_p] * self.law.hold_dt
         d_hat = self.k * self._i
         v = self.law.act(obs)
         v[:, 0:2] -= self.law.b[2] * d_hat[:, 0:2]

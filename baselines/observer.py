@@ -32,9 +32,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from quad_env.chain import z_filter_matrices
-
-#: Default action half-widths of the linearised layer (quad_env.layers.Linearized.v_max).
-DEFAULT_V_MAX = (100.0, 100.0, 8.0)
+from quad_env.layers import DEFAULT_V_MAX
+from quad_env.tasks import OBS
 
 
 class DisturbanceObserver:
@@ -87,7 +86,7 @@ class DisturbanceObserver:
         return 3 * len(self.taus)
 
     def update(self, obs: np.ndarray) -> np.ndarray:
-        """Fold in a new observation batch (n, >= 23); returns d_hat (n, 3 k) [m/s^2].
+        """Fold in a new observation batch (n, >= ``OBS_DIM``); returns d_hat (n, 3 k) [m/s^2].
 
         Columns 3 i ... 3 i + 2 are the estimate low-passed with ``tau[i]``.
         """
@@ -95,7 +94,8 @@ class DisturbanceObserver:
         if self.d_hat is None or len(self.d_hat) != len(obs):
             self.d_hat = np.zeros((len(obs), self.dim))
         elif self._prev is not None and self._v is not None:
-            d_raw = (obs[:, 3:6] - self._prev[:, 3:6] - self._predicted_dv(self._prev, obs, self._v)) / self.T
+            e_v, e_v0 = obs[:, OBS.e_v], self._prev[:, OBS.e_v]
+            d_raw = (e_v - e_v0 - self._predicted_dv(self._prev, obs, self._v)) / self.T
             self.d_hat += self.alpha * (np.tile(d_raw, len(self.taus)) - self.d_hat)
             np.clip(self.d_hat, -self.d_max, self.d_max, out=self.d_hat)
         self._prev, self._v = obs.copy(), None
@@ -108,9 +108,9 @@ class DisturbanceObserver:
 
     def _predicted_dv(self, o0: np.ndarray, o1: np.ndarray, v: np.ndarray) -> np.ndarray:
         T = self.T
-        e_a, e_j = o0[:, 6:9], o0[:, 9:12]
-        ref_a, ref_j = o0[:, 14:17], o0[:, 17:20]
-        s_ref = 0.75 * o0[:, 20:23] + 0.25 * o1[:, 20:23]
+        e_a, e_j = o0[:, OBS.e_a], o0[:, OBS.e_j]
+        ref_a, ref_j = o0[:, OBS.ref_acc], o0[:, OBS.ref_jerk]
+        s_ref = 0.75 * o0[:, OBS.ref_snap] + 0.25 * o1[:, OBS.ref_snap]
         out = np.empty((len(o0), 3))
         out[:, 0:2] = T * e_a[:, 0:2] + T * T / 2 * e_j[:, 0:2] + T**3 / 6 * (v[:, 0:2] - s_ref[:, 0:2])
         a12, a13, b1 = self._z

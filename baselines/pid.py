@@ -20,8 +20,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from baselines.base import Controller
-from baselines.se3 import quat_to_rot
+from baselines.se3 import desired_attitude, quat_to_rot
 from quad_env.params import QuadParams
+from quad_env.tasks import FULL_OBS_DIM, OBS
 
 
 class CascadedPID(Controller):
@@ -64,15 +65,15 @@ class CascadedPID(Controller):
         self._prev_ev: np.ndarray | None = None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if obs.shape[1] < 33:
-            raise ValueError("CascadedPID needs observation='full' (33 entries)")
+        if obs.shape[1] < FULL_OBS_DIM:
+            raise ValueError(f"CascadedPID needs observation='full' ({FULL_OBS_DIM} entries)")
         n = len(obs)
         if self._i_vel is None or len(self._i_vel) != n:
             self._i_vel, self._i_rate, self._prev_ev = np.zeros((n, 3)), np.zeros((n, 3)), None
         m, g = self.params.mass, self.params.gravity
-        e_p, e_v, e_yaw = obs[:, 0:3], obs[:, 3:6], obs[:, 12]
-        ref_acc, ref_vel = obs[:, 14:17], obs[:, 30:33]
-        q, w = obs[:, 23:27], obs[:, 27:30]
+        e_p, e_v, e_yaw = obs[:, OBS.e_p], obs[:, OBS.e_v], obs[:, OBS.e_yaw]
+        ref_acc, ref_vel = obs[:, OBS.ref_acc], obs[:, OBS.ref_vel]
+        q, w = obs[:, OBS.quat], obs[:, OBS.rates]
         vel = e_v + ref_vel
         v_sp = ref_vel - self.k_pos * e_p
         ev = v_sp - vel
@@ -83,13 +84,7 @@ class CascadedPID(Controller):
         F = m * (a_sp + np.array([0.0, 0.0, g]))
         R = quat_to_rot(q)
         S = np.einsum("ij,ij->i", F, R[:, :, 2])
-        # desired attitude: thrust along F, heading from the reference yaw
-        b3d = F / np.linalg.norm(F, axis=1, keepdims=True)
-        yaw_d = np.arctan2(R[:, 1, 0], R[:, 0, 0]) - e_yaw
-        c1 = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros(n)], -1)
-        b2d = np.cross(b3d, c1)
-        b2d /= np.linalg.norm(b2d, axis=1, keepdims=True)
-        Rd = np.stack([np.cross(b2d, b3d), b2d, b3d], axis=-1)
+        Rd = desired_attitude(F, R, e_yaw)
         Re = np.einsum("nji,njk->nik", R, Rd)  # R^T R_d: the error rotation in body axes
         qe = _rot_to_quat(Re)
         w_sp = self.k_att * 2.0 * np.sign(qe[:, :1] + 1e-12) * qe[:, 1:]

@@ -24,6 +24,7 @@ import numpy as np
 
 from baselines.base import Controller
 from quad_env.params import QuadParams
+from quad_env.tasks import FULL_OBS_DIM, OBS
 
 
 def quat_to_rot(q: np.ndarray) -> np.ndarray:
@@ -38,6 +39,17 @@ def quat_to_rot(q: np.ndarray) -> np.ndarray:
         ],
         axis=1,
     )
+
+
+def desired_attitude(F: np.ndarray, R: np.ndarray, e_yaw: np.ndarray) -> np.ndarray:
+    """Desired attitudes R_d (n, 3, 3), columns (b_1d, b_2d, b_3d): thrust axis along the force
+    demand F (n, 3), heading from the reference yaw (the current yaw minus the yaw error)."""
+    b3d = F / np.linalg.norm(F, axis=1, keepdims=True)
+    yaw_d = np.arctan2(R[:, 1, 0], R[:, 0, 0]) - e_yaw
+    c1d = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], -1)
+    b2d = np.cross(b3d, c1d)
+    b2d /= np.linalg.norm(b2d, axis=1, keepdims=True)
+    return np.stack([np.cross(b2d, b3d), b2d, b3d], axis=-1)
 
 
 def vee(S: np.ndarray) -> np.ndarray:
@@ -75,24 +87,18 @@ class SE3Controller(Controller):
         self.J = np.asarray(self.params.inertia)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if obs.shape[1] < 33:
-            raise ValueError("SE3Controller needs observation='full' (33 entries)")
+        if obs.shape[1] < FULL_OBS_DIM:
+            raise ValueError(f"SE3Controller needs observation='full' ({FULL_OBS_DIM} entries)")
         m, g = self.params.mass, self.params.gravity
-        e_p, e_v, e_yaw = obs[:, 0:3], obs[:, 3:6], obs[:, 12]
-        ref_acc, ref_jerk = obs[:, 14:17], obs[:, 17:20]
-        R = quat_to_rot(obs[:, 23:27])
-        w = obs[:, 27:30]
+        e_p, e_v, e_yaw = obs[:, OBS.e_p], obs[:, OBS.e_v], obs[:, OBS.e_yaw]
+        ref_acc, ref_jerk = obs[:, OBS.ref_acc], obs[:, OBS.ref_jerk]
+        R = quat_to_rot(obs[:, OBS.quat])
+        w = obs[:, OBS.rates]
         F = m * (ref_acc - self.kp * e_p - self.kd * e_v + np.array([0.0, 0.0, g]))
         b3 = R[:, :, 2]
         u1 = np.einsum("ij,ij->i", F, b3)
-        b3d = F / np.linalg.norm(F, axis=1, keepdims=True)
-        yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
-        yaw_d = yaw - e_yaw
-        c1d = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], -1)
-        b2d = np.cross(b3d, c1d)
-        b2d /= np.linalg.norm(b2d, axis=1, keepdims=True)
-        b1d = np.cross(b2d, b3d)
-        Rd = np.stack([b1d, b2d, b3d], axis=-1)
+        Rd = desired_attitude(F, R, e_yaw)
+        b1d, b2d, b3d = Rd[:, :, 0], Rd[:, :, 1], Rd[:, :, 2]
         RdT_R = np.einsum("nji,njk->nik", Rd, R)
         e_R = 0.5 * vee(RdT_R - np.transpose(RdT_R, (0, 2, 1)))
         w_d = np.zeros_like(w)

@@ -28,6 +28,7 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from quad_env import _kernel as K
+from quad_env.physics import installed_control
 
 N_USERDATA = 4  # addresses of cmd, prm, diag, counters
 _SCAN_LIMIT = 1 << 21  # bytes of struct mjData searched for the fields (it is ~160 kB in MuJoCo 4)
@@ -239,12 +240,8 @@ def mj_step_address() -> int | None:
             slot = ctypes.c_void_p.in_dll(lib, "mjcb_control")
         except (OSError, AttributeError, ValueError):
             continue
-        prev = mujoco.get_mjcb_control()
-        mujoco.set_mjcb_control(cb)
-        try:
+        with installed_control(cb):
             same = slot.value == ctypes.cast(cb, ctypes.c_void_p).value
-        finally:
-            mujoco.set_mjcb_control(prev)
         if same and step:
             return int(step)
     return None

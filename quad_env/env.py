@@ -13,10 +13,10 @@ import numpy as np
 from quad_env import _kernel as K
 from quad_env.layers import ActionLayer, LayerContext, make_layer
 from quad_env.params import QuadParams
-from quad_env.physics import Physics
+from quad_env.physics import Physics, installed_control
 from quad_env.references import Reference
 from quad_env.scenarios import Effects, Plant, Scenario, make_scenario
-from quad_env.tasks import Envelope, RewardWeights, make_task
+from quad_env.tasks import REWARD_TERMS, Envelope, RewardWeights, make_task
 
 
 class QuadEnv(gym.Env):
@@ -172,6 +172,11 @@ class QuadEnv(gym.Env):
         return self.physics.data
 
     @property
+    def dt(self) -> float:
+        """The agent period ``ctrl_dt`` [s] (Gymnasium's MuJoCo envs call it ``dt``)."""
+        return self.ctrl_dt
+
+    @property
     def reference(self) -> Reference:
         """The task's reference trajectory."""
         return self.task.reference
@@ -186,7 +191,8 @@ class QuadEnv(gym.Env):
         self._needs_reset = False
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
-        info = self._info(obs, None, 0, {}, self.physics.tilt())
+        self.task.terms[:] = 0.0
+        info = self._info(obs, None, 0, self.physics.tilt())
         info["effort"] = 0.0
         return self._noisy(obs), info
 
@@ -197,42 +203,36 @@ class QuadEnv(gym.Env):
         applied = self._delay(checked)
         self.layer.counters[:] = 0.0
         self.layer.begin(applied, self.physics.time)
-        reason = self._advance()
+        self._advance()
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
-        pos_err, vel_err, tilt, failure = self.task.assess(self.physics, obs)
-        reason = reason or failure
-        if reason is None and self.terminate_on_saturation and self.layer.counters[K.K_SAT] > 0:
-            reason = "saturation"
         effort = self.layer.effort(checked)
-        terms = self.task.reward_terms(pos_err, vel_err, effort)
+        reason, reward, tilt = self.task.score(self.physics, obs, self.layer.counters, effort,
+                                               self.terminate_on_saturation)  # fmt: skip
         if reason is not None:
-            terms["alive"] = 0.0
             self._needs_reset = True
-        info = self._info(obs, reason, n_clipped, terms, tilt)
+        info = self._info(obs, reason, n_clipped, tilt)
         info["effort"] = effort
         if self.render_mode == "human":
             self.render()
-        return self._noisy(obs), float(sum(terms.values())), reason is not None, False, info
+        return self._noisy(obs), reward, reason is not None, False, info
 
-    def _advance(self) -> str | None:
-        """The physics steps of one agent step; returns a reason if the law left its envelope.
+    def _advance(self) -> None:
+        """The physics steps of one agent step.
 
         Once the law is invalid the rotors hold its finite fallback to the end of the agent step
-        (the batched vector env does the same, so both give identical results).
+        and the step's counters say why (the batched vector env does the same, so both give
+        identical results); :meth:`TrackingTask.score` turns that into the termination reason.
         """
         ph, layer, plant = self.physics, self.layer, self.plant
-        model, data, counters, mj_step = ph.model, ph.data, layer.counters, mujoco.mj_step
+        model, data, mj_step = ph.model, ph.data, mujoco.mj_step
         hooks = layer.needs_substep_hook or plant.per_substep
-        with ph.installed(layer.callback):
+        with installed_control(layer.callback):
             for k in range(self.n_substeps):
                 if hooks:
                     layer.before_substep(k, data.time)
                     plant.before_substep(data.time)
                 mj_step(model, data)
-        if counters[K.K_BAD]:
-            return K.REASON_NAMES[int(counters[K.K_FIRST_BAD])]
-        return None
 
     def _delay(self, action: np.ndarray) -> np.ndarray:
         if not self._pending:
@@ -247,7 +247,7 @@ class QuadEnv(gym.Env):
         std = std[: len(obs)]
         return (obs + std * self.np_random.standard_normal(obs.shape)).astype(np.float32)
 
-    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, terms: dict[str, float], tilt: float) -> dict:
+    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, tilt: float) -> dict:
         ph, d, c = self.physics, self._diag, self.layer.counters
         info = {
             "time": ph.time,
@@ -265,7 +265,7 @@ class QuadEnv(gym.Env):
             "action_clipped": n_clipped,
             "termination_reason": reason,
         }
-        for name, value in terms.items():
+        for name, value in zip(REWARD_TERMS, self.task.terms.tolist(), strict=True):
             info[f"reward_{name}"] = value
         return info
 

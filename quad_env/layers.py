@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import abc
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,6 +25,19 @@ from quad_env import _kernel as K
 from quad_env.params import QuadParams
 from quad_env.physics import ControlCallback, Physics
 from quad_env.references import Reference
+
+#: Default half-widths of the linearised layer's Box (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2].
+DEFAULT_V_MAX = (100.0, 100.0, 8.0)
+
+
+@K._jit
+def effort_row(action, mid, half):
+    """Squared norm of an action relative to its Box: sum(((a - mid) / half)^2) (0 at the centre)."""
+    e = 0.0
+    for k in range(len(action)):
+        x = (action[k] - mid[k]) / half[k]
+        e += x * x
+    return e
 
 
 @dataclass
@@ -49,13 +63,16 @@ class ActionLayer(abc.ABC):
         self.counters = np.zeros(K.N_COUNT)
 
     def bind(self, ctx: LayerContext) -> None:
-        """Attach to an env; builds the action space and buffers."""
+        """Attach to an env; builds the action space and buffers. A layer serves one env only."""
+        if self.ctx is not None:
+            raise ValueError(f"this {type(self).__name__} is bound to an env already; give each env its own layer")
         self.ctx = ctx
         self.action_space = self._make_space(ctx)
-        self._low = self.action_space.low.astype(np.float64)
-        self._high = self.action_space.high.astype(np.float64)
-        self._mid = 0.5 * (self._high + self._low)
-        self._half = 0.5 * (self._high - self._low)
+        #: The Box as float64 arrays: bounds, centre and half-width (what clipping and effort use).
+        self.box_low = self.action_space.low.astype(np.float64)
+        self.box_high = self.action_space.high.astype(np.float64)
+        self.box_mid = 0.5 * (self.box_high + self.box_low)
+        self.box_half = 0.5 * (self.box_high - self.box_low)
 
     @abc.abstractmethod
     def _make_space(self, ctx: LayerContext) -> spaces.Box:
@@ -68,13 +85,12 @@ class ActionLayer(abc.ABC):
             raise ValueError(f"{self.name} action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError(f"{self.name} action contains NaN or inf: {a}")
-        low, high = self._low, self._high
-        clipped = np.minimum(np.maximum(a, low), high)
+        clipped = np.minimum(np.maximum(a, self.box_low), self.box_high)
         return clipped, int(np.count_nonzero(clipped != a))
 
     def effort(self, action: np.ndarray) -> float:
         """Squared norm of the action relative to the Box half-width (0 at the Box centre)."""
-        return float(np.sum(((action - self._mid) / self._half) ** 2))
+        return effort_row(action, self.box_mid, self.box_half)
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Called at env reset, after the state is set."""
@@ -128,7 +144,9 @@ class Linearized(ActionLayer):
         command_yaw: Adds a 4th action component: twist acceleration feedforward [rad/s^2],
             added to the yaw PD law.
         native: Install the law as a compiled C callback (:mod:`quad_env._native`) where this
-            MuJoCo allows it; False forces the Python callback (bit-identical, slower).
+            MuJoCo allows it (a ``RuntimeWarning`` says when it does not); False forces the Python
+            callback (bit-identical, slower). After binding, the attribute ``native`` is true
+            only when the native callback is the one installed.
     """
 
     name = "linearized"
@@ -139,7 +157,7 @@ class Linearized(ActionLayer):
         law_dt: float | None = None,
         vz_transition: str = "filter",
         vz_bandwidth: float = 20.0,
-        v_max: Sequence[float] = (100.0, 100.0, 8.0),
+        v_max: Sequence[float] = DEFAULT_V_MAX,
         command_yaw: bool = False,
         yaw_acc_max: float = 20.0,
         native: bool = True,
@@ -157,7 +175,8 @@ class Linearized(ActionLayer):
             raise ValueError(f"v_max must be three positive finite numbers, got {v_max!r}")
         self.law, self.law_dt, self.vz_transition = law, law_dt, vz_transition
         self.v_max, self.command_yaw, self.yaw_acc_max = v_max, bool(command_yaw), float(yaw_acc_max)
-        self.native = bool(native)
+        self.native_requested = bool(native)
+        self.native = False
         self.cmd = np.zeros(K.N_CMD)
         self.diag = np.zeros(K.N_DIAG)
         self._scratch = np.zeros(4)
@@ -185,13 +204,27 @@ class Linearized(ActionLayer):
         else:
             self.callback = self._make_callback()
 
+    def use_rows(self, cmd: np.ndarray, diag: np.ndarray, counters: np.ndarray) -> None:
+        """Work on the given arrays (rows of a batch) instead of this layer's own, and re-attach the
+        callback to them. For the batched vector env; the arrays must outlive the env's use."""
+        if self.ctx is None:
+            raise RuntimeError("bind the layer to an env before use_rows")
+        cmd[:], diag[:], counters[:] = self.cmd, self.diag, self.counters
+        self.cmd, self.diag, self.counters = cmd, diag, counters
+        if self.law == "exact":
+            self.callback = self._make_callback()
+
     def _make_callback(self) -> ControlCallback:
         from quad_env import _native
 
         ph = self.ctx.physics
-        if self.native and _native.available(ph.data):
+        self.native = self.native_requested and _native.available(ph.data)
+        if self.native:
             _native.attach(ph.data, self.cmd, self.ctx.prm, self.diag, self.counters)
             return _native.callback()
+        if self.native_requested:
+            warnings.warn("the native law callback is unavailable with this MuJoCo build; using the Python "
+                          "callback (same numbers, slower)", RuntimeWarning, stacklevel=4)  # fmt: skip
         law_stage, qpos, qvel, cmd, prm = K.law_stage, ph.qpos, ph.qvel, self.cmd, self.ctx.prm
         ctrl, diag, counters = ph.ctrl, self.diag, self.counters
 
@@ -243,7 +276,7 @@ class ErrorLawInLoop(ActionLayer):
 
     name = "error_law_in_loop"
 
-    def __init__(self, gains: Sequence[float], residual_max: Sequence[float] = (100.0, 100.0, 8.0)) -> None:
+    def __init__(self, gains: Sequence[float], residual_max: Sequence[float] = DEFAULT_V_MAX) -> None:
         super().__init__()
         self.gains = np.asarray(gains, dtype=float)
         if self.gains.shape != (6,) or not np.isfinite(self.gains).all():

@@ -13,7 +13,7 @@ Rotors are four ``motor`` actuators on sites at the arm tips, thrust along body 
 reaction torque in the same gear: ``gear = (0, 0, 1, 0, 0, +-c)``; ``ctrl`` is the rotor thrust [N].
 
 Exactness: MuJoCo's RK4 calls ``mjcb_control`` at each of its four stages (at t, t+h/2, t+h/2,
-t+h, verified for MuJoCo 4). :meth:`Physics.step` installs the caller's callback only for the
+t+h, verified for MuJoCo 4). :class:`installed_control` installs the caller's callback only for the
 duration of its own ``mj_step`` calls and restores whatever was installed before, so several
 environments in one process, and other MuJoCo users, are unaffected.
 """
@@ -173,17 +173,19 @@ class Physics:
     # -- stepping -----------------------------------------------------------------------------
     def step(self, n: int, control: ControlCallback | None = None) -> None:
         """Advance ``n`` physics steps, with ``control`` installed as ``mjcb_control`` meanwhile."""
-        prev = mujoco.get_mjcb_control()
-        mujoco.set_mjcb_control(control)
-        try:
+        with installed_control(control):
             for _ in range(n):
                 mujoco.mj_step(self.model, self.data)
-        finally:
-            mujoco.set_mjcb_control(prev)
 
-    def installed(self, control: ControlCallback | None) -> _Installed:
-        """Context manager that installs ``control`` as ``mjcb_control`` and restores the old one."""
-        return _Installed(control)
+    def share_model(self, model: mujoco.MjModel) -> None:
+        """Use ``model`` (an identical plant's) instead of this physics' own ``MjModel``.
+
+        For batches of envs whose plant never changes per episode: one model in memory, shared
+        read-only by their physics steps. ``data`` stays this physics' own.
+        """
+        if model.nq != self.model.nq or model.nu != self.model.nu or model.na != self.model.na:
+            raise ValueError("share_model needs a model of the same structure")
+        self.model = model
 
     # -- plant changes (scenarios) ---------------------------------------------------------------
     def restore_nominal(self) -> None:
@@ -208,7 +210,15 @@ class Physics:
         self.model.actuator_dynprm[:, 0] = np.where(self.ctrl > self.data.act, lag[0], lag[1])
 
 
-class _Installed:
+class installed_control:  # noqa: N801 - used like a function: ``with installed_control(cb): ...``
+    """Context manager: ``control`` is MuJoCo's global ``mjcb_control`` inside the block, and
+    whatever was installed before is restored after it (also on error).
+
+    The one place quad_env installs its law; several envs in one process, and other MuJoCo users,
+    never see each other's callbacks. A slotted class rather than ``contextlib.contextmanager``:
+    it is entered once per agent step.
+    """
+
     __slots__ = ("control", "prev")
 
     def __init__(self, control: ControlCallback | None) -> None:

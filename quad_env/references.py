@@ -3,6 +3,10 @@
 A reference maps time t [s] to a (5, 3) array: rows are position, velocity, acceleration, jerk and
 snap of (x, y, z). Yaw reference is 0 for all built-in references (the paper's yaw is a separate
 loop). ``tests/test_references.py`` checks every derivative against finite differences.
+
+Each reference defines its derivatives once, for a batch of times (:meth:`Reference.derivatives_batch`);
+the single-time :meth:`Reference.derivatives` is that batch of one, so the single env and the
+batched vector env read the same numbers.
 """
 
 from __future__ import annotations
@@ -20,13 +24,16 @@ DEFAULT_HEIGHT = 1.5
 class Reference(abc.ABC):
     """Base: ``derivatives(t)`` returns the (5, 3) array of derivatives 0..4 at time t."""
 
-    @abc.abstractmethod
+    #: True when :meth:`reset` draws new parameters (envs cannot share one evaluation then).
+    randomized: bool = False
+
     def derivatives(self, t: float) -> np.ndarray:
         """Rows: position, velocity, acceleration, jerk, snap; columns x, y, z (world)."""
+        return self.derivatives_batch(np.array([t], dtype=np.float64))[0]
 
+    @abc.abstractmethod
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        """(n, 5, 3) derivatives at the times ``t`` (vectorised where the reference allows)."""
-        return np.stack([self.derivatives(float(ti)) for ti in t])
+        """(n, 5, 3) derivatives at the times ``t``."""
 
     def reset(self, rng: np.random.Generator) -> None:  # noqa: B027 - optional hook
         """Draw any random parameters (only seeded references use it)."""
@@ -36,15 +43,8 @@ class Reference(abc.ABC):
         return 0.0
 
 
-def _harmonic(amplitude: float, omega: float, phase: float, t: float) -> np.ndarray:
-    """Derivatives 0..4 of amplitude * sin(omega t + phase)."""
-    s, c = math.sin(omega * t + phase), math.cos(omega * t + phase)
-    w = omega
-    return amplitude * np.array([s, w * c, -w * w * s, -(w**3) * c, w**4 * s])
-
-
 def _harmonic_batch(amplitude: float, omega: float, phase: float, t: np.ndarray) -> np.ndarray:
-    """(n, 5) derivatives 0..4 of amplitude * sin(omega t + phase); same arithmetic as ``_harmonic``."""
+    """(n, 5) derivatives 0..4 of amplitude * sin(omega t + phase)."""
     s, c = np.sin(omega * t + phase), np.cos(omega * t + phase)
     w = omega
     return amplitude * np.stack([s, w * c, -w * w * s, -(w**3) * c, w**4 * s], axis=1)
@@ -55,11 +55,6 @@ class SetPoint(Reference):
     """A constant position (used by Hover)."""
 
     position: tuple[float, float, float] = (0.0, 0.0, DEFAULT_HEIGHT)
-
-    def derivatives(self, t: float) -> np.ndarray:
-        out = np.zeros((5, 3))
-        out[0] = self.position
-        return out
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         out = np.zeros((len(t), 5, 3))
@@ -75,13 +70,6 @@ class Figure8(Reference):
     b: float = 0.75
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
-
-    def derivatives(self, t: float) -> np.ndarray:
-        out = np.zeros((5, 3))
-        out[:, 0] = _harmonic(self.a, self.omega, 0.0, t)
-        out[:, 2] = _harmonic(self.b, 2.0 * self.omega, 0.0, t)
-        out[0, 2] += self.height
-        return out
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         out = np.zeros((len(t), 5, 3))
@@ -99,13 +87,6 @@ class Lemniscate(Reference):
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
 
-    def derivatives(self, t: float) -> np.ndarray:
-        out = np.zeros((5, 3))
-        out[:, 0] = _harmonic(self.a, self.omega, 0.0, t)
-        out[:, 1] = _harmonic(0.5 * self.a, 2.0 * self.omega, 0.0, t)
-        out[0, 2] = self.height
-        return out
-
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         out = np.zeros((len(t), 5, 3))
         out[:, :, 0] = _harmonic_batch(self.a, self.omega, 0.0, t)
@@ -121,13 +102,6 @@ class Circle(Reference):
     radius: float = 1.0
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
-
-    def derivatives(self, t: float) -> np.ndarray:
-        out = np.zeros((5, 3))
-        out[:, 0] = _harmonic(self.radius, self.omega, math.pi / 2, t)
-        out[:, 1] = _harmonic(self.radius, self.omega, 0.0, t)
-        out[0, 2] = self.height
-        return out
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         out = np.zeros((len(t), 5, 3))
@@ -153,6 +127,8 @@ class RandomSmooth(Reference):
     _terms: list[tuple[int, float, float, float]] = field(default_factory=list, repr=False)
     _offset: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
 
+    randomized = True
+
     def __post_init__(self) -> None:
         self.reset(np.random.default_rng(0))
 
@@ -166,17 +142,13 @@ class RandomSmooth(Reference):
                 phase = rng.uniform(0.0, 2.0 * math.pi)
                 self._terms.append((axis, float(amp), float(omega), float(phase)))
         self._offset = np.zeros(3)
-        self._offset = np.array([0.0, 0.0, self.height]) - self._raw(0.0)[0]
+        self._offset = np.array([0.0, 0.0, self.height]) - self.derivatives(0.0)[0]
 
-    def _raw(self, t: float) -> np.ndarray:
-        out = np.zeros((5, 3))
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(t), 5, 3))
         for axis, amp, omega, phase in self._terms:
-            out[:, axis] += _harmonic(amp, omega, phase, t)
-        return out
-
-    def derivatives(self, t: float) -> np.ndarray:
-        out = self._raw(t)
-        out[0] += self._offset
+            out[:, :, axis] += _harmonic_batch(amp, omega, phase, t)
+        out[:, 0] += self._offset
         return out
 
 

@@ -39,11 +39,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_env.physics import Physics
+from quad_env.tasks import FULL_OBS_DIM, OBS
 
 QUADRATIC_DRAG = (0.5e-2, 0.5e-2, 1e-2)  # N/(m/s)^2 [RotorPy hummingbird c_Dx, c_Dy, c_Dz]
-NOISE_STD = np.array([0.005] * 3 + [0.02] * 3 + [0.05] * 3 + [0.2] * 3 + [0.01, 0.02] + [0.0] * 9)
-# "full" observation: attitude 0.005, body rates 0.02 rad/s, reference velocity exact.
-NOISE_STD_FULL = np.concatenate([NOISE_STD, [0.005] * 4 + [0.02] * 3 + [0.0] * 3])
+#: Standard deviation of the observation noise per observation block (blocks not named: exact).
+NOISE_BY_BLOCK = {"e_p": 0.005, "e_v": 0.02, "e_a": 0.05, "e_j": 0.2, "e_yaw": 0.01, "yaw_rate": 0.02,
+                  "quat": 0.005, "rates": 0.02}  # fmt: skip
+
+
+def _noise_std() -> np.ndarray:
+    std = np.zeros(FULL_OBS_DIM)
+    for block, sigma in NOISE_BY_BLOCK.items():
+        std[getattr(OBS, block)] = sigma
+    return std
+
+
+#: The noise std per column of the "full" observation ("flat" is its first ``OBS_DIM`` entries).
+NOISE_STD = _noise_std()
 
 
 @dataclass
@@ -85,46 +97,42 @@ class Nominal(Scenario):
     """The nominal model: the plant is exactly what the law assumes."""
 
 
-@dataclass(repr=True)
-class Payload(Scenario):
-    """Extra mass at the centre of mass (inertia unchanged)."""
-
-    mass_scale: float = 1.3
-    name: str = "payload"
-
-    def __post_init__(self) -> None:
-        _positive("mass_scale", self.mass_scale)
-
-    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.mass_scale *= self.mass_scale
+#: Model quantities :class:`ScaleModel` can scale, and the ``Effects`` field each one sets.
+SCALABLE = {"mass": "mass_scale", "inertia": "inertia_scale", "thrust": "thrust_scale"}
 
 
 @dataclass(repr=True)
-class InertiaError(Scenario):
-    """Inertia differs from the model by a factor."""
+class ScaleModel(Scenario):
+    """The plant's ``quantity`` ("mass" at the centre of mass, "inertia", or "thrust": rotor thrust
+    and reaction torque per command) is ``factor`` times what the model assumes."""
 
-    inertia_scale: float = 1.2
-    name: str = "inertia"
-
-    def __post_init__(self) -> None:
-        _positive("inertia_scale", self.inertia_scale)
-
-    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.inertia_scale *= self.inertia_scale
-
-
-@dataclass(repr=True)
-class ThrustCoefficientError(Scenario):
-    """Rotor thrust and reaction torque per command differ from the model by a factor."""
-
-    thrust_scale: float = 0.9
-    name: str = "thrust_coeff"
+    quantity: str = "mass"
+    factor: float = 1.3
+    name: str = "scale"
 
     def __post_init__(self) -> None:
-        _positive("thrust_scale", self.thrust_scale)
+        if self.quantity not in SCALABLE:
+            raise ValueError(f"quantity must be one of {sorted(SCALABLE)}, got {self.quantity!r}")
+        _positive(f"{self.quantity} factor", self.factor)
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.thrust_scale *= self.thrust_scale
+        field_name = SCALABLE[self.quantity]
+        setattr(fx, field_name, getattr(fx, field_name) * self.factor)
+
+
+def Payload(mass_scale: float = 1.3) -> ScaleModel:  # noqa: N802 - a named scenario
+    """Extra mass at the centre of mass (inertia unchanged): +30 % by default."""
+    return ScaleModel("mass", mass_scale, name="payload")
+
+
+def InertiaError(inertia_scale: float = 1.2) -> ScaleModel:  # noqa: N802
+    """Inertia differs from the model by a factor (+20 % by default)."""
+    return ScaleModel("inertia", inertia_scale, name="inertia")
+
+
+def ThrustCoefficientError(thrust_scale: float = 0.9) -> ScaleModel:  # noqa: N802
+    """Rotor thrust and reaction torque per command differ from the model (-10 % by default)."""
+    return ScaleModel("thrust", thrust_scale, name="thrust_coeff")
 
 
 @dataclass(repr=True)
@@ -219,7 +227,7 @@ class ObservationNoise(Scenario):
         _positive("scale", self.scale)
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.noise_std = self.scale * NOISE_STD_FULL
+        fx.noise_std = self.scale * NOISE_STD
 
 
 @dataclass(repr=True)
@@ -281,7 +289,7 @@ class DomainRandomization(Scenario):
         fx.winds.append(WindModel(kind, rng.uniform(*self.wind_speed), rng.uniform(0, 2 * math.pi), rng))
         fx.quadratic_drag = fx.quadratic_drag + rng.uniform(*self.quadratic_drag_scale) * np.array(QUADRATIC_DRAG)
         if rng.random() < self.noise_probability:
-            fx.noise_std = NOISE_STD_FULL.copy()
+            fx.noise_std = NOISE_STD.copy()
         if rng.random() < self.delay_probability:
             fx.action_delay = max(fx.action_delay, 1)
 

@@ -42,8 +42,10 @@ Reward, per agent step, the sum of the named terms (each also in ``info`` as ``r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -52,25 +54,106 @@ from quad_env import _kernel as K
 from quad_env.physics import Physics
 from quad_env.references import Reference, SetPoint, make_reference
 
-OBS_DIM = 23  # "flat"
-#: Extra entries of ``observation="full"``: attitude, body rates and the reference velocity.
-FULL_OBS_NAMES = ("q_w", "q_x", "q_y", "q_z", "w_x", "w_y", "w_z", "ref_vx", "ref_vy", "ref_vz")
-OBSERVATIONS = {"flat": OBS_DIM, "full": OBS_DIM + len(FULL_OBS_NAMES)}
-OBS_NAMES = (
-    "e_x", "e_y", "e_z", "e_vx", "e_vy", "e_vz", "e_ax", "e_ay", "e_az", "e_jx", "e_jy", "e_jz",
-    "e_yaw", "yaw_rate", "ref_ax", "ref_ay", "ref_az", "ref_jx", "ref_jy", "ref_jz", "ref_sx", "ref_sy",
-    "ref_sz",
+
+#: The observation layout, the one definition every consumer reads (observation writer, baselines,
+#: noise scenario, agents): blocks in order, each with its column names; the first ``OBS_DIM``
+#: columns are "flat", the rest the extras of ``observation="full"``. Units in the module docstring.
+def _xyz(prefix: str) -> tuple[str, ...]:
+    return tuple(f"{prefix}{axis}" for axis in "xyz")
+
+
+LAYOUT = (
+    ("e_p", _xyz("e_")), ("e_v", _xyz("e_v")), ("e_a", _xyz("e_a")), ("e_j", _xyz("e_j")),
+    ("e_yaw", ("e_yaw",)), ("yaw_rate", ("yaw_rate",)),
+    ("ref_acc", _xyz("ref_a")), ("ref_jerk", _xyz("ref_j")), ("ref_snap", _xyz("ref_s")),
+    ("quat", ("q_w", "q_x", "q_y", "q_z")), ("rates", _xyz("w_")), ("ref_vel", _xyz("ref_v")),
 )  # fmt: skip
+_FULL_BLOCKS = ("quat", "rates", "ref_vel")
+
+
+class ObsLayout(NamedTuple):
+    """Where each quantity sits in the observation: a slice per block, an int for 1-wide ones."""
+
+    e_p: slice
+    e_v: slice
+    e_a: slice
+    e_j: slice
+    e_yaw: int
+    yaw_rate: int
+    ref_acc: slice
+    ref_jerk: slice
+    ref_snap: slice
+    quat: slice
+    rates: slice
+    ref_vel: slice
+
+
+def _layout() -> tuple[ObsLayout, int, int]:
+    parts, start, flat = {}, 0, 0
+    for name, columns in LAYOUT:
+        width = len(columns)
+        parts[name] = start if width == 1 else slice(start, start + width)
+        if name not in _FULL_BLOCKS:
+            flat = start + width
+        start += width
+    return ObsLayout(**parts), flat, start
+
+
+OBS, OBS_DIM, FULL_OBS_DIM = _layout()
+OBSERVATIONS = {"flat": OBS_DIM, "full": FULL_OBS_DIM}
+#: Column names of the "full" observation; "flat" is the first ``OBS_DIM``.
+OBS_NAMES = tuple(column for _, columns in LAYOUT for column in columns)
+# Start columns for the compiled observation writer (numba reads module constants at compile time).
+_EP, _EV, _EA, _EJ = OBS.e_p.start, OBS.e_v.start, OBS.e_a.start, OBS.e_j.start
+_EYAW, _YAWRATE = OBS.e_yaw, OBS.yaw_rate
+_RACC, _RJERK, _RSNAP = OBS.ref_acc.start, OBS.ref_jerk.start, OBS.ref_snap.start
+_QUAT, _RATES, _RVEL = OBS.quat.start, OBS.rates.start, OBS.ref_vel.start
+
+
+#: Named reward terms, in the order they are summed (each in ``info`` as ``reward_<name>``).
+REWARD_TERMS = ("alive", "position", "velocity", "acceleration", "jerk", "effort", "termination")
+_ERROR_TERMS = ("position", "velocity", "acceleration", "jerk")  # on ||e_p||, ||e_v||, ||e_a||, ||e_j||
 
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the reward terms (see module docstring)."""
+    """Weights of the reward terms (module docstring); the defaults are the v0 reward.
+
+    Each error term k (position, velocity, acceleration, jerk; e the observation's error block)
+    is ``-k * ||e|| + k_bonus * exp(-||e|| / k_scale)``: a linear cost, and a bounded bonus that
+    is largest on the reference. ``alive`` is paid while not terminated, ``termination`` is
+    charged once, at the step that terminates the episode (a crash never pays).
+    """
 
     alive: float = 0.5
-    position: float = 2.0
-    velocity: float = 0.2
-    effort: float = 0.01
+    position: float = 2.0  # 1/m
+    velocity: float = 0.2  # s/m
+    acceleration: float = 0.0  # s^2/m
+    jerk: float = 0.0  # s^3/m
+    position_bonus: float = 0.0
+    velocity_bonus: float = 0.0
+    acceleration_bonus: float = 0.0
+    jerk_bonus: float = 0.0
+    position_scale: float = 0.3  # m
+    velocity_scale: float = 0.5  # m/s
+    acceleration_scale: float = 2.0  # m/s^2
+    jerk_scale: float = 10.0  # m/s^3
+    effort: float = 0.01  # per squared action / Box half-width
+    termination: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, value in dataclasses.asdict(self).items():
+            if not math.isfinite(value):
+                raise ValueError(f"reward weight {name} must be finite, got {value!r}")
+            if name.endswith("_scale") and value <= 0.0:
+                raise ValueError(f"reward weight {name} must be > 0, got {value!r}")
+
+    def packed(self) -> np.ndarray:
+        """The weights in the order :func:`score_row` reads them."""
+        cost = [getattr(self, k) for k in _ERROR_TERMS]
+        bonus = [getattr(self, f"{k}_bonus") for k in _ERROR_TERMS]
+        scale = [getattr(self, f"{k}_scale") for k in _ERROR_TERMS]
+        return np.array([self.alive, *cost, *bonus, *scale, self.effort, self.termination], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -125,7 +208,12 @@ class TrackingTask:
         dim = OBSERVATIONS[self.observation]
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self._obs = np.zeros(dim)
-        self._limits = self.limits
+        e = self.envelope
+        #: The envelope packed for :func:`score_row`.
+        self.limits = np.array([e.floor, e.max_tilt, *e.arena, e.max_tracking_error], dtype=np.float64)
+        #: The weights packed for :func:`score_row`.
+        self.packed_weights = self.weights.packed()
+        self.terms = np.zeros(len(REWARD_TERMS))
 
     # -- reset ----------------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, physics: Physics) -> None:
@@ -148,69 +236,69 @@ class TrackingTask:
         return self._obs.astype(np.float32)
 
     # -- reward and termination -----------------------------------------------------------------
-    @property
-    def limits(self) -> np.ndarray:
-        """The envelope packed for :func:`assess_row`."""
-        e = self.envelope
-        return np.array([e.floor, e.max_tilt, *e.arena, e.max_tracking_error], dtype=np.float64)
-
-    def assess(self, physics: Physics, obs: np.ndarray) -> tuple[float, float, float, str | None]:
-        """(||e_p||, ||e_v||, tilt, failure reason or None) at the current state."""
-        pe, ve, tilt, code = assess_row(physics.qpos, physics.qvel, obs.astype(np.float64), self._limits)
-        return pe, ve, tilt, (FAILURES[code] or None)
-
-    def reward_terms(self, position_error: float, velocity_error: float, effort: float) -> dict[str, float]:
-        """Named reward terms for one agent step (sum = reward)."""
-        w = self.weights
-        return {
-            "alive": w.alive,
-            "position": -w.position * position_error,
-            "velocity": -w.velocity * velocity_error,
-            "effort": -w.effort * effort,
-        }
+    def score(self, physics: Physics, obs: np.ndarray, counters: np.ndarray, effort: float,
+              terminate_on_saturation: bool) -> tuple[str | None, float, float]:  # fmt: skip
+        """(termination reason or None, reward, tilt) after an agent step; the reward terms are
+        left in :attr:`terms` (order ``REWARD_TERMS``). ``counters`` are the layer's law counters
+        of the step (``_kernel.K_*``)."""
+        code, reward, tilt = score_row(physics.qpos, physics.qvel, obs.astype(np.float64), self.limits,
+                                       self.packed_weights, counters, terminate_on_saturation, effort,
+                                       self.terms)  # fmt: skip
+        return ENDINGS[code] or None, reward, tilt
 
 
 # -- compiled row kernels (shared by QuadEnv and the batched QuadVectorEnv: identical numbers) ---
-FAILURES = ("", "nonfinite_state", "crash", "tilt", "arena", "diverged")
+#: Ending codes of :func:`score_row`: 0 none, task failures, the law's reasons, saturation.
+_LAW, _SAT = 10, 20
+ENDINGS = {0: "", 1: "nonfinite_state", 2: "crash", 3: "tilt", 4: "arena", 5: "diverged", _SAT: "saturation",
+           **{_LAW + code: name for code, name in K.REASON_NAMES.items()}}  # fmt: skip
 
 
 @K._jit
 def observe_row(qpos, qvel, diag, ref, yaw_ref, out):
-    """Fill ``out`` (len 23 "flat" or 33 "full") from the state, flat outputs and reference."""
+    """Fill ``out`` ("flat" or "full" length, :data:`OBS`) from the state, flat outputs and reference."""
     for i in range(3):
-        out[i] = qpos[i] - ref[0, i]
-        out[3 + i] = qvel[i] - ref[1, i]
-        out[14 + i] = ref[2, i]
-        out[17 + i] = ref[3, i]
-        out[20 + i] = ref[4, i]
-    out[6] = diag[K.D_AX] - ref[2, 0]
-    out[7] = diag[K.D_AY] - ref[2, 1]
-    out[8] = diag[K.D_AZ] - ref[2, 2]
-    out[9] = diag[K.D_JX] - ref[3, 0]
-    out[10] = diag[K.D_JY] - ref[3, 1]
-    out[11] = diag[K.D_JZ] - ref[3, 2]
-    out[12] = (diag[K.D_YAW] - yaw_ref + math.pi) % (2.0 * math.pi) - math.pi
-    out[13] = diag[K.D_YAWRATE]
+        out[_EP + i] = qpos[i] - ref[0, i]
+        out[_EV + i] = qvel[i] - ref[1, i]
+        out[_RACC + i] = ref[2, i]
+        out[_RJERK + i] = ref[3, i]
+        out[_RSNAP + i] = ref[4, i]
+    out[_EA] = diag[K.D_AX] - ref[2, 0]
+    out[_EA + 1] = diag[K.D_AY] - ref[2, 1]
+    out[_EA + 2] = diag[K.D_AZ] - ref[2, 2]
+    out[_EJ] = diag[K.D_JX] - ref[3, 0]
+    out[_EJ + 1] = diag[K.D_JY] - ref[3, 1]
+    out[_EJ + 2] = diag[K.D_JZ] - ref[3, 2]
+    out[_EYAW] = (diag[K.D_YAW] - yaw_ref + math.pi) % (2.0 * math.pi) - math.pi
+    out[_YAWRATE] = diag[K.D_YAWRATE]
     if len(out) > OBS_DIM:  # "full": attitude, body rates, reference velocity
         for i in range(4):
-            out[23 + i] = qpos[3 + i]
+            out[_QUAT + i] = qpos[3 + i]
         for i in range(3):
-            out[27 + i] = qvel[3 + i]
-            out[30 + i] = ref[1, i]
+            out[_RATES + i] = qvel[3 + i]
+            out[_RVEL + i] = ref[1, i]
     for i in range(len(out)):  # singular attitude (q_p = 0): flat outputs undefined
         v = out[i]
         if not math.isfinite(v):
             out[i] = 0.0 if math.isnan(v) else (1e6 if v > 0 else -1e6)
 
 
-@K._jit
-def assess_row(qpos, qvel, obs, limits):
-    """(||e_p||, ||e_v||, tilt, failure code into FAILURES) for one vehicle.
+@K._inline
+def _norm3(obs, start):
+    return math.sqrt(obs[start] * obs[start] + obs[start + 1] * obs[start + 1] + obs[start + 2] * obs[start + 2])
 
-    ``limits`` = (floor, max_tilt, arena_x, arena_y, arena_z, max_tracking_error).
+
+@K._jit
+def score_row(qpos, qvel, obs, limits, weights, counters, term_on_sat, effort, terms):
+    """Ending code (:data:`ENDINGS`), reward and tilt of one vehicle after an agent step.
+
+    Which reason wins: the law leaving its envelope during the step (``counters``), then the task's
+    failures in the order nonfinite state, crash, tilt, arena, diverged, then saturation (if
+    ``term_on_sat``). ``limits`` = (floor, max_tilt, arena_x, arena_y, arena_z,
+    max_tracking_error); ``weights`` = :meth:`RewardWeights.packed`; ``obs`` the observation as
+    the agent gets it (float32 values); ``terms`` receives the reward terms (``REWARD_TERMS``).
     """
-    pe = math.sqrt(obs[0] * obs[0] + obs[1] * obs[1] + obs[2] * obs[2])
-    ve = math.sqrt(obs[3] * obs[3] + obs[4] * obs[4] + obs[5] * obs[5])
+    pe = _norm3(obs, _EP)
     x, y = qpos[4], qpos[5]
     c = 1.0 - 2.0 * (x * x + y * y)
     tilt = math.acos(min(1.0, max(-1.0, c)))
@@ -220,7 +308,9 @@ def assess_row(qpos, qvel, obs, limits):
     for i in range(6):
         finite = finite and math.isfinite(qvel[i])
     code = 0
-    if not finite:
+    if counters[K.K_BAD] > 0:
+        code = _LAW + int(counters[K.K_FIRST_BAD])
+    elif not finite:
         code = 1
     elif qpos[2] < limits[0]:
         code = 2
@@ -230,7 +320,19 @@ def assess_row(qpos, qvel, obs, limits):
         code = 4
     elif pe > limits[5]:
         code = 5
-    return pe, ve, tilt, code
+    elif term_on_sat and counters[K.K_SAT] > 0:
+        code = _SAT
+    ended = code != 0
+    terms[0] = 0.0 if ended else weights[0]
+    for k in range(4):
+        err = pe if k == 0 else _norm3(obs, (_EV, _EA, _EJ)[k - 1])
+        terms[1 + k] = -weights[1 + k] * err + weights[5 + k] * math.exp(-err / weights[9 + k])
+    terms[5] = -weights[13] * effort
+    terms[6] = -weights[14] if ended else 0.0
+    reward = 0.0
+    for k in range(7):
+        reward += terms[k]
+    return code, reward, tilt
 
 
 TASK_DEFAULTS = {

@@ -20,6 +20,7 @@ import numpy as np
 
 import quad_env
 from baselines import LinearErrorController
+from quad_env.physics import installed_control
 
 PEERS = """Peers' figures as reported in issue #4 (env steps/s on this 2-core machine; `--peers PYTHON`
 re-measures RotorPy and crazyflow in the same run, gym-pybullet-drones is not on PyPI):
@@ -239,14 +240,10 @@ def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
 
     def timed(cb) -> float:
         env.reset(seed=0)
-        prev = mujoco.get_mjcb_control()
-        mujoco.set_mjcb_control(cb)
-        try:
+        with installed_control(cb):
             t0 = time.perf_counter()
             mujoco.mj_step(env.model, env.data, steps)
-            return (time.perf_counter() - t0) / steps * 1e6
-        finally:
-            mujoco.set_mjcb_control(prev)
+        return (time.perf_counter() - t0) / steps * 1e6
 
     cb = _native.callback()
     timed(cb)

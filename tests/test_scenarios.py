@@ -14,8 +14,10 @@ from quad_env.scenarios import (
     SCENARIOS,
     ActionDelay,
     Compose,
+    Effects,
     MotorLag,
     Payload,
+    ScaleModel,
     Wind,
     WindModel,
     make_scenario,
@@ -122,8 +124,9 @@ def test_action_delay_acts_one_step_late():
 def test_hard_is_the_documented_composition():
     hard = make_scenario("hard")
     assert isinstance(hard, Compose) and hard.needs_motor_lag
-    names = [type(p).__name__ for p in hard.parts]
-    assert names == ["Payload", "MotorLag", "Wind", "QuadraticDrag", "ObservationNoise", "ActionDelay"]
+    names = [p.name for p in hard.parts]
+    assert names == ["payload", "motor_lag", "wind", "quadratic_drag", "noise", "delay"]
+    assert (hard.parts[0].quantity, hard.parts[0].factor) == ("mass", 1.3)
     u = hover("hard").unwrapped
     assert u.fx.mass_scale == pytest.approx(1.3) and u.fx.action_delay == 1 and u.fx.motor_lag == (0.03, 0.06)
 
@@ -152,7 +155,13 @@ def test_every_named_scenario_runs(name):
 
 def test_composition_by_name_and_list_and_bad_input():
     assert make_scenario("payload+delay").name == "payload+delay"
-    assert make_scenario(["payload", Payload(1.1)]).parts[1].mass_scale == 1.1
+    assert make_scenario(["payload", Payload(1.1)]).parts[1].factor == 1.1
+    for quantity, field in (("mass", "mass_scale"), ("inertia", "inertia_scale"), ("thrust", "thrust_scale")):
+        fx = Effects()
+        Compose(ScaleModel(quantity, 1.5), ScaleModel(quantity, 2.0)).apply(np.random.default_rng(0), fx)
+        assert getattr(fx, field) == 3.0  # factors multiply
+    with pytest.raises(ValueError, match="quantity"):
+        ScaleModel("drag", 1.1)
     with pytest.raises(ValueError):
         make_scenario("blizzard")
     for bad in (lambda: Payload(-1.0), lambda: MotorLag(rise=0.0), lambda: Wind("gale", 3.0),

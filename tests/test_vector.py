@@ -12,7 +12,7 @@ from quad_env import _native
 from quad_env.env import QuadEnv
 from quad_env.params import QuadParams
 from quad_env.physics import Physics
-from quad_env.vector import QuadVectorEnv
+from quad_env.vector import INFO_KEYS, QuadVectorEnv
 
 
 def test_native_offsets_are_resolved_and_verified():
@@ -55,41 +55,44 @@ def test_native_callback_is_restored_after_stepping():
         ("payload", {}, "native"),  # per-episode plants: one MjModel per env
         ("hard", {}, "threads"),  # motor lag adds actuator states; all its envs are stepped singly
         ("nominal", {"layer_options": {"command_yaw": True}}, "native"),  # 4th action: twist acceleration
-        ("nominal", {}, "rollout"),
-        ("payload", {}, "rollout"),
+        ("nominal", {}, "threads"),
         ("payload", {}, "threads"),
+        ("nominal", {"layer_options": {"native": False}}, "single"),
     ],
 )
+@pytest.mark.filterwarnings("ignore:QuadVectorEnv")
 def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
-    if path != "native":
-        monkeypatch.setattr(QuadVectorEnv, "_setup_native", lambda self, threads: None)
     if path == "threads":
-        monkeypatch.setattr(QuadVectorEnv, "_setup_rollout", lambda self, threads: None)
+        monkeypatch.setattr(QuadVectorEnv, "_setup_native", lambda self, threads: None)
     n = 5
     venv = QuadVectorEnv(n, threads=2, scenario=scenario, **options)
     assert venv.physics_path == path
     singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
-    assert venv._fast.all() == (scenario != "hard")  # the batch path is really used where it can be
+    assert venv._fast.all() == (scenario != "hard" and path != "single")  # the batch path is used where it can be
     rng = np.random.default_rng(1)
     high = np.array([40, 40, 4, 10][: venv.single_action_space.shape[0]])
     ends = 0
     for _ in range(80):
         a = (rng.uniform(-1, 1, (n, len(high))) * high).astype(np.float32)
+        a[0, 0] = 1e3  # out of the Box: clipped, counted
         vobs, vrew, vterm, vtrunc, info = venv.step(a)
         for i, e in enumerate(singles):
             obs, r, term, _, inf = e.step(a[i])
+            assert set(inf) == set(INFO_KEYS)
+            for key in INFO_KEYS:  # every key of the single env's info, with its value, before any autoreset
+                np.testing.assert_array_equal(np.asarray(info[key][i], dtype=object if key == "termination_reason"
+                                                         else None), inf[key], err_msg=key)  # fmt: skip
             if term:
                 ends += 1
                 np.testing.assert_array_equal(info["final_obs"][i], obs)
-                assert info["final_info"][i]["termination_reason"] == inf["termination_reason"]
+                assert info["final_info"][i].keys() == inf.keys()
+                for key in INFO_KEYS:
+                    np.testing.assert_array_equal(info["final_info"][i][key], inf[key], err_msg=key)
                 obs, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == term
-            for key in ("position", "reference_position", "thrust", "gamma", "tilt", "linearization_valid",
-                        "saturation"):  # fmt: skip
-                np.testing.assert_array_equal(info[key][i], inf[key])  # before any autoreset
     assert ends > 0 or options  # the ending and autoreset path was exercised (yaw case: no ending)
     # The sub-envs' own MjData are brought up to date when read through ``envs``.
     for e, s in zip(venv.envs, singles, strict=True):
@@ -97,6 +100,25 @@ def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
         np.testing.assert_array_equal(e.data.qvel, s.data.qvel)
         assert e.data.time == s.data.time
     venv.close()
+
+
+def test_vector_env_copies_object_arguments_and_warns_without_native_law():
+    from quad_env.layers import Linearized
+    from quad_env.references import Figure8
+
+    layer, ref = Linearized(v_max=(50.0, 50.0, 4.0)), Figure8(a=1.0)
+    venv = QuadVectorEnv(3, action_layer=layer, reference=ref)
+    layers = [e.layer for e in venv.envs]
+    assert len({id(x) for x in layers}) == 3 and layer.ctx is None  # copies, the given object untouched
+    assert len({id(e.task.reference) for e in venv.envs}) == 3
+    np.testing.assert_array_equal(venv.single_action_space.high, [50.0, 50.0, 4.0])
+    assert all(x.native for x in layers) and venv.physics_path == "native"
+    venv.close()
+    with pytest.warns(RuntimeWarning, match="stepped singly"):
+        QuadVectorEnv(2, layer_options={"native": False}).close()
+    env = QuadEnv()
+    with pytest.raises(ValueError, match="bound to an env already"):
+        QuadEnv(action_layer=env.layer)
 
 
 def test_vector_env_autoresets_and_truncates():

@@ -1,0 +1,89 @@
+"""Record (or compare) 500-step trajectories of the default env, ``hard``, ``payload`` and the vector env.
+
+A refactor that must not change behaviour is checked with it: record on the old code, compare on the
+new one (bit for bit: the maximum absolute difference is printed and must be 0).
+
+    python scripts/trajectory_fingerprint.py --out /tmp/before.npz
+    python scripts/trajectory_fingerprint.py --compare /tmp/before.npz
+
+Actions are the analytic controller's plus a seeded random perturbation (so the law sees varied
+inputs, the clip bounds included); episodes that end are reset with the next seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import quad_env  # noqa: F401
+from baselines import LinearErrorController
+from quad_env.vector import QuadVectorEnv
+
+CASES = {"default": {}, "hard": {"scenario": "hard"}, "payload": {"scenario": "payload"}}
+N_STEPS = 500
+N_VEC = 8
+
+
+def _actions(ctrl: LinearErrorController, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    v = ctrl.act(np.atleast_2d(np.asarray(obs, dtype=np.float64)))
+    return (v + rng.normal(0.0, 1.0, v.shape) * np.array([20.0, 20.0, 1.0])).astype(np.float32)
+
+
+def record() -> dict[str, np.ndarray]:
+    """Observations and rewards of every case (arrays keyed ``<case>_obs`` / ``<case>_rew``)."""
+    out: dict[str, np.ndarray] = {}
+    for name, kwargs in CASES.items():
+        env = gym.make("quad_env/Track-v0", **kwargs)
+        ctrl, rng, seed = LinearErrorController(), np.random.default_rng(7), 1000
+        obs, _ = env.reset(seed=seed)
+        rows, rews = [obs], []
+        for _ in range(N_STEPS):
+            obs, r, term, trunc, _ = env.step(_actions(ctrl, obs, rng)[0])
+            rows.append(obs)
+            rews.append(r)
+            if term or trunc:
+                seed += 1
+                obs, _ = env.reset(seed=seed)
+                rows.append(obs)
+        out[f"{name}_obs"], out[f"{name}_rew"] = np.array(rows), np.array(rews)
+        env.close()
+    venv = QuadVectorEnv(N_VEC, threads=2)
+    ctrl, rng = LinearErrorController(), np.random.default_rng(11)
+    obs, _ = venv.reset(seed=2000)
+    rows, rews = [obs], []
+    for _ in range(N_STEPS):
+        obs, r, term, trunc, _ = venv.step(_actions(ctrl, obs, rng))
+        rows.append(obs)
+        rews.append(r)
+    out["vector_obs"], out["vector_rew"] = np.array(rows), np.array(rews)
+    venv.close()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--out", help="write the recording here (.npz)")
+    g.add_argument("--compare", help="compare with this recording; exit 1 on any difference")
+    args = p.parse_args(argv)
+    rec = record()
+    if args.out:
+        np.savez_compressed(args.out, **rec)
+        print(f"wrote {args.out}: " + ", ".join(f"{k} {v.shape}" for k, v in rec.items()))
+        return 0
+    ref = np.load(args.compare)
+    worst = 0.0
+    for key in sorted(ref.files):
+        a, b = ref[key], rec[key]
+        diff = np.inf if a.shape != b.shape else float(np.max(np.abs(a.astype(np.float64) - b)))
+        worst = max(worst, diff)
+        print(f"{key:12s} shape {b.shape}  max |diff| = {diff:.3g}")
+    print("bit-identical" if worst == 0.0 else f"DIFFERENT (max {worst:.3g})")
+    return 0 if worst == 0.0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
