@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, raw_columns, run_dir_of
 from agents.wrappers import AgentIO
 
 
@@ -57,28 +58,17 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
 
     torch.set_num_threads(1)
     path = Path(path)
-    run_dir = path.parent if path.parent.name != "checkpoints" else path.parent.parent
+    run_dir = run_dir_of(path)
     meta = yaml.safe_load((run_dir / "agent.yaml").read_text())
     model = PPO.load(path, device="cpu")
-    stats = _matching_vecnormalize(path, run_dir)
+    stats = matching_vecnormalize(path, run_dir)
     obs_rms, clip_obs = None, 10.0
     if stats is not None:
         with open(stats, "rb") as f:
             vn = pickle.load(f)
         obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
-    from agents.train import raw_columns
-
     return AgentPolicy(model, AgentIO.from_meta(meta), obs_rms, clip_obs, meta.get("env_kwargs", {}),
                        name or run_dir.name, raw_columns=raw_columns(meta))  # fmt: skip
-
-
-def _matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
-    if path.parent.name == "checkpoints":  # rl_model_<n>_steps.zip -> rl_model_vecnormalize_<n>_steps.pkl
-        steps = path.stem.split("_")[-2]
-        cand = path.parent / f"rl_model_vecnormalize_{steps}_steps.pkl"
-        return cand if cand.exists() else None
-    cand = run_dir / "vecnormalize.pkl"
-    return cand if cand.exists() else None
 
 
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:
@@ -89,19 +79,11 @@ def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int =
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.config import TrainConfig
-    from agents.train import make_vec_env
-
     path = Path(path)
-    run_dir = path.parent if path.parent.name != "checkpoints" else path.parent.parent
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    config = TrainConfig(env_id=cfg["env_id"], mode=cfg["mode"], scenario=scenario, n_envs=n_envs, seed=cfg["seed"],
-                         residual_scale=tuple(cfg["residual_scale"]), integral=cfg["integral"],
-                         observer_taus=tuple(cfg.get("observer_taus", ())),
-                         actor_inputs=cfg.get("actor_inputs", "all"),
-                         env_kwargs=cfg["env_kwargs"], residual_penalty=0.0, vec_env="dummy")  # fmt: skip
+    run_dir = run_dir_of(path)
+    config = config_from_run(run_dir, scenario=scenario, n_envs=n_envs, residual_penalty=0.0, vec_env="dummy")
     venv = make_vec_env(config)
-    stats = _matching_vecnormalize(path, run_dir)
+    stats = matching_vecnormalize(path, run_dir)
     if stats is None:
         return venv
     venv = VecNormalize.load(str(stats), venv)

@@ -9,7 +9,6 @@ A run lives in ``runs/{env}__{mode}__{seed}__{time}/``: ``config.yaml`` (the res
 
 from __future__ import annotations
 
-import contextlib
 import shlex
 import sys
 import time
@@ -17,14 +16,14 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import yaml
 
 import quad_env  # noqa: F401
 from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
-from agents.wrappers import AgentEnv, AgentIO
+from agents.runs import make_io, make_vec_env, matching_vecnormalize, raw_columns, run_dir_for, run_dir_of
+from agents.wrappers import AgentIO
 from quad_env.evaluation import evaluate, summarize
 
 _INFO_TAGS = {
@@ -35,51 +34,6 @@ _INFO_TAGS = {
     "diag/tilt_deg": lambda i: float(np.degrees(i["tilt"])),
     "diag/linearization_valid": lambda i: float(i["linearization_valid"]),
 }
-
-
-def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
-    """The agent I/O for this config and the metadata that restores it (``agent.yaml``)."""
-    probe = gym.make(config.env_id, **config.env_kwargs)
-    high = probe.action_space.high.astype(float)
-    ctrl_dt = probe.unwrapped.ctrl_dt
-    vz_bandwidth = float(getattr(probe.unwrapped.layer, "vz_bandwidth", 20.0))
-    env_dim = probe.observation_space.shape[0]
-    probe.close()
-    io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
-                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth)  # fmt: skip
-    meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
-            "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim))}  # fmt: skip
-    return io, meta
-
-
-def make_vec_env(config: TrainConfig, scenario: str | None = None):
-    """The training VecEnv (no VecNormalize): AgentEnv-wrapped envs with Monitor in a Dummy- or
-    SubprocVecEnv, or ``vec_env="quad"``: the batched QuadVectorEnv behind QuadSB3VecEnv."""
-    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    if config.vec_env == "quad":
-        from agents.vec import QuadSB3VecEnv
-        from quad_env.vector import QuadVectorEnv
-
-        task = gym.spec(config.env_id).kwargs.get("task", "track")
-        venv = QuadVectorEnv(config.n_envs, threads=1, task=task, **{**config.env_kwargs, "scenario": scenario or
-                             config.scenario})  # fmt: skip
-        vec = QuadSB3VecEnv(venv, lambda: make_io(config)[0], config.residual_penalty)
-        vec.seed(config.seed)
-        return vec
-
-    def wrap(env: gym.Env) -> gym.Env:
-        return AgentEnv(env, make_io(config)[0], config.residual_penalty)
-
-    return sb3_make_vec_env(
-        config.env_id,
-        n_envs=config.n_envs,
-        seed=config.seed,
-        env_kwargs={**config.env_kwargs, "scenario": scenario or config.scenario},
-        wrapper_class=wrap,
-        vec_env_cls=DummyVecEnv if config.vec_env == "dummy" else SubprocVecEnv,
-    )
 
 
 def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> list:
@@ -95,8 +49,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
         def _on_step(self) -> bool:
             for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
                 for tag, fn in _INFO_TAGS.items():
-                    with contextlib.suppress(KeyError):  # an info without that diagnostic
-                        self.sums[tag].append(fn(info))
+                    self.sums[tag].append(fn(info))
                 for k, v in info.items():
                     if k.startswith("reward_"):
                         self.sums[f"reward/{k[7:]}"].append(v)
@@ -151,11 +104,6 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
     return cbs
 
 
-def raw_columns(meta: dict) -> tuple[int, int] | None:
-    """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
-    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") == "disturbance" else None
-
-
 def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str | None = None) -> tuple[Any, Any]:
     """A fresh PPO model on ``venv`` wrapped in its observation normalisation; returns (model, venv).
 
@@ -186,12 +134,6 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     return model, venv
 
 
-def run_dir_for(config: TrainConfig) -> Path:
-    slug = config.env_id.replace("/", "_")
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path(config.runs_dir) / f"{slug}__{config.mode}__{config.seed}__{stamp}"
-
-
 def train(config: TrainConfig, resume: str | Path | None = None, command: list[str] | None = None) -> Path:
     """Train (or resume) one agent; returns its run directory."""
     import torch
@@ -202,7 +144,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     config = resolve(config)
     if resume is not None:
         resume = Path(resume)
-        run_dir = resume.parent.parent if resume.parent.name == "checkpoints" else resume.parent
+        run_dir = run_dir_of(resume)
     else:
         run_dir = run_dir_for(config)
         run_dir.mkdir(parents=True, exist_ok=False)
@@ -215,9 +157,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
 
     venv = make_vec_env(config)
     if resume is not None:
-        from agents.policy import _matching_vecnormalize
-
-        stats = _matching_vecnormalize(resume, run_dir)
+        stats = matching_vecnormalize(resume, run_dir)
         venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv, norm_reward=config.normalize_reward)
         model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
     else:

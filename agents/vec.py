@@ -16,10 +16,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from agents.wrappers import AgentIO
-from quad_env.vector import QuadVectorEnv
-
-_INFO_KEYS = ("termination_reason", "position", "reference_position", "thrust", "gamma", "tilt",
-              "linearization_valid", "saturation")  # fmt: skip
+from quad_env.vector import INFO_KEYS, QuadVectorEnv
 
 
 class QuadSB3VecEnv(VecEnv):
@@ -61,7 +58,7 @@ class QuadSB3VecEnv(VecEnv):
         out = np.empty((self.num_envs, *self.observation_space.shape), dtype=np.float32)
         infos: list[dict[str, Any]] = []
         for i, io in enumerate(self.ios):
-            item: dict[str, Any] = {key: info[key][i] for key in _INFO_KEYS}
+            item: dict[str, Any] = {key: info[key][i] for key in INFO_KEYS}
             if dones[i]:
                 item["terminal_observation"] = io.observe(info["final_obs"][i])
                 item["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])

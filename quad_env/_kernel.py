@@ -2,7 +2,7 @@
 
 A scalar transcription of :mod:`quad_env.linearization` that reads MuJoCo's ``qpos``/``qvel``
 directly, converts frames with the functions of :mod:`quad_env.frames`, applies the law, mixes to
-rotor thrusts, saturates and writes ``ctrl``. ``tests/test_kernel.py`` holds it equal to the NumPy
+rotor thrusts, saturates and writes ``ctrl``. ``tests/test_math.py`` holds it equal to the NumPy
 reference at random states. No allocation happens here: all buffers are owned by the caller.
 
 Array layouts (indices are the ``C_*``, ``P_*``, ``D_*`` constants below):
@@ -93,27 +93,44 @@ def _split(qpos, qvel):
     return qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz
 
 
+@_inline
+def _thrust_axis(qx, qy, qp, qxd, qyd):
+    """gamma, q_p', the horizontal thrust-direction factors a_1 = -2 q_y q_p, a_2 = 2 q_x q_p, their
+    rates and gamma': the kinematics the law's first stage and the flat outputs share."""
+    gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
+    qpd = -(qx * qxd + qy * qyd) / qp
+    a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
+    a1d = -2.0 * (qyd * qp + qy * qpd)
+    a2d = 2.0 * (qxd * qp + qx * qpd)
+    gd = 4.0 * (qx * qxd + qy * qyd)
+    return gamma, qpd, a1, a2, a1d, a2d, gd
+
+
+@_inline
+def _horizontal(prm, vxn, vyn, a1, a2, a1d, a2d, S, Sd):
+    """x'', y'' and x''', y''' (NED) of model (25) for the thrust S and its rate S'."""
+    m, dx, dy = prm[P_M], prm[P_DX], prm[P_DY]
+    ax = (-dx * vxn + a1 * S) / m
+    ay = (-dy * vyn + a2 * S) / m
+    jx = (-dx * ax + a1d * S + a1 * Sd) / m
+    jy = (-dy * ay + a2d * S + a2 * Sd) / m
+    return ax, ay, jx, jy
+
+
 @_jit
 def flat_outputs(qpos, qvel, thrust, thrust_rate, prm, diag):
     """Flat-output derivatives x'', x''' (world) for a given total thrust S and rate S'.
 
-    Also fills gamma, q_p and the yaw angle/rate of ``diag``. Used for observations of every
-    action layer (with the applied S and S' = 0 for held wrench/rotor commands).
+    Also fills gamma, q_p and the yaw angle/rate of ``diag``. Used for the observations of the
+    layers without the law (held wrench/rotor commands: the applied S and S' = 0), with the law's
+    own first-stage kinematics (:func:`_thrust_axis`, :func:`_horizontal`).
     """
     qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz = _split(qpos, qvel)
     m = prm[P_M]
     vxn, vyn, vzn = _vec(qvel[0], qvel[1], qvel[2])
-    gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
-    qpd = -(qx * qxd + qy * qyd) / qp
-    a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
-    ax = (-prm[P_DX] * vxn + a1 * thrust) / m
-    ay = (-prm[P_DY] * vyn + a2 * thrust) / m
+    gamma, qpd, a1, a2, a1d, a2d, gd = _thrust_axis(qx, qy, qp, qxd, qyd)
+    ax, ay, jx, jy = _horizontal(prm, vxn, vyn, a1, a2, a1d, a2d, thrust, thrust_rate)
     az = (-prm[P_DZ] * vzn + m * prm[P_G] + gamma * thrust) / m
-    a1d = -2.0 * (qyd * qp + qy * qpd)
-    a2d = 2.0 * (qxd * qp + qx * qpd)
-    gd = 4.0 * (qx * qxd + qy * qyd)
-    jx = (-prm[P_DX] * ax + a1d * thrust + a1 * thrust_rate) / m
-    jy = (-prm[P_DY] * ay + a2d * thrust + a2 * thrust_rate) / m
     jz = (-prm[P_DZ] * az + gd * thrust + gamma * thrust_rate) / m
     diag[D_S] = thrust
     diag[D_SDOT] = thrust_rate
@@ -175,20 +192,12 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     v_x, v_y, v_z = _vec(vx_w, vy_w, vz_w)
     v_zd, v_zdd = -vzd_w, -vzdd_w
 
-    gamma = 2.0 * qx * qx + 2.0 * qy * qy - 1.0
-    qpd = -(qx * qxd + qy * qyd) / qp
+    gamma, qpd, a1, a2, a1d, a2d, gd = _thrust_axis(qx, qy, qp, qxd, qyd)
     # Stage 1 (29): S, then S', S'' = s0 + su_x u_x + su_y u_y.
     S = (m * v_z - m * prm[P_G] + dz * vzn) / gamma
-    a1, a2 = -2.0 * qy * qp, 2.0 * qx * qp
-    ax = (-dx * vxn + a1 * S) / m
-    ay = (-dy * vyn + a2 * S) / m
     az = v_z
-    gd = 4.0 * (qx * qxd + qy * qyd)
     Sd = (dz * az + m * v_zd - gd * S) / gamma
-    a1d = -2.0 * (qyd * qp + qy * qpd)
-    a2d = 2.0 * (qxd * qp + qx * qpd)
-    jx = (-dx * ax + a1d * S + a1 * Sd) / m
-    jy = (-dy * ay + a2d * S + a2 * Sd) / m
+    ax, ay, jx, jy = _horizontal(prm, vxn, vyn, a1, a2, a1d, a2d, S, Sd)
     jz = v_zd
     g0 = 4.0 * (qxd * qxd + qyd * qyd)
     s0 = (dz * jz + m * v_zdd - g0 * S - 2.0 * gd * Sd) / gamma

@@ -6,13 +6,22 @@ once (the vector env does). Per-env arrays (command, parameters, diagnostics, co
 through ``mjData.userdata``: the model reserves ``N_USERDATA`` slots and :func:`attach` writes the
 arrays' addresses there (exact in float64, addresses < 2^53).
 
-The callback needs the byte offsets of ``time``, ``qpos``, ``qvel``, ``ctrl`` and ``userdata`` in
-``struct mjData``; :func:`offsets` finds them by scanning live ``MjData`` for their own (known)
-array addresses and a sentinel time, keeping the slots that match in probe models of different
-sizes (a zero-length array shares its address with its neighbour) and, where two slots remain,
-the one MuJoCo is seen to read (:func:`_reads`); :func:`verify` checks them
-on each ``MjData`` before :func:`attach`. If either fails (an unexpected MuJoCo build) the env
-falls back to the Python callback (``tests/test_native.py`` holds both paths bit-identical).
+How the callback finds its fields, and why that is safe across MuJoCo versions. The callback
+reads ``time``, ``qpos``, ``qvel``, ``ctrl`` and ``userdata`` of ``struct mjData`` at fixed byte
+offsets. The offsets are never hard-coded: :func:`offsets` discovers them at import time from live
+``MjData`` of two probe models of different sizes, by scanning the struct's memory for values the
+bindings tell us independently -- each array's address (``data.qpos.ctypes.data`` ...) and a
+sentinel written into ``data.time``. A slot counts only if it matches in both probes (a zero-length
+array shares its address with its neighbour, so a wrong slot matches in one probe only); where two
+slots still remain, the one MuJoCo is seen to *read* during ``mj_forward`` wins (:func:`_reads`).
+Then :func:`verify` re-checks the offsets on every ``MjData`` before :func:`attach` uses them: the
+slots must hold that data's own array addresses and its current time. Struct layouts differ
+between MuJoCo releases, but a layout in which these checks pass is one in which the callback reads
+exactly the arrays the bindings expose, so no version pin is needed; when a check fails (an
+unexpected build), nothing native is used: :class:`~quad_env.layers.Linearized` warns and installs
+the Python callback (bit-identical, ``tests/test_vector.py``), and ``layer.native`` is false.
+Checked on MuJoCo 4.0.1 by ``tests/test_vector.py`` (offsets resolved and verified on models with and
+without actuator states; native and Python callbacks bit-identical).
 """
 
 from __future__ import annotations
@@ -152,7 +161,8 @@ def offsets() -> dict[str, int] | None:
         for field in ("qpos", "ctrl"):
             if len(found[field]) > 1:
                 found[field] = {c for c in found[field] if _reads(mujoco.MjData(_PROBE[0]), c, field)}
-    except Exception:
+    except (AttributeError, OSError, ValueError, mujoco.FatalError):
+        # a binding without ``_address``, unreadable memory, or a probe model this build rejects
         return None
     if any(len(v) != 1 for v in found.values()):
         return None

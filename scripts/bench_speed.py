@@ -181,7 +181,7 @@ def ppo_rows(timesteps: int) -> None:
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.config import TrainConfig, resolve
-    from agents.train import make_vec_env
+    from agents.runs import make_vec_env
 
     torch.set_num_threads(1)
     print("\n| PPO (residual, 4 envs, torch 1 thread) | timesteps/s | env alone [steps/s] | env share of wall time |")

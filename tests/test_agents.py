@@ -50,7 +50,8 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
 @pytest.mark.parametrize("actor_inputs", ["disturbance", "all"])
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline."""
-    from agents.train import make_io, make_vec_env, new_model, raw_columns
+    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.train import new_model
 
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs))
     io, meta = make_io(cfg)
@@ -65,7 +66,8 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
     """Whatever its weights, the disturbance actor leaves the nominal model to the analytic law."""
     import torch
 
-    from agents.train import make_io, make_vec_env, new_model, raw_columns
+    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.train import new_model
 
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path)))
     io, meta = make_io(cfg)
