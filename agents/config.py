@@ -39,19 +39,16 @@ class TrainConfig:
             (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
-            observation (empty: none); see :mod:`baselines.observer`. Default one, 1.5 s: with a
-            second, faster estimate (0.5 s) the residual agents tracked every single disturbance
-            better but crashed 1-3 of 10 ``hard`` evaluation episodes in the start transient
-            (hard 72.8 cm after 500k, 88.4 cm after 1M timesteps, 5 seeds each), with 1.5 s alone
-            none (40.0 cm); README, "The benchmark".
+            observation (empty: none); see :mod:`baselines.observer`. Default one, 1.5 s: a
+            faster second estimate made the residual agents crash in ``hard``'s start transient
+            (the runs are in ``docs/agent-experiments.md``).
         actor_inputs: "disturbance" (the actor reads only the estimates, through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
             residual), "all" (SB3's MlpPolicy on the whole observation) or "auto" (disturbance for
             residual agents, all for direct ones).
         actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
-            disturbance actor (what cancelling an acceleration needs is a linear map, and a linear
-            actor learned fastest: hard 0.49 m after 400k timesteps against 0.73 m for a 128 x 128
-            one, one seed each), the YAML's ``net_arch.pi`` otherwise.
+            disturbance actor (cancelling an acceleration is a linear map; a linear actor also
+            learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
         residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2.
         env_kwargs: Extra ``gym.make`` arguments.
         ppo: PPO keyword arguments (from the YAML unless given).
@@ -61,7 +58,7 @@ class TrainConfig:
         eval_scenarios: Scenarios of the periodic evaluation.
         checkpoint_freq: Timesteps between checkpoints (0: none).
         runs_dir: Parent of the run directories.
-        torch_threads: torch.set_num_threads (1 is fastest on this 2-core machine).
+        torch_threads: torch.set_num_threads (1: the env threads get the other cores).
         progress_bar: Show SB3's progress bar.
     """
 
@@ -116,8 +113,7 @@ class TrainConfig:
         self.eval_scenarios = tuple(self.eval_scenarios)
         if self.log_std_init is None:
             # residual: explore around the analytic controller (sigma = 0.22 of the residual range;
-            # at -3 hard stayed at 1.52 m after 300k timesteps, at -1.5 it reached 0.91 m, 128 x 128
-            # actor, one seed each); direct: the usual start
+            # smaller starts learned slower, docs/agent-experiments.md); direct: the usual start
             self.log_std_init = -1.5 if self.mode == "residual" else -0.5
 
     def to_dict(self) -> dict[str, Any]:

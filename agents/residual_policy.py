@@ -1,9 +1,8 @@
 """A residual policy that is the analytic controller wherever the model is right.
 
 PPO's usual actor reads the whole (normalised) observation, so a residual trained under domain
-randomisation also acts on the nominal model, where the analytic controller is already exact:
-the full-benchmark agents of the first round lost two orders of magnitude of nominal precision
-(0.03 cm -> 9 cm). Here the actor reads only the disturbance observer's estimates
+randomisation also acts on the nominal model, where the analytic controller is already exact,
+and costs nominal precision (``docs/agent-experiments.md``). Here the actor reads only the disturbance observer's estimates
 (:class:`baselines.observer.DisturbanceObserver`), which are zero on the nominal model, and is
 *odd-symmetric through zero by construction*: bias-free linear layers with tanh activations, so
 a zero estimate gives a zero residual whatever the weights. The critic reads everything.

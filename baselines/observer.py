@@ -20,7 +20,7 @@ discretisation), which sets the trade between lag and observation noise (the "no
 T = 20 ms, about 0.2 m/s^2 after a 0.4 s filter: computed from the noise level, not measured).
 
 Because the layer is exact, the estimate is zero on the nominal model up to float32 rounding of
-the observation (measured: 1.2e-6 m/s^2 through a perturbed start), whatever the tracking
+the observation (``tests/test_observer.py`` bounds it through a perturbed start), whatever the tracking
 error -- unlike an error integral, it does not wind up during the start transient. That is what
 lets a residual built on it leave the analytic controller's nominal precision intact.
 """

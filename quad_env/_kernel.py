@@ -44,8 +44,8 @@ REASON_NAMES = {REASON_TILT: "singular_tilt", REASON_THRUST: "singular_thrust", 
 
 # IEEE semantics (x / 0 -> inf, not an exception): singular states are detected on the result.
 # ``_jit`` compiles the entry points; ``_inline`` the helpers, which Numba inlines into each entry
-# point so that it is one function: a call boundary passing arrays costs reference counting,
-# measured at ~40 % of an evaluation of the law (266 -> 163 ns in a numba loop).
+# point so that it is one function: a call boundary passing arrays costs reference counting
+# (a large share of one evaluation of the law; README, "Speed").
 _jit = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy")
 _inline = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy", inline="always")
 _vec = _inline(frames.vec_s)

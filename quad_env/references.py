@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,6 +51,16 @@ def _harmonic_batch(amplitude: float, omega: float, phase: float, t: np.ndarray)
     return amplitude * np.stack([s, w * c, -w * w * s, -(w**3) * c, w**4 * s], axis=1)
 
 
+def _harmonics(t: np.ndarray, terms: Iterable[tuple[int, float, float, float]], offset: Sequence[float]) -> np.ndarray:
+    """(n, 5, 3) derivatives of a sum of sinusoids (axis, amplitude, omega, phase) plus a constant
+    position ``offset``: every built-in moving reference is one."""
+    out = np.zeros((len(t), 5, 3))
+    for axis, amp, omega, phase in terms:
+        out[:, :, axis] += _harmonic_batch(amp, omega, phase, t)
+    out[:, 0] += offset
+    return out
+
+
 @dataclass
 class SetPoint(Reference):
     """A constant position (used by Hover)."""
@@ -72,11 +83,8 @@ class Figure8(Reference):
     height: float = DEFAULT_HEIGHT
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 5, 3))
-        out[:, :, 0] = _harmonic_batch(self.a, self.omega, 0.0, t)
-        out[:, :, 2] = _harmonic_batch(self.b, 2.0 * self.omega, 0.0, t)
-        out[:, 0, 2] += self.height
-        return out
+        terms = ((0, self.a, self.omega, 0.0), (2, self.b, 2.0 * self.omega, 0.0))
+        return _harmonics(t, terms, (0.0, 0.0, self.height))
 
 
 @dataclass
@@ -88,11 +96,8 @@ class Lemniscate(Reference):
     height: float = DEFAULT_HEIGHT
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 5, 3))
-        out[:, :, 0] = _harmonic_batch(self.a, self.omega, 0.0, t)
-        out[:, :, 1] = _harmonic_batch(0.5 * self.a, 2.0 * self.omega, 0.0, t)
-        out[:, 0, 2] = self.height
-        return out
+        terms = ((0, self.a, self.omega, 0.0), (1, 0.5 * self.a, 2.0 * self.omega, 0.0))
+        return _harmonics(t, terms, (0.0, 0.0, self.height))
 
 
 @dataclass
@@ -104,11 +109,8 @@ class Circle(Reference):
     height: float = DEFAULT_HEIGHT
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 5, 3))
-        out[:, :, 0] = _harmonic_batch(self.radius, self.omega, math.pi / 2, t)
-        out[:, :, 1] = _harmonic_batch(self.radius, self.omega, 0.0, t)
-        out[:, 0, 2] = self.height
-        return out
+        terms = ((0, self.radius, self.omega, math.pi / 2), (1, self.radius, self.omega, 0.0))
+        return _harmonics(t, terms, (0.0, 0.0, self.height))
 
 
 @dataclass
@@ -145,11 +147,7 @@ class RandomSmooth(Reference):
         self._offset = np.array([0.0, 0.0, self.height]) - self.derivatives(0.0)[0]
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 5, 3))
-        for axis, amp, omega, phase in self._terms:
-            out[:, :, axis] += _harmonic_batch(amp, omega, phase, t)
-        out[:, 0] += self._offset
-        return out
+        return _harmonics(t, self._terms, self._offset)
 
 
 REFERENCES: dict[str, type[Reference]] = {

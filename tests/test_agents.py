@@ -10,6 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import require
 
 import quad_env  # noqa: F401
 from agents.config import TrainConfig, load_hyperparams, resolve
@@ -82,7 +83,8 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
     (b,) = evaluate(LinearErrorController(), "x", ["nominal"], 1)
     (c,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
     (d,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
-    assert abs(a.rmse - b.rmse) < 0.01 * b.rmse
+    print(f"random-weight residual on nominal: relative RMSE change {abs(a.rmse - b.rmse) / b.rmse:.3g}")
+    assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
     assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
@@ -147,7 +149,7 @@ def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
 
 
 def test_rl_zoo_trains_by_id(tmp_path):
-    pytest.importorskip("rl_zoo3")
+    require("rl_zoo3")
     run("-m", "rl_zoo3.train", "--algo", "ppo", "--env", "quad_env/Track-v0", "--gym-packages", "quad_env",
         "--conf-file", "agents/hyperparams/ppo.yml", "-n", "1024", "--log-folder", str(tmp_path),
         "--eval-freq", "-1")  # fmt: skip

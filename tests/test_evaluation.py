@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import require
 from scipy import stats
 
 from baselines import LinearErrorController, make_controller
@@ -84,7 +85,7 @@ def test_process_pool_and_serial_give_identical_records(tmp_path):
 
 
 def test_ray_backend_matches_local(tmp_path):
-    ray = pytest.importorskip("ray")
+    ray = require("ray")
     spec = PolicySpec("le", "baselines:make_controller", (("name", "linear_error"),))
     jobs = [Job(spec, s, tuple(eval_seeds(1))) for s in ("nominal", "payload")]
     try:

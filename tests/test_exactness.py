@@ -25,8 +25,9 @@ def test_default_env_is_the_integrator_chain(seed):
     d = open_loop_deviation(hover_env(), actions)
     assert d.max_tilt_deg > 20.0
     assert d.displacement > 0.3
-    assert d.xy_relative <= 1e-6
-    assert d.z_absolute <= 1e-6
+    # README "Exactness": 5.2e-9 (the worst of these seeds) relative in x, y; z exact to rounding
+    assert d.xy_relative <= 6e-9
+    assert d.z_absolute <= 1e-12
 
 
 def test_sampled_law_deviation_is_first_order_in_its_period():
@@ -50,13 +51,14 @@ def test_vz_filter_keeps_decoupling_exact_and_hold_does_not():
         for h in (0.01, 0.005)
     ]
     assert filt[0] / filt[1] > 10.0
-    assert filt[1] < 1e-4
-    assert min(hold) > 0.1
+    assert filt[1] < 2.5e-5  # README: 2.1e-5 at the default sim_dt
+    assert min(hold) > 0.7  # README: 80 % whatever the step
     assert hold[0] / hold[1] == pytest.approx(1.0, rel=0.01)
 
 
-@pytest.mark.parametrize("reference", ["figure8", "circle"])
-def test_in_loop_error_law_matches_the_designed_error_ode(reference):
+# README "Exactness": 4.5e-9 m (figure-8), 6.9e-10 m (circle), 8.7e-10 m (lemniscate) over 10 s.
+@pytest.mark.parametrize(("reference", "bound"), [("figure8", 5.5e-9), ("circle", 8.5e-10), ("lemniscate", 1.05e-9)])
+def test_in_loop_error_law_matches_the_designed_error_ode(reference, bound):
     """Paper's linear error laws inside the exact loop: errors solve the designed ODEs (10 s)."""
     c = LinearErrorController()
     env = gym.make("quad_env/Track-v0", reference=reference, reset_noise_scale=0.0, action_layer=c.in_loop_layer())
@@ -75,5 +77,6 @@ def test_in_loop_error_law_matches_the_designed_error_ode(reference):
         worst = max(worst, float(np.abs(err - pred).max()))
         assert not terminated
     assert truncated  # 10 s, to the time limit
-    assert worst <= 1e-6
+    print(f"{reference}: worst deviation from the error ODE {worst:.3g} m")
+    assert worst <= bound
     assert abs(e0[3]) > 0.5 or abs(e0[4]) > 0.5  # the loop really had an error to remove

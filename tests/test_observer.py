@@ -38,7 +38,7 @@ def test_estimate_is_zero_on_the_nominal_model_through_the_start_transient():
     # Track-v0 starts perturbed (0.3 m, 0.3 m/s, 0.15 rad): large errors, yet no model mismatch.
     obs = DisturbanceObserver(tau=(0.05, 1.5))
     _, d, _, _ = _fly(LinearErrorController(), "quad_env/Track-v0", "nominal", 3, 300, obs)
-    assert np.abs(d).max() < 1e-4  # measured 1.2e-6: float32 rounding of the observation
+    assert np.abs(d).max() < 1.5e-6  # README: 1.2e-6, float32 rounding of the observation
 
 
 def test_estimate_recovers_the_wind_acceleration_at_hover():
@@ -47,7 +47,7 @@ def test_estimate_recovers_the_wind_acceleration_at_hover():
     _, d, wind, params = _fly(LinearErrorController(), "quad_env/Hover-v0", "wind_constant_4.2", 0, 400, obs)
     expected = np.asarray(params.drag) * wind / params.mass
     assert np.linalg.norm(expected) > 1.0
-    np.testing.assert_allclose(d[-1], expected, atol=0.01 * np.linalg.norm(expected))  # measured 0.5 %
+    np.testing.assert_allclose(d[-1], expected, atol=0.005 * np.linalg.norm(expected))  # README: within 0.5 %
 
 
 def test_observer_controller_is_the_analytic_controller_on_nominal():
@@ -88,7 +88,7 @@ def test_observer_stacks_one_estimate_per_time_constant():
 
 
 def test_disturbance_policy_is_odd_and_zero_at_zero_estimate():
-    torch = pytest.importorskip("torch")
+    import torch
     from gymnasium import spaces
     from stable_baselines3.common.utils import ConstantSchedule
 
