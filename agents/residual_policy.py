@@ -2,10 +2,11 @@
 
 PPO's usual actor reads the whole (normalised) observation, so a residual trained under domain
 randomisation also acts on the nominal model, where the analytic controller is already exact,
-and costs nominal precision (``docs/agent-experiments.md``). Here the actor reads only the disturbance observer's estimates
-(:class:`baselines.observer.DisturbanceObserver`), which are zero on the nominal model, and is
-*odd-symmetric through zero by construction*: bias-free linear layers with tanh activations, so
-a zero estimate gives a zero residual whatever the weights. The critic reads everything.
+and costs nominal precision (``docs/agent-experiments.md``). Here the actor reads only the
+disturbance observer's estimates (:class:`baselines.observer.DisturbanceObserver`), which are
+zero on the nominal model, and is *odd-symmetric through zero by construction*: bias-free linear
+layers with tanh activations, so a zero estimate gives a zero residual whatever the weights. The
+critic reads everything.
 
 The estimates must reach the actor unshifted, so :class:`PartialVecNormalize` keeps SB3's running
 normalisation for every other column and only divides the estimate columns by a fixed scale.
