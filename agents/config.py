@@ -16,6 +16,20 @@ from typing import Any
 import yaml
 
 HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
+#: PPO hyperparameters of direct agents (same format; sized for the batched env).
+HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
+
+#: Per-mode defaults of the fields left at None. Residual agents train on domain randomisation
+#: (every episode needs Python during its physics steps, so a few envs); direct agents on the
+#: nominal model with the batched env, a linear actor on the error observation (the optimal
+#: tracking law on the linearised plant is linear in it) and no observer or integral (nothing to
+#: estimate on the nominal model). The runs behind these choices: docs/agent-experiments.md.
+MODE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "residual": {"scenario": "randomized", "n_envs": 4, "vec_env": "dummy", "env_threads": 1, "integral": True,
+                 "observer_taus": (1.5,), "log_std_init": -1.5},
+    "direct": {"scenario": "nominal", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": False,
+               "observer_taus": (), "log_std_init": -1.5},
+}  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
 
 
@@ -26,12 +40,13 @@ class TrainConfig:
     Attributes:
         env_id: Registered env id.
         mode: "residual" (v = v_analytic + scale a) or "direct" (v = v_max a).
-        scenario: Training scenario (default "randomized": domain randomisation over all knobs).
+        scenario: Training scenario. Fields documented "per mode" default to :data:`MODE_DEFAULTS` when None.
         total_timesteps: PPO timesteps.
         seed: Training seed (< quad_env.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
-        n_envs: Envs per learner.
+        n_envs: Envs per learner (per mode).
         vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
             QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
+        env_threads: Threads stepping the batched env (``vec_env="quad"``).
         residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. To cancel a
             disturbance acceleration d the residual must supply -b_2 d in snap (the analytic law's
             acceleration feedback b_2 = 96 1/s^2 resists the tilt that d needs): 576 = 96 x 6 m/s^2
@@ -44,8 +59,10 @@ class TrainConfig:
             (the runs are in ``docs/agent-experiments.md``).
         actor_inputs: "disturbance" (the actor reads only the estimates, through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
-            residual), "all" (SB3's MlpPolicy on the whole observation) or "auto" (disturbance for
-            residual agents, all for direct ones).
+            residual), "odd" (the same bias-free actor on the whole observation, scaled by its
+            running RMS without centering: zero error and zero reference give zero action, as the
+            tracking law on the linearised plant does), "all" (SB3's MlpPolicy on the whole
+            observation) or "auto" (disturbance for residual agents, odd for direct ones).
         actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
             disturbance actor (cancelling an acceleration is a linear map; a linear actor also
             learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
@@ -59,19 +76,20 @@ class TrainConfig:
         checkpoint_freq: Timesteps between checkpoints (0: none).
         runs_dir: Parent of the run directories.
         torch_threads: torch.set_num_threads (1: the env threads get the other cores).
-        progress_bar: Show SB3's progress bar.
+        progress_bar: Print a progress line (timesteps, rate, latest evaluation RMSE, ETA) every 10 s.
     """
 
-    env_id: str = "quad_env/Track-v0"
+    env_id: str = "quad_env/Track-v1"
     mode: str = "residual"
-    scenario: str = "randomized"
+    scenario: str | None = None
     total_timesteps: int = 200_000
     seed: int = 0
-    n_envs: int = 4
-    vec_env: str = "dummy"
+    n_envs: int | None = None
+    vec_env: str | None = None
+    env_threads: int | None = None
     residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
-    integral: bool = True
-    observer_taus: tuple[float, ...] = (1.5,)
+    integral: bool | None = None
+    observer_taus: tuple[float, ...] | None = None
     actor_inputs: str = "auto"
     actor_net: tuple[int, ...] | None = None
     residual_penalty: float = 0.1
@@ -92,6 +110,9 @@ class TrainConfig:
 
         if self.mode not in ("residual", "direct"):
             raise ValueError(f"mode must be 'residual' or 'direct', got {self.mode!r}")
+        for key, value in MODE_DEFAULTS[self.mode].items():
+            if getattr(self, key) is None:
+                setattr(self, key, value)
         if not (0 <= self.seed < EVAL_SEED_BASE):
             raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
         if self.vec_env not in ("dummy", "subproc", "quad"):
@@ -101,20 +122,16 @@ class TrainConfig:
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
-            self.actor_inputs = "disturbance" if self.mode == "residual" else "all"
-        if self.actor_inputs not in ("disturbance", "all"):
-            raise ValueError(f"actor_inputs must be 'disturbance', 'all' or 'auto', got {self.actor_inputs!r}")
+            self.actor_inputs = "disturbance" if self.mode == "residual" else "odd"
+        if self.actor_inputs not in ("disturbance", "all", "odd"):
+            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'all' or 'auto', got {self.actor_inputs!r}")
         if self.actor_inputs == "disturbance" and not self.observer_taus:
             raise ValueError("actor_inputs='disturbance' needs observer_taus")
-        if self.actor_net is None and self.actor_inputs == "disturbance":
+        if self.actor_net is None and self.actor_inputs in ("disturbance", "odd"):
             self.actor_net = ()
         if self.actor_net is not None:
             self.actor_net = tuple(int(x) for x in self.actor_net)
         self.eval_scenarios = tuple(self.eval_scenarios)
-        if self.log_std_init is None:
-            # residual: explore around the analytic controller (sigma = 0.22 of the residual range;
-            # smaller starts learned slower, docs/agent-experiments.md); direct: the usual start
-            self.log_std_init = -1.5 if self.mode == "residual" else -0.5
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -133,9 +150,10 @@ def load_hyperparams(env_id: str, path: str | Path = HYPERPARAMS) -> dict[str, A
     return dict(table[env_id])
 
 
-def resolve(config: TrainConfig, hyperparams_path: str | Path = HYPERPARAMS) -> TrainConfig:
-    """Fill ``config.ppo`` from the YAML (keeping explicitly given PPO arguments)."""
-    hp = load_hyperparams(config.env_id, hyperparams_path)
+def resolve(config: TrainConfig, hyperparams_path: str | Path | None = None) -> TrainConfig:
+    """Fill ``config.ppo`` from the mode's YAML (keeping explicitly given PPO arguments)."""
+    default = HYPERPARAMS_DIRECT if config.mode == "direct" else HYPERPARAMS
+    hp = load_hyperparams(config.env_id, hyperparams_path or default)
     ppo = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
     ppo.update(config.ppo)
     ppo.setdefault("policy_kwargs", {})

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, raw_columns, run_dir_of
+from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, raw_columns, raw_scale, run_dir_of
 from agents.wrappers import AgentIO
 
 
@@ -23,8 +23,9 @@ class AgentPolicy:
 
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
                  name: str = "agent", epsilon: float = 1e-8,
-                 raw_columns: tuple[int, int] | None = None) -> None:  # fmt: skip
+                 raw_columns: tuple[int, int] | None = None, raw_scale: float = 2.0) -> None:  # fmt: skip
         self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
+        self.raw_scale = raw_scale
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
         self._env_kwargs = dict(env_kwargs)
         self._fresh = True
@@ -40,15 +41,19 @@ class AgentPolicy:
             return obs
         from agents.residual_policy import normalize
 
-        return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns)
+        return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns,
+                         self.raw_scale)  # fmt: skip
 
     def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
         obs = np.asarray(observation, dtype=np.float32)
-        aug = self.io.reset(obs) if self._fresh else self.io.observe(obs)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        aug = self.io.reset(batch) if self._fresh else self.io.observe(batch)
         self._fresh = False
         a, _ = self.model.predict(self._normalize(aug), deterministic=deterministic)
-        return self.io.action(a).astype(np.float32), None
+        v = self.io.action(a).astype(np.float32)
+        return (v[0] if single else v), None
 
 
 def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
@@ -68,7 +73,7 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
             vn = pickle.load(f)
         obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
     return AgentPolicy(model, AgentIO.from_meta(meta), obs_rms, clip_obs, meta.get("env_kwargs", {}),
-                       name or run_dir.name, raw_columns=raw_columns(meta))  # fmt: skip
+                       name or run_dir.name, raw_columns=raw_columns(meta), raw_scale=raw_scale(meta))  # fmt: skip
 
 
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:

@@ -27,7 +27,9 @@ ESTIMATE_SCALE = 2.0
 
 
 class PartialVecNormalize(VecNormalize):
-    """VecNormalize that divides columns ``[start, stop)`` by ``scale`` instead of centering them."""
+    """VecNormalize that only scales columns ``[start, stop)`` (no centering): by ``scale``, or by
+    their running RMS where ``scale`` is 0. Zero stays zero there, so an odd actor on those columns
+    gives zero action for zero input."""
 
     def __init__(self, venv: Any, raw: tuple[int, int], scale: float = ESTIMATE_SCALE, **kwargs: Any) -> None:
         super().__init__(venv, **kwargs)
@@ -39,18 +41,24 @@ class PartialVecNormalize(VecNormalize):
     def _unnormalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
         out = super()._unnormalize_obs(obs, obs_rms)
         a, b = self.raw
-        out[..., a:b] = obs[..., a:b] * self.raw_scale
+        out[..., a:b] = obs[..., a:b] * _scales(obs_rms.mean, obs_rms.var, self.epsilon, self.raw, self.raw_scale)
         return out
+
+
+def _scales(mean: np.ndarray, var: np.ndarray, epsilon: float, raw: tuple[int, int], scale: float) -> np.ndarray:
+    a, b = raw
+    return np.sqrt(var[a:b] + mean[a:b] ** 2 + epsilon) if scale == 0.0 else np.full(b - a, scale)
 
 
 def normalize(obs: np.ndarray, mean: np.ndarray, var: np.ndarray, clip: float, epsilon: float,
               raw: tuple[int, int] | None = None, scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
-    """SB3's observation normalisation, with columns ``raw`` only scaled (shared by training and
-    :class:`agents.policy.AgentPolicy`, so a saved agent sees what it was trained on)."""
+    """SB3's observation normalisation, with columns ``raw`` only scaled (``scale``, or their RMS
+    where it is 0); shared by training and :class:`agents.policy.AgentPolicy`, so a saved agent
+    sees what it was trained on."""
     out = np.clip((obs - mean) / np.sqrt(var + epsilon), -clip, clip)
     if raw is not None and raw[1] > raw[0]:
         a, b = raw
-        out[..., a:b] = np.clip(obs[..., a:b] / scale, -clip, clip)
+        out[..., a:b] = np.clip(obs[..., a:b] / _scales(mean, var, epsilon, raw, scale), -clip, clip)
     return out.astype(np.float32)
 
 

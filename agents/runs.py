@@ -31,7 +31,8 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth)  # fmt: skip
     meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
-            "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim))}  # fmt: skip
+            "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim)),
+            "obs_dim": io.obs_dim(env_dim)}  # fmt: skip
     return io, meta
 
 
@@ -45,10 +46,11 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
         from agents.vec import QuadSB3VecEnv
         from quad_env.vector import QuadVectorEnv
 
-        task = gym.spec(config.env_id).kwargs.get("task", "track")
-        venv = QuadVectorEnv(config.n_envs, threads=1, task=task, **{**config.env_kwargs, "scenario": scenario or
-                             config.scenario})  # fmt: skip
-        vec = QuadSB3VecEnv(venv, lambda: make_io(config)[0], config.residual_penalty)
+        spec = gym.spec(config.env_id)  # the id's own defaults, as gym.make would apply them
+        kwargs = {**spec.kwargs, **config.env_kwargs, "scenario": scenario or config.scenario}
+        venv = QuadVectorEnv(config.n_envs, threads=config.env_threads, max_episode_steps=spec.max_episode_steps,
+                             **kwargs)  # fmt: skip
+        vec = QuadSB3VecEnv(venv, make_io(config)[0], config.residual_penalty)
         vec.seed(config.seed)
         return vec
 
@@ -65,8 +67,17 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
     )
 
 
+def raw_scale(meta: dict) -> float:
+    """Fixed scale of the raw columns (the estimates'), or 0: their running RMS (the odd actor's)."""
+    from agents.residual_policy import ESTIMATE_SCALE
+
+    return 0.0 if meta.get("actor_inputs") == "odd" else ESTIMATE_SCALE
+
+
 def raw_columns(meta: dict) -> tuple[int, int] | None:
     """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
+    if meta.get("actor_inputs") == "odd":
+        return (0, int(meta["obs_dim"]))
     return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") == "disturbance" else None
 
 

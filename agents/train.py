@@ -22,37 +22,57 @@ import yaml
 import quad_env  # noqa: F401
 from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
-from agents.runs import make_io, make_vec_env, matching_vecnormalize, raw_columns, run_dir_for, run_dir_of
+from agents.runs import make_io, make_vec_env, matching_vecnormalize, raw_columns, raw_scale, run_dir_for, run_dir_of
 from agents.wrappers import AgentIO
 from quad_env.evaluation import evaluate, summarize
 
+# Diagnostics logged per rollout; each works on one env's info and on the batch's info arrays.
 _INFO_TAGS = {
-    "track/position_error": lambda i: float(np.linalg.norm(i["position"] - i["reference_position"])),
+    "track/position_error": lambda i: np.linalg.norm(i["position"] - i["reference_position"], axis=-1),
     "diag/saturation": lambda i: i["saturation"],
     "diag/thrust": lambda i: i["thrust"],
     "diag/gamma": lambda i: i["gamma"],
-    "diag/tilt_deg": lambda i: float(np.degrees(i["tilt"])),
-    "diag/linearization_valid": lambda i: float(i["linearization_valid"]),
+    "diag/tilt_deg": lambda i: np.degrees(i["tilt"]),
+    "diag/linearization_valid": lambda i: np.asarray(i["linearization_valid"], dtype=float),
 }
+
+
+def _batched_env(venv: Any) -> Any:
+    """The :class:`~agents.vec.QuadSB3VecEnv` under SB3's wrappers, or None."""
+    from agents.vec import QuadSB3VecEnv
+
+    while not isinstance(venv, QuadSB3VecEnv) and hasattr(venv, "venv"):
+        venv = venv.venv
+    return venv if isinstance(venv, QuadSB3VecEnv) else None
 
 
 def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> list:
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
     class InfoLogger(BaseCallback):
-        """Per-rollout means of tracking error and linearisation diagnostics; failure rate."""
+        """Per-rollout means of tracking error, reward terms and linearisation diagnostics; failure
+        rate and termination reasons (read as arrays from the batched env, per dict otherwise)."""
+
+        def _on_training_start(self) -> None:
+            self.batched = _batched_env(self.training_env)
 
         def _on_rollout_start(self) -> None:
             self.sums: dict[str, list[float]] = defaultdict(list)
             self.ends = {"terminated": 0, "episodes": 0}
 
+        def _add(self, info: Any) -> None:
+            for tag, fn in _INFO_TAGS.items():
+                self.sums[tag].append(float(np.mean(fn(info))))
+            for k, v in info.items():
+                if k.startswith("reward_"):
+                    self.sums[f"reward/{k[7:]}"].append(float(np.mean(v)))
+
         def _on_step(self) -> bool:
+            if self.batched is not None:
+                self._add(self.batched.batch_info)
             for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
-                for tag, fn in _INFO_TAGS.items():
-                    self.sums[tag].append(fn(info))
-                for k, v in info.items():
-                    if k.startswith("reward_"):
-                        self.sums[f"reward/{k[7:]}"].append(v)
+                if self.batched is None:
+                    self._add(info)
                 if done:
                     self.ends["episodes"] += 1
                     if info.get("termination_reason"):
@@ -66,6 +86,36 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
                                    else float(len(values)))  # fmt: skip
             if self.ends["episodes"]:
                 self.logger.record("train/failure_rate", self.ends["terminated"] / self.ends["episodes"])
+
+    class Progress(BaseCallback):
+        """One line per ``interval`` seconds: timesteps, rate, latest evaluation, ETA (stdout, so the
+        benchmark's parallel pool shows every run's progress)."""
+
+        def __init__(self, interval: float = 10.0) -> None:
+            super().__init__()
+            self.interval, self.last_eval = interval, None
+
+        def _on_training_start(self) -> None:
+            self.t0 = self.t_last = time.perf_counter()
+            self.start = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            now = time.perf_counter()
+            if now - self.t_last >= self.interval:
+                self.t_last = now
+                self.report(now)
+            return True
+
+        def report(self, now: float) -> None:
+            done = self.num_timesteps - self.start
+            rate = done / max(now - self.t0, 1e-9)
+            left = max(config.total_timesteps - done, 0) / max(rate, 1e-9)
+            ev = "" if self.last_eval is None else f", eval RMSE {100 * self.last_eval:.1f} cm"
+            print(f"[{run_dir.name}] {self.num_timesteps:,} timesteps, {rate:,.0f}/s{ev}, ETA {left:.0f} s",
+                  flush=True)  # fmt: skip
+
+        def _on_training_end(self) -> None:
+            self.report(time.perf_counter())
 
     class PeriodicEval(BaseCallback):
         """Evaluate the current policy through quad_env.evaluation on fixed evaluation seeds."""
@@ -83,7 +133,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
         def evaluate_now(self) -> None:
             policy = AgentPolicy(self.model, AgentIO.from_meta(meta), vecnorm.obs_rms if vecnorm else None,
                                  vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs,
-                                 raw_columns=raw_columns(meta))  # fmt: skip
+                                 raw_columns=raw_columns(meta), raw_scale=raw_scale(meta))  # fmt: skip
             rows = summarize(evaluate(policy, "agent", config.eval_scenarios, config.eval_episodes, config.env_id,
                                       config.env_kwargs))  # fmt: skip
             for r in rows:
@@ -91,17 +141,39 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
                 self.logger.record(f"eval/failure_rate_{r.scenario}", r.failure_rate)
             mean = float(np.mean([r.rmse for r in rows]))
             self.logger.record("eval/rmse_mean", mean)
+            if progress is not None:
+                progress.last_eval = mean
             if mean < self.best:
                 self.best = mean
                 self.model.save(run_dir / "best_model.zip")
                 if vecnorm is not None:
                     vecnorm.save(str(run_dir / "best_vecnormalize.pkl"))
 
-    cbs: list = [InfoLogger(), PeriodicEval()]
+    progress = Progress() if config.progress_bar else None
+    cbs: list = [InfoLogger(), PeriodicEval(), *([progress] if progress else [])]
     if config.checkpoint_freq:
         cbs.append(CheckpointCallback(max(1, config.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
                                       save_vecnormalize=True))  # fmt: skip
     return cbs
+
+
+class LinearSchedule:
+    """``value * progress_remaining``: from ``value`` at the start to 0 at the end (picklable)."""
+
+    def __init__(self, value: float) -> None:
+        self.value = float(value)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.value * progress_remaining
+
+
+def schedule(value: float | str) -> float | LinearSchedule:
+    """A constant, or rl-zoo3's ``"lin_<value>"``: linear decay to 0 over the run."""
+    if isinstance(value, str):
+        if not value.startswith("lin_"):
+            raise ValueError(f"a schedule is a number or 'lin_<number>', got {value!r}")
+        return LinearSchedule(float(value[4:]))
+    return float(value)
 
 
 def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str | None = None) -> tuple[Any, Any]:
@@ -119,12 +191,15 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     ppo = dict(config.ppo)
     cols = raw_columns(meta)
     if cols is not None:
-        venv = PartialVecNormalize(venv, cols, norm_obs=True, norm_reward=config.normalize_reward)
+        venv = PartialVecNormalize(venv, cols, raw_scale(meta), norm_obs=True, norm_reward=config.normalize_reward)
         policy: Any = DisturbanceResidualPolicy
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
         policy = "MlpPolicy"
+    for key in ("learning_rate", "clip_range"):
+        ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
+    ppo = {k: v for k, v in ppo.items() if v is not None}
     model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo)
     if config.mode == "residual":
         with torch.no_grad():
@@ -166,7 +241,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     model.learn(
         total_timesteps=config.total_timesteps,
         callback=_callbacks(config, run_dir, meta, venv),
-        progress_bar=config.progress_bar,
+        progress_bar=False,
         reset_num_timesteps=resume is None,
         tb_log_name="ppo",
     )

@@ -1,14 +1,18 @@
 """An SB3 ``VecEnv`` over :class:`quad_env.vector.QuadVectorEnv` (``TrainConfig.vec_env="quad"``).
 
-Each sub-env gets its own :class:`~agents.wrappers.AgentIO` (residual / direct map, error integral),
-episodes are reported in ``info["episode"]`` like SB3's ``Monitor``, and a finished episode's last
-observation is ``info["terminal_observation"]`` (with ``TimeLimit.truncated``), as SB3 expects.
+One batched :class:`~agents.wrappers.AgentIO` maps all envs' actions and observations in a few
+numpy operations per step (no Python per env). Episodes are reported in ``info["episode"]`` like
+SB3's ``Monitor``, a finished episode's last observation is ``info["terminal_observation"]``
+(with ``TimeLimit.truncated``) and its termination reason ``info["termination_reason"]``, as SB3
+and the training callbacks expect. The per-env info dicts carry only those keys; the whole step's
+info arrays (the keys of :data:`quad_env.vector.INFO_KEYS`) are :attr:`QuadSB3VecEnv.batch_info`,
+which :mod:`agents.train`'s logger reads as arrays.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -16,24 +20,26 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from agents.wrappers import AgentIO
-from quad_env.vector import INFO_KEYS, QuadVectorEnv
+from quad_env.vector import QuadVectorEnv
 
 
 class QuadSB3VecEnv(VecEnv):
-    """SB3 view of a batched quad_env vector env, through per-env :class:`AgentIO`."""
+    """SB3 view of a batched quad_env vector env, through one batched :class:`AgentIO`."""
 
-    def __init__(self, venv: QuadVectorEnv, make_io: Callable[[], AgentIO], residual_penalty: float = 0.0) -> None:
+    def __init__(self, venv: QuadVectorEnv, io: AgentIO, residual_penalty: float = 0.0) -> None:
         self.venv = venv
-        self.ios = [make_io() for _ in range(venv.num_envs)]
-        dim = self.ios[0].obs_dim(venv.single_observation_space.shape[0])
+        self.io = io
+        dim = io.obs_dim(venv.single_observation_space.shape[0])
         obs_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         act_space = spaces.Box(-1.0, 1.0, venv.single_action_space.shape, dtype=np.float32)
         super().__init__(venv.num_envs, obs_space, act_space)
-        self.residual_penalty = residual_penalty if self.ios[0].mode == "residual" else 0.0
+        self.residual_penalty = residual_penalty if io.mode == "residual" else 0.0
         self._actions: np.ndarray | None = None
         self._ret = np.zeros(self.num_envs)
         self._len = np.zeros(self.num_envs, dtype=np.int64)
         self._t0 = time.time()
+        #: The last step's info arrays (one row per env, before autoreset).
+        self.batch_info: dict[str, np.ndarray] = {}
 
     def reset(self) -> np.ndarray:
         seeds = list(self._seeds) if any(s is not None for s in self._seeds) else None
@@ -41,33 +47,38 @@ class QuadSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._ret[:] = 0.0
         self._len[:] = 0
-        return np.stack([io.reset(o) for io, o in zip(self.ios, obs, strict=True)])
+        return self.io.reset(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=np.float32)
 
     def step_wait(self):
-        acts = np.stack([io.action(a) for io, a in zip(self.ios, self._actions, strict=True)])
-        obs, rewards, terminated, truncated, info = self.venv.step(acts)
+        obs, rewards, terminated, truncated, info = self.venv.step(self.io.action(self._actions))
         if self.residual_penalty:
             a = np.clip(self._actions, -1.0, 1.0).astype(np.float64)
             rewards = rewards - self.residual_penalty * np.sum(a * a, axis=1)
+        self.batch_info = info
         dones = terminated | truncated
         self._ret += rewards
         self._len += 1
-        out = np.empty((self.num_envs, *self.observation_space.shape), dtype=np.float32)
-        infos: list[dict[str, Any]] = []
-        for i, io in enumerate(self.ios):
-            item: dict[str, Any] = {key: info[key][i] for key in INFO_KEYS}
-            if dones[i]:
-                item["terminal_observation"] = io.observe(info["final_obs"][i])
-                item["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                item["episode"] = {"r": float(self._ret[i]), "l": int(self._len[i]), "t": time.time() - self._t0}
-                self._ret[i], self._len[i] = 0.0, 0
-                out[i] = io.reset(obs[i])
-            else:
-                out[i] = io.observe(obs[i])
-            infos.append(item)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        done = np.flatnonzero(dones)
+        if len(done):
+            last = obs.copy()
+            last[done] = np.stack(info["final_obs"][done])
+            out = self.io.observe(last)  # the finished episodes' last step folds into their state
+            now = time.time() - self._t0
+            for i in done:
+                infos[i] = {
+                    "terminal_observation": out[i].copy(),
+                    "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                    "episode": {"r": float(self._ret[i]), "l": int(self._len[i]), "t": now},
+                    "termination_reason": info["termination_reason"][i],
+                }
+            self._ret[done], self._len[done] = 0.0, 0
+            out[done] = self.io.reset(obs[done], rows=done)
+        else:
+            out = self.io.observe(obs)
         return out, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:

@@ -37,7 +37,9 @@ MODES = ("direct", "residual")
 
 
 class AgentIO:
-    """Observation augmentation and action map of one agent (stateful: call :meth:`reset`)."""
+    """Observation augmentation and action map of an agent over a batch of envs (stateful: call
+    :meth:`reset`). Every method takes and returns arrays with one row per env; a single env is a
+    batch of one."""
 
     def __init__(
         self,
@@ -65,8 +67,8 @@ class AgentIO:
             if self.observer_taus
             else None
         )
-        self._i = np.zeros(3)
-        self._raw = None
+        self._i = np.zeros((1, 3))
+        self._raw: np.ndarray | None = None
 
     @classmethod
     def from_meta(cls, meta: dict) -> AgentIO:
@@ -95,38 +97,52 @@ class AgentIO:
         stop = self.obs_dim(env_dim)
         return stop - (self.observer.dim if self.observer else 0), stop
 
-    def reset(self, raw_obs: np.ndarray) -> np.ndarray:
-        self._i[:] = 0.0
-        if self.base is not None:
-            self.base.reset()
+    def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Start episodes: every row of the batch ``raw_obs`` (n, env_dim), or only the batch rows
+        ``rows`` (``raw_obs`` then holds those rows' new observations). Returns their agent
+        observations."""
+        raw_obs = np.atleast_2d(raw_obs)
+        if rows is None:
+            self._i = np.zeros((len(raw_obs), 3))
+            if self.observer is not None:
+                self.observer.reset()
+                self.observer.update(raw_obs)
+            self._raw = raw_obs
+            return self._augment(raw_obs, self._i, self.observer.d_hat if self.observer else None)
+        self._i[rows] = 0.0
         if self.observer is not None:
-            self.observer.reset()
-        return self.observe(raw_obs, accumulate=False)
+            self.observer.restart(rows, raw_obs)
+        self._raw[rows] = raw_obs
+        return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None)
 
-    def observe(self, raw_obs: np.ndarray, accumulate: bool = True) -> np.ndarray:
-        """Agent observation from the env's; integrates e_p over the last agent step."""
+    def observe(self, raw_obs: np.ndarray) -> np.ndarray:
+        """Agent observations (n, obs_dim) from the env's (n, env_dim) after an agent step;
+        integrates e_p over the step and folds the step into the disturbance estimate."""
+        raw_obs = np.atleast_2d(raw_obs)
         self._raw = raw_obs
-        parts = [raw_obs]
         if self.integral:
-            if accumulate:
-                self._i = np.clip(self._i + raw_obs[OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
-            parts.append(self._i)
-        if self.observer is not None:
-            parts.append(self.observer.update(raw_obs[None])[0])
-        if len(parts) == 1:
-            return raw_obs
-        return np.concatenate(parts).astype(np.float32)
+            self._i = np.clip(self._i + raw_obs[:, OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
+        d_hat = self.observer.update(raw_obs) if self.observer is not None else None
+        return self._augment(raw_obs, self._i, d_hat)
+
+    def _augment(self, raw: np.ndarray, integral: np.ndarray, d_hat: np.ndarray | None) -> np.ndarray:
+        parts = [raw]
+        if self.integral:
+            parts.append(integral)
+        if d_hat is not None:
+            parts.append(d_hat)
+        return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
 
     def action(self, a: np.ndarray) -> np.ndarray:
-        """The env action (virtual input) for the policy's a in [-1, 1]^3."""
-        a = np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
+        """Env actions (n, 3), virtual inputs, for the policy's a in [-1, 1]^3 (n, 3)."""
+        a = np.clip(np.atleast_2d(np.asarray(a, dtype=np.float32)), -1.0, 1.0)
         if self.mode == "direct":
             v = a * self.action_high
         else:
             base, _ = self.base.predict(self._raw)
             v = base + self.scale * a
         if self.observer is not None:
-            self.observer.applied(v[None])
+            self.observer.applied(v)
         return v
 
 
@@ -148,12 +164,12 @@ class AgentEnv(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return self.io.reset(obs), info
+        return self.io.reset(obs[None])[0], info
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(self.io.action(action))
+        obs, reward, terminated, truncated, info = self.env.step(self.io.action(action)[0])
         if self.residual_penalty:
             a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
             info["reward_residual"] = -self.residual_penalty * float(a @ a)
             reward = reward + info["reward_residual"]
-        return self.io.observe(obs), reward, terminated, truncated, info
+        return self.io.observe(obs[None])[0], reward, terminated, truncated, info

@@ -77,8 +77,14 @@ class DisturbanceObserver:
         self._v: np.ndarray | None = None
 
     def reset(self) -> None:
-        """Forget the estimate (episode start)."""
+        """Forget the estimate (episode start of every row)."""
         self.d_hat = self._prev = self._v = None
+
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
+        """Episode start of the batch rows ``rows`` only, whose first observations are ``obs``:
+        their estimate is zero and the next :meth:`update` continues from ``obs``."""
+        self.d_hat[rows] = 0.0
+        self._prev[rows] = obs
 
     @property
     def dim(self) -> int:

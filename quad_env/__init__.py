@@ -1,6 +1,8 @@
 """quad_env: a MuJoCo quadrotor with the exact input-output linearisation of Buhl et al. (2011).
 
-``import quad_env`` registers the Gymnasium ids ``quad_env/Hover-v0`` and ``quad_env/Track-v0``.
+``import quad_env`` registers the Gymnasium ids ``quad_env/Hover-v0``, ``quad_env/Track-v0`` (the v0
+reward) and ``quad_env/Hover-v1``, ``quad_env/Track-v1`` (the v1 reward); see ``QuadEnv``'s Version
+History.
 """
 
 from __future__ import annotations
@@ -14,11 +16,18 @@ __version__ = "0.1.0"
 
 #: Agent steps per episode (10 s at the default ctrl_dt = 0.02 s).
 MAX_EPISODE_STEPS = 500
-ENV_IDS = ("quad_env/Hover-v0", "quad_env/Track-v0")
+#: id -> default keyword arguments (the versions differ in the reward only).
+_IDS = {
+    "quad_env/Hover-v0": {"task": "hover", "reward_weights": "v0"},
+    "quad_env/Track-v0": {"task": "track", "reward_weights": "v0"},
+    "quad_env/Hover-v1": {"task": "hover", "reward_weights": "v1"},
+    "quad_env/Track-v1": {"task": "track", "reward_weights": "v1"},
+}
+ENV_IDS = tuple(_IDS)
 
 
 def _register() -> None:
-    for env_id, task in zip(ENV_IDS, ("hover", "track"), strict=True):
+    for env_id, kwargs in _IDS.items():
         if env_id in registry:
             continue
         register(
@@ -26,7 +35,7 @@ def _register() -> None:
             entry_point="quad_env.env:QuadEnv",
             vector_entry_point="quad_env.vector:QuadVectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
-            kwargs={"task": task},
+            kwargs=kwargs,
         )
 
 

@@ -56,9 +56,24 @@ class QuadEnv(gym.Env):
     yaw rate (rad/s), reference acceleration (3, m/s^2), jerk (3, m/s^3) and snap (3, m/s^4).
 
     ## Rewards
-    Sum of named terms, each in ``info`` as ``reward_<name>``: ``alive`` (+0.5 while flying),
-    ``position`` (-2 ||e_p||), ``velocity`` (-0.2 ||e_v||), ``effort`` (-0.01 ||a / half-width||^2).
-    Weights: ``reward_weights=RewardWeights(...)``.
+    Sum of named terms (``quad_env.tasks.REWARD_TERMS``), each in ``info`` as ``reward_<name>``:
+    ``alive`` while not terminated; for each error block e of the observation (position,
+    velocity, acceleration, jerk) ``-w ||e|| + w_bonus exp(-||e|| / scale)``; ``effort``
+    (-w ||a / half-width||^2); ``termination`` (-w once, at the terminating step). Weights:
+    ``reward_weights`` (a ``RewardWeights``, a mapping of its fields, or a preset name):
+
+    | term         | v0 (``-v0`` ids)      | v1 (``-v1`` ids)                           |
+    |--------------|-----------------------|--------------------------------------------|
+    | alive        | +0.5                  | +1                                         |
+    | position     | -2 ||e_p|| [m]        | +exp(-||e_p|| / 0.3 m)                     |
+    | velocity     | -0.2 ||e_v|| [m/s]    | +0.5 exp(-||e_v|| / 0.5 m/s)               |
+    | acceleration | 0                     | +0.25 exp(-||e_a|| / 2 m/s^2)              |
+    | jerk         | 0                     | +0.25 exp(-||e_j|| / 10 m/s^3)             |
+    | effort       | -0.01 ||a/h||^2       | -0.01 ||a/h||^2                            |
+    | termination  | 0                     | -20                                        |
+
+    v1 is positive and bounded while flying (flying always beats ending), charges a crash, and
+    credits the derivative errors, which react to a snap command steps before the position does.
 
     ## Starting State
     At rest at the reference's start point, level, yaw = reference yaw, then perturbed uniformly
@@ -86,7 +101,7 @@ class QuadEnv(gym.Env):
     plant is built from), ``ctrl_dt`` (agent period, 0.02 s), ``sim_dt`` (physics step,
     0.005 s, must divide ctrl_dt), ``reset_noise_scale``, ``max_tilt`` [rad],
     ``min_thrust_fraction``, ``arena``, ``yaw_gains`` ((k_p, k_d) of the twist PD law),
-    ``terminate_on_saturation``, ``reward_weights``, ``observation`` ("flat" | "full"),
+    ``terminate_on_saturation``, ``reward_weights`` (RewardWeights, mapping or "v0" / "v1"), ``observation`` ("flat" | "full"),
     ``render_mode`` ("rgb_array" | "human"),
     ``width``, ``height``, ``camera`` ("chase" | "side"). Unknown arguments raise ``TypeError``.
 
@@ -98,6 +113,8 @@ class QuadEnv(gym.Env):
     ``reward_<term>``.
 
     ## Version History
+    * v1: reward v1 (table above); observation, termination and dynamics unchanged. The v0
+      reward stays reachable: ``gym.make("quad_env/Track-v1", reward_weights="v0")`` is v0.
     * v0: initial release.
     """
 
@@ -119,7 +136,7 @@ class QuadEnv(gym.Env):
         arena: tuple[float, float, float] = (4.0, 4.0, 5.0),
         yaw_gains: tuple[float, float] = (25.0, 10.0),
         terminate_on_saturation: bool = False,
-        reward_weights: RewardWeights | None = None,
+        reward_weights: RewardWeights | Mapping[str, float] | str | None = None,
         observation: str = "flat",
         render_mode: str | None = None,
         width: int = 480,

@@ -26,7 +26,7 @@ import importlib
 import math
 import os
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -159,7 +159,7 @@ def evaluate(
     name: str,
     scenarios: Iterable[str] = ("nominal",),
     n_episodes: int = 5,
-    env_id: str = "quad_env/Track-v0",
+    env_id: str = "quad_env/Track-v1",
     env_kwargs: dict | None = None,
     warmup: float = 3.0,
     progress: bool = False,
@@ -199,7 +199,7 @@ class Job:
     policy: PolicySpec
     scenario: str
     seeds: tuple[int, ...]
-    env_id: str = "quad_env/Track-v0"
+    env_id: str = "quad_env/Track-v1"
     env_kwargs: tuple[tuple[str, Any], ...] = ()
     warmup: float = 3.0
 
@@ -213,49 +213,70 @@ def run_job(job: Job) -> list[EpisodeRecord]:
     return out
 
 
-def run_jobs(
-    jobs: Sequence[Job], backend: str = "process", workers: int | None = None, progress: bool = True
-) -> list[EpisodeRecord]:
-    """Run independent jobs; results are in job order whatever the backend.
+def run_parallel(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    backend: str = "process",
+    workers: int | None = None,
+    on_done: Callable[[int, Any], None] | None = None,
+    cpus_per_task: float = 1.0,
+) -> list[Any]:
+    """``[fn(x) for x in items]`` on a backend, in item order; ``on_done(i, result)`` as each finishes.
 
     Args:
+        fn: A picklable (module-level) function.
         backend: "process" (a local process pool, the default), "serial" (this process), or
-            "ray" (an existing or local Ray cluster; ``pip install -e .[ray]``).
-        workers: Pool size (default: the machine's cores, at most the number of jobs).
+            "ray" (the cluster at ``RAY_ADDRESS`` if set, else a local one; ``pip install -e .[ray]``).
+        workers: Pool size (default: the machine's cores, at most the number of items); for a local
+            Ray cluster its CPU count.
+        cpus_per_task: CPUs Ray reserves per task.
     """
-    jobs = list(jobs)
-    bar = _progress(len(jobs), "jobs", progress)
-    results: list[list[EpisodeRecord]] = [[] for _ in jobs]
-    if backend == "serial" or (backend == "process" and (workers == 1 or len(jobs) <= 1)):
-        for i, job in enumerate(jobs):
-            results[i] = run_job(job)
-            bar.update(1)
+    items = list(items)
+    results: list[Any] = [None] * len(items)
+
+    def done(i: int, value: Any) -> None:
+        results[i] = value
+        if on_done is not None:
+            on_done(i, value)
+
+    if backend == "serial" or (backend == "process" and (workers == 1 or len(items) <= 1)):
+        for i, x in enumerate(items):
+            done(i, fn(x))
     elif backend == "process":
         import concurrent.futures as cf
         import multiprocessing as mp
 
-        n = min(workers or os.cpu_count() or 1, len(jobs))
+        n = min(workers or os.cpu_count() or 1, len(items))
         with cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_one_thread) as pool:
-            futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+            futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
             for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update(1)
+                done(futures[fut], fut.result())
     elif backend == "ray":
         import ray
 
         if not ray.is_initialized():
-            ray.init(address=os.environ.get("RAY_ADDRESS"), num_cpus=workers, include_dashboard=False,
-                     log_to_driver=False)  # fmt: skip
-        remote = ray.remote(num_cpus=1, runtime_env={"env_vars": _ONE_THREAD})(run_job)
-        refs = [remote.remote(job) for job in jobs]
+            address = os.environ.get("RAY_ADDRESS")
+            local = {} if address else {"num_cpus": workers}  # an existing cluster has its own size
+            ray.init(address=address, include_dashboard=False, log_to_driver=True, **local)  # tasks print progress
+        remote = ray.remote(num_cpus=cpus_per_task, runtime_env={"env_vars": _ONE_THREAD})(fn)
+        refs = [remote.remote(x) for x in items]
         index = {ref: i for i, ref in enumerate(refs)}
         pending = list(refs)
         while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            results[index[done[0]]] = ray.get(done[0])
-            bar.update(1)
+            ready, pending = ray.wait(pending, num_returns=1)
+            done(index[ready[0]], ray.get(ready[0]))
     else:
         raise ValueError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
+    return results
+
+
+def run_jobs(
+    jobs: Sequence[Job], backend: str = "process", workers: int | None = None, progress: bool = True
+) -> list[EpisodeRecord]:
+    """Run independent evaluation jobs (:func:`run_parallel`); records in job order."""
+    jobs = list(jobs)
+    bar = _progress(len(jobs), "jobs", progress)
+    results = run_parallel(run_job, jobs, backend, workers, on_done=lambda i, r: bar.update(1))
     bar.close()
     return [r for rs in results for r in rs]
 

@@ -45,6 +45,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -154,6 +155,46 @@ class RewardWeights:
         bonus = [getattr(self, f"{k}_bonus") for k in _ERROR_TERMS]
         scale = [getattr(self, f"{k}_scale") for k in _ERROR_TERMS]
         return np.array([self.alive, *cost, *bonus, *scale, self.effort, self.termination], dtype=np.float64)
+
+
+#: Named rewards: ``reward_weights="v0"`` (the -v0 ids) or ``"v1"`` (the -v1 ids).
+REWARD_PRESETS: dict[str, RewardWeights] = {
+    "v0": RewardWeights(),
+    "v1": RewardWeights(
+        alive=1.0,
+        position=0.0,
+        velocity=0.0,
+        position_bonus=1.0,
+        velocity_bonus=0.5,
+        acceleration_bonus=0.25,
+        jerk_bonus=0.25,
+        effort=0.01,
+        termination=20.0,
+    ),
+}
+
+
+def make_weights(weights: RewardWeights | Mapping[str, float] | str | None) -> RewardWeights:
+    """Reward weights from an instance, a preset name (:data:`REWARD_PRESETS`) or a mapping of
+    :class:`RewardWeights` fields (config as data) on top of the preset named by its ``"preset"``
+    key (default "v0")."""
+    if weights is None:
+        return RewardWeights()
+    if isinstance(weights, RewardWeights):
+        return weights
+    if isinstance(weights, str):
+        try:
+            return REWARD_PRESETS[weights]
+        except KeyError:
+            raise ValueError(f"unknown reward preset {weights!r}; choose one of {sorted(REWARD_PRESETS)}") from None
+    if isinstance(weights, Mapping):
+        fields = dict(weights)
+        base = make_weights(fields.pop("preset", "v0"))
+        unknown = set(fields) - {f.name for f in dataclasses.fields(RewardWeights)}
+        if unknown:
+            raise TypeError(f"unknown reward weights {sorted(unknown)}")
+        return dataclasses.replace(base, **fields)
+    raise TypeError(f"reward_weights must be a RewardWeights, preset name or mapping, got {type(weights).__name__}")
 
 
 @dataclass(frozen=True)
@@ -346,7 +387,7 @@ def make_task(
     task: str,
     reference: str | Reference | None,
     reset_noise_scale: float | None,
-    weights: RewardWeights | None,
+    weights: RewardWeights | Mapping[str, float] | str | None,
     envelope: Envelope,
     observation: str = "flat",
 ) -> TrackingTask:
@@ -361,7 +402,7 @@ def make_task(
     return TrackingTask(
         reference=ref,
         reset_noise_scale=noise_default if reset_noise_scale is None else float(reset_noise_scale),
-        weights=weights or RewardWeights(),
+        weights=make_weights(weights),
         envelope=envelope,
         name=task,
         observation=observation,

@@ -66,7 +66,7 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
 def _start_states(model: mujoco.MjModel, n: int, start: str) -> np.ndarray:
     """(n, nstate) full-physics start states of the floor's rollouts.
 
-    ``"env"``: the vector env's own reset states (Track-v0, seeds 0..n-1, as ``_vector_timer``
+    ``"env"``: the vector env's own reset states (Track-v1, seeds 0..n-1, as ``_vector_timer``
     resets it): small tilts, velocities and body rates. ``"rest"``: exact hover attitude at zero
     velocity and zero body rates, where MuJoCo's step is usually cheaper (5-18 % faster in six of
     seven runs here, 2 % slower in one), so a floor started there overstates the bare physics speed
@@ -101,7 +101,7 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
 
     from quad_env.params import QuadParams
 
-    model = gym.make("quad_env/Track-v0").unwrapped.model
+    model = gym.make("quad_env/Track-v1").unwrapped.model
     datas = [mujoco.MjData(model) for _ in range(threads)]
     init = _start_states(model, n, start)
     ctrl = np.full((n, n_steps, model.nu), QuadParams().hover_thrust / 4.0)
@@ -174,34 +174,65 @@ def vector_vs_floor(n: int, threads: int, repeats: int, budget: int = 200_000) -
     return out
 
 
-def ppo_rows(timesteps: int) -> None:
-    """PPO timesteps/s per VecEnv kind, and the env's share of the wall time."""
+#: PPO configurations timed by ``--ppo``: (vec env kind, N envs, n_steps, batch size, epochs, env threads,
+#: torch threads). The first row is the old default path (DummyVecEnv over 4 envs).
+PPO_CONFIGS = [
+    ("dummy", 4, 1024, 512, 10, 1, 1),
+    ("quad", 64, 64, 2048, 5, 1, 1),
+    ("quad", 256, 64, 4096, 5, 1, 1),
+    ("quad", 256, 32, 8192, 4, 2, 1),
+    ("quad", 256, 32, 8192, 4, 2, 2),
+    ("quad", 512, 32, 16384, 4, 2, 2),
+]
+
+
+def _timed(fn, name: str, spent: dict):
+    """``fn`` that adds its wall time to ``spent[name]``."""
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[name] += time.perf_counter() - t0
+
+    return timed
+
+
+def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None) -> None:
+    """PPO timesteps/s end to end per configuration, with the shares of collection and update."""
     import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.config import TrainConfig, resolve
-    from agents.runs import make_vec_env
+    from agents.runs import make_io, make_vec_env
+    from agents.train import new_model
 
-    torch.set_num_threads(1)
-    print("\n| PPO (residual, 4 envs, torch 1 thread) | timesteps/s | env alone [steps/s] | env share of wall time |")
-    print("|---|---:|---:|---:|")
-    for kind in ("dummy", "subproc", "quad"):
-        cfg = resolve(TrainConfig(n_envs=4, vec_env=kind, scenario="nominal"))
-        venv = VecNormalize(make_vec_env(cfg))
-        model = PPO("MlpPolicy", venv, device="cpu", **cfg.ppo)
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=timesteps)
-        ppo_rate = model.num_timesteps / (time.perf_counter() - t0)
-        venv.reset()
-        acts = np.zeros((4, 3), np.float32)
-        t0 = time.perf_counter()
-        n = 2000
-        for _ in range(n):
-            venv.step(acts)
-        env_rate = 4 * n / (time.perf_counter() - t0)
+    print(
+        f"\n| PPO ({mode}, Track-v1 nominal) | N | n_steps | batch | epochs | env / torch threads | timesteps/s | "
+        "collection share | update share |"
+    )
+    print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
+    for kind, n, n_steps, batch, epochs, env_threads, torch_threads in configs or PPO_CONFIGS:
+        torch.set_num_threads(torch_threads)
+        cfg = resolve(TrainConfig(mode=mode, n_envs=n, vec_env=kind, scenario="nominal", env_threads=env_threads,
+                                  ppo={"n_steps": n_steps, "batch_size": batch, "n_epochs": epochs}))  # fmt: skip
+        _, meta = make_io(cfg)
+        model, venv = new_model(cfg, make_vec_env(cfg), meta)
+        spent = {"collect_rollouts": 0.0, "train": 0.0}
+        for name in spent:
+            setattr(model, name, _timed(getattr(model, name), name, spent))
+        model.learn(total_timesteps=n * n_steps)  # warm-up: compilation, first allocations
+        spent.update(dict.fromkeys(spent, 0.0))
+        start, t0 = model.num_timesteps, time.perf_counter()
+        model.learn(total_timesteps=max(timesteps, 2 * n * n_steps), reset_num_timesteps=False)
+        wall = time.perf_counter() - t0
         venv.close()
-        print(f"| {kind} | {ppo_rate:,.0f} | {env_rate:,.0f} | {ppo_rate / env_rate:.0%} |")
+        rate = (model.num_timesteps - start) / wall
+        print(
+            f"| {kind} | {n} | {n_steps} | {batch} | {epochs} | {env_threads} / {torch_threads} | {rate:,.0f} | "
+            f"{spent['collect_rollouts'] / wall:.0%} | {spent['train'] / wall:.0%} |"
+        )
+    torch.set_num_threads(1)
 
 
 def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
@@ -252,11 +283,11 @@ def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
 
 
 CASES = {
-    "Track-v0, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
-    "Track-v0, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
-    "Track-v0, rotors layer (no law)": {"action_layer": "rotors"},
-    "Track-v0, exact, sim_dt 10 ms": {"sim_dt": 0.01},
-    "Track-v0, exact, scenario hard": {"scenario": "hard"},
+    "Track-v1, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
+    "Track-v1, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
+    "Track-v1, rotors layer (no law)": {"action_layer": "rotors"},
+    "Track-v1, exact, sim_dt 10 ms": {"sim_dt": 0.01},
+    "Track-v1, exact, scenario hard": {"scenario": "hard"},
 }
 
 
@@ -274,7 +305,7 @@ def main(argv: list[str] | None = None) -> None:
     print(PEERS)
     peers = run_peers(args.peers, args.repeats) if args.peers else []
 
-    base_env = gym.make("quad_env/Track-v0")
+    base_env = gym.make("quad_env/Track-v1")
     model = base_env.unwrapped.model
     rk4 = bare_mj_step_seconds(model, args.steps * 4, args.repeats)
     m_euler = mujoco.MjModel.from_xml_string(quad_env.physics.build_mjcf(quad_env.QuadParams(), 0.005))
@@ -289,15 +320,15 @@ def main(argv: list[str] | None = None) -> None:
     print("| case | env steps/s | physics steps/env step | per-physics-step cost / bare RK4 mj_step |")
     print("|---|---:|---:|---:|")
     for name, kwargs in CASES.items():
-        env = gym.make("quad_env/Track-v0", **kwargs)
+        env = gym.make("quad_env/Track-v1", **kwargs)
         sec = env_step_seconds(env, args.steps, args.repeats)
         n_sub = env.unwrapped.n_substeps
         print(f"| {name} | {1 / sec:,.0f} | {n_sub} | {sec / n_sub / rk4:.2f} |")
-        if name.startswith("Track-v0, default"):
+        if name.startswith("Track-v1, default"):
             single = 1 / sec
-    env = gym.make("quad_env/Track-v0")
+    env = gym.make("quad_env/Track-v1")
     sec = env_step_seconds(env, args.steps, args.repeats, policy=LinearErrorController())
-    print(f"| Track-v0, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
+    print(f"| Track-v1, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
     if args.vector:
         print(f"\n| vector env (exact law, {args.threads} threads; round-robin medians) | N | env steps/s | "
@@ -319,7 +350,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"\nQuadVectorEnv N = {n}: physics path {path!r}; {share:.0%} of step time in its physics section "
               "(cProfile, 40 steps); the rest is the Python around it (info, endings, autoreset)")  # fmt: skip
     if peers:
-        print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v0 default (N = 1) / peer |")
+        print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v1 default (N = 1) / peer |")
         print("|---|---:|---:|---:|")
         for name, n, rate in peers:
             print(

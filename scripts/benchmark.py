@@ -1,6 +1,6 @@
 """The benchmark: train (or load) direct and residual PPO agents, evaluate them with the baselines.
 
-    python scripts/benchmark.py                  # quick default (<= 10 min on 2 cores)
+    python scripts/benchmark.py                  # quick default (<= 5 min on 2 cores)
     python scripts/benchmark.py --full           # 5 training seeds per mode, longer training, all scenarios
     python scripts/benchmark.py --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
 
@@ -15,9 +15,7 @@ episodes) and their CIs are over training seeds.
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import csv
-import multiprocessing as mp
 import os
 import shlex
 import sys
@@ -36,6 +34,7 @@ from quad_env.evaluation import (
     plot_rmse_bars,
     read_records,
     run_jobs,
+    run_parallel,
     summarize,
     to_markdown,
     write_results,
@@ -52,41 +51,47 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 @dataclass(frozen=True)
 class Preset:
     seeds: int
-    timesteps: int
+    timesteps: dict[str, int]  # per mode
     scenarios: tuple[str, ...]
     episodes: int
 
 
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps=400_000, scenarios=QUICK_SCENARIOS, episodes=3),
-    "full": Preset(seeds=5, timesteps=500_000, scenarios=FULL_SCENARIOS, episodes=10),
+    "quick": Preset(
+        seeds=1, timesteps={"residual": 300_000, "direct": 3_000_000}, scenarios=QUICK_SCENARIOS, episodes=3
+    ),
+    "full": Preset(
+        seeds=5, timesteps={"residual": 500_000, "direct": 6_000_000}, scenarios=FULL_SCENARIOS, episodes=10
+    ),
 }
 
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
+    """One training run (a process-pool or Ray task): returns (mode, model path, seed, wall time)."""
     mode, seed, timesteps, scenario, runs_dir, extra = args
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.config import TrainConfig
     from agents.train import train
 
     cfg = TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, runs_dir=runs_dir,
-                      progress_bar=False, eval_freq=max(timesteps // 4, 1), checkpoint_freq=0,
-                      **dict(extra))  # fmt: skip
+                      progress_bar=True, eval_freq=0, checkpoint_freq=0, **dict(extra))  # fmt: skip
     t0 = time.perf_counter()
     run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {mode} seed {seed})"])
     return mode, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
 
 
-def train_agents(modes: list[str], seeds: int, timesteps: int, scenario: str, runs_dir: str, workers: int,
-                 extra: tuple = ()) -> list:  # fmt: skip
-    """Train seeds x modes agents in a process pool; ``extra``: (key, value) TrainConfig overrides."""
-    tasks = [(mode, seed, timesteps, scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
-    out = []
-    with cf.ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
-        for fut in cf.as_completed([pool.submit(_train_one, t) for t in tasks]):
-            mode, path, seed, wall = fut.result()
-            print(f"trained {mode} seed {seed} in {wall:.0f} s -> {path}", flush=True)
-            out.append((mode, path, seed, wall))
+def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
+                 workers: int, extra: tuple = (), backend: str = "process") -> list:  # fmt: skip
+    """Train seeds x modes agents as parallel tasks (local processes or Ray); ``timesteps`` per
+    mode; ``scenario`` None: each mode's default (agents.config.MODE_DEFAULTS); ``extra``: (key,
+    value) TrainConfig overrides. Each run prints its progress lines."""
+    tasks = [(mode, seed, timesteps[mode], scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
+
+    def done(i: int, result: tuple) -> None:
+        mode, path, seed, wall = result
+        print(f"trained {mode} seed {seed} in {wall:.0f} s -> {path}", flush=True)
+
+    out = run_parallel(_train_one, tasks, backend, min(workers, len(tasks)), on_done=done)
     return sorted(out, key=lambda x: (x[0], x[2]))
 
 
@@ -144,7 +149,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (preset default)")
     ap.add_argument("--episodes", type=int, help="evaluation episodes per scenario (preset default)")
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
-    ap.add_argument("--train-scenario", default="randomized", help="scenario the agents train on")
+    ap.add_argument("--train-scenario", default=None,
+                    help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
     ap.add_argument("--modes", nargs="+", default=["residual", "direct"], choices=["residual", "direct"])
     ap.add_argument("--agents", nargs="*", default=None,
                     help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
@@ -169,7 +175,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     preset = PRESETS["full" if args.full else "quick"]
     seeds = args.seeds or preset.seeds
-    timesteps = args.timesteps or preset.timesteps
+    timesteps = {m: args.timesteps or preset.timesteps[m] for m in ("residual", "direct")}
     episodes = args.episodes or preset.episodes
     scenarios = list(args.scenarios or preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
@@ -179,7 +185,8 @@ def main(argv: list[str] | None = None) -> None:
 
     if args.agents is None:
         extra = () if args.observer_taus is None else (("observer_taus", tuple(args.observer_taus)),)
-        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra)
+        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra,
+                               args.backend)  # fmt: skip
     else:
         import yaml
 
@@ -191,7 +198,7 @@ def main(argv: list[str] | None = None) -> None:
         w = csv.writer(f)
         w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
         for mode, path, seed, wall in trained:
-            w.writerow([mode, seed, path, timesteps if args.agents is None else "", f"{wall:.1f}"])
+            w.writerow([mode, seed, path, timesteps[mode] if args.agents is None else "", f"{wall:.1f}"])
 
     specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
@@ -210,7 +217,11 @@ def main(argv: list[str] | None = None) -> None:
     summary_plot(records, scenarios, out / "rmse_summary.png")
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
-    md += [f"Agents: PPO, {timesteps:,} timesteps each, trained on `{args.train_scenario}`, {seeds} seed(s) per mode; "
+    from agents.config import MODE_DEFAULTS
+
+    how = ", ".join(f"{m} {timesteps[m]:,} timesteps on `{args.train_scenario or MODE_DEFAULTS[m]['scenario']}`"
+                    for m in args.modes)  # fmt: skip
+    md += [f"Agents: PPO ({how}), {seeds} seed(s) per mode; "
            f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
            f"{time.perf_counter() - t_start:.0f} s.", ""]  # fmt: skip
     md += ["## Verdict (residual PPO vs the agent-rate analytic controller)", "", *verdict(rmse, res), ""]

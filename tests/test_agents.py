@@ -91,7 +91,9 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
 def test_direct_mode_rescales_to_the_box():
     io = AgentIO("direct", np.array([100.0, 100.0, 8.0]), 0.02, integral=False)
     io.reset(np.zeros(23, np.float32))
-    np.testing.assert_allclose(io.action(np.array([0.5, -1.0, 2.0])), [50.0, -100.0, 8.0])
+    np.testing.assert_allclose(
+        io.action(np.array([[0.5, -1.0, 2.0], [0.0, 0.1, -3.0]])), [[50.0, -100.0, 8.0], [0.0, 10.0, -8.0]]
+    )
 
 
 def test_config_validation_and_yaml():
@@ -107,7 +109,9 @@ def test_config_validation_and_yaml():
     with pytest.raises(ValueError):
         TrainConfig(actor_inputs="some")
     assert TrainConfig().actor_inputs == "disturbance" and TrainConfig().actor_net == ()  # linear actor
-    assert TrainConfig(mode="direct").actor_inputs == "all" and TrainConfig(mode="direct").actor_net is None
+    direct = TrainConfig(mode="direct")
+    assert direct.actor_inputs == "odd" and direct.actor_net == () and direct.vec_env == "quad"
+    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-mode defaults
 
 
 @pytest.mark.parametrize("vec_env", ["dummy", "quad"])
@@ -154,3 +158,75 @@ def test_rl_zoo_trains_by_id(tmp_path):
         "--conf-file", "agents/hyperparams/ppo.yml", "-n", "1024", "--log-folder", str(tmp_path),
         "--eval-freq", "-1")  # fmt: skip
     assert list(tmp_path.rglob("quad_env-Track-v0.zip"))
+
+
+def test_batched_adapter_equals_single_agent_envs():
+    """QuadSB3VecEnv's one batched AgentIO gives what N AgentEnv-wrapped envs give, resets included."""
+    from agents.vec import QuadSB3VecEnv
+    from quad_env.vector import QuadVectorEnv
+
+    n, high = 4, np.array([100.0, 100.0, 8.0])
+
+    def io():
+        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5))
+
+    vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload"), io())
+    vec.seed(5)
+    singles = [AgentEnv(gym.wrappers.TimeLimit(gym.make("quad_env/Track-v0", scenario="payload").unwrapped, 30), io())
+               for _ in range(n)]  # fmt: skip
+    obs = vec.reset()
+    np.testing.assert_array_equal(obs, np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)]))
+    rng, ends = np.random.default_rng(0), 0
+    for _ in range(70):
+        a = rng.uniform(-0.3, 0.3, (n, 3)).astype(np.float32)
+        obs, rew, dones, infos = vec.step(a)
+        for i, e in enumerate(singles):
+            o, r, term, trunc, inf = e.step(a[i])
+            assert rew[i] == np.float32(r) and dones[i] == (term or trunc)
+            if term or trunc:
+                ends += 1
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                assert infos[i]["termination_reason"] == inf["termination_reason"]
+                o, _ = e.reset()
+            np.testing.assert_array_equal(obs[i], o)
+    assert ends >= n  # truncation at 30 steps exercised the per-row resets
+    vec.close()
+
+
+def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path):
+    """The default direct actor is odd: zero observation -> exactly zero action, whatever the
+    weights and the normalisation statistics; flipping the observation flips the action."""
+    import torch
+
+    from agents.runs import make_io, make_vec_env, raw_columns, raw_scale
+    from agents.train import new_model
+
+    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path)))
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    venv.reset()
+    for _ in range(20):  # some running statistics
+        venv.step(np.random.default_rng(0).uniform(-1, 1, (4, 3)).astype(np.float32))
+    with torch.no_grad():
+        model.policy.action_net.weight.normal_()
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta),
+                        raw_scale=raw_scale(meta))  # fmt: skip
+    zero = np.zeros(23, np.float32)
+    np.testing.assert_array_equal(agent.predict(zero)[0], 0.0)
+    obs = np.random.default_rng(1).normal(0, 0.1, 23).astype(np.float32)
+    agent.reset()
+    plus = agent.predict(obs)[0]
+    agent.reset()
+    np.testing.assert_allclose(agent.predict(-obs)[0], -plus, rtol=1e-6)
+    assert np.abs(plus).max() > 0
+    venv.close()
+
+
+def test_learning_rate_schedules():
+    from agents.train import LinearSchedule, schedule
+
+    assert schedule(3e-4) == 3e-4
+    s = schedule("lin_1e-3")
+    assert isinstance(s, LinearSchedule) and s(1.0) == 1e-3 and s(0.25) == 2.5e-4
+    with pytest.raises(ValueError, match="lin_"):
+        schedule("cos_1e-3")

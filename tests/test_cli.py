@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import require
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -52,3 +54,16 @@ def test_benchmark_cli_tiny(tmp_path):
     (out / "rmse_summary.png").unlink()
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
+
+
+def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
+    """--backend ray runs the training jobs (seeds x modes) as Ray tasks too, on a local cluster."""
+    require("ray")
+    out = tmp_path / "bench"
+    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
+               "--scenarios", "nominal", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
+               "--workers", "2", "--backend", "ray")  # fmt: skip
+    assert proc.stdout.count("trained ") == 2  # both modes, reported as their Ray tasks finished
+    assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
+    text = (out / "benchmark.md").read_text()
+    assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text

@@ -264,3 +264,49 @@ def test_yaw_law_converges_and_commanded_yaw_turns_the_right_way():
     env.reset(seed=0)
     obs, *_ = env.step(np.array([0.0, 0.0, 0.0, 10.0], np.float32))
     assert obs[13] > 0.05  # yaw rate (world, about +z) follows the positive yaw acceleration command
+
+
+def test_v1_reward_terms_from_the_observation_and_v0_reachable():
+    env = gym.make("quad_env/Track-v1")
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a = (rng.uniform(-1, 1, 3) * [30, 30, 3]).astype(np.float32)
+        obs, r, term, _, info = env.step(a)
+        o = obs.astype(np.float64)
+        want = {
+            "alive": 0.0 if term else 1.0,
+            "position": np.exp(-np.linalg.norm(o[0:3]) / 0.3),
+            "velocity": 0.5 * np.exp(-np.linalg.norm(o[3:6]) / 0.5),
+            "acceleration": 0.25 * np.exp(-np.linalg.norm(o[6:9]) / 2.0),
+            "jerk": 0.25 * np.exp(-np.linalg.norm(o[9:12]) / 10.0),
+            "effort": -0.01 * float(np.sum((a / [100.0, 100.0, 8.0]) ** 2)),
+            "termination": -20.0 if term else 0.0,
+        }
+        for k, v in want.items():
+            assert info[f"reward_{k}"] == pytest.approx(v, rel=1e-9, abs=1e-12), k
+        assert r == pytest.approx(sum(want.values()), rel=1e-12)
+        if term:
+            break
+    # flying beats ending: every step's reward is positive while flying, a crash costs 20
+    assert all(info[f"reward_{k}"] >= 0 for k in ("alive", "position", "velocity", "acceleration", "jerk"))
+    v0, v1_as_v0 = gym.make("quad_env/Track-v0"), gym.make("quad_env/Track-v1", reward_weights="v0")
+    v0.reset(seed=1), v1_as_v0.reset(seed=1)
+    for _ in range(20):
+        a = (rng.uniform(-1, 1, 3) * [30, 30, 3]).astype(np.float32)
+        assert v0.step(a)[1] == v1_as_v0.step(a)[1]
+    with pytest.raises(TypeError, match="unknown reward weights"):
+        gym.make("quad_env/Track-v1", reward_weights={"bonus": 1.0})
+    with pytest.raises(ValueError, match="preset"):
+        gym.make("quad_env/Track-v1", reward_weights="v9")
+
+
+def test_crash_costs_the_termination_weight():
+    env = gym.make("quad_env/Hover-v1", reset_noise_scale=0.0)
+    env.reset(seed=0)
+    for _ in range(200):
+        _, r, term, _, info = env.step(np.array([0.0, 0.0, -8.0], np.float32))  # fall
+        if term:
+            break
+    assert term and info["termination_reason"] in ("crash", "singular_thrust")
+    assert info["reward_termination"] == -20.0 and info["reward_alive"] == 0.0 and r < -19.0

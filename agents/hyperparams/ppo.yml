@@ -37,3 +37,40 @@ quad_env/Hover-v0:
     net_arch:
       pi: [128, 128]
       vf: [128, 128]
+
+quad_env/Track-v1:
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  n_envs: 4
+  normalize: true
+  n_steps: 1024
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi: [128, 128]
+      vf: [128, 128]
+quad_env/Hover-v1:
+  n_timesteps: !!float 5e5
+  policy: MlpPolicy
+  n_envs: 4
+  normalize: true
+  n_steps: 1024
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi: [128, 128]
+      vf: [128, 128]

@@ -1,0 +1,123 @@
+"""Named learning experiments: train, evaluate on the fixed evaluation seeds, print one table row.
+
+    python scripts/experiments.py direct-linear --seeds 1
+    python scripts/experiments.py direct-linear --timesteps 3000000 --set ppo.learning_rate=1e-3
+    python scripts/experiments.py --list
+
+Each experiment is a set of :class:`agents.config.TrainConfig` overrides on top of
+:data:`BASE` (the direct-mode defaults); ``--set key=value`` (YAML values, ``ppo.`` and
+``env_kwargs.`` prefixes reach into those mappings) changes one more thing. Results go to
+``runs/experiments/<name>.jsonl`` (one line per training seed) and the row printed at the end is
+the one that goes into ``docs/agent-experiments.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from agents.config import TrainConfig
+from agents.policy import load_policy
+from agents.train import train
+from quad_env.evaluation import evaluate, mean_ci95
+
+#: What every experiment shares: Track-v1 and the direct-mode defaults of agents.config.MODE_DEFAULTS
+#: (nominal, the batched env with N = 256 and 2 env threads, no observer, no integral) and
+#: agents/hyperparams/ppo_direct.yml; an experiment overrides from there.
+BASE = {"env_id": "quad_env/Track-v1", "mode": "direct", "eval_freq": 0, "checkpoint_freq": 0}
+_OLD_PPO = {"n_steps": 32, "batch_size": 8192, "n_epochs": 4, "learning_rate": 3e-4}  # 4 Adam steps per rollout
+
+EXPERIMENTS: dict[str, dict] = {
+    # v1 reward, SB3's MlpPolicy with a 128 x 128 actor, 4 Adam steps per 8192-sample rollout
+    "direct-mlp": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (128, 128), "ppo": _OLD_PPO},
+    # the same with a linear actor (MlpPolicy, pi = [])
+    "direct-linear": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), "ppo": _OLD_PPO},
+    # linear actor, 20 Adam steps per rollout (4 minibatches x 5 epochs) at lr 1e-3
+    "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": ()},
+    # the default: bias-free linear actor on the RMS-scaled observation (zero in, zero out)
+    "direct-odd": {"total_timesteps": 3_000_000},
+    # the same on Hover-v1 (reach and hold the set point from the perturbed start)
+    "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
+    # the same trained on domain randomisation (every episode on the slow path: Python per substep)
+    "direct-odd-randomized": {"total_timesteps": 1_500_000, "scenario": "randomized", "n_envs": 64},
+}
+
+
+def _set(cfg: dict, assignment: str) -> None:
+    key, _, value = assignment.partition("=")
+    target, parts = cfg, key.split(".")
+    for p in parts[:-1]:
+        target = target.setdefault(p, {})
+    parsed = yaml.safe_load(value)
+    if isinstance(parsed, str):  # YAML 1.1 reads 1e-3 as a string
+        with contextlib.suppress(ValueError):
+            parsed = float(parsed)
+    target[parts[-1]] = parsed
+
+
+def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes: int, runs_dir: str) -> dict:
+    """Train ``seeds`` agents of experiment ``name`` and evaluate each; returns the summary row."""
+    cfg = copy.deepcopy(BASE)
+    for key, value in EXPERIMENTS[name].items():
+        if isinstance(value, dict):
+            cfg[key] = {**cfg.get(key, {}), **value}
+        else:
+            cfg[key] = value
+    if timesteps:
+        cfg["total_timesteps"] = timesteps
+    for s in sets:
+        _set(cfg, s)
+    out = Path(runs_dir) / "experiments"
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in range(seeds):
+        config = TrainConfig(**{**cfg, "seed": seed, "runs_dir": str(out)})
+        t0 = time.perf_counter()
+        run_dir = train(config, command=[sys.executable, *sys.argv])
+        wall = time.perf_counter() - t0
+        policy = load_policy(run_dir / "final_model.zip")
+        recs = evaluate(policy, name, ["nominal"], episodes, config.env_id, config.env_kwargs)
+        row = {"experiment": name, "seed": seed, "timesteps": config.total_timesteps, "wall_s": round(wall, 1),
+               "rmse_cm": [round(100 * r.rmse, 2) for r in recs], "failed": [bool(r.failed) for r in recs],
+               "reasons": [r.termination_reason for r in recs], "run_dir": str(run_dir), "sets": sets}  # fmt: skip
+        print(json.dumps(row), flush=True)
+        with open(out / f"{name}.jsonl", "a") as f:
+            f.write(json.dumps(row) + "\n")
+        rows.append(row)
+    per_seed = [float(np.mean(r["rmse_cm"])) for r in rows]
+    m, ci = mean_ci95(per_seed)
+    fails = sum(sum(r["failed"]) for r in rows)
+    wall = np.mean([r["wall_s"] for r in rows])
+    summary = (f"| {name} {' '.join(sets)} | {cfg['total_timesteps']:,} | {wall:.0f} s | "
+               f"{m:.1f} ± {ci:.1f} cm, {fails}/{episodes * seeds} failed ({seeds} seeds) |")  # fmt: skip
+    print(summary)
+    return {"summary": summary, "rows": rows}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("name", nargs="?", choices=sorted(EXPERIMENTS))
+    ap.add_argument("--list", action="store_true")
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--timesteps", type=int, default=None)
+    ap.add_argument("--episodes", type=int, default=10, help="evaluation seeds (nominal)")
+    ap.add_argument("--set", action="append", default=[], help="key=value override (YAML value)")
+    ap.add_argument("--runs-dir", default="runs")
+    args = ap.parse_args(argv)
+    if args.list or not args.name:
+        for k, v in EXPERIMENTS.items():
+            print(f"{k}: {v}")
+        return
+    run(args.name, args.seeds, args.timesteps, args.set, args.episodes, args.runs_dir)
+
+
+if __name__ == "__main__":
+    main()
