@@ -64,16 +64,18 @@ class QuadEnv(gym.Env):
 
     | term         | v0 (``-v0`` ids)      | v1 (``-v1`` ids)                           |
     |--------------|-----------------------|--------------------------------------------|
-    | alive        | +0.5                  | +1                                         |
-    | position     | -2 ||e_p|| [m]        | +exp(-||e_p|| / 0.3 m)                     |
+    | alive        | +0.5                  | +3.1                                       |
+    | position     | -2 ||e_p|| [m]        | -||e_p|| + exp(-||e_p|| / 0.3 m)           |
     | velocity     | -0.2 ||e_v|| [m/s]    | +0.5 exp(-||e_v|| / 0.5 m/s)               |
     | acceleration | 0                     | +0.25 exp(-||e_a|| / 2 m/s^2)              |
     | jerk         | 0                     | +0.25 exp(-||e_j|| / 10 m/s^3)             |
     | effort       | -0.01 ||a/h||^2       | -0.01 ||a/h||^2                            |
     | termination  | 0                     | -20                                        |
 
-    v1 is positive and bounded while flying (flying always beats ending), charges a crash, and
-    credits the derivative errors, which react to a snap command steps before the position does.
+    v1 is bounded and >= 0 at every flying step inside the 3 m divergence bound (alive 3.1 =
+    1 x 3 m + the largest effort cost), so ending never pays, and a crash costs 20; the linear
+    position cost pulls from anywhere, the bonus rewards precision near the reference, and the
+    derivative bonuses react to a snap command steps before the position does.
 
     ## Starting State
     At rest at the reference's start point, level, yaw = reference yaw, then perturbed uniformly
@@ -101,7 +103,8 @@ class QuadEnv(gym.Env):
     plant is built from), ``ctrl_dt`` (agent period, 0.02 s), ``sim_dt`` (physics step,
     0.005 s, must divide ctrl_dt), ``reset_noise_scale``, ``max_tilt`` [rad],
     ``min_thrust_fraction``, ``arena``, ``yaw_gains`` ((k_p, k_d) of the twist PD law),
-    ``terminate_on_saturation``, ``reward_weights`` (RewardWeights, mapping or "v0" / "v1"), ``observation`` ("flat" | "full"),
+    ``terminate_on_saturation``, ``reward_weights`` (RewardWeights, mapping or "v0" / "v1"),
+    ``observation`` ("flat" | "full"),
     ``render_mode`` ("rgb_array" | "human"),
     ``width``, ``height``, ``camera`` ("chase" | "side"). Unknown arguments raise ``TypeError``.
 

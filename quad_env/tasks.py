@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -160,9 +160,11 @@ class RewardWeights:
 #: Named rewards: ``reward_weights="v0"`` (the -v0 ids) or ``"v1"`` (the -v1 ids).
 REWARD_PRESETS: dict[str, RewardWeights] = {
     "v0": RewardWeights(),
+    # alive 3.1 = the linear position cost at the 3 m divergence bound + the largest effort cost,
+    # so that every flying step pays >= 0 and ending never beats flying
     "v1": RewardWeights(
-        alive=1.0,
-        position=0.0,
+        alive=3.1,
+        position=1.0,
         velocity=0.0,
         position_bonus=1.0,
         velocity_bonus=0.5,

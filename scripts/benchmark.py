@@ -61,7 +61,7 @@ PRESETS = {
         seeds=1, timesteps={"residual": 300_000, "direct": 3_000_000}, scenarios=QUICK_SCENARIOS, episodes=3
     ),
     "full": Preset(
-        seeds=5, timesteps={"residual": 500_000, "direct": 6_000_000}, scenarios=FULL_SCENARIOS, episodes=10
+        seeds=5, timesteps={"residual": 500_000, "direct": 3_000_000}, scenarios=FULL_SCENARIOS, episodes=10
     ),
 }
 

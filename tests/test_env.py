@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import quad_env
 from quad_env.params import QuadParams
-from quad_env.tasks import OBS_DIM, OBS_NAMES, REWARD_TERMS
+from quad_env.tasks import OBS_DIM, OBS_NAMES, REWARD_PRESETS, REWARD_TERMS, Envelope
 
 LAYERS = ["linearized", "wrench", "rotors"]
 
@@ -275,8 +275,8 @@ def test_v1_reward_terms_from_the_observation_and_v0_reachable():
         obs, r, term, _, info = env.step(a)
         o = obs.astype(np.float64)
         want = {
-            "alive": 0.0 if term else 1.0,
-            "position": np.exp(-np.linalg.norm(o[0:3]) / 0.3),
+            "alive": 0.0 if term else 3.1,
+            "position": -np.linalg.norm(o[0:3]) + np.exp(-np.linalg.norm(o[0:3]) / 0.3),
             "velocity": 0.5 * np.exp(-np.linalg.norm(o[3:6]) / 0.5),
             "acceleration": 0.25 * np.exp(-np.linalg.norm(o[6:9]) / 2.0),
             "jerk": 0.25 * np.exp(-np.linalg.norm(o[9:12]) / 10.0),
@@ -288,8 +288,9 @@ def test_v1_reward_terms_from_the_observation_and_v0_reachable():
         assert r == pytest.approx(sum(want.values()), rel=1e-12)
         if term:
             break
-    # flying beats ending: every step's reward is positive while flying, a crash costs 20
-    assert all(info[f"reward_{k}"] >= 0 for k in ("alive", "position", "velocity", "acceleration", "jerk"))
+    # flying beats ending: a flying step pays >= 0 anywhere inside the divergence bound, a crash costs 20
+    w = REWARD_PRESETS["v1"]
+    assert w.alive - w.position * Envelope().max_tracking_error - w.effort * 3 >= 0.0
     v0, v1_as_v0 = gym.make("quad_env/Track-v0"), gym.make("quad_env/Track-v1", reward_weights="v0")
     v0.reset(seed=1), v1_as_v0.reset(seed=1)
     for _ in range(20):
