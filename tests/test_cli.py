@@ -51,6 +51,7 @@ def test_benchmark_cli_tiny(tmp_path):
                  "rmse_summary.png"):  # fmt: skip
         assert (out / name).exists(), name
     assert "wrote" in proc.stdout
+    assert "timesteps, " in proc.stdout and "ETA" in proc.stdout  # each training run prints its progress
     (out / "rmse_summary.png").unlink()
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
