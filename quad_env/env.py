@@ -173,6 +173,7 @@ class QuadEnv(gym.Env):
         self.terminate_on_saturation = bool(terminate_on_saturation)
         self.render_mode, self._render_size, self._camera = render_mode, (int(width), int(height)), camera
         self._renderer = None
+        self._trail: list[np.ndarray] = []  # vehicle positions of the frames rendered
         self._diag = np.zeros(K.N_DIAG)
         self._neutral = self.layer.neutral_action()  # what a delayed action line starts with
         self._pending: list[np.ndarray] = []
@@ -206,6 +207,7 @@ class QuadEnv(gym.Env):
         self.fx = self.plant.reset(self.scenario, self.np_random)
         self.physics.ctrl[:] = self.params.hover_thrust / 4.0
         self.task.reset(self.np_random, self.physics)
+        self._trail.clear()
         self.layer.reset()
         self._pending = [self._neutral.copy() for _ in range(self.fx.action_delay)]
         self._needs_reset = False
@@ -290,17 +292,57 @@ class QuadEnv(gym.Env):
         return info
 
     def render(self) -> np.ndarray | None:
+        """An RGB frame (``"rgb_array"``) or the viewer (``"human"``), with the reference drawn in:
+        the target (red sphere at the reference position now), the reference path 4 s back and
+        ahead (small red dots) and the vehicle's own trail over the frames rendered (blue dots)."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None")
             return None
+        self._trail.append(self.physics.position())
+        del self._trail[: max(0, len(self._trail) - _TRAIL)]
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                w, h = self._render_size
+                self._renderer = mujoco.Renderer(self.model, height=h, width=w)
+            self._renderer.update_scene(self.data, camera=self._camera)
+            for pos, size, rgba in self._markers():
+                _add_sphere(self._renderer.scene, pos, size, rgba)
+            return self._renderer.render()
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
             w, h = self._render_size
             self._renderer = MujocoRenderer(self.model, self.data, None, w, h, camera_name=self._camera)
-        return self._renderer.render(self.render_mode)
+        viewer = self._renderer._get_viewer("human")
+        for pos, size, rgba in self._markers():
+            viewer.add_marker(pos=pos, size=np.full(3, size), rgba=rgba, type=mujoco.mjtGeom.mjGEOM_SPHERE, label="")
+        return self._renderer.render("human")
+
+    def _markers(self) -> list[tuple[np.ndarray, float, np.ndarray]]:
+        """(position, radius, rgba) of the reference target, path and the vehicle's trail."""
+        t = self.physics.time
+        path = self.reference.derivatives_batch(t + np.linspace(-4.0, 4.0, 81))[:, 0]
+        out = [(p, 0.012, _PATH_RGBA) for p in path]
+        out += [(p, 0.01, _TRAIL_RGBA) for p in self._trail[::2]]
+        out.append((self.reference.derivatives(t)[0], 0.04, _TARGET_RGBA))
+        return out
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+_TRAIL = 100  # rendered frames the vehicle's trail keeps
+_TARGET_RGBA = np.array([0.9, 0.1, 0.1, 0.9], dtype=np.float32)
+_PATH_RGBA = np.array([0.9, 0.3, 0.3, 0.5], dtype=np.float32)
+_TRAIL_RGBA = np.array([0.1, 0.4, 0.9, 0.7], dtype=np.float32)
+
+
+def _add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, size: float, rgba: np.ndarray) -> None:
+    """Append a decorative sphere (no physics) to a rendered scene, if it has room."""
+    if scene.ngeom >= scene.maxgeom:
+        return
+    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, size),
+                        np.asarray(pos, dtype=np.float64), np.eye(3).ravel(), rgba)  # fmt: skip
+    scene.ngeom += 1

@@ -21,12 +21,13 @@ results are the same records either way.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import importlib
 import math
 import os
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -270,13 +271,70 @@ def run_parallel(
     return results
 
 
+def job_key(job: Job) -> str:
+    """Cache key of a job: its policy recipe (with the checksum of any model file it loads),
+    scenario, seeds, env and warm-up, and the package version."""
+    import hashlib
+
+    from quad_env import __version__
+
+    kwargs = dict(job.policy.kwargs)
+    files = {k: _file_digest(v) for k, v in kwargs.items() if isinstance(v, str) and os.path.isfile(v)}
+    text = repr((__version__, job.policy.name, job.policy.factory, sorted(kwargs.items()), sorted(files.items()),
+                 job.scenario, job.seeds, job.env_id, job.env_kwargs, job.warmup))  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _file_digest(path: str) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
 def run_jobs(
-    jobs: Sequence[Job], backend: str = "process", workers: int | None = None, progress: bool = True
+    jobs: Sequence[Job],
+    backend: str = "process",
+    workers: int | None = None,
+    progress: bool = True,
+    cache_dir: str | Path | None = None,
 ) -> list[EpisodeRecord]:
-    """Run independent evaluation jobs (:func:`run_parallel`); records in job order."""
+    """Run independent evaluation jobs (:func:`run_parallel`); records in job order.
+
+    With ``cache_dir``, each finished job's records are stored there (atomically, as it finishes)
+    under :func:`job_key`, and jobs found there are not run again: a killed run loses only the
+    jobs in flight. The number reused is printed.
+    """
+    import pickle
+
     jobs = list(jobs)
-    bar = _progress(len(jobs), "jobs", progress)
-    results = run_parallel(run_job, jobs, backend, workers, on_done=lambda i, r: bar.update(1))
+    results: list[list[EpisodeRecord] | None] = [None] * len(jobs)
+    paths: list[Path | None] = [None] * len(jobs)
+    if cache_dir is not None:
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        for i, job in enumerate(jobs):
+            paths[i] = Path(cache_dir) / f"eval_{job_key(job)}.pkl"
+            if paths[i].exists():
+                with open(paths[i], "rb") as f:
+                    results[i] = pickle.load(f)
+        reused = sum(r is not None for r in results)
+        if reused:
+            print(f"reused {reused} of {len(jobs)} evaluation jobs from {cache_dir}", flush=True)
+    todo = [i for i, r in enumerate(results) if r is None]
+    bar = _progress(len(todo), "jobs", progress)
+
+    def done(k: int, records: list[EpisodeRecord]) -> None:
+        i = todo[k]
+        results[i] = records
+        if paths[i] is not None:
+            with atomic_open(paths[i], "wb") as f:
+                pickle.dump(records, f)
+        bar.update(1)
+
+    run_parallel(run_job, [jobs[i] for i in todo], backend, workers, on_done=done)
     bar.close()
     return [r for rs in results for r in rs]
 
@@ -350,27 +408,45 @@ def to_markdown(rows: Sequence[SummaryRow]) -> str:
     return "\n".join(lines) + "\n"
 
 
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[Any]:
+    """``open`` for writing whose file appears complete or not at all: written to a temporary file
+    beside ``path`` and renamed over it on success (a killed run leaves no half-written result)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, mode, **kwargs) as f:
+            yield f
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
 def write_results(records: Sequence[EpisodeRecord], out_dir: str | Path, plots: bool = True) -> list[SummaryRow]:
-    """Write episodes.csv, summary.csv, summary.md, episodes.npz (and plots) into ``out_dir``."""
+    """Write episodes.csv, summary.csv, summary.md, episodes.npz (and plots) into ``out_dir``
+    (each file atomically)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = summarize(records)
-    with open(out / "episodes.csv", "w", newline="") as f:
+    with atomic_open(out / "episodes.csv", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(records[0].scalars()))
         w.writeheader()
         for r in records:
             w.writerow(r.scalars())
-    with open(out / "summary.csv", "w", newline="") as f:
+    with atomic_open(out / "summary.csv", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
         w.writeheader()
         for row in rows:
             w.writerow(asdict(row))
-    (out / "summary.md").write_text(to_markdown(rows))
+    with atomic_open(out / "summary.md") as f:
+        f.write(to_markdown(rows))
     arrays = {}
     for i, r in enumerate(records):
         key = f"{i:04d}_{r.controller}_{r.scenario}_{r.seed}"
         arrays[f"{key}_time"], arrays[f"{key}_position"], arrays[f"{key}_reference"] = r.time, r.position, r.reference
-    np.savez_compressed(out / "episodes.npz", **arrays)
+    with atomic_open(out / "episodes.npz", "wb") as f:
+        np.savez_compressed(f, **arrays)
     if plots:
         plot_all(records, rows, out)
     return rows
@@ -413,7 +489,7 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
             ax.grid(alpha=0.3)
         top.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(out / f"trajectories_{scen}.png", dpi=110)
+        _save(fig, out / f"trajectories_{scen}.png")
         plt.close(fig)
         fig, ax = plt.subplots(figsize=(8, 3.5))
         for c, r in first.items():
@@ -422,7 +498,7 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(out / f"errors_{scen}.png", dpi=110)
+        _save(fig, out / f"errors_{scen}.png")
         plt.close(fig)
     bars = {c: {r.scenario: (r.rmse, r.rmse_ci) for r in rows if r.controller == c} for c in controllers}
     plot_rmse_bars(bars, scenarios, out / "rmse_by_scenario.png")
@@ -448,8 +524,13 @@ def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: S
     ax.grid(alpha=0.3, axis="y", which="both")
     ax.legend(fontsize=7, ncol=max(1, n // 8))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save(fig, Path(path))
     plt.close(fig)
+
+
+def _save(fig: Any, path: Path) -> None:
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, dpi=110, format=path.suffix.lstrip("."))
 
 
 class _NoBar:

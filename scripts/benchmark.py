@@ -5,7 +5,11 @@
     python scripts/benchmark.py --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
 
 Writes ``results/<name>/``: ``benchmark.md`` (tables and the verdict), ``summary.csv``,
-``episodes.csv``, ``episodes.npz``, plots, ``commands.txt`` and ``training.csv`` (wall time per run).
+``episodes.csv``, ``episodes.npz``, plots, ``commands.txt`` and ``training.csv`` (wall time per run),
+each file written atomically. ``results/<name>/cache/`` records every finished training run and
+evaluation job as it finishes: rerunning with the same ``--out`` after a kill reuses them (keyed
+by the training arguments, or by controller, scenario, seeds and the agent file's checksum) and
+says what it reused.
 
 Statistics: baselines are deterministic given the seed, so their 95 % CIs are over evaluation
 episodes; agents are summarised per training seed first (mean RMSE over that seed's evaluation
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
 import shlex
 import sys
@@ -29,6 +34,7 @@ from quad_env.evaluation import (
     EpisodeRecord,
     Job,
     PolicySpec,
+    atomic_open,
     eval_seeds,
     mean_ci95,
     plot_rmse_bars,
@@ -39,12 +45,8 @@ from quad_env.evaluation import (
     to_markdown,
     write_results,
 )
+from quad_env.scenarios import SUITES
 
-QUICK_SCENARIOS = ("nominal", "payload", "motor_lag", "wind_constant_8.5", "wind_dryden_8.5", "hard")
-FULL_SCENARIOS = (
-    "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
-    "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
-)  # fmt: skip
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_integral", "se3", "pid")
 
 
@@ -58,10 +60,10 @@ class Preset:
 
 PRESETS = {
     "quick": Preset(
-        seeds=1, timesteps={"residual": 300_000, "direct": 3_000_000}, scenarios=QUICK_SCENARIOS, episodes=3
+        seeds=1, timesteps={"residual": 300_000, "direct": 3_000_000}, scenarios=SUITES["quick"], episodes=3
     ),
     "full": Preset(
-        seeds=5, timesteps={"residual": 500_000, "direct": 3_000_000}, scenarios=FULL_SCENARIOS, episodes=10
+        seeds=5, timesteps={"residual": 500_000, "direct": 3_000_000}, scenarios=SUITES["full"], episodes=10
     ),
 }
 
@@ -81,18 +83,46 @@ def _train_one(args: tuple) -> tuple[str, str, int, float]:
 
 
 def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
-                 workers: int, extra: tuple = (), backend: str = "process") -> list:  # fmt: skip
+                 workers: int, extra: tuple = (), backend: str = "process",
+                 cache_dir: Path | None = None) -> list:  # fmt: skip
     """Train seeds x modes agents as parallel tasks (local processes or Ray); ``timesteps`` per
     mode; ``scenario`` None: each mode's default (agents.config.MODE_DEFAULTS); ``extra``: (key,
-    value) TrainConfig overrides. Each run prints its progress lines."""
-    tasks = [(mode, seed, timesteps[mode], scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
+    value) TrainConfig overrides. Each run prints its progress lines.
 
-    def done(i: int, result: tuple) -> None:
+    With ``cache_dir`` a finished run is recorded there as it finishes (model path and wall time,
+    keyed by its training arguments); a rerun reuses the runs whose model is still on disk.
+    """
+    tasks = [(mode, seed, timesteps[mode], scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
+    out: list = [None] * len(tasks)
+    keys = [_train_key(t) for t in tasks]
+    if cache_dir is not None:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        for i, key in enumerate(keys):
+            entry = cache_dir / f"train_{key}.json"
+            if entry.exists():
+                cached = json.loads(entry.read_text())
+                if Path(cached[1]).exists():
+                    out[i] = tuple(cached)
+                    print(f"reused training run {cached[0]} seed {cached[2]}: {cached[1]}", flush=True)
+    todo = [i for i, r in enumerate(out) if r is None]
+
+    def done(k: int, result: tuple) -> None:
         mode, path, seed, wall = result
         print(f"trained {mode} seed {seed} in {wall:.0f} s -> {path}", flush=True)
+        out[todo[k]] = result
+        if cache_dir is not None:
+            with atomic_open(cache_dir / f"train_{keys[todo[k]]}.json") as f:
+                f.write(json.dumps(list(result)))
 
-    out = run_parallel(_train_one, tasks, backend, min(workers, len(tasks)), on_done=done)
+    if todo:
+        run_parallel(_train_one, [tasks[i] for i in todo], backend, min(workers, len(todo)), on_done=done)
     return sorted(out, key=lambda x: (x[0], x[2]))
+
+
+def _train_key(task: tuple) -> str:
+    import hashlib
+
+    return hashlib.sha256(repr(task[:4] + task[5:]).encode()).hexdigest()[:24]  # without runs_dir
 
 
 def agent_rows(records: list[EpisodeRecord], label: str, scenarios: list[str]) -> list[dict]:
@@ -186,7 +216,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.agents is None:
         extra = () if args.observer_taus is None else (("observer_taus", tuple(args.observer_taus)),)
         trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra,
-                               args.backend)  # fmt: skip
+                               args.backend, out / "cache")  # fmt: skip
     else:
         import yaml
 
@@ -194,7 +224,7 @@ def main(argv: list[str] | None = None) -> None:
         for k, path in enumerate(args.agents):
             meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
             trained.append((meta["mode"], path, k, float("nan")))
-    with open(out / "training.csv", "w", newline="") as f:
+    with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)
         w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
         for mode, path, seed, wall in trained:
@@ -204,7 +234,7 @@ def main(argv: list[str] | None = None) -> None:
     specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for mode, path, seed, _ in trained]  # fmt: skip
     jobs = [Job(spec, s, tuple(eval_seeds(episodes))) for spec in specs for s in scenarios]
-    records = run_jobs(jobs, backend=args.backend, workers=args.workers)
+    records = run_jobs(jobs, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
     baseline_records = [r for r in records if "/" not in r.controller]
     rows = write_results(records, out)
     write_results(baseline_records, out / "baselines", plots=False)
@@ -236,8 +266,10 @@ def main(argv: list[str] | None = None) -> None:
     md += ["## Every evaluated policy (agents per training seed)", "", to_markdown(rows)]
     md += ["## Training", "", "| mode | seed | wall time [s] |", "|---|---:|---:|"]
     md += [f"| {m} | {s} | {w:.0f} |" for m, _, s, w in trained]
-    (out / "benchmark.md").write_text("\n".join(md) + "\n")
-    (out / "commands.txt").write_text("\n".join(commands) + "\n")
+    with atomic_open(out / "benchmark.md") as f:
+        f.write("\n".join(md) + "\n")
+    with atomic_open(out / "commands.txt") as f:
+        f.write("\n".join(commands) + "\n")
     print("\n".join(md))
     print(f"\nwrote {out}/")
 

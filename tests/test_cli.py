@@ -67,3 +67,43 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
     assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text
+
+
+def test_record_cli_writes_videos_and_a_strip(tmp_path):
+    out = tmp_path / "videos"
+    proc = run("scripts/record.py", "--controllers", "linear_error", "--scenarios", "nominal", "--seconds", "0.4",
+               "--width", "160", "--height", "120", "--out", str(out), "--strip", str(tmp_path / "strip.png"),
+               "--strip-times", "0.1", "0.3")  # fmt: skip
+    video = out / "linear_error_nominal.mp4"
+    assert video.stat().st_size > 1000 and "wrote" in proc.stdout
+    from PIL import Image
+
+    assert Image.open(tmp_path / "strip.png").size == (320, 120)  # two frames side by side
+
+
+def test_killed_benchmark_reuses_what_it_finished(tmp_path):
+    """Kill a tiny benchmark as soon as its first training run is recorded; the rerun with the
+    same --out reuses that run, and a third run reuses every training run and evaluation job."""
+    import signal
+    import time
+
+    out, runs = tmp_path / "bench", tmp_path / "runs"
+    args = [sys.executable, "scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
+            "--scenarios", "nominal", "--runs-dir", str(runs), "--out", str(out), "--workers", "1"]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.time() + 300
+    while not list((out / "cache").glob("train_*.json")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert len(list((out / "cache").glob("train_*.json"))) == 1, "killed after exactly one finished run"
+    assert not (out / "benchmark.md").exists() and not list(out.glob(".*.tmp"))  # nothing half-written
+    second = run(*args[1:])
+    assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 1
+    third = run(*args[1:])
+    assert third.stdout.count("reused training run") == 2 and "trained " not in third.stdout
+    n_jobs = 6 + 2  # baselines and agents, one scenario
+    assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
+    assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1

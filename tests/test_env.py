@@ -241,12 +241,20 @@ def test_model_and_data_are_exposed():
     assert isinstance(env.unwrapped.data, mujoco.MjData)
 
 
-def test_render_rgb_array():
-    env = gym.make("quad_env/Track-v0", render_mode="rgb_array", width=96, height=64)
+def test_render_rgb_array_draws_the_reference(monkeypatch):
+    env = gym.make("quad_env/Track-v1", render_mode="rgb_array", width=160, height=120, camera="side")
     env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(3, np.float32))
     frame = env.render()
-    assert frame.shape == (64, 96, 3) and frame.dtype == np.uint8
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # a scene, not a blank buffer
+    markers = env.unwrapped._markers()
+    assert len(markers) > 80 and np.allclose(markers[-1][0], env.unwrapped.reference.derivatives(0.06)[0])
+    monkeypatch.setattr(type(env.unwrapped), "_markers", lambda self: [])
+    bare = env.render()
+    changed = np.any(frame != bare, axis=-1)  # the same state without the markers
+    assert changed.sum() > 20  # the target, the path and the trail are drawn in
     env.close()
 
 
