@@ -323,16 +323,25 @@ for _kind in ("constant", "sinusoidal", "dryden"):
         SCENARIOS[f"wind_{_kind}_{_speed}"] = lambda k=_kind, s=_speed: Wind(k, s, name=f"wind_{k}_{s}")
 
 
-#: Named evaluation suites, the one list the evaluate CLI (``--scenarios suite`` / ``quick``), the
-#: benchmark's presets and the README's results table draw from. "full": nominal, every single
-#: disturbance (wind at all three constant speeds), and the combined one.
+#: Named evaluation suites, the one list the CLIs (``--scenarios <suite>``; "suite" = "full"), the
+#: benchmark's presets and the README's results table ("headline") draw from. "full": nominal,
+#: every single disturbance (wind at all three constant speeds), and the combined one.
 SUITES: dict[str, tuple[str, ...]] = {
     "quick": ("nominal", "payload", "motor_lag", "wind_constant_8.5", "wind_dryden_8.5", "hard"),
+    "headline": ("nominal", "payload", "wind_constant_8.5", "wind_constant_12.1", "wind_dryden_8.5", "hard"),
     "full": (
         "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
         "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
     ),
 }  # fmt: skip
+
+
+def expand_scenarios(names: Iterable[str]) -> list[str]:
+    """Scenario names with suite names (:data:`SUITES`, "suite" = "full") replaced by their members."""
+    out: list[str] = []
+    for name in names:
+        out += list(SUITES["full" if name == "suite" else name]) if name in (*SUITES, "suite") else [name]
+    return out
 
 
 def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) -> Scenario:

@@ -298,7 +298,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--vector", nargs="*", type=int, default=[1, 64, 1024], help="vector env sizes N")
     ap.add_argument("--threads", type=int, default=2, help="threads of the vector env and of mujoco.rollout")
     ap.add_argument("--vector-budget", type=int, default=200_000, help="env steps per timed vector/floor run")
-    ap.add_argument("--ppo", type=int, default=0, help="also time PPO for this many timesteps per VecEnv kind")
+    ap.add_argument("--ppo", type=int, default=0, help="also time PPO: timesteps per PPO_CONFIGS row")
     ap.add_argument("--peers", default=None, metavar="PYTHON",
                     help="a Python with rotorpy / crazyflow: time them here (bench_peers.py)")  # fmt: skip
     args = ap.parse_args(argv)

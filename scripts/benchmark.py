@@ -45,7 +45,7 @@ from quad_env.evaluation import (
     to_markdown,
     write_results,
 )
-from quad_env.scenarios import SUITES
+from quad_env.scenarios import SUITES, expand_scenarios
 
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_integral", "se3", "pid")
 
@@ -155,6 +155,45 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
     plot_rmse_bars(bars, scenarios, path, "position RMSE after 3 s (agents: mean and 95 % CI over training seeds)")
 
 
+#: Rows of the combined table: (label, controller name in the records).
+TABLE_ROWS = (
+    ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
+    ("SE(3)", "se3"), ("PID", "pid"), ("residual PPO", "ppo_residual"), ("direct PPO", "ppo_direct"),
+)  # fmt: skip
+
+
+def combined_table(records: list[EpisodeRecord], scenarios: list[str]) -> str:
+    """Markdown: a row per controller, a column per scenario, RMSE [cm] mean ± 95 % CI (agents:
+    over training seeds; controllers: over evaluation seeds) and the failure rate where not 0."""
+    base = {(r.controller, r.scenario): r for r in summarize([r for r in records if "/" not in r.controller])}
+    lines = ["| controller | " + " | ".join(scenarios) + " |", "|---|" + "---:|" * len(scenarios)]
+    for label, name in TABLE_ROWS:
+        if name.startswith("ppo_"):
+            rows = {x["scenario"]: x for x in agent_rows(records, name, scenarios)}
+            if not rows:
+                continue
+            seeds = max(x["seeds"] for x in rows.values())
+            cells = [(rows[s]["rmse"], rows[s]["rmse_ci"], rows[s]["failure_rate"]) if s in rows else None
+                     for s in scenarios]  # fmt: skip
+            label = f"{label} ({seeds} seeds)"
+        else:
+            cells = [(base[name, s].rmse, base[name, s].rmse_ci, base[name, s].failure_rate)
+                     if (name, s) in base else None for s in scenarios]  # fmt: skip
+            if all(c is None for c in cells):
+                continue
+        lines.append(f"| {label} | " + " | ".join(_cell(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def _cell(c: tuple[float, float, float] | None) -> str:
+    if c is None:
+        return "–"
+    m, ci, fail = c
+    digits = 2 if m < 0.1 else 1
+    text = f"{100 * m:.{digits}f}" + ("" if np.isnan(ci) else f" ± {100 * ci:.{digits}f}")
+    return text + (f" ({fail:.0%} failed)" if fail > 0 else "")
+
+
 def verdict(base: dict, res: dict) -> list[str]:
     lines = []
     if "hard" in base and "hard" in res:
@@ -197,7 +236,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default=None, help="results directory (default results/benchmark_<preset>)")
     ap.add_argument("--replot", default=None, metavar="DIR",
                     help="only redraw DIR/rmse_summary.png from DIR/episodes.csv")  # fmt: skip
+    ap.add_argument("--table", default=None, metavar="DIR",
+                    help="only print the combined results table of DIR/episodes.csv")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.table:
+        records = read_records(Path(args.table) / "episodes.csv")
+        scenarios = (
+            expand_scenarios(args.scenarios) if args.scenarios else list(dict.fromkeys(r.scenario for r in records))
+        )
+        print(combined_table(records, scenarios))
+        return
     if args.replot:
         records = read_records(Path(args.replot) / "episodes.csv")
         summary_plot(records, list(dict.fromkeys(r.scenario for r in records)), Path(args.replot) / "rmse_summary.png")
@@ -207,7 +255,7 @@ def main(argv: list[str] | None = None) -> None:
     seeds = args.seeds or preset.seeds
     timesteps = {m: args.timesteps or preset.timesteps[m] for m in ("residual", "direct")}
     episodes = args.episodes or preset.episodes
-    scenarios = list(args.scenarios or preset.scenarios)
+    scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
     out.mkdir(parents=True, exist_ok=True)
     commands = [shlex.join([sys.executable, *(argv if argv is not None else sys.argv)])]

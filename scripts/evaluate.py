@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from quad_env.evaluation import Job, PolicySpec, eval_seeds, run_jobs, to_markdown, write_results
-from quad_env.scenarios import SCENARIOS, SUITES
+from quad_env.scenarios import SCENARIOS, SUITES, expand_scenarios
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -26,7 +26,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--agent", nargs="*", default=[], help="saved agents (final_model.zip of agents/train.py)")
     names = ", ".join(sorted(SCENARIOS))
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
-                    help=f"scenarios, or 'suite' ({', '.join(SUITES['full'])}) or 'quick'; all: {names}")  # fmt: skip
+                    help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full); all: {names}")  # fmt: skip
     ap.add_argument("--env-id", default="quad_env/Track-v1")
     ap.add_argument("--episodes", type=int, default=5, help="evaluation seeds per scenario")
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
@@ -39,8 +39,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
-    named = {"suite": SUITES["full"], "quick": SUITES["quick"]}
-    scenarios = list(named[args.scenarios[0]]) if args.scenarios[0] in named else args.scenarios
+    scenarios = expand_scenarios(args.scenarios)
     for s in scenarios:
         if s not in SCENARIOS and "+" not in s:
             raise SystemExit(f"unknown scenario {s!r}")

@@ -55,6 +55,8 @@ def test_benchmark_cli_tiny(tmp_path):
     (out / "rmse_summary.png").unlink()
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
+    table = run("scripts/benchmark.py", "--table", str(out)).stdout
+    assert "| controller | nominal | hard |" in table and "| residual PPO (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):

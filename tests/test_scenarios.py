@@ -168,3 +168,12 @@ def test_composition_by_name_and_list_and_bad_input():
                 lambda: Wind("constant", -1.0), lambda: ActionDelay(0)):  # fmt: skip
         with pytest.raises(ValueError):
             bad()
+
+
+def test_suites_are_named_scenarios_and_expand():
+    from quad_env.scenarios import SUITES, expand_scenarios
+
+    for members in SUITES.values():
+        assert all(make_scenario(s).name == s for s in members)
+    assert expand_scenarios(["suite"]) == list(SUITES["full"]) and len(SUITES["full"]) == 14
+    assert expand_scenarios(["headline", "delay"]) == [*SUITES["headline"], "delay"]
