@@ -22,10 +22,8 @@ import quad_env
 from baselines import LinearErrorController
 from quad_env.physics import installed_control
 
-PEERS = """Peers' figures as reported in issue #4 (env steps/s on this 2-core machine; `--peers PYTHON`
-re-measures RotorPy and crazyflow in the same run, gym-pybullet-drones is not on PyPI):
-RotorPy gym env 115 (1 env), 4.9k (64 batched); gym-pybullet-drones HoverAviary 972, CtrlAviary+PID 1.36k;
-crazyflow bare single world 2.4k, make_vec 0.6k (1), 32k (64), 209k (1024); Gymnasium Hopper-v5 4.2k.
+PEERS = """Peers (RotorPy, crazyflow) are timed in the same run only with `--peers PYTHON`
+(a separate virtual environment, see scripts/bench_peers.py); gym-pybullet-drones is not on PyPI.
 """
 
 
@@ -183,6 +181,8 @@ PPO_CONFIGS = [
     ("quad", 256, 32, 8192, 4, 2, 1),
     ("quad", 256, 32, 8192, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 2),
+    ("quad", 512, 32, 16384, 4, 2, 1),
+    ("quad", 256, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
 ]
 
 
