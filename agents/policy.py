@@ -23,7 +23,7 @@ class AgentPolicy:
 
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
                  name: str = "agent", epsilon: float = 1e-8,
-                 raw_columns: tuple[int, int] | None = None, raw_scale: float = 2.0) -> None:  # fmt: skip
+                 raw_columns: tuple[int, int] | None = None, raw_scale: float | None = None) -> None:  # fmt: skip
         self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
         self.raw_scale = raw_scale
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
@@ -39,10 +39,11 @@ class AgentPolicy:
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
             return obs
-        from agents.residual_policy import normalize
+        from agents.residual_policy import ESTIMATE_SCALE, normalize
 
+        scale = ESTIMATE_SCALE if self.raw_scale is None else self.raw_scale
         return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns,
-                         self.raw_scale)  # fmt: skip
+                         scale)  # fmt: skip
 
     def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip

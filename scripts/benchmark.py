@@ -120,9 +120,15 @@ def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenar
 
 
 def _train_key(task: tuple) -> str:
+    """The resolved training configuration (hyperparameter files included), without runs_dir."""
     import hashlib
 
-    return hashlib.sha256(repr(task[:4] + task[5:]).encode()).hexdigest()[:24]  # without runs_dir
+    from agents.config import TrainConfig, resolve
+
+    mode, seed, timesteps, scenario, _, extra = task
+    cfg = resolve(TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, **dict(extra)))
+    config = {k: v for k, v in cfg.to_dict().items() if k != "runs_dir"}
+    return hashlib.sha256(repr(sorted(config.items())).encode()).hexdigest()[:24]
 
 
 def agent_rows(records: list[EpisodeRecord], label: str, scenarios: list[str]) -> list[dict]:
@@ -236,11 +242,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default=None, help="results directory (default results/benchmark_<preset>)")
     ap.add_argument("--replot", default=None, metavar="DIR",
                     help="only redraw DIR/rmse_summary.png from DIR/episodes.csv")  # fmt: skip
-    ap.add_argument("--table", default=None, metavar="DIR",
-                    help="only print the combined results table of DIR/episodes.csv")  # fmt: skip
+    ap.add_argument("--table", nargs="+", default=None, metavar="DIR",
+                    help="only print the combined results table of DIR/episodes.csv (several DIRs: a later "
+                         "DIR's record replaces the same controller, scenario and seed)")  # fmt: skip
     args = ap.parse_args(argv)
     if args.table:
-        records = read_records(Path(args.table) / "episodes.csv")
+        merged: dict[tuple, EpisodeRecord] = {}
+        for d in args.table:
+            merged.update({(r.controller, r.scenario, r.seed): r for r in read_records(Path(d) / "episodes.csv")})
+        records = list(merged.values())
         scenarios = (
             expand_scenarios(args.scenarios) if args.scenarios else list(dict.fromkeys(r.scenario for r in records))
         )

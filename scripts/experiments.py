@@ -63,8 +63,10 @@ def _set(cfg: dict, assignment: str) -> None:
     target[parts[-1]] = parsed
 
 
-def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes: int, runs_dir: str) -> dict:
-    """Train ``seeds`` agents of experiment ``name`` and evaluate each; returns the summary row."""
+def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes: int, runs_dir: str,
+        first_seed: int = 0) -> dict:  # fmt: skip
+    """Train ``seeds`` agents (seeds ``first_seed``, ...) of experiment ``name`` and evaluate each;
+    returns the summary row."""
     cfg = copy.deepcopy(BASE)
     for key, value in EXPERIMENTS[name].items():
         if isinstance(value, dict):
@@ -78,7 +80,7 @@ def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes:
     out = Path(runs_dir) / "experiments"
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for seed in range(seeds):
+    for seed in range(first_seed, first_seed + seeds):
         config = TrainConfig(**{**cfg, "seed": seed, "runs_dir": str(out)})
         t0 = time.perf_counter()
         run_dir = train(config, command=[sys.executable, *sys.argv])
@@ -107,6 +109,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("name", nargs="?", choices=sorted(EXPERIMENTS))
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run")
     ap.add_argument("--timesteps", type=int, default=None)
     ap.add_argument("--episodes", type=int, default=10, help="evaluation seeds (nominal)")
     ap.add_argument("--set", action="append", default=[], help="key=value override (YAML value)")
@@ -116,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
         for k, v in EXPERIMENTS.items():
             print(f"{k}: {v}")
         return
-    run(args.name, args.seeds, args.timesteps, args.set, args.episodes, args.runs_dir)
+    run(args.name, args.seeds, args.timesteps, args.set, args.episodes, args.runs_dir, args.first_seed)
 
 
 if __name__ == "__main__":

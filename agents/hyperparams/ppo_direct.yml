@@ -1,8 +1,9 @@
 # PPO hyperparameters of direct agents per env id (rl-baselines3-zoo format, as ppo.yml), sized for
 # the batched env: N = 256 envs x 32 steps = 8192 samples per rollout, 4 minibatches x 5 epochs =
 # 20 Adam steps per rollout at lr 1e-3 (with 4 steps at 3e-4 the linear actor's gains could not
-# grow to the values tracking needs in 3M timesteps; docs/agent-experiments.md). The actor is
-# linear (TrainConfig.actor_net); the critic 128 x 128.
+# grow to the values tracking needs in 3M timesteps; docs/agent-experiments.md). An entropy bonus
+# of 0.005 keeps the exploration noise from collapsing before every seed flies full episodes.
+# The actor is linear (TrainConfig.actor_net); the critic 128 x 128.
 quad_env/Track-v1: &direct
   n_timesteps: !!float 3e6
   policy: MlpPolicy
@@ -15,7 +16,7 @@ quad_env/Track-v1: &direct
   gae_lambda: 0.95
   learning_rate: !!float 1e-3
   clip_range: 0.2
-  ent_coef: 0.0
+  ent_coef: 0.005
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch:
