@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import quad_env
 from quad_env.params import QuadParams
-from quad_env.tasks import OBS_DIM, OBS_NAMES, REWARD_PRESETS, REWARD_TERMS, Envelope
+from quad_env.tasks import OBS_DIM, OBS_NAMES, REWARD_TERMS
 
 LAYERS = ["linearized", "wrench", "rotors"]
 
@@ -296,9 +296,17 @@ def test_v1_reward_terms_from_the_observation_and_v0_reachable():
         assert r == pytest.approx(sum(want.values()), rel=1e-12)
         if term:
             break
-    # flying beats ending: a flying step pays >= 0 anywhere inside the divergence bound, a crash costs 20
-    w = REWARD_PRESETS["v1"]
-    assert w.alive - w.position * Envelope().max_tracking_error - w.effort * 3 >= 0.0
+    # flying beats ending: a flying step 2.9 m off the reference (just inside the 3 m divergence
+    # bound) at full effort still pays >= 0, while a crash costs 20
+    far = gym.make("quad_env/Hover-v1", reset_noise_scale=0.0)
+    far.reset(seed=0)
+    ph = far.unwrapped.physics
+    ph.set_state(ph.position() + np.array([2.9, 0.0, 0.0]), np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(3))
+    _, r_far, term_far, _, info_far = far.step(np.array([100.0, 100.0, 8.0], np.float32))
+    assert not term_far and np.linalg.norm(info_far["position"] - info_far["reference_position"]) > 2.85
+    assert info_far["effort"] == pytest.approx(3.0) and r_far >= 0.0
+    worst = info_far["reward_alive"] + info_far["reward_position"] + info_far["reward_effort"]  # no bonus at all
+    assert 0.0 <= worst < 0.25
     v0, v1_as_v0 = gym.make("quad_env/Track-v0"), gym.make("quad_env/Track-v1", reward_weights="v0")
     v0.reset(seed=1), v1_as_v0.reset(seed=1)
     for _ in range(20):
