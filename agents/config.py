@@ -92,6 +92,8 @@ class TrainConfig:
     observer_taus: tuple[float, ...] | None = None
     actor_inputs: str = "auto"
     actor_net: tuple[int, ...] | None = None
+    history: int | None = None
+    actor_init: str = "zero"
     residual_penalty: float = 0.1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: dict[str, Any] = field(default_factory=dict)
@@ -123,12 +125,24 @@ class TrainConfig:
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
             self.actor_inputs = "disturbance" if self.mode == "residual" else "odd"
-        if self.actor_inputs not in ("disturbance", "all", "odd"):
-            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'all' or 'auto', got {self.actor_inputs!r}")
-        if self.actor_inputs == "disturbance" and not self.observer_taus:
-            raise ValueError("actor_inputs='disturbance' needs observer_taus")
+        if self.actor_inputs not in ("disturbance", "all", "odd", "general"):
+            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'general', 'all' or 'auto', "
+                             f"got {self.actor_inputs!r}")  # fmt: skip
+        if self.actor_inputs in ("disturbance", "general") and not self.observer_taus:
+            raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
         if self.actor_net is None and self.actor_inputs in ("disturbance", "odd"):
             self.actor_net = ()
+        if self.actor_net is None and self.actor_inputs == "general":
+            self.actor_net = (64, 64)
+        if self.history is None:
+            self.history = 4 if self.actor_inputs == "general" else 0
+        self.history = int(self.history)
+        if self.actor_init not in ("zero", "hand"):
+            raise ValueError(f"actor_init must be 'zero' or 'hand', got {self.actor_init!r}")
+        if self.actor_init == "hand" and (self.mode != "residual" or 1.5 not in self.observer_taus
+                                          or self.actor_inputs not in ("disturbance", "general")):  # fmt: skip
+            raise ValueError("actor_init='hand' needs a residual agent with the disturbance or general actor and "
+                             "1.5 among observer_taus")  # fmt: skip
         if self.actor_net is not None:
             self.actor_net = tuple(int(x) for x in self.actor_net)
         self.eval_scenarios = tuple(self.eval_scenarios)

@@ -127,3 +127,57 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
         data = super()._get_constructor_parameters()
         data["actor_columns"] = self.actor_columns
         return data
+
+
+class _GeneralExtractor(_SplitExtractor):
+    """Actor latent = (estimate columns as they are, tanh MLP on every column); critic as usual."""
+
+    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int]) -> None:
+        super().__init__(feature_dim, actor_columns, [], vf)
+        layers: list[nn.Module] = []
+        last = feature_dim
+        for width in pi:
+            layers += [nn.Linear(last, width), nn.Tanh()]
+            last = width
+        self.general_net = nn.Sequential(*layers)
+        self.latent_dim_pi = (self.stop - self.start) + last
+
+    def forward_actor(self, features: th.Tensor) -> th.Tensor:
+        return th.cat([features[..., self.start : self.stop], self.general_net(features)], dim=-1)
+
+
+class GeneralResidualPolicy(DisturbanceResidualPolicy):
+    """The general residual actor: a linear map on the estimate columns *plus* a tanh MLP on the
+    whole normalised observation (env observation, estimates, measurement/input history), summed
+    by one bias-free output layer. ``net_arch["pi"]`` gives the MLP's widths.
+
+    The output layer is what :func:`agents.train.new_model` initialises: zero -- the untrained
+    agent is the analytic controller bit for bit, whatever the MLP computes -- or the hand
+    observer's gains in the estimate block. Unlike :class:`DisturbanceResidualPolicy` the MLP sees
+    everything and has biases, so a trained agent is no longer exact on the nominal model; the
+    residual penalty is what keeps it near zero there.
+    """
+
+    def _build_mlp_extractor(self) -> None:
+        arch = self.net_arch
+        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
+        if self.actor_columns[1] > self.features_dim:
+            raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
+        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
+
+
+def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], residual_scale: np.ndarray,
+                 gains: np.ndarray, estimate_scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
+    """Output-layer weights of a linear-on-estimates actor that is dv = -gains d_hat(tau = 1.5 s).
+
+    The actor reads the estimates divided by ``estimate_scale``; its action a is scaled by
+    ``residual_scale``: a_k = -gains_k * estimate_scale / residual_scale_k * (d_hat_k / scale).
+    Only valid when the estimate block reaches the output layer unchanged (no hidden layers on it).
+    """
+    if any(isinstance(m, nn.Linear) for m in policy.mlp_extractor.policy_net):
+        raise ValueError("hand initialisation needs a linear map on the estimates (actor_net=() for 'disturbance')")
+    w = np.zeros((policy.action_net.out_features, policy.action_net.in_features), dtype=np.float32)
+    col = 3 * list(taus).index(1.5)
+    for k in range(3):
+        w[k, col + k] = -gains[k] * estimate_scale / residual_scale[k]
+    return w

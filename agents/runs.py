@@ -29,7 +29,7 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     env_dim = probe.observation_space.shape[0]
     probe.close()
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
-                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth)  # fmt: skip
+                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history)  # fmt: skip
     meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
             "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim)),
             "obs_dim": io.obs_dim(env_dim)}  # fmt: skip
@@ -78,7 +78,7 @@ def raw_columns(meta: dict) -> tuple[int, int] | None:
     """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
     if meta.get("actor_inputs") == "odd":
         return (0, int(meta["obs_dim"]))
-    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") == "disturbance" else None
+    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") in ("disturbance", "general") else None
 
 
 def run_dir_for(config: TrainConfig) -> Path:

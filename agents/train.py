@@ -186,13 +186,18 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.residual_policy import DisturbanceResidualPolicy, PartialVecNormalize
+    from agents.residual_policy import (
+        DisturbanceResidualPolicy,
+        GeneralResidualPolicy,
+        PartialVecNormalize,
+        hand_weights,
+    )
 
     ppo = dict(config.ppo)
     cols = raw_columns(meta)
     if cols is not None:
         venv = PartialVecNormalize(venv, cols, raw_scale(meta), norm_obs=True, norm_reward=config.normalize_reward)
-        policy: Any = DisturbanceResidualPolicy
+        policy: Any = GeneralResidualPolicy if config.actor_inputs == "general" else DisturbanceResidualPolicy
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
@@ -206,6 +211,12 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
             model.policy.action_net.weight.zero_()
             if model.policy.action_net.bias is not None:
                 model.policy.action_net.bias.zero_()
+            if config.actor_init == "hand":
+                from baselines import LinearErrorObserver
+
+                w = hand_weights(model.policy, config.observer_taus, np.asarray(config.residual_scale),
+                                 LinearErrorObserver().gains, raw_scale(meta))  # fmt: skip
+                model.policy.action_net.weight.copy_(torch.as_tensor(w))
     return model, venv
 
 
@@ -221,8 +232,14 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         resume = Path(resume)
         run_dir = run_dir_of(resume)
     else:
-        run_dir = run_dir_for(config)
-        run_dir.mkdir(parents=True, exist_ok=False)
+        run_dir = base = run_dir_for(config)
+        run_dir.parent.mkdir(parents=True, exist_ok=True)
+        for k in range(2, 1000):  # runs started in the same second (parallel jobs) get -2, -3, ...
+            try:
+                run_dir.mkdir()
+                break
+            except FileExistsError:
+                run_dir = base.with_name(f"{base.name}-{k}")
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     cmd = shlex.join(command if command is not None else [sys.executable, *sys.argv])
     with open(run_dir / "command.txt", "a") as f:

@@ -17,8 +17,14 @@ trained.
   constant, m/s^2). They are zero on the nominal model whatever the tracking error, so a residual
   that reads only them (``agents.residual_policy``, ``actor_inputs="disturbance"``) is the analytic
   controller there.
+* ``history`` = h > 0 appends the last h steps' unfiltered disturbance measurements d_raw (3
+  each, m/s^2, newest first) and the virtual inputs applied in those steps (3 each, divided by
+  the env's v_max): what lets a policy tell rotor lag and action delay (the measurement follows
+  the command with a lag, or one step late) from a disturbance (it does not follow). Needs the
+  observer.
 
-Observation layout: env observation, then the integral (3, if on), then the estimates (3 k).
+Observation layout: env observation, then the integral (3, if on), then the estimates (3 k),
+then the history (6 h: h measurements, then h applied inputs).
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ class AgentIO:
         i_max: float = 2.0,
         observer_taus: Sequence[float] = (),
         vz_bandwidth: float = 20.0,
+        history: int = 0,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -67,15 +74,22 @@ class AgentIO:
             if self.observer_taus
             else None
         )
+        if int(history) != history or history < 0:
+            raise ValueError(f"history must be an integer >= 0, got {history!r}")
+        if history and self.observer is None:
+            raise ValueError("history needs the disturbance observer (observer_taus)")
+        self.history = int(history)
         self._i = np.zeros((1, 3))
         self._raw: np.ndarray | None = None
+        self._hist_d = np.zeros((1, 3 * self.history))
+        self._hist_v = np.zeros((1, 3 * self.history))
 
     @classmethod
     def from_meta(cls, meta: dict) -> AgentIO:
         """Rebuild from :meth:`meta` (a run's ``agent.yaml``; older runs lack the observer keys)."""
         return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
-                   vz_bandwidth=meta.get("vz_bandwidth", 20.0))  # fmt: skip
+                   vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -87,15 +101,16 @@ class AgentIO:
             "integral": self.integral,
             "observer_taus": list(self.observer_taus),
             "vz_bandwidth": self.base.vz_bandwidth if self.base is not None else 20.0,
+            "history": self.history,
         }
 
     def obs_dim(self, env_dim: int) -> int:
-        return env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0)
+        return env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0) + 6 * self.history
 
     def observer_slice(self, env_dim: int) -> tuple[int, int]:
         """Columns (start, stop) of the disturbance estimates in the agent observation."""
-        stop = self.obs_dim(env_dim)
-        return stop - (self.observer.dim if self.observer else 0), stop
+        start = env_dim + (3 if self.integral else 0)
+        return start, start + (self.observer.dim if self.observer else 0)
 
     def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Start episodes: every row of the batch ``raw_obs`` (n, env_dim), or only the batch rows
@@ -104,16 +119,22 @@ class AgentIO:
         raw_obs = np.atleast_2d(raw_obs)
         if rows is None:
             self._i = np.zeros((len(raw_obs), 3))
+            self._hist_d = np.zeros((len(raw_obs), 3 * self.history))
+            self._hist_v = np.zeros((len(raw_obs), 3 * self.history))
             if self.observer is not None:
                 self.observer.reset()
                 self.observer.update(raw_obs)
             self._raw = raw_obs
-            return self._augment(raw_obs, self._i, self.observer.d_hat if self.observer else None)
+            return self._augment(raw_obs, self._i, self.observer.d_hat if self.observer else None,
+                                 self._hist_d, self._hist_v)  # fmt: skip
         self._i[rows] = 0.0
+        self._hist_d[rows] = 0.0
+        self._hist_v[rows] = 0.0
         if self.observer is not None:
             self.observer.restart(rows, raw_obs)
         self._raw[rows] = raw_obs
-        return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None)
+        return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None,
+                             self._hist_d[rows], self._hist_v[rows])  # fmt: skip
 
     def observe(self, raw_obs: np.ndarray) -> np.ndarray:
         """Agent observations (n, obs_dim) from the env's (n, env_dim) after an agent step;
@@ -123,14 +144,19 @@ class AgentIO:
         if self.integral:
             self._i = np.clip(self._i + raw_obs[:, OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
         d_hat = self.observer.update(raw_obs) if self.observer is not None else None
-        return self._augment(raw_obs, self._i, d_hat)
+        if self.history:
+            self._hist_d = np.concatenate([self.observer.d_raw, self._hist_d[:, :-3]], axis=1)
+        return self._augment(raw_obs, self._i, d_hat, self._hist_d, self._hist_v)
 
-    def _augment(self, raw: np.ndarray, integral: np.ndarray, d_hat: np.ndarray | None) -> np.ndarray:
+    def _augment(self, raw: np.ndarray, integral: np.ndarray, d_hat: np.ndarray | None, hist_d: np.ndarray,
+                 hist_v: np.ndarray) -> np.ndarray:  # fmt: skip
         parts = [raw]
         if self.integral:
             parts.append(integral)
         if d_hat is not None:
             parts.append(d_hat)
+        if self.history:
+            parts += [hist_d, hist_v]
         return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
 
     def action(self, a: np.ndarray) -> np.ndarray:
@@ -143,6 +169,9 @@ class AgentIO:
             v = base + self.scale * a
         if self.observer is not None:
             self.observer.applied(v)
+        if self.history:
+            applied = np.clip(v[:, :3], -self.action_high[:3], self.action_high[:3]) / self.action_high[:3]
+            self._hist_v = np.concatenate([applied, self._hist_v[:, :-3]], axis=1)
         return v
 
 

@@ -9,6 +9,8 @@
   of the agents' structure can reach; not from the paper);
 * ``linear_error_observer`` -- the same law plus a disturbance-observer residual (hand-designed,
   exactly the paper's law on the nominal model; not from the paper);
+* ``linear_error_observer_fast`` -- the same with a fast estimate (0.5 s) and the model-derived
+  gains: the other end of the hand observer's trade (exact in constant wind, crashes in ``hard``);
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """
@@ -19,6 +21,7 @@ from typing import Any
 
 from baselines.base import Controller
 from baselines.linear_error import (
+    FastObserver,
     InLoopLinearError,
     LinearErrorController,
     LinearErrorIntegral,
@@ -32,6 +35,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error_in_loop": InLoopLinearError,
     "linear_error_integral": LinearErrorIntegral,
     "linear_error_observer": LinearErrorObserver,
+    "linear_error_observer_fast": FastObserver,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -49,6 +53,7 @@ __all__ = [
     "CONTROLLERS",
     "CascadedPID",
     "Controller",
+    "FastObserver",
     "InLoopLinearError",
     "LinearErrorController",
     "LinearErrorIntegral",

@@ -32,6 +32,7 @@ import numpy as np
 from baselines.base import Controller
 from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.layers import DEFAULT_V_MAX, ErrorLawInLoop
+from quad_env.params import QuadParams
 from quad_env.references import Reference
 from quad_env.tasks import OBS, OBS_DIM
 
@@ -227,27 +228,43 @@ class LinearErrorObserver(Controller):
     """The agent-rate linear error law plus a disturbance-observer residual (hand-designed).
 
     Not one of the paper's controllers. :class:`~baselines.observer.DisturbanceObserver` estimates
-    the unmodelled acceleration d_hat from consecutive observations; the residual cancels it where
-    it enters the error dynamics. With true acceleration p'' = (model p'') + d the law's feedback
-    -b_2 e_a acts on the *model* acceleration, and the x/y error obeys
-    e'''' + b_3 e''' + b_2 e'' + b_1 e' + b_0 e = b_2 d + b_3 d' + d'' -- a constant d leaves
-    e = b_2 d / b_0 (0.375 m per m/s^2 with the default poles). dv_xy = -b_2 d_hat and
-    dv_z = -d_hat_z (the v_z filter passes constants) remove that. On the nominal model d_hat is
-    zero to float rounding, so this controller *is* :class:`LinearErrorController` there.
+    the unmodelled acceleration d_hat from consecutive observations; the residual dv = -G d_hat
+    cancels it where it enters the error dynamics. Two gains ``G`` (per axis):
+
+    * ``gains="b2"`` (the default, hand-tuned): G = (b_2, b_2, 1). The law's feedback -b_2 e_a acts
+      on the *model* acceleration, so a constant d enters the x/y error as b_2 d, which -b_2 d_hat
+      removes (dv_z = -d_hat_z: the v_z filter passes constants).
+    * ``gains="model"``: the gains the layer's model gives (:func:`disturbance_gains`). They also
+      cancel the two couplings G = b_2 misses: the layer computes the jerk from the *model*
+      acceleration, so the linear drag D turns d into a jerk error -(D/m) d and a snap error
+      (D/m)^2 d (G_xy = b_2 - b_3 D/m + (D/m)^2 = 89.05 vs 96 at the defaults); and in z the
+      policy's filter inversion differentiates the model acceleration, G_z = kappa = 1 + 2 a_1/w
+      + a_0/w^2 = 2.29. With the slow estimate (tau = 1.5 s) the overcompensation of G = b_2 partly
+      offsets the estimate's lag; with a fast one (0.5 s) the model gains fly 8.5 m/s constant
+      wind at 1.3 cm (``docs/agent-experiments.md``).
+
+    On the nominal model d_hat is zero to float rounding, so this controller *is*
+    :class:`LinearErrorController` there.
 
     Args:
         tau: The observer's low-pass time constant [s].
+        gains: "b2" or "model" (above).
+        params: The model's parameters (for ``gains="model"``; default ``QuadParams()``).
         **kwargs: :class:`LinearErrorController` arguments.
     """
 
     name = "linear_error_observer"
 
-    def __init__(self, tau: float = 1.5, **kwargs: Any) -> None:
+    def __init__(self, tau: float = 1.5, gains: str = "b2", params: QuadParams | None = None, **kwargs: Any) -> None:
         from baselines.observer import DisturbanceObserver
 
         if not np.isscalar(tau):
             raise ValueError(f"tau must be one number, got {tau!r}")
+        if gains not in ("b2", "model"):
+            raise ValueError(f"gains must be 'b2' or 'model', got {gains!r}")
         self.law = LinearErrorController(**kwargs)
+        b2 = self.law.b[2]
+        self.gains = np.array([b2, b2, 1.0]) if gains == "b2" else disturbance_gains(self.law, params)
         self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, tau)
 
     def reset(self) -> None:
@@ -255,8 +272,36 @@ class LinearErrorObserver(Controller):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         d_hat = self.observer.update(obs)
-        v = self.law.act(obs)
-        v[:, 0:2] -= self.law.b[2] * d_hat[:, 0:2]
-        v[:, 2] -= d_hat[:, 2]
+        v = self.law.act(obs) - self.gains * d_hat
         self.observer.applied(v)
         return v
+
+
+class FastObserver(LinearErrorObserver):
+    """:class:`LinearErrorObserver` with a fast estimate (tau = 0.5 s) and the model's gains.
+
+    The other end of the hand design's trade: near-exact in constant wind and payload, but the
+    fast estimate feeds the one-step delay and rotor lag of ``hard`` back into the command and
+    crashes there (``docs/agent-experiments.md``)."""
+
+    name = "linear_error_observer_fast"
+
+    def __init__(self, tau: float = 0.5, gains: str = "model", **kwargs: Any) -> None:
+        super().__init__(tau=tau, gains=gains, **kwargs)
+
+
+def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
+    r"""Per-axis gains G with which dv = -G d cancels a constant unmodelled acceleration d.
+
+    x/y: the error obeys e'''' + b_3 e''' + b_2 e'' + b_1 e' + b_0 e = (b_2 - b_3 delta +
+    delta^2) d + dv with delta = D/m (the layer's jerk and snap use the model acceleration, whose
+    drag term -delta x' then misses d). z: the policy's v_z-filter inversion feeds the model
+    acceleration through (2/w) a_1 and a_0 / w^2 as well, so G_z = 1 + 2 a_1/w + a_0/w^2.
+    """
+    p = params or QuadParams()
+    b2, b3 = law.b[2], law.b[3]
+    a0, a1 = law.a
+    delta = np.asarray(p.drag[:2], dtype=float) / p.mass
+    w = law.vz_bandwidth
+    gz = 1.0 + 2.0 * a1 / w + a0 / (w * w) if w > 0 else 1.0
+    return np.array([*(b2 - b3 * delta + delta * delta), gz])

@@ -73,17 +73,21 @@ class DisturbanceObserver:
         else:  # z'' = v_z held: z''' is zero in the model
             self._z = (0.0, 0.0, T)
         self.d_hat: np.ndarray | None = None
+        #: The last step's unfiltered measurement d_raw (n, 3) [m/s^2] (zero before the second
+        #: observation of an episode).
+        self.d_raw: np.ndarray | None = None
         self._prev: np.ndarray | None = None
         self._v: np.ndarray | None = None
 
     def reset(self) -> None:
         """Forget the estimate (episode start of every row)."""
-        self.d_hat = self._prev = self._v = None
+        self.d_hat = self.d_raw = self._prev = self._v = None
 
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
         """Episode start of the batch rows ``rows`` only, whose first observations are ``obs``:
         their estimate is zero and the next :meth:`update` continues from ``obs``."""
         self.d_hat[rows] = 0.0
+        self.d_raw[rows] = 0.0
         self._prev[rows] = obs
 
     @property
@@ -99,9 +103,11 @@ class DisturbanceObserver:
         obs = np.asarray(obs, dtype=np.float64)
         if self.d_hat is None or len(self.d_hat) != len(obs):
             self.d_hat = np.zeros((len(obs), self.dim))
+            self.d_raw = np.zeros((len(obs), 3))
         elif self._prev is not None and self._v is not None:
             e_v, e_v0 = obs[:, OBS.e_v], self._prev[:, OBS.e_v]
             d_raw = (e_v - e_v0 - self._predicted_dv(self._prev, obs, self._v)) / self.T
+            self.d_raw = np.clip(d_raw, -self.d_max, self.d_max)
             self.d_hat += self.alpha * (np.tile(d_raw, len(self.taus)) - self.d_hat)
             np.clip(self.d_hat, -self.d_max, self.d_max, out=self.d_hat)
         self._prev, self._v = obs.copy(), None

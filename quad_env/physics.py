@@ -118,6 +118,7 @@ class Physics:
         self.qvel = self.data.qvel
         self.ctrl = self.data.ctrl
         self.force = self.data.xfrc_applied[self.body_id]  # external wrench at the CoM (world)
+        self.dynprm = self.model.actuator_dynprm.reshape(-1)  # view: rotor k's time constant at [10 k]
         self.nominal = _NominalModel.capture(self.model, self.body_id)
 
     # -- named accessors (copies) -------------------------------------------------------------
@@ -186,6 +187,7 @@ class Physics:
         if model.nq != self.model.nq or model.nu != self.model.nu or model.na != self.model.na:
             raise ValueError("share_model needs a model of the same structure")
         self.model = model
+        self.dynprm = model.actuator_dynprm.reshape(-1)
 
     # -- plant changes (scenarios) ---------------------------------------------------------------
     def restore_nominal(self) -> None:
@@ -204,10 +206,6 @@ class Physics:
     def set_motor_lag(self, lag: tuple[float, float] | None) -> None:
         """Set the rotor time constants (None: 1 ms, effectively no lag, on a lag-capable model)."""
         self.model.actuator_dynprm[:, 0] = 1e-3 if lag is None else lag[0]
-
-    def update_motor_lag(self, lag: tuple[float, float]) -> None:
-        """Pick rise or fall time constant per rotor from the sign of (command - thrust)."""
-        self.model.actuator_dynprm[:, 0] = np.where(self.ctrl > self.data.act, lag[0], lag[1])
 
 
 class installed_control:  # noqa: N801 - used like a function: ``with installed_control(cb): ...``

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quad_env import _plant
 from quad_env.physics import Physics
 from quad_env.tasks import FULL_OBS_DIM, OBS
 
@@ -153,37 +154,53 @@ class MotorLag(Scenario):
 
 
 class WindModel:
-    """Wind velocity w(t) in the world frame for one episode."""
+    """Wind velocity w(t) in the world frame for one episode.
+
+    Its parameters live in a plant row (:mod:`quad_env._plant`) and its Dryden gust in a wind
+    state, both NumPy arrays the compiled physics-step kernels read; :meth:`velocity` evaluates
+    the same kernel from Python.
+    """
 
     def __init__(self, kind: str, speed: float, heading: float, rng: np.random.Generator) -> None:
         self.kind, self.speed = kind, speed
         self.direction = np.array([math.cos(heading), math.sin(heading), 0.0])
         self.phase = float(rng.uniform(0.0, 2.0 * math.pi))
         self.rng = rng
-        self.gust = np.zeros(3)
         # Dryden (MIL-F-8785C, low altitude, h = 1.5 m): intensities and time constants L / W.
         w = max(speed, 1e-6)
         self.sigma = np.array([0.2 * speed, 0.2 * speed, 0.1 * speed])
         self.tau = np.array([11.9 / w, 11.9 / w, 1.5 / w])
+        #: Gust (u, v, w) in the mean-wind frame and the time of its last update.
+        self.state = np.zeros(_plant.N_WIND_STATE)
         if kind == "dryden":
-            self.gust = self.sigma * rng.standard_normal(3)  # stationary start
-        self._t = 0.0
+            self.state[0:3] = self.sigma * rng.standard_normal(3)  # stationary start
+        self.row = np.zeros(_plant.N_ROW)
+        self.pack(self.row)
+
+    @property
+    def gust(self) -> np.ndarray:
+        """The Dryden gust (u, v, w) [m/s] in the mean-wind frame (zero for other kinds)."""
+        return self.state[0:3]
+
+    def pack(self, row: np.ndarray) -> None:
+        """Write this wind's parameters into a plant row."""
+        R = _plant
+        row[R.R_KIND] = R.WIND_KINDS[self.kind]
+        row[R.R_SPEED] = self.speed
+        row[R.R_DIRX : R.R_DIRZ + 1] = self.direction
+        row[R.R_PHASE] = self.phase
+        row[R.R_SIGU : R.R_SIGW + 1] = self.sigma
+        row[R.R_TAUU : R.R_TAUW + 1] = self.tau
+
+    def draw(self, t: float) -> np.ndarray:
+        """The normals the wind at time t consumes (three for a Dryden update, else none)."""
+        return self.rng.standard_normal(3) if _plant.needs_draw(t, self.row, self.state) else _plant.ZERO3
 
     def velocity(self, t: float) -> np.ndarray:
         """Wind at time t; Dryden gusts advance by exact discretisation from the last call."""
-        if self.kind == "constant":
-            return self.speed * self.direction
-        if self.kind == "sinusoidal":
-            return self.speed * (1.0 + 0.5 * math.sin(2.0 * math.pi * 0.2 * t + self.phase)) * self.direction
-        dt = t - self._t
-        if dt > 0.0:
-            a = np.exp(-dt / self.tau)
-            self.gust = a * self.gust + self.sigma * np.sqrt(1.0 - a * a) * self.rng.standard_normal(3)
-            self._t = t
-        # Gusts (u, v) in the mean-wind frame, w vertical.
-        d = self.direction
-        lateral = np.array([-d[1], d[0], 0.0])
-        return self.speed * d + self.gust[0] * d + self.gust[1] * lateral + np.array([0.0, 0.0, self.gust[2]])
+        out = np.empty(3)
+        _plant.wind_at(t, self.row, self.state, self.draw(t), out)
+        return out
 
 
 @dataclass(repr=True)
@@ -365,13 +382,31 @@ def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) ->
 
 
 class Plant:
-    """Applies an episode's :class:`Effects` to the MuJoCo model and during the physics steps."""
+    """Applies an episode's :class:`Effects` to the MuJoCo model and during the physics steps.
+
+    What the physics steps need is packed at reset into a plant row and a wind state
+    (:mod:`quad_env._plant`); :meth:`before_substep` runs the compiled kernel on them, and the
+    batched vector env runs the same kernel on the same arrays (:meth:`use_rows`). An episode has
+    at most one wind (composing two winds raises at reset).
+    """
 
     def __init__(self, physics: Physics, drag: tuple[float, float, float]) -> None:
         self.physics = physics
         self.drag = np.asarray(drag, dtype=float)
         self.fx = Effects()
         self.per_substep = False
+        self.row = np.zeros(_plant.N_ROW)
+        self.wind_state = np.zeros(_plant.N_WIND_STATE)
+        self._wind_scratch = np.zeros(3)
+        self._wind: WindModel | None = None
+
+    def use_rows(self, row: np.ndarray, wind_state: np.ndarray) -> None:
+        """Keep the plant row and wind state in these arrays (a batch's rows) from now on."""
+        row[:] = self.row
+        wind_state[:] = self.wind_state
+        self.row, self.wind_state = row, wind_state
+        if self._wind is not None:
+            self._wind.state = wind_state
 
     def reset(self, scenario: Scenario, rng: np.random.Generator) -> Effects:
         ph = self.physics
@@ -379,23 +414,36 @@ class Plant:
         scenario.apply(rng, fx)
         if fx.motor_lag is not None and not ph.has_motor_lag:
             raise ValueError("this scenario needs rotor lag states; build the env with that scenario")
+        if len(fx.winds) > 1:
+            raise ValueError(f"an episode has at most one wind; the scenario gave {len(fx.winds)}")
         ph.restore_nominal()
         ph.scale_plant(fx.mass_scale, fx.inertia_scale, fx.thrust_scale)
         if ph.has_motor_lag:
             ph.set_motor_lag(fx.motor_lag)
         self.fx = fx
         self.per_substep = fx.aero or fx.motor_lag is not None
+        R, row = _plant, self.row
+        row[:] = 0.0
+        row[R.R_AERO] = float(fx.aero)
+        row[R.R_DX : R.R_DZ + 1] = self.drag
+        row[R.R_CX : R.R_CZ + 1] = fx.quadratic_drag
+        self._wind = fx.winds[0] if fx.winds else None
+        self.wind_state[:] = 0.0
+        if self._wind is not None:
+            self._wind.pack(row)
+            self.wind_state[:] = self._wind.state
+            self._wind.state = self.wind_state  # one gust state, shared with the wind model
+        if fx.motor_lag is not None:
+            row[R.R_LAG], row[R.R_RISE], row[R.R_FALL] = 1.0, fx.motor_lag[0], fx.motor_lag[1]
         return fx
 
+    def draw(self, t: float) -> np.ndarray:
+        """The normals the physics step at time t consumes from the env's generator."""
+        return self._wind.draw(t) if self._wind is not None else _plant.ZERO3
+
     def before_substep(self, t: float) -> None:
-        """Aerodynamic force for this physics step (held over it) and lag direction switching."""
-        fx, ph = self.fx, self.physics
-        if fx.aero:
-            wind = np.zeros(3)
-            for w in fx.winds:
-                wind += w.velocity(t)
-            rel = ph.qvel[0:3] - wind
-            # -D (v - w) - c ||v - w|| (v - w); the -D v part is the slide joints' damping.
-            ph.force[0:3] = self.drag * wind - fx.quadratic_drag * math.sqrt(rel @ rel) * rel
-        if fx.motor_lag is not None:
-            ph.update_motor_lag(fx.motor_lag)
+        """Aerodynamic force for this physics step (held over it) and lag direction switching:
+        -D (v - w) - c ||v - w|| (v - w), of which the -D v part is the slide joints' damping."""
+        ph = self.physics
+        _plant.before_substep(t, self.row, self.wind_state, self.draw(t), ph.qvel, ph.force, self._wind_scratch,
+                              ph.ctrl, ph.data.act, ph.dynprm)  # fmt: skip

@@ -5,21 +5,26 @@ Each sub-env is a full :class:`~quad_env.env.QuadEnv` (reset, seeding, scenarios
 theirs); a step of the batch is done in bulk, with the single env's own row functions:
 
 * **Native path** (the default, ``physics_path == "native"``): per thread, one compiled GIL-free
-  loop takes each env of its work items through the whole agent step -- clip the action and start
-  the law's command row, write the env's state (time, qpos, qvel) and its law-array addresses into
-  the thread's ``MjData``, call ``mj_step`` ``n_substeps`` times directly (the law runs as the
-  native ``mjcb_control`` of :mod:`quad_env._native`), read the state back, then flat outputs,
+  loop takes each env of its work items through the whole agent step -- clip the action (and
+  pass it through the one-step delay line, if the episode has one) and start the law's command
+  row, write the env's state (time, qpos, qvel, rotor activations) and its law-array addresses
+  into the thread's ``MjData``, then ``n_substeps`` times: the plant's effects of
+  :mod:`quad_env._plant` (wind and aerodynamic force, rotor-lag switching -- the functions
+  ``QuadEnv``'s plant calls) and ``mj_step`` called directly (the law runs as the native
+  ``mjcb_control`` of :mod:`quad_env._native`); read the state back, then flat outputs,
   observation, termination and reward with :func:`quad_env.tasks.observe_row` and
   :func:`quad_env.tasks.score_row` -- the functions ``QuadEnv.step`` calls, so the same seeds give
-  the same numbers as N single envs (``tests/test_vector.py``). Work items come from a shared
-  queue, a few per thread. Envs share one ``MjModel`` unless the scenario draws the plant anew per
-  episode.
+  the same numbers as N single envs (``tests/test_vector.py``, every scenario kind). Dryden gusts
+  consume normals the batch draws beforehand from each env's own generator in the same order,
+  observation noise is added from it afterwards, as ``QuadEnv`` does. Work items come from a
+  shared queue, a few per thread. Envs share one ``MjModel`` unless the scenario draws the plant
+  anew per episode or has rotor lag (whose time constants are switched per env and step).
 * **Thread-pool path** (``"threads"``, announced by a warning): where compiled code cannot call
-  ``mj_step`` (its address not found in the loaded MuJoCo library, or a model with actuator
-  states), a thread pool steps the envs' own ``MjData`` (``mj_step`` releases the GIL; the law is
-  still the native callback) between the same compiled passes.
-* Envs whose episode needs Python during the physics steps (wind, drag or lag scenarios, noise,
-  delay, a sampled or in-loop law, a non-linearising layer, or no native callback at all) are
+  ``mj_step`` (its address not found in the loaded MuJoCo library), a thread pool steps the envs'
+  own ``MjData`` (``mj_step`` releases the GIL; the law is still the native callback) between the
+  same compiled passes; episodes with per-step plant effects (wind, drag, lag) are stepped singly.
+* Envs whose episode needs Python during the physics steps on every path (a sampled or in-loop
+  law, a non-linearising layer, no native callback at all, an action delay of several steps) are
   stepped one by one through their own ``QuadEnv.step``: same results, no batch speed.
 
 Between steps the batch's state array is the truth for the batch envs: their own ``MjData`` is
@@ -50,7 +55,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numba import carray
 
-from quad_env import MAX_EPISODE_STEPS, _native
+from quad_env import MAX_EPISODE_STEPS, _native, _plant
 from quad_env import _kernel as K
 from quad_env.env import QuadEnv
 from quad_env.layers import Linearized, effort_row
@@ -91,9 +96,11 @@ def _get_state(state, i, t, qpos, qvel):
 
 
 @K._inline
-def _pre_row(i, actions, high, t, cmd, counters, checked, clipped):
+def _pre_row(i, actions, high, t, cmd, counters, checked, clipped, pending, delayed):
     """Clip env ``i``'s action into ``checked[i]`` (count in ``clipped[i]``) and start its command
-    row at time t -- what ``ActionLayer.check`` and ``Linearized.begin`` do."""
+    row at time t with the action that acts now -- what ``ActionLayer.check``, ``QuadEnv``'s
+    one-step delay line (``delayed[i]``: the previous step's checked action, kept in
+    ``pending[i]``) and ``Linearized.begin`` do."""
     n = 0
     for k in range(actions.shape[1]):
         a = actions[i, k]
@@ -105,9 +112,13 @@ def _pre_row(i, actions, high, t, cmd, counters, checked, clipped):
     row = cmd[i]
     v, vd, _ = K.vz_profile(t, row)
     row[K.C_VZ0], row[K.C_VZD0] = v, vd
-    row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = checked[i, 0], checked[i, 1], checked[i, 2]
+    src = pending if delayed[i] else checked
+    row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = src[i, 0], src[i, 1], src[i, 2]
     row[K.C_T0] = t
-    row[K.C_VYAW] = checked[i, 3] if actions.shape[1] > 3 else 0.0
+    row[K.C_VYAW] = src[i, 3] if actions.shape[1] > 3 else 0.0
+    if delayed[i]:
+        for k in range(actions.shape[1]):
+            pending[i, k] = checked[i, k]
     for k in range(K.N_COUNT):
         counters[i, k] = 0.0
 
@@ -133,11 +144,11 @@ def _post_row(i, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, h
 
 
 @K._jit
-def _pre_batch(idx, actions, high, state, cmd, counters, checked, clipped):
+def _pre_batch(idx, actions, high, state, cmd, counters, checked, clipped, pending, delayed):
     """:func:`_pre_row` for the envs in ``idx``."""
     for j in range(len(idx)):
         i = idx[j]
-        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped)
+        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped, pending, delayed)
 
 
 @K._jit
@@ -152,31 +163,56 @@ def _post_batch(idx, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mi
 @K._jit
 def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, actions, high, state, cmd, counters,
                   checked, clipped, thrusts, prm, ref, yaw_ref, limits, weights, mid, half, term_on_sat, diag, obs64,
-                  scratch, obs, rewards, ending, tilt, effort, terms):  # fmt: skip
+                  scratch, obs, rewards, ending, tilt, effort, terms, pending, delayed, rows, wind_state, normals,
+                  dyn_addr, f_addr, act_addr, act_state):  # fmt: skip
     """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``d_addr``):
     :func:`_pre_row`, their state and law arrays into the data, ``nsub`` calls of ``mj_step``
-    (the law runs as the native ``mjcb_control``), the final state and rotor thrusts back,
+    (the law runs as the native ``mjcb_control``) each after the plant's effects of
+    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row at ``f_addr``,
+    rotor-lag switching in env i's model at ``dyn_addr[i]``), the final state, rotor activations
+    (``act_addr``, ``act_state`` with a column per activation) and rotor thrusts back,
     :func:`_post_row`. No GIL, no Python per env.
 
     ``m_addr[i]``: env i's MjModel; ``off``: byte offsets of time, qpos, qvel, ctrl, userdata in
-    struct mjData; ``userdata[i]``: the addresses of env i's law arrays (``_native.attach``).
+    struct mjData; ``userdata[i]``: the addresses of env i's law arrays (``_native.attach``);
+    ``normals[i]``: the standard normals env i's Dryden gust consumes this step, in order.
     """
     t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
     qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
     qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
     ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
     ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
+    force = carray(_native._f64_ptr(f_addr), 6)
+    na = act_state.shape[1]
+    act = carray(_native._f64_ptr(act_addr), na)
+    wind = np.empty(3)
     for j in range(lo, hi):
         i = idx[j]
-        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped)
+        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped, pending, delayed)
         _put_state(state, i, t_d, qpos, qvel)
+        for k in range(na):
+            act[k] = act_state[i, k]
         for k in range(4):
-            ctrl[k] = 0.0  # the law writes ctrl at the first stage
+            ctrl[k] = thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
+        for k in range(6):
+            force[k] = 0.0
         for k in range(_native.N_USERDATA):
             ud[k] = userdata[i, k]
+        row, ws = rows[i], wind_state[i]
+        dynprm = carray(_native._f64_ptr(dyn_addr[i]), 40)
+        n_drawn = 0
         for _ in range(nsub):
+            if row[_plant.R_AERO] != 0.0:
+                z = normals[i, n_drawn]
+                if _plant.needs_draw(t_d[0], row, ws):
+                    n_drawn += 1
+                _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
+            if row[_plant.R_LAG] != 0.0:
+                _plant.lag_switch(row, ctrl, act, dynprm, 10)
             _native._call_vv(step_fn, m_addr[i], d_addr)
         _get_state(state, i, t_d, qpos, qvel)
+        for k in range(na):
+            act_state[i, k] = act[k]
         for k in range(4):
             thrusts[i, k] = ctrl[k]
         _post_row(i, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, half, term_on_sat, diag, counters,
@@ -216,8 +252,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self.num_envs = int(num_envs)
         self._envs = [QuadEnv(**copy.deepcopy(kwargs)) for _ in range(self.num_envs)]
         e0 = self._envs[0]
-        if not e0.scenario.random_plant:
-            for e in self._envs[1:]:  # identical plants: one MjModel (cache-friendly)
+        if not (e0.scenario.random_plant or e0.physics.has_motor_lag):
+            for e in self._envs[1:]:  # identical plants, nothing written per step: one MjModel (cache-friendly)
                 e.physics.share_model(e0.physics.model)
         self.single_observation_space, self.single_action_space = e0.observation_space, e0.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -256,6 +292,17 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._effort = np.zeros(n)
         self._terms = np.zeros((n, len(REWARD_TERMS)))
         self._steps = np.zeros(n, dtype=np.int64)
+        # Plant effects of the physics steps (quad_env._plant), the one-step delay line, rotor
+        # activations and the noise flag per env; the envs' plants keep their rows here.
+        self._rows = np.zeros((n, _plant.N_ROW))
+        self._wind_state = np.zeros((n, _plant.N_WIND_STATE))
+        for i, e in enumerate(self._envs):
+            e.plant.use_rows(self._rows[i], self._wind_state[i])
+        self._normals = np.zeros((n, e0.n_substeps, 3))
+        self._pending = np.zeros((n, act_dim))
+        self._delayed = np.zeros(n, dtype=np.bool_)
+        self._noisy = np.zeros(n, dtype=np.bool_)
+        self._act = np.zeros((n, e0.model.na))
         self._prm = e0.layer.ctx.prm
         self._term_on_sat = bool(e0.terminate_on_saturation)
         self._limits = e0.task.limits
@@ -280,6 +327,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_time = np.array([e.data._address + off for e in self._envs], dtype=np.uint64)
+            self._a_act = np.array([e.data.act.ctypes.data for e in self._envs], dtype=np.uint64)
+            self._a_ctrl = np.array([e.data.ctrl.ctypes.data for e in self._envs], dtype=np.uint64)
 
     @property
     def physics_path(self) -> str:
@@ -300,19 +349,24 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if stale.any():
             rows = np.flatnonzero(self._stale) if idx is None else idx[stale]
             _write_states(rows, self._state, self._a_qpos, self._a_qvel, self._a_time)
+            for i in rows:
+                d = self._envs[i].data
+                d.act[:], d.ctrl[:] = self._act[i], self._thrusts[i]
             self._stale[rows] = False
 
     def _read_state(self, i: int) -> None:
-        """Env i's own MjData state (time, qpos, qvel) into its batch row."""
+        """Env i's own MjData state (time, qpos, qvel, activations, command) into its batch rows."""
         d, row = self._envs[i].data, self._state[i]
         row[0], row[1:8], row[8:14] = d.time, d.qpos, d.qvel
+        self._act[i] = d.act
+        self._thrusts[i] = d.ctrl
         self._stale[i] = False
 
     def _setup_native(self, threads: int) -> None:
         """Step the batch with compiled loops calling ``mj_step`` directly (one MjData per thread)."""
         m = self._envs[0].model
         step = _native.mj_step_address()
-        if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != _NSTATE:
+        if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != _NSTATE + m.na:
             return
         off = _native.offsets()
         self._off = np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64)
@@ -320,7 +374,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if not all(_native.verify(d) for d in self._tdatas):
             return
         self._d_addr = [d._address for d in self._tdatas]
+        body = self._envs[0].physics.body_id
+        self._f_addr = [d.xfrc_applied[body].ctypes.data for d in self._tdatas]
+        self._no_act = np.zeros(1)
+        self._act_addr = [d.act.ctypes.data if m.na else self._no_act.ctypes.data for d in self._tdatas]
         self._m_addr = np.array([e.model._address for e in self._envs], dtype=np.uint64)
+        self._dyn_addr = np.array([e.model.actuator_dynprm.ctypes.data for e in self._envs], dtype=np.uint64)
         self._userdata = np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs])
         self._sim_dt = float(m.opt.timestep)
         self._bounds: dict[int, np.ndarray] = {}  # work-item bounds per number of batch envs
@@ -346,7 +405,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         o, _ = e.reset(seed=seed)
         self._steps[i] = 0
         fx = e.fx
-        self._fast[i] = self._native and not (e.plant.per_substep or fx.noise_std is not None or fx.action_delay)
+        # The batch path needs compiled physics steps for the plant's per-step effects (the thread
+        # pool cannot run them) and takes a delay of at most one step.
+        self._fast[i] = self._native and (self._step_fn is not None or not e.plant.per_substep) and fx.action_delay <= 1
+        self._delayed[i] = fx.action_delay == 1
+        self._pending[i] = e._neutral
+        self._noisy[i] = fx.noise_std is not None
         self._read_state(i)
         return o
 
@@ -365,6 +429,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._ending[:] = 0
         if len(fast):
             self._step_fast(fast, a, obs, rewards)
+            for i in fast[self._noisy[fast]]:
+                obs[i] = self._envs[i]._noisy(obs[i])  # QuadEnv's noise, from the env's generator
         info = self._batch_info()
         terminated = self._ending != 0
         for i in slow:
@@ -425,7 +491,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                               "loaded MuJoCo library, or the model has actuator states); the batch is stepped by "
                               "a thread pool (physics_path 'threads', slower)", RuntimeWarning,
                               stacklevel=3)  # fmt: skip
-            _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, self._checked, self._clipped)
+            _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, self._checked, self._clipped,
+                       self._pending, self._delayed)  # fmt: skip
             self._physics_threads(idx)
             self._references(idx, self._state[idx, 0])
             _post_batch(idx, self._state, self._cmd, self._prm, self._ref, self._yaw, self._limits, self._weights,
@@ -453,6 +520,10 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         for _ in range(self.n_substeps):
             t_end = t_end + self._sim_dt
         self._references(idx, t_end)
+        for i in idx[self._rows[idx, _plant.R_KIND] == _plant.DRYDEN]:  # the gusts' normals, drawn in order
+            e, t0 = self._envs[i], self._state[i, 0]
+            n = self.n_substeps - (1 if t0 <= self._wind_state[i, 3] else 0)
+            self._normals[i, :n] = e.np_random.standard_normal((n, 3))
         n_threads = len(self._d_addr)
         bounds = self._bounds.get(len(idx))
         if bounds is None:
@@ -465,16 +536,18 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                 self._cmd, self._counters, self._checked, self._clipped, self._thrusts, self._prm, self._ref,
                 self._yaw, self._limits, self._weights, self._mid, self._half, self._term_on_sat, self._diag,
                 self._obs64, self._scratch, obs, rewards, self._ending, self._tilt, self._effort,
-                self._terms)  # fmt: skip
+                self._terms, self._pending, self._delayed, self._rows, self._wind_state, self._normals,
+                self._dyn_addr)  # fmt: skip
 
         def run(thread: int) -> None:
-            d_addr = self._d_addr[thread]
+            d_addr, f_addr, act_addr = self._d_addr[thread], self._f_addr[thread], self._act_addr[thread]
             while True:
                 try:
                     k = todo.get_nowait()
                 except queue.Empty:
                     return
-                _native_chunk(idx, bounds[k], bounds[k + 1], args[0], args[1], d_addr, *args[2:])
+                _native_chunk(idx, bounds[k], bounds[k + 1], args[0], args[1], d_addr, *args[2:], f_addr, act_addr,
+                              self._act)  # fmt: skip
 
         with installed_control(self._callback):
             futs = [self._pool.submit(run, k) for k in range(1, n_threads)] if self._pool else []

@@ -8,7 +8,9 @@ Each experiment is a set of :class:`agents.config.TrainConfig` overrides on top 
 :data:`BASE` (the direct-mode defaults); ``--set key=value`` (YAML values, ``ppo.`` and
 ``env_kwargs.`` prefixes reach into those mappings) changes one more thing. Results go to
 ``runs/experiments/<name>.jsonl`` (one line per training seed) and the row printed at the end is
-the one that goes into ``docs/agent-experiments.md``.
+the one that goes into ``docs/agent-experiments.md``. Direct experiments are evaluated on the
+nominal figure-8, residual ones (``"mode": "residual"``: trained on ``randomized``) on the
+headline suite; ``--jobs 2`` trains two seeds at a time.
 """
 
 from __future__ import annotations
@@ -48,7 +50,36 @@ EXPERIMENTS: dict[str, dict] = {
     "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
     # the same trained on domain randomisation (every episode on the slow path: Python per substep)
     "direct-odd-randomized": {"total_timesteps": 1_500_000, "scenario": "randomized", "n_envs": 64},
+    # Residual agents (mode residual: trained on `randomized`, evaluated on the headline suite).
+    # the structured default: linear map on the 1.5 s estimate, zero-initialised
+    "residual-linear": {"mode": "residual", "total_timesteps": 500_000},
+    # the same, starting from the hand observer's gains (the untrained agent is the hand observer)
+    "residual-linear-hand": {"mode": "residual", "total_timesteps": 500_000, "actor_init": "hand"},
+    # linear map on a fast and a slow estimate, starting from the hand observer
+    "residual-linear-hand-fast": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_init": "hand",
+        "observer_taus": (0.5, 1.5),
+    },
+    # the general actor: linear on the estimates + 64x64 MLP on everything (incl. 4 steps of history)
+    "residual-general": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_inputs": "general",
+        "observer_taus": (0.5, 1.5),
+    },
+    # the same, starting from the hand observer
+    "residual-general-hand": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_inputs": "general",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand",
+    },
 }
+#: Evaluation scenarios per mode (``--scenarios`` overrides).
+EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 
 
 def _set(cfg: dict, assignment: str) -> None:
@@ -63,10 +94,33 @@ def _set(cfg: dict, assignment: str) -> None:
     target[parts[-1]] = parsed
 
 
+def _train_and_evaluate(cfg: dict, seed: int, out: str, name: str, scenarios: list[str], episodes: int,
+                        sets: list[str], argv: list[str]) -> dict:  # fmt: skip
+    """One training seed of an experiment and its evaluation (a process-pool job)."""
+    config = TrainConfig(**{**cfg, "seed": seed, "runs_dir": out})
+    t0 = time.perf_counter()
+    run_dir = train(config, command=argv)
+    wall = time.perf_counter() - t0
+    policy = load_policy(run_dir / "final_model.zip")
+    recs = evaluate(policy, name, scenarios, episodes, config.env_id, config.env_kwargs)
+    per = {sc: [r for r in recs if r.scenario == sc] for sc in scenarios}
+    return {"experiment": name, "seed": seed, "timesteps": config.total_timesteps, "wall_s": round(wall, 1),
+            "rmse_cm": [round(100 * r.rmse, 2) for r in per[scenarios[0]]],
+            "failed": [bool(r.failed) for r in per[scenarios[0]]],
+            "reasons": [r.termination_reason for r in per[scenarios[0]]],
+            "scenarios": {sc: {"rmse_cm": [round(100 * r.rmse, 2) for r in rr], "failed": sum(r.failed for r in rr)}
+                          for sc, rr in per.items()},
+            "run_dir": str(run_dir), "sets": sets}  # fmt: skip
+
+
 def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes: int, runs_dir: str,
-        first_seed: int = 0) -> dict:  # fmt: skip
-    """Train ``seeds`` agents (seeds ``first_seed``, ...) of experiment ``name`` and evaluate each;
-    returns the summary row."""
+        first_seed: int = 0, scenarios: list[str] | None = None, jobs: int = 1) -> dict:  # fmt: skip
+    """Train ``seeds`` agents (seeds ``first_seed``, ...) of experiment ``name`` and evaluate each
+    (``jobs`` at a time, in worker processes when > 1); returns the summary row."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from quad_env.scenarios import expand_scenarios
+
     cfg = copy.deepcopy(BASE)
     for key, value in EXPERIMENTS[name].items():
         if isinstance(value, dict):
@@ -77,29 +131,30 @@ def run(name: str, seeds: int, timesteps: int | None, sets: list[str], episodes:
         cfg["total_timesteps"] = timesteps
     for s in sets:
         _set(cfg, s)
+    scenarios = expand_scenarios(scenarios or EVAL_SCENARIOS[cfg["mode"]])
     out = Path(runs_dir) / "experiments"
     out.mkdir(parents=True, exist_ok=True)
+    argv = [sys.executable, *sys.argv]
+    seed_list = list(range(first_seed, first_seed + seeds))
     rows = []
-    for seed in range(first_seed, first_seed + seeds):
-        config = TrainConfig(**{**cfg, "seed": seed, "runs_dir": str(out)})
-        t0 = time.perf_counter()
-        run_dir = train(config, command=[sys.executable, *sys.argv])
-        wall = time.perf_counter() - t0
-        policy = load_policy(run_dir / "final_model.zip")
-        recs = evaluate(policy, name, ["nominal"], episodes, config.env_id, config.env_kwargs)
-        row = {"experiment": name, "seed": seed, "timesteps": config.total_timesteps, "wall_s": round(wall, 1),
-               "rmse_cm": [round(100 * r.rmse, 2) for r in recs], "failed": [bool(r.failed) for r in recs],
-               "reasons": [r.termination_reason for r in recs], "run_dir": str(run_dir), "sets": sets}  # fmt: skip
-        print(json.dumps(row), flush=True)
-        with open(out / f"{name}.jsonl", "a") as f:
-            f.write(json.dumps(row) + "\n")
-        rows.append(row)
-    per_seed = [float(np.mean(r["rmse_cm"])) for r in rows]
-    m, ci = mean_ci95(per_seed)
-    fails = sum(sum(r["failed"]) for r in rows)
+    with ProcessPoolExecutor(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
+        n = len(seed_list)
+        common = ([cfg] * n, seed_list, [str(out)] * n, [name] * n, [scenarios] * n, [episodes] * n, [sets] * n,
+                  [argv] * n)  # fmt: skip
+        results = pool.map(_train_and_evaluate, *common) if pool else map(_train_and_evaluate, *common)
+        for row in results:
+            print(json.dumps(row), flush=True)
+            with open(out / f"{name}.jsonl", "a") as f:
+                f.write(json.dumps(row) + "\n")
+            rows.append(row)
     wall = np.mean([r["wall_s"] for r in rows])
-    summary = (f"| {name} {' '.join(sets)} | {cfg['total_timesteps']:,} | {wall:.0f} s | "
-               f"{m:.1f} ± {ci:.1f} cm, {fails}/{episodes * seeds} failed ({seeds} seeds) |")  # fmt: skip
+    cells = []
+    for sc in scenarios:
+        m, ci = mean_ci95([float(np.mean(r["scenarios"][sc]["rmse_cm"])) for r in rows])
+        fails = sum(r["scenarios"][sc]["failed"] for r in rows)
+        cells.append(f"{sc} {m:.1f} ± {ci:.1f} cm" + (f" ({fails}/{episodes * seeds} failed)" if fails else ""))
+    summary = (f"| {name} {' '.join(sets)} | {cfg['total_timesteps']:,} | {wall:.0f} s | {'; '.join(cells)} "
+               f"({seeds} seeds) |")  # fmt: skip
     print(summary)
     return {"summary": summary, "rows": rows}
 
@@ -111,7 +166,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run")
     ap.add_argument("--timesteps", type=int, default=None)
-    ap.add_argument("--episodes", type=int, default=10, help="evaluation seeds (nominal)")
+    ap.add_argument("--episodes", type=int, default=10, help="evaluation seeds per scenario")
+    ap.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=None,
+        help="evaluation scenarios or suites (default: nominal for direct, headline for residual)",
+    )
+    ap.add_argument("--jobs", type=int, default=1, help="training seeds at a time (worker processes)")
     ap.add_argument("--set", action="append", default=[], help="key=value override (YAML value)")
     ap.add_argument("--runs-dir", default="runs")
     args = ap.parse_args(argv)
@@ -119,7 +181,17 @@ def main(argv: list[str] | None = None) -> None:
         for k, v in EXPERIMENTS.items():
             print(f"{k}: {v}")
         return
-    run(args.name, args.seeds, args.timesteps, args.set, args.episodes, args.runs_dir, args.first_seed)
+    run(
+        args.name,
+        args.seeds,
+        args.timesteps,
+        args.set,
+        args.episodes,
+        args.runs_dir,
+        args.first_seed,
+        args.scenarios,
+        args.jobs,
+    )
 
 
 if __name__ == "__main__":

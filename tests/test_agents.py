@@ -48,19 +48,64 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "all"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general"])
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
-    """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline."""
+    """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
+    the general actor too, whose MLP (random weights, biases) sees the whole observation."""
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs))
+    taus = (0.5, 1.5) if actor_inputs == "general" else (1.5,)
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
     a = [r.scalars() for r in evaluate(agent, "x", ["nominal", "hard"], 2)]
     b = [r.scalars() for r in evaluate(LinearErrorController(), "x", ["nominal", "hard"], 2)]
     assert a == b
+
+
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "general"])
+def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
+    """actor_init="hand": before learning the agent flies as LinearErrorObserver (float32 rounding
+    of the observation and the weights apart) where the estimate is large."""
+    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.train import new_model
+    from baselines import LinearErrorObserver
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, actor_init="hand",
+                              observer_taus=(0.5, 1.5)))  # fmt: skip
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    (a,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
+    (b,) = evaluate(LinearErrorObserver(), "x", ["wind_constant_8.5"], 1)
+    (c,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
+    assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse and c.rmse > 3 * b.rmse
+    np.testing.assert_allclose(a.position, b.position, atol=1e-5)
+
+
+def test_history_holds_the_last_measurements_and_applied_inputs():
+    """history = 2: columns after the estimates are d_raw (newest first), then v / v_max."""
+    high = np.array([100.0, 100.0, 8.0])
+    io = AgentIO("direct", high, 0.02, integral=False, observer_taus=(1.5,), history=2)
+    env = gym.make("quad_env/Track-v1", scenario="wind_constant_8.5")
+    obs, _ = env.reset(seed=0)
+    o = io.reset(obs[None])
+    assert o.shape == (1, io.obs_dim(23)) == (1, 23 + 3 + 12) and not o[0, 26:].any()
+    raws, applied = [], []
+    for k in range(3):
+        a = np.array([[0.1 * (k + 1), -0.2, 2.0]])  # the last column is clipped to 1 in the box
+        v = io.action(a)
+        obs, *_ = env.step(v[0])
+        o = io.observe(obs[None])
+        raws.append(io.observer.d_raw[0].copy())
+        applied.append(np.clip(v[0], -high, high) / high)
+    np.testing.assert_allclose(o[0, 26:32], np.concatenate([raws[2], raws[1]]), rtol=1e-6)
+    np.testing.assert_allclose(o[0, 32:38], np.concatenate([applied[2], applied[1]]), rtol=1e-6)
+    assert np.abs(raws[2]).max() > 1.0  # the wind shows up in the measurement
+    with pytest.raises(ValueError, match="observer"):
+        AgentIO("direct", high, 0.02, history=2)
 
 
 def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
@@ -168,7 +213,7 @@ def test_batched_adapter_equals_single_agent_envs():
     n, high = 4, np.array([100.0, 100.0, 8.0])
 
     def io():
-        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5))
+        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5), history=3)
 
     vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload"), io())
     vec.seed(5)

@@ -64,6 +64,21 @@ def test_observer_controller_cancels_constant_wind():
     assert rows["linear_error_observer"] < 0.1 * rows["linear_error"]
 
 
+def test_model_gains_cancel_constant_wind():
+    """docs: with the model-derived gains (drag coupling in x/y, the v_z-filter inversion in z)
+    and a 0.5 s estimate, 8.5 m/s constant wind is flown at 1.3 cm (RMSE after 3 s); the same
+    estimate with G = b_2 leaves ~9 cm (the gains, not the time constant, make the difference)."""
+    from baselines.linear_error import FastObserver, disturbance_gains
+
+    law = LinearErrorController()
+    np.testing.assert_allclose(disturbance_gains(law), [89.0526, 89.0526, 2.29], rtol=1e-5)
+    fast = summarize(evaluate(FastObserver(), "f", ["wind_constant_8.5"], 2))[0].rmse
+    b2 = summarize(evaluate(LinearErrorObserver(tau=0.5, gains="b2"), "b", ["wind_constant_8.5"], 2))[0].rmse
+    assert fast < 0.014 and b2 > 5 * fast
+    with pytest.raises(ValueError, match="gains"):
+        LinearErrorObserver(gains="fast")
+
+
 @pytest.mark.parametrize("kwargs", [{"tau": 0.0}, {"tau": (0.5, -1.0)}, {"ctrl_dt": np.nan}, {"d_max": 0.0},
                                     {"vz_bandwidth": -1.0}])  # fmt: skip
 def test_observer_rejects_invalid_parameters(kwargs):

@@ -53,7 +53,10 @@ def test_native_callback_is_restored_after_stepping():
     [
         ("nominal", {}, "native"),
         ("payload", {}, "native"),  # per-episode plants: one MjModel per env
-        ("hard", {}, "threads"),  # motor lag adds actuator states; all its envs are stepped singly
+        ("hard", {}, "native"),  # lag states, Dryden gusts, drag, noise, one-step delay: all compiled
+        ("randomized", {}, "native"),  # a new plant, wind kind, lag, noise and delay draw per episode
+        ("wind_sinusoidal_8.5", {}, "native"),
+        ("hard", {}, "threads"),  # the thread pool cannot run the plant's per-step effects: stepped singly
         ("nominal", {"layer_options": {"command_yaw": True}}, "native"),  # 4th action: twist acceleration
         ("nominal", {}, "threads"),
         ("payload", {}, "threads"),
@@ -70,7 +73,8 @@ def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
     singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
-    assert venv._fast.all() == (scenario != "hard" and path != "single")  # the batch path is used where it can be
+    # the batch path is used where it can be
+    assert venv._fast.all() == (path == "native" or (path == "threads" and scenario != "hard"))
     rng = np.random.default_rng(1)
     high = np.array([40, 40, 4, 10][: venv.single_action_space.shape[0]])
     ends = 0
