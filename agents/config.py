@@ -19,18 +19,21 @@ HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 #: PPO hyperparameters of direct agents (same format; sized for the batched env).
 HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 
-#: Per-mode defaults of the fields left at None. Residual agents train on domain randomisation
-#: (every episode needs Python during its physics steps, so a few envs); direct agents on the
-#: nominal model with the batched env, a linear actor on the error observation (the optimal
+#: Per-mode defaults of the fields left at None. Both train on the batched env (N = 256; its
+#: compiled loop runs every scenario's effects, ~21k PPO timesteps/s for residual agents on domain
+#: randomisation against 1.7k with DummyVecEnv(4)). Residual agents train on domain randomisation;
+#: direct agents on the nominal model with a linear actor on the error observation (the optimal
 #: tracking law on the linearised plant is linear in it) and no observer or integral (nothing to
 #: estimate on the nominal model). The runs behind these choices: docs/agent-experiments.md.
 MODE_DEFAULTS: dict[str, dict[str, Any]] = {
-    "residual": {"scenario": "randomized", "n_envs": 4, "vec_env": "dummy", "env_threads": 1, "integral": True,
+    "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
                  "observer_taus": (1.5,), "log_std_init": -1.5},
     "direct": {"scenario": "nominal", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": False,
                "observer_taus": (), "log_std_init": -1.5},
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
+#: Actors that read the disturbance observer's estimates through a fixed scale.
+ESTIMATE_ACTORS = ("disturbance", "general", "scheduled")
 
 
 @dataclass
@@ -57,7 +60,8 @@ class TrainConfig:
             observation (empty: none); see :mod:`baselines.observer`. Default one, 1.5 s: a
             faster second estimate made the residual agents crash in ``hard``'s start transient
             (the runs are in ``docs/agent-experiments.md``).
-        actor_inputs: "disturbance" (the actor reads only the estimates, through
+        actor_inputs: "disturbance" (the actor reads only the estimates and, with ``history``, the
+            last measurements d_raw -- the columns that are zero on the nominal model -- through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
             residual), "odd" (the same bias-free actor on the whole observation, scaled by its
             running RMS without centering: zero error and zero reference give zero action, as the
@@ -125,23 +129,23 @@ class TrainConfig:
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
             self.actor_inputs = "disturbance" if self.mode == "residual" else "odd"
-        if self.actor_inputs not in ("disturbance", "all", "odd", "general"):
-            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'general', 'all' or 'auto', "
+        if self.actor_inputs not in ("disturbance", "all", "odd", "general", "scheduled"):
+            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'general', 'scheduled', 'all' or 'auto', "
                              f"got {self.actor_inputs!r}")  # fmt: skip
-        if self.actor_inputs in ("disturbance", "general") and not self.observer_taus:
+        if self.actor_inputs in ESTIMATE_ACTORS and not self.observer_taus:
             raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
         if self.actor_net is None and self.actor_inputs in ("disturbance", "odd"):
             self.actor_net = ()
-        if self.actor_net is None and self.actor_inputs == "general":
+        if self.actor_net is None and self.actor_inputs in ("general", "scheduled"):
             self.actor_net = (64, 64)
         if self.history is None:
-            self.history = 4 if self.actor_inputs == "general" else 0
+            self.history = 4 if self.actor_inputs in ("general", "scheduled") else 0
         self.history = int(self.history)
         if self.actor_init not in ("zero", "hand"):
             raise ValueError(f"actor_init must be 'zero' or 'hand', got {self.actor_init!r}")
-        if self.actor_init == "hand" and (self.mode != "residual" or 1.5 not in self.observer_taus
-                                          or self.actor_inputs not in ("disturbance", "general")):  # fmt: skip
-            raise ValueError("actor_init='hand' needs a residual agent with the disturbance or general actor and "
+        hand_ok = self.mode == "residual" and 1.5 in self.observer_taus and self.actor_inputs in ESTIMATE_ACTORS
+        if self.actor_init == "hand" and not hand_ok:
+            raise ValueError(f"actor_init='hand' needs a residual agent with one of the actors {ESTIMATE_ACTORS} and "
                              "1.5 among observer_taus")  # fmt: skip
         if self.actor_net is not None:
             self.actor_net = tuple(int(x) for x in self.actor_net)

@@ -176,8 +176,77 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
     """
     if any(isinstance(m, nn.Linear) for m in policy.mlp_extractor.policy_net):
         raise ValueError("hand initialisation needs a linear map on the estimates (actor_net=() for 'disturbance')")
-    w = np.zeros((policy.action_net.out_features, policy.action_net.in_features), dtype=np.float32)
+    head = policy.action_net
+    n_in = head.n_estimates if isinstance(head, ScheduledGainHead) else head.in_features
+    w = np.zeros((head.out_features, n_in), dtype=np.float32)
     col = 3 * list(taus).index(1.5)
     for k in range(3):
         w[k, col + k] = -gains[k] * estimate_scale / residual_scale[k]
     return w
+
+
+class _ScheduledExtractor(_SplitExtractor):
+    """Actor latent = (estimate columns, tanh MLP features of every column); critic as usual."""
+
+    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int]) -> None:
+        super().__init__(feature_dim, actor_columns, [], vf)
+        layers: list[nn.Module] = []
+        last = feature_dim
+        for width in pi:
+            layers += [nn.Linear(last, width), nn.Tanh()]
+            last = width
+        self.general_net = nn.Sequential(*layers)
+        self.n_estimates = self.stop - self.start
+        self.latent_dim_pi = self.n_estimates + last
+
+    def forward_actor(self, features: th.Tensor) -> th.Tensor:
+        return th.cat([features[..., self.start : self.stop], self.general_net(features)], dim=-1)
+
+
+class ScheduledGainHead(nn.Module):
+    """a = (W + G(phi)) d: a gain matrix on the estimates d, scheduled by the MLP features phi.
+
+    ``weight`` (out x n_estimates) is the fixed part, initialised like the other residual actors'
+    output layer (zero or the hand observer's gains); ``gain_net`` maps the MLP features to the
+    scheduled part and starts at zero, so the untrained head is ``weight @ d``. Whatever the
+    weights, a zero estimate gives a zero residual.
+    """
+
+    def __init__(self, n_estimates: int, n_features: int, out: int) -> None:
+        super().__init__()
+        self.n_estimates, self.out_features = n_estimates, out
+        self.weight = nn.Parameter(th.zeros(out, n_estimates))
+        self.bias = None
+        self.gain_net = nn.Linear(n_features, out * n_estimates)
+        nn.init.zeros_(self.gain_net.weight)
+        nn.init.zeros_(self.gain_net.bias)
+
+    def forward(self, latent: th.Tensor) -> th.Tensor:
+        d, phi = latent[..., : self.n_estimates], latent[..., self.n_estimates :]
+        gains = self.weight + self.gain_net(phi).reshape(*phi.shape[:-1], self.out_features, self.n_estimates)
+        return (gains @ d.unsqueeze(-1)).squeeze(-1)
+
+
+class ScheduledResidualPolicy(DisturbanceResidualPolicy):
+    """The gain-scheduled residual actor: dv = (W + G(phi)) d_hat, phi = a tanh MLP of the whole
+    normalised observation (env observation, estimates, measurement/input history).
+
+    It reads everything, like :class:`GeneralResidualPolicy`, but its residual is linear in the
+    estimates: zero on the nominal model (estimates zero) for any weights, so learning cannot cost
+    nominal precision, while the MLP can still tell situations apart (a lagging rotor, a delayed
+    action, a gust) and set the gains for each. ``net_arch["pi"]``: the MLP's widths.
+    """
+
+    def _build_mlp_extractor(self) -> None:
+        arch = self.net_arch
+        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
+        if self.actor_columns[1] > self.features_dim:
+            raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
+        self.mlp_extractor = _ScheduledExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        ActorCriticPolicy._build(self, lr_schedule)
+        ex = self.mlp_extractor
+        head = ScheduledGainHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
+        self.action_net = head.to(self.device)
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)

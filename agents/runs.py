@@ -16,7 +16,7 @@ import gymnasium as gym
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig
+from agents.config import ESTIMATE_ACTORS, TrainConfig
 from agents.wrappers import AgentEnv, AgentIO
 
 
@@ -78,7 +78,7 @@ def raw_columns(meta: dict) -> tuple[int, int] | None:
     """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
     if meta.get("actor_inputs") == "odd":
         return (0, int(meta["obs_dim"]))
-    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") in ("disturbance", "general") else None
+    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") in ESTIMATE_ACTORS else None
 
 
 def run_dir_for(config: TrainConfig) -> Path:

@@ -190,6 +190,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
         DisturbanceResidualPolicy,
         GeneralResidualPolicy,
         PartialVecNormalize,
+        ScheduledResidualPolicy,
         hand_weights,
     )
 
@@ -197,7 +198,9 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     cols = raw_columns(meta)
     if cols is not None:
         venv = PartialVecNormalize(venv, cols, raw_scale(meta), norm_obs=True, norm_reward=config.normalize_reward)
-        policy: Any = GeneralResidualPolicy if config.actor_inputs == "general" else DisturbanceResidualPolicy
+        policy: Any = {"general": GeneralResidualPolicy, "scheduled": ScheduledResidualPolicy}.get(
+            config.actor_inputs, DisturbanceResidualPolicy
+        )
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)

@@ -108,9 +108,10 @@ class AgentIO:
         return env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0) + 6 * self.history
 
     def observer_slice(self, env_dim: int) -> tuple[int, int]:
-        """Columns (start, stop) of the disturbance estimates in the agent observation."""
+        """Columns (start, stop) of the disturbance columns in the agent observation: the estimates,
+        then the history's measurements d_raw -- everything that is zero on the nominal model."""
         start = env_dim + (3 if self.integral else 0)
-        return start, start + (self.observer.dim if self.observer else 0)
+        return start, start + (self.observer.dim + 3 * self.history if self.observer else 0)
 
     def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Start episodes: every row of the batch ``raw_obs`` (n, env_dim), or only the batch rows

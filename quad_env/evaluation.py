@@ -26,6 +26,7 @@ import csv
 import importlib
 import math
 import os
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
@@ -130,6 +131,65 @@ def run_episode(
         sat.append(info["saturation"])
         effort.append(info["effort"])
         reason = info["termination_reason"]
+    return _record(name, scenario, seed, times, pos, ref, sat, effort, ret, bool(terminated), reason, warmup, dt,
+                   max_steps)  # fmt: skip
+
+
+def run_episodes(
+    policy: Any,
+    scenario: str,
+    seeds: Sequence[int],
+    env_id: str = "quad_env/Track-v1",
+    env_kwargs: dict | None = None,
+    warmup: float = 3.0,
+    name: str = "",
+) -> list[EpisodeRecord]:
+    """One episode per seed, all at once: ``policy`` acts on the batch of a
+    :class:`~quad_env.vector.QuadVectorEnv` (one row per seed) until every first episode has ended.
+
+    The vector env gives the numbers of single envs bit for bit (``tests/test_vector.py``) and the
+    baselines act row by row, so their records equal :func:`run_episode`'s; a torch policy's
+    batched matrix products may round differently in the last bits (``tests/test_evaluation.py``
+    bounds the difference). Several times faster than one episode at a time.
+    """
+    from quad_env.vector import QuadVectorEnv
+
+    kwargs = dict(env_kwargs or {})
+    if hasattr(policy, "env_kwargs"):
+        kwargs.update(policy.env_kwargs())
+    kwargs["scenario"] = scenario
+    spec = gym.spec(env_id)
+    max_steps = spec.max_episode_steps or 500
+    seeds = [int(x) for x in seeds]
+    n = len(seeds)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="QuadVectorEnv")  # a slow path is still exact
+        venv = QuadVectorEnv(n, threads=1, max_episode_steps=max_steps, **{**spec.kwargs, **kwargs})
+    obs, _ = venv.reset(seed=seeds)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    cols = {key: [[] for _ in range(n)] for key in ("time", "position", "reference_position", "saturation", "effort")}
+    ret, reason, failed = np.zeros(n), [None] * n, np.zeros(n, dtype=bool)
+    alive = np.ones(n, dtype=bool)
+    while alive.any():
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, r, terminated, truncated, info = venv.step(action)
+        for i in np.flatnonzero(alive):
+            for key, col in cols.items():
+                col[i].append(info[key][i])
+            ret[i] += float(r[i])
+            if terminated[i] or truncated[i]:
+                alive[i], failed[i], reason[i] = False, bool(terminated[i]), info["termination_reason"][i]
+    venv.close()
+    return [_record(name, scenario, seeds[i], cols["time"][i], cols["position"][i], cols["reference_position"][i],
+                    cols["saturation"][i], cols["effort"][i], float(ret[i]), bool(failed[i]), reason[i], warmup,
+                    venv.ctrl_dt, max_steps) for i in range(n)]  # fmt: skip
+
+
+def _record(name: str, scenario: str, seed: int, times: list, pos: list, ref: list, sat: list, effort: list,
+            ret: float, terminated: bool, reason: str | None, warmup: float, dt: float,
+            max_steps: int) -> EpisodeRecord:  # fmt: skip
+    """The record of one episode from its per-step columns."""
     t, p, pr = np.array(times), np.array(pos), np.array(ref)
     err = np.linalg.norm(p - pr, axis=1)
     window = err[t >= warmup - 1e-9]
@@ -165,16 +225,13 @@ def evaluate(
     warmup: float = 3.0,
     progress: bool = False,
 ) -> list[EpisodeRecord]:
-    """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process)."""
-    scenarios = list(scenarios)
-    records = []
+    """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process, the
+    seeds of a scenario as one batch: :func:`run_episodes`)."""
+    scenarios, records = list(scenarios), []
     bar = _progress(len(scenarios) * n_episodes, f"eval {name}", progress)
     for scenario in scenarios:
-        env = make_env(policy, scenario, env_id, env_kwargs)
-        for seed in eval_seeds(n_episodes):
-            records.append(run_episode(policy, env, seed, warmup, name, scenario))
-            bar.update(1)
-        env.close()
+        records += run_episodes(policy, scenario, eval_seeds(n_episodes), env_id, env_kwargs, warmup, name)
+        bar.update(n_episodes)
     bar.close()
     return records
 
@@ -208,10 +265,7 @@ class Job:
 def run_job(job: Job) -> list[EpisodeRecord]:
     """Run a job in this process (what pool and Ray workers call)."""
     policy = job.policy.build()
-    env = make_env(policy, job.scenario, job.env_id, dict(job.env_kwargs))
-    out = [run_episode(policy, env, s, job.warmup, job.policy.name, job.scenario) for s in job.seeds]
-    env.close()
-    return out
+    return run_episodes(policy, job.scenario, job.seeds, job.env_id, dict(job.env_kwargs), job.warmup, job.policy.name)
 
 
 def run_parallel(

@@ -338,6 +338,8 @@ SCENARIOS: dict[str, object] = {
 for _kind in ("constant", "sinusoidal", "dryden"):
     for _speed in (4.2, 8.5, 12.1):
         SCENARIOS[f"wind_{_kind}_{_speed}"] = lambda k=_kind, s=_speed: Wind(k, s, name=f"wind_{k}_{s}")
+#: Outside the training range of ``randomized`` (0-12.1 m/s): the generalisation check's wind.
+SCENARIOS["wind_constant_15.0"] = lambda: Wind("constant", 15.0, name="wind_constant_15.0")
 
 
 #: Named evaluation suites, the one list the CLIs (``--scenarios <suite>``; "suite" = "full"), the

@@ -184,6 +184,11 @@ PPO_CONFIGS = [
     ("quad", 512, 32, 16384, 4, 2, 1),
     ("quad", 256, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
 ]
+#: The same for residual agents on domain randomisation (wind, lag, drag, noise, delay per episode).
+RESIDUAL_PPO_CONFIGS = [
+    ("dummy", 4, 1024, 512, 10, 1, 1),  # the residual agents' previous default
+    ("quad", 256, 32, 2048, 5, 2, 1),  # their default now (agents/hyperparams/ppo.yml)
+]
 
 
 def _timed(fn, name: str, spent: dict):
@@ -199,7 +204,7 @@ def _timed(fn, name: str, spent: dict):
     return timed
 
 
-def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None) -> None:
+def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None, scenario: str = "nominal") -> None:
     """PPO timesteps/s end to end per configuration, with the shares of collection and update."""
     import torch
 
@@ -208,13 +213,13 @@ def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None) 
     from agents.train import new_model
 
     print(
-        f"\n| PPO ({mode}, Track-v1 nominal) | N | n_steps | batch | epochs | env / torch threads | timesteps/s | "
+        f"\n| PPO ({mode}, Track-v1 {scenario}) | N | n_steps | batch | epochs | env / torch threads | timesteps/s | "
         "collection share | update share |"
     )
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
     for kind, n, n_steps, batch, epochs, env_threads, torch_threads in configs or PPO_CONFIGS:
         torch.set_num_threads(torch_threads)
-        cfg = resolve(TrainConfig(mode=mode, n_envs=n, vec_env=kind, scenario="nominal", env_threads=env_threads,
+        cfg = resolve(TrainConfig(mode=mode, n_envs=n, vec_env=kind, scenario=scenario, env_threads=env_threads,
                                   ppo={"n_steps": n_steps, "batch_size": batch, "n_epochs": epochs}))  # fmt: skip
         _, meta = make_io(cfg)
         model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -360,6 +365,7 @@ def main(argv: list[str] | None = None) -> None:
             )
     if args.ppo:
         ppo_rows(args.ppo)
+        ppo_rows(args.ppo, "residual", RESIDUAL_PPO_CONFIGS, "randomized")
 
 
 def physics_share(n: int, threads: int, steps: int = 40) -> tuple[str, float]:

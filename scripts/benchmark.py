@@ -47,47 +47,69 @@ from quad_env.evaluation import (
 )
 from quad_env.scenarios import SUITES, expand_scenarios
 
-BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_integral", "se3", "pid")
+BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
+             "linear_error_integral", "se3", "pid")  # fmt: skip
+#: The agents the benchmark trains, by kind: the training mode and TrainConfig overrides (on top of
+#: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
+#: estimate); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
+#: MLP of the whole observation and a 4-step history); "direct": v from a linear actor, trained on
+#: the nominal model; "direct_randomized": the same trained on domain randomisation with the 1.5 s
+#: disturbance estimate in its observation.
+AGENT_KINDS: dict[str, dict] = {
+    "residual": {"mode": "residual"},
+    "residual_scheduled": {"mode": "residual", "actor_inputs": "scheduled", "observer_taus": (0.5, 1.5)},
+    "direct": {"mode": "direct"},
+    "direct_randomized": {"mode": "direct", "scenario": "randomized", "observer_taus": (1.5,)},
+}
 
 
 @dataclass(frozen=True)
 class Preset:
     seeds: int
-    timesteps: dict[str, int]  # per mode
+    timesteps: dict[str, int]  # per agent kind (the kinds trained by default)
     scenarios: tuple[str, ...]
     episodes: int
 
 
 PRESETS = {
-    "quick": Preset(
-        seeds=1, timesteps={"residual": 300_000, "direct": 3_000_000}, scenarios=SUITES["quick"], episodes=3
-    ),
-    "full": Preset(
-        seeds=5, timesteps={"residual": 500_000, "direct": 3_000_000}, scenarios=SUITES["full"], episodes=10
-    ),
-}
+    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_scheduled": 500_000, "direct": 3_000_000},
+                    scenarios=SUITES["quick"], episodes=3),
+    "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000, "direct": 3_000_000,
+                                       "direct_randomized": 5_000_000},
+                   scenarios=SUITES["full"], episodes=10),
+}  # fmt: skip
+
+
+def _config(kind: str, seed: int, timesteps: int, scenario: str | None, extra: tuple, **kwargs: object):
+    """The TrainConfig of one agent of ``kind`` (AGENT_KINDS) with ``extra`` overrides."""
+    from agents.config import TrainConfig
+
+    fields = {**AGENT_KINDS[kind], **dict(extra)}
+    if scenario is not None:
+        fields["scenario"] = scenario
+    return TrainConfig(seed=seed, total_timesteps=timesteps, **fields, **kwargs)
 
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
-    """One training run (a process-pool or Ray task): returns (mode, model path, seed, wall time)."""
-    mode, seed, timesteps, scenario, runs_dir, extra = args
+    """One training run (a process-pool or Ray task): returns (kind, model path, seed, wall time)."""
+    kind, seed, timesteps, scenario, runs_dir, extra = args
     os.environ["OMP_NUM_THREADS"] = "1"
-    from agents.config import TrainConfig
     from agents.train import train
 
-    cfg = TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, runs_dir=runs_dir,
-                      progress_bar=True, eval_freq=0, checkpoint_freq=0, **dict(extra))  # fmt: skip
+    cfg = _config(kind, seed, timesteps, scenario, extra, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
+                  checkpoint_freq=0)  # fmt: skip
     t0 = time.perf_counter()
-    run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {mode} seed {seed})"])
-    return mode, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
+    run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {kind} seed {seed})"])
+    return kind, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
 
 
 def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
                  workers: int, extra: tuple = (), backend: str = "process",
                  cache_dir: Path | None = None) -> list:  # fmt: skip
-    """Train seeds x modes agents as parallel tasks (local processes or Ray); ``timesteps`` per
-    mode; ``scenario`` None: each mode's default (agents.config.MODE_DEFAULTS); ``extra``: (key,
-    value) TrainConfig overrides. Each run prints its progress lines.
+    """Train seeds x kinds agents (``modes``: AGENT_KINDS names) as parallel tasks (local processes
+    or Ray); ``timesteps`` per kind; ``scenario`` None: each mode's default
+    (agents.config.MODE_DEFAULTS); ``extra``: (key, value) TrainConfig overrides. Each run prints
+    its progress lines.
 
     With ``cache_dir`` a finished run is recorded there as it finishes (model path and wall time,
     keyed by its training arguments); a rerun reuses the runs whose model is still on disk.
@@ -123,10 +145,10 @@ def _train_key(task: tuple) -> str:
     """The resolved training configuration (hyperparameter files included), without runs_dir."""
     import hashlib
 
-    from agents.config import TrainConfig, resolve
+    from agents.config import resolve
 
-    mode, seed, timesteps, scenario, _, extra = task
-    cfg = resolve(TrainConfig(mode=mode, seed=seed, total_timesteps=timesteps, scenario=scenario, **dict(extra)))
+    kind, seed, timesteps, scenario, _, extra = task
+    cfg = resolve(_config(kind, seed, timesteps, scenario, extra))
     config = {k: v for k, v in cfg.to_dict().items() if k != "runs_dir"}
     return hashlib.sha256(repr(sorted(config.items())).encode()).hexdigest()[:24]
 
@@ -164,7 +186,10 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
 #: Rows of the combined table: (label, controller name in the records).
 TABLE_ROWS = (
     ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
-    ("SE(3)", "se3"), ("PID", "pid"), ("residual PPO", "ppo_residual"), ("direct PPO", "ppo_direct"),
+    ("analytic + fast hand observer", "linear_error_observer_fast"), ("SE(3)", "se3"), ("PID", "pid"),
+    ("residual PPO, linear actor", "ppo_residual"),
+    ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"), ("direct PPO", "ppo_direct"),
+    ("direct PPO, trained on randomized", "ppo_direct_randomized"),
 )  # fmt: skip
 
 
@@ -200,20 +225,54 @@ def _cell(c: tuple[float, float, float] | None) -> str:
     return text + (f" ({fail:.0%} failed)" if fail > 0 else "")
 
 
-def verdict(base: dict, res: dict) -> list[str]:
+def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
+    """The targets of the agent issues, each MET or MISSED with the numbers (RMSE after 3 s).
+
+    Residual agents: ``hard`` <= 30 cm and below the hand observer with non-overlapping 95 % CIs;
+    constant wind 8.5 m/s <= 6 cm and 12.1 m/s <= 9.4 cm; nominal within +1 mm of the analytic
+    controller; no failed episode in any scenario. Direct agents: nominal <= 2 cm without a failed
+    episode; trained on ``randomized``: ``hard`` without a failure and below SE(3) and PID.
+    """
+    base = {(r.controller, r.scenario): r for r in base_rows}
+
+    def ok(flag: bool) -> str:
+        return "MET" if flag else "MISSED"
+
     lines = []
-    if "hard" in base and "hard" in res:
-        cut = 1 - res["hard"] / base["hard"]
-        lines.append(f"- hard: residual PPO RMSE {res['hard'] * 100:.1f} cm vs analytic {base['hard'] * 100:.1f} cm: "
-                     f"{cut:+.0%} reduction (target >= 55 %): {'MET' if cut >= 0.55 else 'MISSED'}")  # fmt: skip
-    if "nominal" in base and "nominal" in res:
-        ratio = res["nominal"] / base["nominal"] - 1
-        lines.append(f"- nominal: residual PPO {res['nominal'] * 1000:.2f} mm vs analytic {base['nominal'] * 1000:.2f} "
-                     f"mm: {ratio:+.0%} (target <= +10 %): {'MET' if ratio <= 0.10 else 'MISSED'}")  # fmt: skip
-    if "wind_constant_8.5" in res:
-        w = res["wind_constant_8.5"]
-        lines.append(f"- constant 8.5 m/s wind: residual PPO {w * 100:.1f} cm (aim <= 10 cm): "
-                     f"{'MET' if w <= 0.10 else 'MISSED'}")  # fmt: skip
+    for kind in ("residual", "residual_scheduled"):
+        rows = {x["scenario"]: x for x in agents.get(kind, [])}
+        if not rows:
+            continue
+        obs_ = base.get(("linear_error_observer", "hard"))
+        if "hard" in rows and obs_ is not None:
+            h = rows["hard"]
+            apart = h["rmse"] + h["rmse_ci"] < obs_.rmse - obs_.rmse_ci
+            lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm vs hand observer "
+                         f"{100 * obs_.rmse:.1f} ± {100 * obs_.rmse_ci:.1f} cm (target <= 30 cm, CIs apart): "
+                         f"{ok(h['rmse'] <= 0.30 and apart)}")  # fmt: skip
+        for sc, target in (("wind_constant_8.5", 0.06), ("wind_constant_12.1", 0.094)):
+            if sc in rows:
+                lines.append(f"- {kind}, {sc}: {100 * rows[sc]['rmse']:.1f} cm (target <= {100 * target:.1f} cm): "
+                             f"{ok(rows[sc]['rmse'] <= target)}")  # fmt: skip
+        lin = base.get(("linear_error", "nominal"))
+        if "nominal" in rows and lin is not None:
+            d = rows["nominal"]["rmse"] - lin.rmse
+            lines.append(f"- {kind}, nominal: {1000 * rows['nominal']['rmse']:.2f} mm vs analytic "
+                         f"{1000 * lin.rmse:.2f} mm (target within +1 mm): {ok(d <= 1e-3)}")  # fmt: skip
+        failing = [sc for sc, x in rows.items() if x["failure_rate"] > 0]
+        lines.append(f"- {kind}, failed episodes: {', '.join(failing) or 'none'}: {ok(not failing)}")
+    rows = {x["scenario"]: x for x in agents.get("direct", [])}
+    if "nominal" in rows:
+        n = rows["nominal"]
+        met = n["rmse"] <= 0.02 and n["failure_rate"] == 0
+        lines.append(f"- direct, nominal: {100 * n['rmse']:.2f} ± {100 * n['rmse_ci']:.2f} cm, failure rate "
+                     f"{n['failure_rate']:.0%} (target <= 2 cm, none): {ok(met)}")  # fmt: skip
+    rows = {x["scenario"]: x for x in agents.get("direct_randomized", [])}
+    if "hard" in rows:
+        h, ref = rows["hard"], [base[c, "hard"].rmse for c in ("se3", "pid") if (c, "hard") in base]
+        lines.append(f"- direct_randomized, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm, failure rate "
+                     f"{h['failure_rate']:.0%} (target: none, below SE(3) and PID): "
+                     f"{ok(h['failure_rate'] == 0 and all(h['rmse'] < r for r in ref))}")  # fmt: skip
     return lines
 
 
@@ -226,7 +285,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
-    ap.add_argument("--modes", nargs="+", default=["residual", "direct"], choices=["residual", "direct"])
+    ap.add_argument("--modes", nargs="+", default=None, choices=list(AGENT_KINDS),
+                    help="agent kinds to train (AGENT_KINDS; default: the preset's)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=None,
                     help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
     ap.add_argument(
@@ -263,7 +323,9 @@ def main(argv: list[str] | None = None) -> None:
         return
     preset = PRESETS["full" if args.full else "quick"]
     seeds = args.seeds or preset.seeds
-    timesteps = {m: args.timesteps or preset.timesteps[m] for m in ("residual", "direct")}
+    args.modes = args.modes or list(preset.timesteps)
+    full_steps = PRESETS["full"].timesteps
+    timesteps = {k: args.timesteps or preset.timesteps.get(k, full_steps[k]) for k in AGENT_KINDS}
     episodes = args.episodes or preset.episodes
     scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
@@ -281,7 +343,10 @@ def main(argv: list[str] | None = None) -> None:
         trained = []
         for k, path in enumerate(args.agents):
             meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
-            trained.append((meta["mode"], path, k, float("nan")))
+            kind = "residual_scheduled" if meta.get("actor_inputs") == "scheduled" else meta["mode"]
+            if kind == "direct" and meta.get("observer_taus"):
+                kind = "direct_randomized"
+            trained.append((kind, path, k, float("nan")))
     with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)
         w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
@@ -299,20 +364,24 @@ def main(argv: list[str] | None = None) -> None:
 
     base_rows = summarize(baseline_records)
     agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
-    rmse = {r.scenario: r.rmse for r in base_rows if r.controller == "linear_error"}
-    res = {r["scenario"]: r["rmse"] for r in agents.get("residual", [])}
 
     summary_plot(records, scenarios, out / "rmse_summary.png")
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
     from agents.config import MODE_DEFAULTS
 
-    how = ", ".join(f"{m} {timesteps[m]:,} timesteps on `{args.train_scenario or MODE_DEFAULTS[m]['scenario']}`"
-                    for m in args.modes)  # fmt: skip
+    def trained_on(kind: str) -> str:
+        return (
+            args.train_scenario
+            or AGENT_KINDS[kind].get("scenario")
+            or MODE_DEFAULTS[AGENT_KINDS[kind]["mode"]]["scenario"]
+        )
+
+    how = ", ".join(f"{m} {timesteps[m]:,} timesteps on `{trained_on(m)}`" for m in args.modes)
     md += [f"Agents: PPO ({how}), {seeds} seed(s) per mode; "
            f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
            f"{time.perf_counter() - t_start:.0f} s.", ""]  # fmt: skip
-    md += ["## Verdict (residual PPO vs the agent-rate analytic controller)", "", *verdict(rmse, res), ""]
+    md += ["## Verdict (the agent targets)", "", *verdict(base_rows, agents), ""]
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "",
            "| agent | scenario | seeds | RMSE [cm] | failure rate |", "|---|---|---:|---:|---:|"]  # fmt: skip
     for mode_rows in agents.values():

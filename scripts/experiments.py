@@ -48,9 +48,10 @@ EXPERIMENTS: dict[str, dict] = {
     "direct-odd": {"total_timesteps": 3_000_000},
     # the same on Hover-v1 (reach and hold the set point from the perturbed start)
     "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
-    # the same trained on domain randomisation (every episode on the slow path: Python per substep)
-    "direct-odd-randomized": {"total_timesteps": 1_500_000, "scenario": "randomized", "n_envs": 64},
-    # Residual agents (mode residual: trained on `randomized`, evaluated on the headline suite).
+    # the same trained on domain randomisation, with the observer's 1.5 s estimate in its observation
+    "direct-odd-randomized": {"total_timesteps": 6_000_000, "scenario": "randomized", "observer_taus": (1.5,)},
+    # Residual agents (mode residual: trained on `randomized`, evaluated on the headline suite; the
+    # rows of docs/agent-experiments.md name the batched-env settings they ran with).
     # the structured default: linear map on the 1.5 s estimate, zero-initialised
     "residual-linear": {"mode": "residual", "total_timesteps": 500_000},
     # the same, starting from the hand observer's gains (the untrained agent is the hand observer)
@@ -77,6 +78,14 @@ EXPERIMENTS: dict[str, dict] = {
         "observer_taus": (0.5, 1.5),
         "actor_init": "hand",
     },
+    # linear map on the estimates and the last 8 raw measurements (a learned FIR observer), hand start
+    "residual-linear-fir-hand": {"mode": "residual", "total_timesteps": 500_000, "actor_init": "hand",
+                                 "observer_taus": (0.5, 1.5), "history": 8},
+    # the gain-scheduled actor: dv = (W + G(phi)) d_hat, phi = 64x64 MLP of everything (history 4)
+    "residual-scheduled": {"mode": "residual", "total_timesteps": 500_000, "actor_inputs": "scheduled",
+                           "observer_taus": (0.5, 1.5)},
+    "residual-scheduled-hand": {"mode": "residual", "total_timesteps": 500_000, "actor_inputs": "scheduled",
+                                "observer_taus": (0.5, 1.5), "actor_init": "hand"},
 }
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}

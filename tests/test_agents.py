@@ -48,14 +48,14 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general", "scheduled"])
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
     the general actor too, whose MLP (random weights, biases) sees the whole observation."""
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs == "general" else (1.5,)
+    taus = (0.5, 1.5) if actor_inputs in ("general", "scheduled") else (1.5,)
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -65,7 +65,7 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs)
     assert a == b
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "general"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "general", "scheduled"])
 def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
     """actor_init="hand": before learning the agent flies as LinearErrorObserver (float32 rounding
     of the observation and the weights apart) where the estimate is large."""
@@ -108,28 +108,34 @@ def test_history_holds_the_last_measurements_and_applied_inputs():
         AgentIO("direct", high, 0.02, history=2)
 
 
-def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path):
-    """Whatever its weights, the disturbance actor leaves the nominal model to the analytic law."""
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled"])
+def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_inputs):
+    """Whatever its weights, an actor linear in the estimates (the disturbance actor; the scheduled
+    one, whose gains an MLP of the whole observation sets) leaves the nominal model to the law."""
     import torch
 
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path)))
+    taus = (0.5, 1.5) if actor_inputs == "scheduled" else (1.5,)
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     torch.manual_seed(0)
     with torch.no_grad():
-        for p in model.policy.mlp_extractor.policy_net.parameters():
+        for p in [*model.policy.mlp_extractor.policy_net.parameters(), *model.policy.action_net.parameters()]:
+            p.normal_()  # |a| ~ 1 for estimates ~ 2 m/s^2: a strong residual
+        for p in getattr(model.policy.mlp_extractor, "general_net", torch.nn.Sequential()).parameters():
             p.normal_()
-        model.policy.action_net.weight.normal_()  # |a| ~ 1 for estimates ~ 2 m/s^2: a strong residual
     agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
     (a,) = evaluate(agent, "x", ["nominal"], 1)
     (b,) = evaluate(LinearErrorController(), "x", ["nominal"], 1)
     (c,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
     (d,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
     print(f"random-weight residual on nominal: relative RMSE change {abs(a.rmse - b.rmse) / b.rmse:.3g}")
-    assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
+    # the estimates are ~1e-6 m/s^2 on nominal (float32 observations); measured 3.7e-5 and 3.0e-4
+    # (the scheduled actor's random gains are ~10x larger)
+    assert abs(a.rmse - b.rmse) < (1e-4 if actor_inputs == "disturbance" else 1e-3) * b.rmse
     assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
@@ -275,3 +281,24 @@ def test_learning_rate_schedules():
     assert isinstance(s, LinearSchedule) and s(1.0) == 1e-3 and s(0.25) == 2.5e-4
     with pytest.raises(ValueError, match="lin_"):
         schedule("cos_1e-3")
+
+
+def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
+    """A torch policy on the batch: the same episodes as one at a time, up to the rounding of
+    batched matrix products (measured: identical here; bound 1e-6 relative)."""
+    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.train import new_model
+    from quad_env.evaluation import eval_seeds, make_env, run_episode, run_episodes
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs="scheduled", actor_init="hand",
+                              observer_taus=(0.5, 1.5)))  # fmt: skip
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    seeds = eval_seeds(3)
+    batch = run_episodes(agent, "hard", seeds)
+    env = make_env(agent, "hard", "quad_env/Track-v1", None)
+    for rec, seed in zip(batch, seeds, strict=True):
+        one = run_episode(agent, env, seed, 3.0, "", "hard")
+        print("batched vs single rmse", rec.rmse, one.rmse, abs(rec.rmse - one.rmse))
+        assert rec.failed == one.failed and abs(rec.rmse - one.rmse) <= 1e-6 * one.rmse

@@ -56,17 +56,18 @@ def test_benchmark_cli_tiny(tmp_path):
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
-    assert "| controller | nominal | hard |" in table and "| residual PPO (1 seeds) |" in table
+    assert "| controller | nominal | hard |" in table and "| residual PPO, linear actor (1 seeds) |" in table
+    assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
-    """--backend ray runs the training jobs (seeds x modes) as Ray tasks too, on a local cluster."""
+    """--backend ray runs the training jobs (seeds x agent kinds) as Ray tasks too, on a local cluster."""
     require("ray")
     out = tmp_path / "bench"
     proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
                "--scenarios", "nominal", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
                "--workers", "2", "--backend", "ray")  # fmt: skip
-    assert proc.stdout.count("trained ") == 2  # both modes, reported as their Ray tasks finished
+    assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
     assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text
@@ -104,9 +105,9 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert len(list((out / "cache").glob("train_*.json"))) == 1, "killed after exactly one finished run"
     assert not (out / "benchmark.md").exists() and not list(out.glob(".*.tmp"))  # nothing half-written
     second = run(*args[1:])
-    assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 1
+    assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
     third = run(*args[1:])
-    assert third.stdout.count("reused training run") == 2 and "trained " not in third.stdout
-    n_jobs = 6 + 2  # baselines and agents, one scenario
+    assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
+    n_jobs = 7 + 3  # baselines and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1

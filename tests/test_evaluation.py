@@ -99,3 +99,20 @@ def test_ray_backend_matches_local(tmp_path):
 def test_controller_env_kwargs_are_applied():
     rec = evaluate(make_controller("se3"), "se3", ["nominal"], n_episodes=1)[0]
     assert not rec.failed and rec.rmse < 0.1
+
+
+@pytest.mark.parametrize("name", ["linear_error_observer", "pid", "linear_error_in_loop"])
+@pytest.mark.parametrize("scenario", ["hard", "randomized"])
+def test_batched_evaluation_equals_episode_by_episode(name, scenario):
+    """run_episodes (all seeds on one QuadVectorEnv) gives run_episode's records, field by field."""
+    from baselines import make_controller
+    from quad_env.evaluation import make_env, run_episode, run_episodes
+
+    seeds = eval_seeds(3)
+    batch = run_episodes(make_controller(name), scenario, seeds, name=name)
+    policy = make_controller(name)
+    env = make_env(policy, scenario, "quad_env/Track-v1", None)
+    for rec, seed in zip(batch, seeds, strict=True):
+        one = run_episode(policy, env, seed, 3.0, name, scenario)
+        assert rec.scalars() == one.scalars()
+        np.testing.assert_array_equal(rec.position, one.position)

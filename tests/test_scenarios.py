@@ -177,3 +177,15 @@ def test_suites_are_named_scenarios_and_expand():
         assert all(make_scenario(s).name == s for s in members)
     assert expand_scenarios(["suite"]) == list(SUITES["full"]) and len(SUITES["full"]) == 14
     assert expand_scenarios(["headline", "delay"]) == [*SUITES["headline"], "delay"]
+
+
+def test_two_winds_in_one_episode_are_refused():
+    env = gym.make("quad_env/Track-v1", scenario=["wind_constant_8.5", "wind_dryden_4.2"])
+    with pytest.raises(ValueError, match="at most one wind"):
+        env.reset(seed=0)
+
+
+def test_held_out_wind_speed_is_a_named_scenario():
+    env = hover("wind_constant_15.0")
+    u = env.unwrapped
+    assert np.linalg.norm(u.fx.winds[0].velocity(0.0)) == pytest.approx(15.0)

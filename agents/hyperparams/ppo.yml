@@ -38,17 +38,21 @@ quad_env/Hover-v0:
       pi: [128, 128]
       vf: [128, 128]
 
-quad_env/Track-v1:
-  n_timesteps: !!float 1e6
+# v1 ids: residual agents on the batched env (vec_env "quad", agents.config.MODE_DEFAULTS): N = 256
+# envs x 32 steps = 8192 samples per rollout, 4 minibatches x 5 epochs at lr 1e-3, as the direct
+# agents (ppo_direct.yml) but gamma 0.98 and no entropy bonus. The v0 entries above are the
+# earlier DummyVecEnv(4) sizing, kept for rl-zoo3 (tests/test_agents.py) and older runs.
+quad_env/Track-v1: &residual
+  n_timesteps: !!float 3e6
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 256
   normalize: true
-  n_steps: 1024
-  batch_size: 512
-  n_epochs: 10
+  n_steps: 32
+  batch_size: 2048
+  n_epochs: 5
   gamma: 0.98
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
@@ -56,21 +60,4 @@ quad_env/Track-v1:
     net_arch:
       pi: [128, 128]
       vf: [128, 128]
-quad_env/Hover-v1:
-  n_timesteps: !!float 5e5
-  policy: MlpPolicy
-  n_envs: 4
-  normalize: true
-  n_steps: 1024
-  batch_size: 512
-  n_epochs: 10
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: !!float 3e-4
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch:
-      pi: [128, 128]
-      vf: [128, 128]
+quad_env/Hover-v1: *residual
