@@ -79,13 +79,27 @@ EXPERIMENTS: dict[str, dict] = {
         "actor_init": "hand",
     },
     # linear map on the estimates and the last 8 raw measurements (a learned FIR observer), hand start
-    "residual-linear-fir-hand": {"mode": "residual", "total_timesteps": 500_000, "actor_init": "hand",
-                                 "observer_taus": (0.5, 1.5), "history": 8},
+    "residual-linear-fir-hand": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_init": "hand",
+        "observer_taus": (0.5, 1.5),
+        "history": 8,
+    },
     # the gain-scheduled actor: dv = (W + G(phi)) d_hat, phi = 64x64 MLP of everything (history 4)
-    "residual-scheduled": {"mode": "residual", "total_timesteps": 500_000, "actor_inputs": "scheduled",
-                           "observer_taus": (0.5, 1.5)},
-    "residual-scheduled-hand": {"mode": "residual", "total_timesteps": 500_000, "actor_inputs": "scheduled",
-                                "observer_taus": (0.5, 1.5), "actor_init": "hand"},
+    "residual-scheduled": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_inputs": "scheduled",
+        "observer_taus": (0.5, 1.5),
+    },
+    "residual-scheduled-hand": {
+        "mode": "residual",
+        "total_timesteps": 500_000,
+        "actor_inputs": "scheduled",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand",
+    },
 }
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
