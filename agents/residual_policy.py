@@ -108,11 +108,15 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
         self.actor_columns = (start, stop)
         super().__init__(*args, **kwargs)
 
-    def _build_mlp_extractor(self) -> None:
+    def _arch(self) -> tuple[list[int], list[int]]:
+        """(pi, vf) widths from ``net_arch``, after checking the actor columns fit the features."""
         arch = self.net_arch
-        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
         if self.actor_columns[1] > self.features_dim:
             raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
+        return (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
+
+    def _build_mlp_extractor(self) -> None:
+        pi, vf = self._arch()
         self.mlp_extractor = _SplitExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
 
     def _build(self, lr_schedule: Any) -> None:
@@ -130,9 +134,11 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
 
 
 class _GeneralExtractor(_SplitExtractor):
-    """Actor latent = (estimate columns as they are, tanh MLP on every column); critic as usual."""
+    """Actor latent = (the first ``gain_columns`` actor columns as they are -- all of them when
+    None --, tanh MLP features of every column); critic as usual."""
 
-    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int]) -> None:
+    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int],
+                 gain_columns: int | None = None) -> None:  # fmt: skip
         super().__init__(feature_dim, actor_columns, [], vf)
         layers: list[nn.Module] = []
         last = feature_dim
@@ -140,10 +146,12 @@ class _GeneralExtractor(_SplitExtractor):
             layers += [nn.Linear(last, width), nn.Tanh()]
             last = width
         self.general_net = nn.Sequential(*layers)
-        self.latent_dim_pi = (self.stop - self.start) + last
+        self.n_estimates = self.stop - self.start if gain_columns is None else int(gain_columns)
+        self.latent_dim_pi = self.n_estimates + last
 
     def forward_actor(self, features: th.Tensor) -> th.Tensor:
-        return th.cat([features[..., self.start : self.stop], self.general_net(features)], dim=-1)
+        d = features[..., self.start : self.start + self.n_estimates]
+        return th.cat([d, self.general_net(features)], dim=-1)
 
 
 class GeneralResidualPolicy(DisturbanceResidualPolicy):
@@ -159,10 +167,7 @@ class GeneralResidualPolicy(DisturbanceResidualPolicy):
     """
 
     def _build_mlp_extractor(self) -> None:
-        arch = self.net_arch
-        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
-        if self.actor_columns[1] > self.features_dim:
-            raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
+        pi, vf = self._arch()
         self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
 
 
@@ -183,24 +188,6 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
     for k in range(3):
         w[k, col + k] = -gains[k] * estimate_scale / residual_scale[k]
     return w
-
-
-class _ScheduledExtractor(_SplitExtractor):
-    """Actor latent = (estimate columns, tanh MLP features of every column); critic as usual."""
-
-    def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int]) -> None:
-        super().__init__(feature_dim, actor_columns, [], vf)
-        layers: list[nn.Module] = []
-        last = feature_dim
-        for width in pi:
-            layers += [nn.Linear(last, width), nn.Tanh()]
-            last = width
-        self.general_net = nn.Sequential(*layers)
-        self.n_estimates = self.stop - self.start
-        self.latent_dim_pi = self.n_estimates + last
-
-    def forward_actor(self, features: th.Tensor) -> th.Tensor:
-        return th.cat([features[..., self.start : self.stop], self.general_net(features)], dim=-1)
 
 
 class ScheduledGainHead(nn.Module):
@@ -231,18 +218,28 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
     """The gain-scheduled residual actor: dv = (W + G(phi)) d_hat, phi = a tanh MLP of the whole
     normalised observation (env observation, estimates, measurement/input history).
 
+    ``gain_columns``: how many of the actor columns the gains multiply (the estimates; the raw
+    measurement history after them then reaches the actor through phi only). None: all of them.
+
     It reads everything, like :class:`GeneralResidualPolicy`, but its residual is linear in the
     estimates: zero on the nominal model (estimates zero) for any weights, so learning cannot cost
     nominal precision, while the MLP can still tell situations apart (a lagging rotor, a delayed
     action, a gust) and set the gains for each. ``net_arch["pi"]``: the MLP's widths.
     """
 
+    def __init__(self, *args: Any, gain_columns: int | None = None, **kwargs: Any) -> None:
+        self.gain_columns = gain_columns
+        super().__init__(*args, **kwargs)
+
     def _build_mlp_extractor(self) -> None:
-        arch = self.net_arch
-        pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (list(arch), list(arch))
-        if self.actor_columns[1] > self.features_dim:
-            raise ValueError(f"actor_columns {self.actor_columns} exceed the {self.features_dim} features")
-        self.mlp_extractor = _ScheduledExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
+        pi, vf = self._arch()
+        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf,
+                                               self.gain_columns).to(self.device)  # fmt: skip
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["gain_columns"] = self.gain_columns
+        return data
 
     def _build(self, lr_schedule: Any) -> None:
         ActorCriticPolicy._build(self, lr_schedule)

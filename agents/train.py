@@ -202,6 +202,8 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
             config.actor_inputs, DisturbanceResidualPolicy
         )
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
+        if config.actor_inputs == "scheduled":  # the gains multiply the estimates, not the raw history
+            ppo["policy_kwargs"]["gain_columns"] = 3 * len(config.observer_taus)
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
         policy = "MlpPolicy"

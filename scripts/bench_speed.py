@@ -304,9 +304,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threads", type=int, default=2, help="threads of the vector env and of mujoco.rollout")
     ap.add_argument("--vector-budget", type=int, default=200_000, help="env steps per timed vector/floor run")
     ap.add_argument("--ppo", type=int, default=0, help="also time PPO: timesteps per PPO_CONFIGS row")
+    ap.add_argument("--ppo-only", action="store_true", help="only the PPO tables (with --ppo)")
     ap.add_argument("--peers", default=None, metavar="PYTHON",
                     help="a Python with rotorpy / crazyflow: time them here (bench_peers.py)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.ppo_only:
+        ppo_rows(args.ppo or 150_000)
+        ppo_rows(args.ppo or 150_000, "residual", RESIDUAL_PPO_CONFIGS, "randomized")
+        return
     print(PEERS)
     peers = run_peers(args.peers, args.repeats) if args.peers else []
 

@@ -1,8 +1,9 @@
-"""Generalisation: trained agents on references and a wind speed they never trained on.
+r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
-    python scripts/generalization.py --from results/benchmark_full --out results/generalization
+    python scripts/generalization.py --from results/benchmark_v2 results/benchmark_full_direct \
+        --out results/generalization
 
-Reads the agents of a benchmark run (``DIR/training.csv``: kind, seed, model) and evaluates them
+Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the
 figure-8 in 15 m/s constant wind (``randomized`` trains on 0-12.1 m/s), and the ``lemniscate``,
 ``circle`` and a seeded ``random`` reference (every agent trained on the figure-8 only) in
@@ -35,31 +36,36 @@ BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fas
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--from", dest="source", required=True, help="a benchmark results directory")
+    ap.add_argument("--from", dest="sources", nargs="+", required=True, help="benchmark results directories")
     ap.add_argument("--out", default="results/generalization")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
+    ap.add_argument("--cells", nargs="+", default=None, metavar="REF:SCENARIO",
+                    help="only these cells (default: the held-out cells above)")  # fmt: skip
     args = ap.parse_args(argv)
+    cells_run = [tuple(c.split(":", 1)) for c in args.cells] if args.cells else list(CELLS)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(Path(args.source) / "training.csv") as f:
-        trained = [(row["mode"], row["model"], row["seed"]) for row in csv.DictReader(f)]
+    trained = []
+    for source in args.sources:
+        with open(Path(source) / "training.csv") as f:
+            trained += [(row["mode"], row["model"], row["seed"]) for row in csv.DictReader(f)]
     specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for kind, path, seed in trained]  # fmt: skip
     seeds = tuple(eval_seeds(args.episodes))
-    jobs = [Job(spec, sc, seeds, env_kwargs=(("reference", ref),)) for spec in specs for ref, sc in CELLS]
+    jobs = [Job(spec, sc, seeds, env_kwargs=(("reference", ref),)) for spec in specs for ref, sc in cells_run]
     records = run_jobs(jobs, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
     # run_jobs returns the records in job order, one per seed: label each with its cell
     cell_of = [f"{dict(job.env_kwargs)['reference']}: {job.scenario}" for job in jobs for _ in job.seeds]
     labelled = [dataclasses.replace(r, scenario=cell) for r, cell in zip(records, cell_of, strict=True)]
     write_results(labelled, out, plots=False)
-    cells = [f"{ref}: {sc}" for ref, sc in CELLS]
+    cells = [f"{ref}: {sc}" for ref, sc in cells_run]
     table = combined_table(labelled, cells)
     with atomic_open(out / "generalization.md") as f:
-        f.write(f"# Generalisation (agents from `{args.source}`)\n\nHeld out: every reference but the figure-8; "
-                f"wind above 12.1 m/s. Position RMSE [cm] after 3 s.\n\n{table}\n")  # fmt: skip
+        f.write(f"# Generalisation (agents from {', '.join(args.sources)})\n\nHeld out: every reference but the "
+                f"figure-8; wind above 12.1 m/s. Position RMSE [cm] after 3 s.\n\n{table}\n")  # fmt: skip
     with atomic_open(out / "command.txt") as f:
         f.write(shlex.join([sys.executable, *(argv if argv is not None else sys.argv)]) + "\n")
     print(table)

@@ -55,6 +55,9 @@ def test_benchmark_cli_tiny(tmp_path):
     (out / "rmse_summary.png").unlink()
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
+    gen = run("scripts/generalization.py", "--from", str(out), "--out", str(tmp_path / "gen"), "--episodes", "1",
+              "--workers", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
+    assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen and "direct PPO (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table and "| residual PPO, linear actor (1 seeds) |" in table
     assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
