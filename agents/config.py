@@ -20,11 +20,12 @@ HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 
 #: Per-mode defaults of the fields left at None. Both train on the batched env (N = 256; its
-#: compiled loop runs every scenario's effects, ~21k PPO timesteps/s for residual agents on domain
-#: randomisation against 1.7k with DummyVecEnv(4)). Residual agents train on domain randomisation;
-#: direct agents on the nominal model with a linear actor on the error observation (the optimal
-#: tracking law on the linearised plant is linear in it) and no observer or integral (nothing to
-#: estimate on the nominal model). The runs behind these choices: docs/agent-experiments.md.
+#: compiled loop runs every scenario's effects: ~25k PPO timesteps/s for residual agents on
+#: domain randomisation against 2.1k with DummyVecEnv(4), docs/bench_speed_ppo.md). Residual
+#: agents train on domain randomisation; direct agents on the nominal model with a linear actor on
+#: the error observation (the optimal tracking law on the linearised plant is linear in it) and no
+#: observer or integral (nothing to estimate on the nominal model). The runs behind these choices:
+#: docs/agent-experiments.md.
 MODE_DEFAULTS: dict[str, dict[str, Any]] = {
     "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
                  "observer_taus": (1.5,), "log_std_init": -1.5},

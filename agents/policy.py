@@ -21,6 +21,9 @@ from agents.wrappers import AgentIO
 class AgentPolicy:
     """SB3 model + normalisation + agent I/O as one controller."""
 
+    #: ``predict`` takes a batch (the agent I/O is batched), as the baselines' does.
+    batched = True
+
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
                  name: str = "agent", epsilon: float = 1e-8,
                  raw_columns: tuple[int, int] | None = None, raw_scale: float | None = None) -> None:  # fmt: skip

@@ -21,6 +21,9 @@ class Controller(abc.ABC):
     #: Observation the controller reads ("flat" or "full").
     observation: str = "flat"
     name: str = "controller"
+    #: ``predict`` takes a batch of observations, one row per env (the evaluation then runs all
+    #: seeds of a scenario at once).
+    batched: bool = True
 
     def env_kwargs(self) -> dict:
         """Arguments the env must be built with for this controller (layer, observation)."""

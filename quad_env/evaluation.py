@@ -186,6 +186,19 @@ def run_episodes(
                     venv.ctrl_dt, max_steps) for i in range(n)]  # fmt: skip
 
 
+def _episodes(policy: Any, scenario: str, seeds: Sequence[int], env_id: str, env_kwargs: dict | None, warmup: float,
+              name: str) -> list[EpisodeRecord]:  # fmt: skip
+    """One record per seed: all at once (:func:`run_episodes`) for a policy whose ``predict`` takes
+    a batch (it says so with ``batched = True``: every baseline and saved agent), else episode by
+    episode (:func:`run_episode`), so any SB3-style single-observation policy can be evaluated."""
+    if getattr(policy, "batched", False):
+        return run_episodes(policy, scenario, seeds, env_id, env_kwargs, warmup, name)
+    env = make_env(policy, scenario, env_id, env_kwargs)
+    out = [run_episode(policy, env, seed, warmup, name, scenario) for seed in seeds]
+    env.close()
+    return out
+
+
 def _record(name: str, scenario: str, seed: int, times: list, pos: list, ref: list, sat: list, effort: list,
             ret: float, terminated: bool, reason: str | None, warmup: float, dt: float,
             max_steps: int) -> EpisodeRecord:  # fmt: skip
@@ -225,12 +238,12 @@ def evaluate(
     warmup: float = 3.0,
     progress: bool = False,
 ) -> list[EpisodeRecord]:
-    """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process, the
-    seeds of a scenario as one batch: :func:`run_episodes`)."""
+    """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process; the
+    seeds of a scenario as one batch where the policy takes batches, :func:`_episodes`)."""
     scenarios, records = list(scenarios), []
     bar = _progress(len(scenarios) * n_episodes, f"eval {name}", progress)
     for scenario in scenarios:
-        records += run_episodes(policy, scenario, eval_seeds(n_episodes), env_id, env_kwargs, warmup, name)
+        records += _episodes(policy, scenario, eval_seeds(n_episodes), env_id, env_kwargs, warmup, name)
         bar.update(n_episodes)
     bar.close()
     return records
@@ -265,7 +278,7 @@ class Job:
 def run_job(job: Job) -> list[EpisodeRecord]:
     """Run a job in this process (what pool and Ray workers call)."""
     policy = job.policy.build()
-    return run_episodes(policy, job.scenario, job.seeds, job.env_id, dict(job.env_kwargs), job.warmup, job.policy.name)
+    return _episodes(policy, job.scenario, job.seeds, job.env_id, dict(job.env_kwargs), job.warmup, job.policy.name)
 
 
 def run_parallel(
