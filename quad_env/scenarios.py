@@ -177,11 +177,6 @@ class WindModel:
         self.row = np.zeros(_plant.N_ROW)
         self.pack(self.row)
 
-    @property
-    def gust(self) -> np.ndarray:
-        """The Dryden gust (u, v, w) [m/s] in the mean-wind frame (zero for other kinds)."""
-        return self.state[0:3]
-
     def pack(self, row: np.ndarray) -> None:
         """Write this wind's parameters into a plant row."""
         R = _plant
