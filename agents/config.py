@@ -34,7 +34,7 @@ MODE_DEFAULTS: dict[str, dict[str, Any]] = {
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
 #: Actors that read the disturbance observer's estimates through a fixed scale.
-ESTIMATE_ACTORS = ("disturbance", "general", "scheduled")
+ESTIMATE_ACTORS = ("disturbance", "general", "scheduled", "isotropic")
 
 
 @dataclass
@@ -130,12 +130,12 @@ class TrainConfig:
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
             self.actor_inputs = "disturbance" if self.mode == "residual" else "odd"
-        if self.actor_inputs not in ("disturbance", "all", "odd", "general", "scheduled"):
-            raise ValueError(f"actor_inputs must be 'disturbance', 'odd', 'general', 'scheduled', 'all' or 'auto', "
+        if self.actor_inputs not in ("all", "odd", *ESTIMATE_ACTORS):
+            raise ValueError(f"actor_inputs must be one of {('auto', 'all', 'odd', *ESTIMATE_ACTORS)}, "
                              f"got {self.actor_inputs!r}")  # fmt: skip
         if self.actor_inputs in ESTIMATE_ACTORS and not self.observer_taus:
             raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
-        if self.actor_net is None and self.actor_inputs in ("disturbance", "odd"):
+        if self.actor_net is None and self.actor_inputs in ("disturbance", "odd", "isotropic"):
             self.actor_net = ()
         if self.actor_net is None and self.actor_inputs in ("general", "scheduled"):
             self.actor_net = (64, 64)
@@ -144,7 +144,8 @@ class TrainConfig:
         self.history = int(self.history)
         if self.actor_init not in ("zero", "hand"):
             raise ValueError(f"actor_init must be 'zero' or 'hand', got {self.actor_init!r}")
-        hand_ok = self.mode == "residual" and 1.5 in self.observer_taus and self.actor_inputs in ESTIMATE_ACTORS
+        hand_ok = (self.mode == "residual" and 1.5 in self.observer_taus
+                   and self.actor_inputs in ESTIMATE_ACTORS and self.actor_inputs != "isotropic")  # fmt: skip
         if self.actor_init == "hand" and not hand_ok:
             raise ValueError(f"actor_init='hand' needs a residual agent with one of the actors {ESTIMATE_ACTORS} and "
                              "1.5 among observer_taus")  # fmt: skip

@@ -247,3 +247,37 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
         head = ScheduledGainHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
         self.action_net = head.to(self.device)
         self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+
+class IsotropicGainHead(nn.Module):
+    """a_xy = sum_b g_xy[b] d_xy[b], a_z = sum_b g_z[b] d_z[b]: one gain per estimate block for x
+    and y together and one for z, no cross-axis terms -- the residual commutes with rotations
+    about the vertical, as the plant does (the wind heading is drawn at random).
+
+    ``weight`` (2 x blocks: the x/y row, the z row) starts at zero like the other heads'.
+    """
+
+    def __init__(self, n_columns: int, out: int) -> None:
+        super().__init__()
+        if n_columns % 3 or out != 3:
+            raise ValueError("the isotropic head needs (x, y, z) estimate blocks and a 3-dim action")
+        self.out_features, self.in_features = out, n_columns
+        self.weight = nn.Parameter(th.zeros(2, n_columns // 3))
+        self.bias = None
+
+    def forward(self, latent: th.Tensor) -> th.Tensor:
+        d = latent.reshape(*latent.shape[:-1], -1, 3)  # (..., blocks, xyz)
+        g = th.stack([self.weight[0], self.weight[0], self.weight[1]], dim=-1)  # (blocks, xyz)
+        return (g * d).sum(dim=-2)
+
+
+class IsotropicResidualPolicy(DisturbanceResidualPolicy):
+    """The disturbance actor with an :class:`IsotropicGainHead`: linear in the estimates (zero on
+    the nominal model for any weights), with the x/y symmetry built in."""
+
+    def _build(self, lr_schedule: Any) -> None:
+        ActorCriticPolicy._build(self, lr_schedule)
+        self.action_net = IsotropicGainHead(self.mlp_extractor.latent_dim_pi, self.action_net.out_features).to(
+            self.device
+        )
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)

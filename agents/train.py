@@ -189,6 +189,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     from agents.residual_policy import (
         DisturbanceResidualPolicy,
         GeneralResidualPolicy,
+        IsotropicResidualPolicy,
         PartialVecNormalize,
         ScheduledResidualPolicy,
         hand_weights,
@@ -198,9 +199,9 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     cols = raw_columns(meta)
     if cols is not None:
         venv = PartialVecNormalize(venv, cols, raw_scale(meta), norm_obs=True, norm_reward=config.normalize_reward)
-        policy: Any = {"general": GeneralResidualPolicy, "scheduled": ScheduledResidualPolicy}.get(
-            config.actor_inputs, DisturbanceResidualPolicy
-        )
+        kinds = {"general": GeneralResidualPolicy, "scheduled": ScheduledResidualPolicy,
+                 "isotropic": IsotropicResidualPolicy}  # fmt: skip
+        policy: Any = kinds.get(config.actor_inputs, DisturbanceResidualPolicy)
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
         if config.actor_inputs == "scheduled":  # the gains multiply the estimates, not the raw history
             ppo["policy_kwargs"]["gain_columns"] = 3 * len(config.observer_taus)

@@ -86,6 +86,8 @@ EXPERIMENTS: dict[str, dict] = {
         "observer_taus": (0.5, 1.5),
         "history": 8,
     },
+    # the linear actor with the x/y symmetry built in (one x/y gain and one z gain, no cross terms)
+    "residual-isotropic": {"mode": "residual", "total_timesteps": 2_000_000, "actor_inputs": "isotropic"},
     # the gain-scheduled actor: dv = (W + G(phi)) d_hat, phi = 64x64 MLP of everything (history 4)
     "residual-scheduled": {
         "mode": "residual",

@@ -48,7 +48,7 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general", "scheduled"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general", "scheduled", "isotropic"])
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
     the general actor too, whose MLP (random weights, biases) sees the whole observation."""
@@ -108,7 +108,7 @@ def test_history_holds_the_last_measurements_and_applied_inputs():
         AgentIO("direct", high, 0.02, history=2)
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled", "isotropic"])
 def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_inputs):
     """Whatever its weights, an actor linear in the estimates (the disturbance actor; the scheduled
     one, whose gains an MLP of the whole observation sets) leaves the nominal model to the law."""
@@ -135,7 +135,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
     print(f"random-weight residual on nominal: relative RMSE change {abs(a.rmse - b.rmse) / b.rmse:.3g}")
     # the estimates are ~1e-6 m/s^2 on nominal (float32 observations); measured 3.7e-5 and 3.0e-4
     # (the scheduled actor's random gains are ~10x larger)
-    assert abs(a.rmse - b.rmse) < (1e-4 if actor_inputs == "disturbance" else 1e-3) * b.rmse
+    assert abs(a.rmse - b.rmse) < (1e-3 if actor_inputs == "scheduled" else 1e-4) * b.rmse
     assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
@@ -302,3 +302,21 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
         one = run_episode(agent, env, seed, 3.0, "", "hard")
         print("batched vs single rmse", rec.rmse, one.rmse, abs(rec.rmse - one.rmse))
         assert rec.failed == one.failed and abs(rec.rmse - one.rmse) <= 1e-6 * one.rmse
+
+
+def test_isotropic_head_commutes_with_rotations_about_the_vertical():
+    """Rotating the estimates' x/y by any angle rotates the residual's x/y by the same angle."""
+    import torch
+
+    from agents.residual_policy import IsotropicGainHead
+
+    head = IsotropicGainHead(6, 3)
+    with torch.no_grad():
+        head.weight.copy_(torch.tensor([[0.3, -1.2], [0.7, 2.0]]))
+    d = torch.tensor([[1.0, 2.0, 3.0, -0.5, 0.25, 4.0]])
+    c, s = np.cos(0.7), np.sin(0.7)
+    rot = torch.tensor([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
+    d_rot = (d.reshape(2, 3) @ rot.T).reshape(1, 6)
+    torch.testing.assert_close(head(d_rot), head(d) @ rot.T)
+    np.testing.assert_allclose(head(d).detach().numpy(), [[0.3 * 1.0 - 1.2 * -0.5, 0.3 * 2.0 - 1.2 * 0.25,
+                                                          0.7 * 3.0 + 2.0 * 4.0]], rtol=1e-6)  # fmt: skip
