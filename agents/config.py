@@ -67,7 +67,8 @@ class TrainConfig:
             residual), "odd" (the same bias-free actor on the whole observation, scaled by its
             running RMS without centering: zero error and zero reference give zero action, as the
             tracking law on the linearised plant does), "all" (SB3's MlpPolicy on the whole
-            observation) or "auto" (disturbance for residual agents, odd for direct ones).
+            observation) or "auto" (isotropic for residual agents -- it flew best of the residual
+            actors over 5 seeds, docs/agent-experiments.md -- odd for direct ones).
         actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
             disturbance actor (cancelling an acceleration is a linear map; a linear actor also
             learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
@@ -129,7 +130,7 @@ class TrainConfig:
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
-            self.actor_inputs = "disturbance" if self.mode == "residual" else "odd"
+            self.actor_inputs = "isotropic" if self.mode == "residual" else "odd"
         if self.actor_inputs not in ("all", "odd", *ESTIMATE_ACTORS):
             raise ValueError(f"actor_inputs must be one of {('auto', 'all', 'odd', *ESTIMATE_ACTORS)}, "
                              f"got {self.actor_inputs!r}")  # fmt: skip

@@ -51,13 +51,15 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
              "linear_error_integral", "se3", "pid")  # fmt: skip
 #: The agents the benchmark trains, by kind: the training mode and TrainConfig overrides (on top of
 #: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
-#: estimate); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
+#: estimate); "residual_isotropic": the same with one x/y gain and one z gain (the default
+#: residual actor); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
 #: MLP of the whole observation and a 4-step history); "direct": v from a linear actor, trained on
 #: the nominal model; "direct_randomized": the same trained on domain randomisation with the 1.5 s
 #: disturbance estimate in its observation.
 AGENT_KINDS: dict[str, dict] = {
-    "residual": {"mode": "residual"},
+    "residual": {"mode": "residual", "actor_inputs": "disturbance"},
     "residual_scheduled": {"mode": "residual", "actor_inputs": "scheduled", "observer_taus": (0.5, 1.5)},
+    "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic"},
     "direct": {"mode": "direct"},
     "direct_randomized": {"mode": "direct", "scenario": "randomized", "observer_taus": (1.5,)},
 }
@@ -72,9 +74,11 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_scheduled": 500_000, "direct": 3_000_000},
+    "quick": Preset(seeds=1, timesteps={"residual_isotropic": 500_000, "residual_scheduled": 500_000,
+                                        "direct": 3_000_000},
                     scenarios=SUITES["quick"], episodes=3),
-    "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000, "direct": 3_000_000,
+    "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
+                                       "residual_isotropic": 2_000_000, "direct": 3_000_000,
                                        "direct_randomized": 5_000_000},
                    scenarios=SUITES["full"], episodes=10),
 }  # fmt: skip
@@ -188,6 +192,7 @@ TABLE_ROWS = (
     ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
     ("analytic + fast hand observer", "linear_error_observer_fast"), ("SE(3)", "se3"), ("PID", "pid"),
     ("residual PPO, linear actor", "ppo_residual"),
+    ("residual PPO, isotropic linear actor", "ppo_residual_isotropic"),
     ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"), ("direct PPO", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
 )  # fmt: skip
@@ -239,7 +244,7 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
         return "MET" if flag else "MISSED"
 
     lines = []
-    for kind in ("residual", "residual_scheduled"):
+    for kind in ("residual", "residual_isotropic", "residual_scheduled"):
         rows = {x["scenario"]: x for x in agents.get(kind, [])}
         if not rows:
             continue
@@ -343,7 +348,9 @@ def main(argv: list[str] | None = None) -> None:
         trained = []
         for k, path in enumerate(args.agents):
             meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
-            kind = "residual_scheduled" if meta.get("actor_inputs") == "scheduled" else meta["mode"]
+            kind = {"scheduled": "residual_scheduled", "isotropic": "residual_isotropic"}.get(
+                meta.get("actor_inputs"), meta["mode"]
+            )
             if kind == "direct" and meta.get("observer_taus"):
                 kind = "direct_randomized"
             trained.append((kind, path, k, float("nan")))

@@ -1,7 +1,7 @@
 r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
-    python scripts/generalization.py --from results/benchmark_v2 results/benchmark_full_direct \
-        --out results/generalization
+    python scripts/generalization.py --from results/benchmark_v2 results/benchmark_v3_scheduled \
+        results/benchmark_v4_isotropic results/benchmark_full_direct --out results/generalization
 
 Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the
@@ -36,7 +36,8 @@ BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fas
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--from", dest="sources", nargs="+", required=True, help="benchmark results directories")
+    ap.add_argument("--from", dest="sources", nargs="+", required=True,
+                    help="benchmark results directories (a later one's agent of a kind and seed wins)")  # fmt: skip
     ap.add_argument("--out", default="results/generalization")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
@@ -47,10 +48,11 @@ def main(argv: list[str] | None = None) -> None:
     cells_run = [tuple(c.split(":", 1)) for c in args.cells] if args.cells else list(CELLS)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    trained = []
+    by_kind_seed: dict[tuple[str, str], str] = {}  # a later source's agent replaces an earlier one's
     for source in args.sources:
         with open(Path(source) / "training.csv") as f:
-            trained += [(row["mode"], row["model"], row["seed"]) for row in csv.DictReader(f)]
+            by_kind_seed.update({(row["mode"], row["seed"]): row["model"] for row in csv.DictReader(f)})
+    trained = [(kind, path, seed) for (kind, seed), path in by_kind_seed.items()]
     specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for kind, path, seed in trained]  # fmt: skip

@@ -46,7 +46,7 @@ def test_benchmark_cli_tiny(tmp_path):
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
                "--workers", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
-    assert "## Verdict" in text and "| ppo_residual | hard |" in text and "| ppo_direct | nominal |" in text
+    assert "## Verdict" in text and "| ppo_residual_isotropic | hard |" in text and "| ppo_direct | nominal |" in text
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip
         assert (out / name).exists(), name
@@ -59,7 +59,7 @@ def test_benchmark_cli_tiny(tmp_path):
               "--workers", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen and "direct PPO (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
-    assert "| controller | nominal | hard |" in table and "| residual PPO, linear actor (1 seeds) |" in table
+    assert "| controller | nominal | hard |" in table and "| residual PPO, isotropic linear actor (1 seeds) |" in table
     assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
 
 
@@ -73,7 +73,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text
+    assert "| ppo_residual_isotropic | nominal |" in text and "| ppo_direct | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
