@@ -159,7 +159,9 @@ def test_config_validation_and_yaml():
         TrainConfig(actor_inputs="disturbance", observer_taus=())
     with pytest.raises(ValueError):
         TrainConfig(actor_inputs="some")
-    assert TrainConfig().actor_inputs == "disturbance" and TrainConfig().actor_net == ()  # linear actor
+    assert TrainConfig().actor_inputs == "isotropic" and TrainConfig().actor_net == ()  # linear actor
+    with pytest.raises(ValueError, match="actor_init"):
+        TrainConfig(actor_inputs="isotropic", actor_init="hand")  # no hand start for the isotropic head
     direct = TrainConfig(mode="direct")
     assert direct.actor_inputs == "odd" and direct.actor_net == () and direct.vec_env == "quad"
     assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-mode defaults
