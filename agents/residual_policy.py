@@ -121,11 +121,15 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
 
     def _build(self, lr_schedule: Any) -> None:
         super()._build(lr_schedule)
-        # The mean head without bias either, so that a zero estimate gives exactly a = 0.
+        self.action_net = self._mean_head().to(self.device)
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _mean_head(self) -> nn.Module:
+        """The mean head, without bias either, so that a zero estimate gives exactly a = 0 (the
+        subclasses' heads keep that)."""
         head = nn.Linear(self.mlp_extractor.latent_dim_pi, self.action_net.out_features, bias=False)
         nn.init.orthogonal_(head.weight, gain=0.01)
-        self.action_net = head.to(self.device)
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+        return head
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -241,12 +245,9 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
         data["gain_columns"] = self.gain_columns
         return data
 
-    def _build(self, lr_schedule: Any) -> None:
-        ActorCriticPolicy._build(self, lr_schedule)
+    def _mean_head(self) -> nn.Module:
         ex = self.mlp_extractor
-        head = ScheduledGainHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
-        self.action_net = head.to(self.device)
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+        return ScheduledGainHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
 
 
 class IsotropicGainHead(nn.Module):
@@ -275,9 +276,5 @@ class IsotropicResidualPolicy(DisturbanceResidualPolicy):
     """The disturbance actor with an :class:`IsotropicGainHead`: linear in the estimates (zero on
     the nominal model for any weights), with the x/y symmetry built in."""
 
-    def _build(self, lr_schedule: Any) -> None:
-        ActorCriticPolicy._build(self, lr_schedule)
-        self.action_net = IsotropicGainHead(self.mlp_extractor.latent_dim_pi, self.action_net.out_features).to(
-            self.device
-        )
-        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+    def _mean_head(self) -> nn.Module:
+        return IsotropicGainHead(self.mlp_extractor.latent_dim_pi, self.action_net.out_features)

@@ -33,6 +33,9 @@ N_WIND_STATE = 4  # gust (u, v, w), time of the last update
 #: Wind kinds in the plant row (0: no wind).
 WIND_KINDS = {"constant": 1.0, "sinusoidal": 2.0, "dryden": 3.0}
 DRYDEN = 3.0
+#: Dynamics parameters per actuator in MuJoCo's ``actuator_dynprm`` (mjNDYN); the vector env checks
+#: its model against it before taking the compiled path.
+N_DYNPRM = 10
 
 
 @_inline
@@ -101,7 +104,7 @@ def before_substep(t, row, ws, z, qvel, force, wind, ctrl, act, dynprm):
     if row[R_AERO] != 0.0:
         aero_force(t, row, ws, z, qvel, force, wind)
     if row[R_LAG] != 0.0:
-        lag_switch(row, ctrl, act, dynprm, dynprm.shape[0] // 4)
+        lag_switch(row, ctrl, act, dynprm, N_DYNPRM)
 
 
 ZERO3 = np.zeros(3)

@@ -149,8 +149,9 @@ def run_episodes(
 
     The vector env gives the numbers of single envs bit for bit (``tests/test_vector.py``) and the
     baselines act row by row, so their records equal :func:`run_episode`'s; a torch policy's
-    batched matrix products may round differently in the last bits (``tests/test_evaluation.py``
-    bounds the difference). Several times faster than one episode at a time.
+    batched matrix products could round differently in the last bits
+    (``tests/test_agents.py::test_batched_evaluation_of_an_agent_matches_episode_by_episode`` bounds
+    the difference; measured identical). Several times faster than one episode at a time.
     """
     from quad_env.vector import QuadVectorEnv
 

@@ -199,7 +199,7 @@ def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, act
         for k in range(_native.N_USERDATA):
             ud[k] = userdata[i, k]
         row, ws = rows[i], wind_state[i]
-        dynprm = carray(_native._f64_ptr(dyn_addr[i]), 40)
+        dynprm = carray(_native._f64_ptr(dyn_addr[i]), 4 * _plant.N_DYNPRM)
         n_drawn = 0
         for _ in range(nsub):
             if row[_plant.R_AERO] != 0.0:
@@ -208,7 +208,7 @@ def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, act
                     n_drawn += 1
                 _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
             if row[_plant.R_LAG] != 0.0:
-                _plant.lag_switch(row, ctrl, act, dynprm, 10)
+                _plant.lag_switch(row, ctrl, act, dynprm, _plant.N_DYNPRM)
             _native._call_vv(step_fn, m_addr[i], d_addr)
         _get_state(state, i, t_d, qpos, qvel)
         for k in range(na):
@@ -327,8 +327,6 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_time = np.array([e.data._address + off for e in self._envs], dtype=np.uint64)
-            self._a_act = np.array([e.data.act.ctypes.data for e in self._envs], dtype=np.uint64)
-            self._a_ctrl = np.array([e.data.ctrl.ctypes.data for e in self._envs], dtype=np.uint64)
 
     @property
     def physics_path(self) -> str:
@@ -368,6 +366,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         step = _native.mj_step_address()
         if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != _NSTATE + m.na:
             return
+        if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
+            return  # another layout of actuator_dynprm than the compiled lag switching assumes
         off = _native.offsets()
         self._off = np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64)
         self._tdatas = [mujoco.MjData(m) for _ in range(threads)]
