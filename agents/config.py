@@ -33,8 +33,12 @@ MODE_DEFAULTS: dict[str, dict[str, Any]] = {
                "observer_taus": (), "log_std_init": -1.5},
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
+#: Bias-free actors on the whole observation scaled by its running RMS (direct agents).
+ODD_ACTORS = ("odd", "odd_isotropic")
+#: Residual actors with an MLP (default widths 64 x 64, a 4-step history).
+MLP_ACTORS = ("general", "scheduled", "scheduled_isotropic")
 #: Actors that read the disturbance observer's estimates through a fixed scale.
-ESTIMATE_ACTORS = ("disturbance", "general", "scheduled", "isotropic")
+ESTIMATE_ACTORS = ("disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic")
 
 
 @dataclass
@@ -64,11 +68,15 @@ class TrainConfig:
         actor_inputs: "disturbance" (the actor reads only the estimates and, with ``history``, the
             last measurements d_raw -- the columns that are zero on the nominal model -- through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
-            residual), "odd" (the same bias-free actor on the whole observation, scaled by its
-            running RMS without centering: zero error and zero reference give zero action, as the
-            tracking law on the linearised plant does), "all" (SB3's MlpPolicy on the whole
-            observation) or "auto" (isotropic for residual agents -- it flew best of the residual
-            actors over 5 seeds, docs/agent-experiments.md -- odd for direct ones).
+            residual), "isotropic" (the same, one x/y gain and one z gain per estimate),
+            "general" / "scheduled" / "scheduled_isotropic" (MLP residual actors,
+            :mod:`agents.residual_policy`), "odd" (a bias-free linear actor on the whole
+            observation, scaled by its running RMS without centering: zero error and zero
+            reference give zero action, as the tracking law on the linearised plant does),
+            "odd_isotropic" (the same with one x/y gain and one z gain per observation block,
+            x and y sharing one RMS: the plant's symmetry), "all" (SB3's MlpPolicy on the whole
+            observation) or "auto": isotropic for residual agents, odd_isotropic for direct ones
+            -- each the best of its mode over 5 seeds (docs/agent-experiments.md).
         actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
             disturbance actor (cancelling an acceleration is a linear map; a linear actor also
             learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
@@ -82,6 +90,10 @@ class TrainConfig:
         checkpoint_freq: Timesteps between checkpoints (0: none).
         runs_dir: Parent of the run directories.
         torch_threads: torch.set_num_threads (1: the env threads get the other cores).
+        privileged_critic: Append the episode's plant parameters
+            (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
+            asymmetric actor-critic: the value baseline knows the wind, payload and lag the actor
+            must infer). No actor reads them; the evaluation never provides them.
         progress_bar: Print a progress line (timesteps, rate, latest evaluation RMSE, ETA) every 10 s.
     """
 
@@ -112,6 +124,7 @@ class TrainConfig:
     torch_threads: int = 1
     progress_bar: bool = True
     normalize_reward: bool = True
+    privileged_critic: bool = False
 
     def __post_init__(self) -> None:
         from quad_env.evaluation import EVAL_SEED_BASE
@@ -130,23 +143,25 @@ class TrainConfig:
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         if self.actor_inputs == "auto":
-            self.actor_inputs = "isotropic" if self.mode == "residual" else "odd"
-        if self.actor_inputs not in ("all", "odd", *ESTIMATE_ACTORS):
-            raise ValueError(f"actor_inputs must be one of {('auto', 'all', 'odd', *ESTIMATE_ACTORS)}, "
+            self.actor_inputs = "isotropic" if self.mode == "residual" else "odd_isotropic"
+        if self.actor_inputs not in ("all", *ODD_ACTORS, *ESTIMATE_ACTORS):
+            raise ValueError(f"actor_inputs must be one of {('auto', 'all', *ODD_ACTORS, *ESTIMATE_ACTORS)}, "
                              f"got {self.actor_inputs!r}")  # fmt: skip
         if self.actor_inputs in ESTIMATE_ACTORS and not self.observer_taus:
             raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
-        if self.actor_net is None and self.actor_inputs in ("disturbance", "odd", "isotropic"):
+        if self.actor_net is None and self.actor_inputs in ("disturbance", "isotropic", *ODD_ACTORS):
             self.actor_net = ()
-        if self.actor_net is None and self.actor_inputs in ("general", "scheduled"):
+        if self.actor_net is None and self.actor_inputs in MLP_ACTORS:
             self.actor_net = (64, 64)
         if self.history is None:
-            self.history = 4 if self.actor_inputs in ("general", "scheduled") else 0
+            self.history = 4 if self.actor_inputs in MLP_ACTORS else 0
         self.history = int(self.history)
+        if self.privileged_critic and self.actor_inputs == "all":
+            raise ValueError("privileged_critic needs an actor that does not read the whole observation (not 'all')")
         if self.actor_init not in ("zero", "hand"):
             raise ValueError(f"actor_init must be 'zero' or 'hand', got {self.actor_init!r}")
         hand_ok = (self.mode == "residual" and 1.5 in self.observer_taus
-                   and self.actor_inputs in ESTIMATE_ACTORS and self.actor_inputs != "isotropic")  # fmt: skip
+                   and self.actor_inputs in ESTIMATE_ACTORS)  # fmt: skip
         if self.actor_init == "hand" and not hand_ok:
             raise ValueError(f"actor_init='hand' needs a residual agent with one of the actors {ESTIMATE_ACTORS} and "
                              "1.5 among observer_taus")  # fmt: skip

@@ -14,7 +14,15 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, raw_columns, raw_scale, run_dir_of
+from agents.runs import (
+    config_from_run,
+    make_vec_env,
+    matching_vecnormalize,
+    raw_columns,
+    raw_pool,
+    raw_scale,
+    run_dir_of,
+)
 from agents.wrappers import AgentIO
 
 
@@ -26,9 +34,10 @@ class AgentPolicy:
 
     def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
                  name: str = "agent", epsilon: float = 1e-8,
-                 raw_columns: tuple[int, int] | None = None, raw_scale: float | None = None) -> None:  # fmt: skip
+                 raw_columns: tuple[int, int] | None = None, raw_scale: float | None = None,
+                 raw_pool: tuple[tuple[int, int], ...] = ()) -> None:  # fmt: skip
         self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
-        self.raw_scale = raw_scale
+        self.raw_scale, self.raw_pool = raw_scale, tuple(raw_pool)
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
         self._env_kwargs = dict(env_kwargs)
         self._fresh = True
@@ -46,7 +55,7 @@ class AgentPolicy:
 
         scale = ESTIMATE_SCALE if self.raw_scale is None else self.raw_scale
         return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns,
-                         scale)  # fmt: skip
+                         scale, self.raw_pool)  # fmt: skip
 
     def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
@@ -77,7 +86,8 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
             vn = pickle.load(f)
         obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
     return AgentPolicy(model, AgentIO.from_meta(meta), obs_rms, clip_obs, meta.get("env_kwargs", {}),
-                       name or run_dir.name, raw_columns=raw_columns(meta), raw_scale=raw_scale(meta))  # fmt: skip
+                       name or run_dir.name, raw_columns=raw_columns(meta), raw_scale=raw_scale(meta),
+                       raw_pool=raw_pool(meta))  # fmt: skip
 
 
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:

@@ -29,36 +29,50 @@ ESTIMATE_SCALE = 2.0
 class PartialVecNormalize(VecNormalize):
     """VecNormalize that only scales columns ``[start, stop)`` (no centering): by ``scale``, or by
     their running RMS where ``scale`` is 0. Zero stays zero there, so an odd actor on those columns
-    gives zero action for zero input."""
+    gives zero action for zero input. ``pool``: pairs of columns (the x and y of a block) that share
+    one RMS, so a gain shared by x and y in normalised units is shared in physical units too."""
 
-    def __init__(self, venv: Any, raw: tuple[int, int], scale: float = ESTIMATE_SCALE, **kwargs: Any) -> None:
+    def __init__(self, venv: Any, raw: tuple[int, int], scale: float = ESTIMATE_SCALE,
+                 pool: tuple[tuple[int, int], ...] = (), **kwargs: Any) -> None:  # fmt: skip
         super().__init__(venv, **kwargs)
         self.raw, self.raw_scale = (int(raw[0]), int(raw[1])), float(scale)
+        self.pool = tuple((int(i), int(j)) for i, j in pool)
 
     def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
-        return normalize(obs, obs_rms.mean, obs_rms.var, self.clip_obs, self.epsilon, self.raw, self.raw_scale)
+        return normalize(obs, obs_rms.mean, obs_rms.var, self.clip_obs, self.epsilon, self.raw, self.raw_scale,
+                         getattr(self, "pool", ()))  # fmt: skip
 
     def _unnormalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
         out = super()._unnormalize_obs(obs, obs_rms)
         a, b = self.raw
-        out[..., a:b] = obs[..., a:b] * _scales(obs_rms.mean, obs_rms.var, self.epsilon, self.raw, self.raw_scale)
+        out[..., a:b] = obs[..., a:b] * _scales(obs_rms.mean, obs_rms.var, self.epsilon, self.raw, self.raw_scale,
+                                                getattr(self, "pool", ()))  # fmt: skip
         return out
 
 
-def _scales(mean: np.ndarray, var: np.ndarray, epsilon: float, raw: tuple[int, int], scale: float) -> np.ndarray:
+def _scales(mean: np.ndarray, var: np.ndarray, epsilon: float, raw: tuple[int, int], scale: float,
+            pool: tuple[tuple[int, int], ...] = ()) -> np.ndarray:  # fmt: skip
     a, b = raw
-    return np.sqrt(var[a:b] + mean[a:b] ** 2 + epsilon) if scale == 0.0 else np.full(b - a, scale)
+    if scale != 0.0:
+        return np.full(b - a, scale)
+    ms = var + mean**2
+    if pool:
+        ms = ms.copy()
+        for i, j in pool:
+            ms[i] = ms[j] = 0.5 * (ms[i] + ms[j])
+    return np.sqrt(ms[a:b] + epsilon)
 
 
 def normalize(obs: np.ndarray, mean: np.ndarray, var: np.ndarray, clip: float, epsilon: float,
-              raw: tuple[int, int] | None = None, scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
+              raw: tuple[int, int] | None = None, scale: float = ESTIMATE_SCALE,
+              pool: tuple[tuple[int, int], ...] = ()) -> np.ndarray:  # fmt: skip
     """SB3's observation normalisation, with columns ``raw`` only scaled (``scale``, or their RMS
-    where it is 0); shared by training and :class:`agents.policy.AgentPolicy`, so a saved agent
-    sees what it was trained on."""
+    where it is 0, pooled over the column pairs ``pool``); shared by training and
+    :class:`agents.policy.AgentPolicy`, so a saved agent sees what it was trained on."""
     out = np.clip((obs - mean) / np.sqrt(var + epsilon), -clip, clip)
     if raw is not None and raw[1] > raw[0]:
         a, b = raw
-        out[..., a:b] = np.clip(obs[..., a:b] / _scales(mean, var, epsilon, raw, scale), -clip, clip)
+        out[..., a:b] = np.clip(obs[..., a:b] / _scales(mean, var, epsilon, raw, scale, pool), -clip, clip)
     return out.astype(np.float32)
 
 
@@ -95,17 +109,19 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
 
     Args:
         actor_columns: (start, stop) of the columns the actor reads (the observer's estimates).
+        critic_only: How many trailing columns only the critic reads (the privileged block);
+            the MLP actors stop before them.
         *args, **kwargs: :class:`~stable_baselines3.common.policies.ActorCriticPolicy` arguments;
             ``net_arch`` as ``dict(pi=[...], vf=[...])`` or a list used for both.
     """
 
-    def __init__(self, *args: Any, actor_columns: tuple[int, int], **kwargs: Any) -> None:
+    def __init__(self, *args: Any, actor_columns: tuple[int, int], critic_only: int = 0, **kwargs: Any) -> None:
         if kwargs.get("use_sde"):
             raise ValueError("DisturbanceResidualPolicy supports Gaussian exploration only (use_sde=False)")
         start, stop = int(actor_columns[0]), int(actor_columns[1])
         if not 0 <= start < stop:
             raise ValueError(f"actor_columns must be 0 <= start < stop, got {actor_columns!r}")
-        self.actor_columns = (start, stop)
+        self.actor_columns, self.critic_only = (start, stop), int(critic_only)
         super().__init__(*args, **kwargs)
 
     def _arch(self) -> tuple[list[int], list[int]]:
@@ -134,6 +150,7 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data["actor_columns"] = self.actor_columns
+        data["critic_only"] = self.critic_only
         return data
 
 
@@ -142,10 +159,11 @@ class _GeneralExtractor(_SplitExtractor):
     None --, tanh MLP features of every column); critic as usual."""
 
     def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int],
-                 gain_columns: int | None = None) -> None:  # fmt: skip
+                 gain_columns: int | None = None, schedule_from: int = 0, critic_only: int = 0) -> None:  # fmt: skip
         super().__init__(feature_dim, actor_columns, [], vf)
+        self.schedule_from, self.schedule_stop = int(schedule_from), feature_dim - int(critic_only)
         layers: list[nn.Module] = []
-        last = feature_dim
+        last = self.schedule_stop - self.schedule_from
         for width in pi:
             layers += [nn.Linear(last, width), nn.Tanh()]
             last = width
@@ -155,7 +173,7 @@ class _GeneralExtractor(_SplitExtractor):
 
     def forward_actor(self, features: th.Tensor) -> th.Tensor:
         d = features[..., self.start : self.start + self.n_estimates]
-        return th.cat([d, self.general_net(features)], dim=-1)
+        return th.cat([d, self.general_net(features[..., self.schedule_from : self.schedule_stop])], dim=-1)
 
 
 class GeneralResidualPolicy(DisturbanceResidualPolicy):
@@ -172,7 +190,8 @@ class GeneralResidualPolicy(DisturbanceResidualPolicy):
 
     def _build_mlp_extractor(self) -> None:
         pi, vf = self._arch()
-        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf).to(self.device)
+        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf,
+                                               critic_only=self.critic_only).to(self.device)  # fmt: skip
 
 
 def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], residual_scale: np.ndarray,
@@ -182,15 +201,22 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
     The actor reads the estimates divided by ``estimate_scale``; its action a is scaled by
     ``residual_scale``: a_k = -gains_k * estimate_scale / residual_scale_k * (d_hat_k / scale).
     Only valid when the estimate block reaches the output layer unchanged (no hidden layers on it).
+    For the isotropic heads (one x/y gain, one z gain per estimate block) the weights are
+    (2 x blocks): the x gain and the z gain of the 1.5 s block.
     """
     if any(isinstance(m, nn.Linear) for m in policy.mlp_extractor.policy_net):
         raise ValueError("hand initialisation needs a linear map on the estimates (actor_net=() for 'disturbance')")
     head = policy.action_net
+    block = list(taus).index(1.5)
+    w_k = [-gains[k] * estimate_scale / residual_scale[k] for k in range(3)]
+    if isinstance(head, (IsotropicGainHead, IsotropicScheduledHead)):
+        w = np.zeros(tuple(head.weight.shape), dtype=np.float32)
+        w[0, block], w[1, block] = w_k[0], w_k[2]
+        return w
     n_in = head.n_estimates if isinstance(head, ScheduledGainHead) else head.in_features
     w = np.zeros((head.out_features, n_in), dtype=np.float32)
-    col = 3 * list(taus).index(1.5)
     for k in range(3):
-        w[k, col + k] = -gains[k] * estimate_scale / residual_scale[k]
+        w[k, 3 * block + k] = w_k[k]
     return w
 
 
@@ -237,8 +263,8 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
 
     def _build_mlp_extractor(self) -> None:
         pi, vf = self._arch()
-        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf,
-                                               self.gain_columns).to(self.device)  # fmt: skip
+        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf, self.gain_columns,
+                                               critic_only=self.critic_only).to(self.device)  # fmt: skip
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -278,3 +304,96 @@ class IsotropicResidualPolicy(DisturbanceResidualPolicy):
 
     def _mean_head(self) -> nn.Module:
         return IsotropicGainHead(self.mlp_extractor.latent_dim_pi, self.action_net.out_features)
+
+
+class IsotropicScheduledHead(nn.Module):
+    """:class:`IsotropicGainHead` with scheduled gains: per estimate block one x/y gain and one z
+    gain, g = W + G(phi), G a linear map of the MLP features phi.
+
+    ``weight`` (2 x blocks) and ``gain_net`` start at zero: the untrained head gives a = 0 exactly.
+    Whatever the weights, a zero estimate gives a zero residual, and no gain couples two axes.
+    """
+
+    def __init__(self, n_estimates: int, n_features: int, out: int) -> None:
+        super().__init__()
+        if n_estimates % 3 or out != 3:
+            raise ValueError("the isotropic head needs (x, y, z) estimate blocks and a 3-dim action")
+        self.n_estimates, self.out_features, self.blocks = n_estimates, out, n_estimates // 3
+        self.weight = nn.Parameter(th.zeros(2, self.blocks))
+        self.bias = None
+        self.gain_net = nn.Linear(n_features, 2 * self.blocks)
+        nn.init.zeros_(self.gain_net.weight)
+        nn.init.zeros_(self.gain_net.bias)
+
+    def forward(self, latent: th.Tensor) -> th.Tensor:
+        d = latent[..., : self.n_estimates].reshape(*latent.shape[:-1], self.blocks, 3)
+        phi = latent[..., self.n_estimates :]
+        g = self.weight + self.gain_net(phi).reshape(*phi.shape[:-1], 2, self.blocks)
+        g = th.stack([g[..., 0, :], g[..., 0, :], g[..., 1, :]], dim=-1)  # (..., blocks, xyz)
+        return (g * d).sum(dim=-2)
+
+
+class IsotropicScheduledResidualPolicy(ScheduledResidualPolicy):
+    """The isotropic actor with gains scheduled by what the observer layer adds to the
+    observation: dv_xy = sum_b g_xy,b(phi) d_hat_b,xy, dv_z = sum_b g_z,b(phi) d_hat_b,z, phi a tanh
+    MLP of the estimates and the history of raw measurements and applied inputs only (not the
+    tracking errors or the reference, so the gains cannot follow the trajectory's phase, which
+    is what made the fully scheduled actor's gains erratic).
+
+    Meant for a fast and a slow estimate: the history shows how the plant answers the applied
+    inputs (rotor lag, a delayed action), which decides how far the fast estimate can be trusted.
+    Zero on the nominal model for any weights (estimates zero); untrained it is the analytic
+    controller bit for bit.
+    """
+
+    def _build_mlp_extractor(self) -> None:
+        pi, vf = self._arch()
+        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf, self.gain_columns,
+                                               schedule_from=self.actor_columns[0],
+                                               critic_only=self.critic_only).to(self.device)  # fmt: skip
+
+    def _mean_head(self) -> nn.Module:
+        ex = self.mlp_extractor
+        return IsotropicScheduledHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
+
+
+class BlockIsotropicHead(nn.Module):
+    """a_xy = sum_b g_xy,b o_b,xy and a_z = sum_b g_z,b o_b,z over the (x, y, z) column blocks that
+    start at ``starts`` (one x/y gain and one z gain per block, no cross-axis terms): a linear
+    tracking law with the plant's symmetry (x and y are identical, decoupled integrator chains on
+    the linearised model). Columns outside the blocks (yaw) do not reach the action."""
+
+    def __init__(self, starts: tuple[int, ...], out: int) -> None:
+        super().__init__()
+        if out != 3 or not starts:
+            raise ValueError("the block-isotropic head needs (x, y, z) column blocks and a 3-dim action")
+        self.out_features, self.starts = out, tuple(int(s) for s in starts)
+        self.register_buffer("index", th.tensor([[s, s + 1, s + 2] for s in self.starts]))
+        self.weight = nn.Parameter(th.zeros(2, len(self.starts)))
+        self.bias = None
+
+    def forward(self, latent: th.Tensor) -> th.Tensor:
+        d = latent[..., self.index]  # (..., blocks, xyz)
+        g = th.stack([self.weight[0], self.weight[0], self.weight[1]], dim=-1)
+        return (g * d).sum(dim=-2)
+
+
+class IsotropicDirectPolicy(DisturbanceResidualPolicy):
+    """The direct agents' odd actor with the x/y symmetry built in: a = :class:`BlockIsotropicHead`
+    of the whole observation (RMS-scaled, x and y of each block by one pooled RMS), bias-free.
+
+    Args:
+        blocks: First columns of the observation's (x, y, z) blocks (``agents.runs.xyz_blocks``).
+    """
+
+    def __init__(self, *args: Any, blocks: tuple[int, ...], **kwargs: Any) -> None:
+        self.blocks = tuple(int(b) for b in blocks)
+        super().__init__(*args, **kwargs)
+
+    def _mean_head(self) -> nn.Module:
+        return BlockIsotropicHead(self.blocks, self.action_net.out_features)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["blocks"] = self.blocks
+        return data

@@ -16,7 +16,7 @@ import gymnasium as gym
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import ESTIMATE_ACTORS, TrainConfig
+from agents.config import ESTIMATE_ACTORS, ODD_ACTORS, TrainConfig
 from agents.wrappers import AgentEnv, AgentIO
 
 
@@ -29,10 +29,11 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     env_dim = probe.observation_space.shape[0]
     probe.close()
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
-                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history)  # fmt: skip
+                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
+                 privileged=config.privileged_critic)  # fmt: skip
     meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
             "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim)),
-            "obs_dim": io.obs_dim(env_dim)}  # fmt: skip
+            "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
 
 
@@ -68,16 +69,44 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
 
 
 def raw_scale(meta: dict) -> float:
-    """Fixed scale of the raw columns (the estimates'), or 0: their running RMS (the odd actor's)."""
+    """Fixed scale of the raw columns (the estimates'), or 0: their running RMS (the odd actors')."""
     from agents.residual_policy import ESTIMATE_SCALE
 
-    return 0.0 if meta.get("actor_inputs") == "odd" else ESTIMATE_SCALE
+    return 0.0 if meta.get("actor_inputs") in ODD_ACTORS else ESTIMATE_SCALE
+
+
+#: The env observation's (x, y, z) blocks, in :data:`quad_env.tasks.OBS` names.
+XYZ_BLOCKS = ("e_p", "e_v", "e_a", "e_j", "ref_acc", "ref_jerk", "ref_snap", "ref_vel")
+
+
+def xyz_blocks(meta: dict) -> tuple[int, ...]:
+    """First columns of the agent observation's (x, y, z) blocks: the env's (:data:`XYZ_BLOCKS`
+    present in its layout) and every block the agent I/O appends (integral, estimates, history)."""
+    from quad_env.tasks import OBS
+
+    env_dim = int(meta["env_dim"])
+    starts = [getattr(OBS, name).start for name in XYZ_BLOCKS if getattr(OBS, name).stop <= env_dim]
+    return (*sorted(starts), *range(env_dim, int(meta["obs_dim"]) - n_privileged(meta), 3))
+
+
+def n_privileged(meta: dict) -> int:
+    """Trailing observation columns only the critic reads (the privileged block, if any)."""
+    from quad_env.scenarios import PRIVILEGED
+
+    return len(PRIVILEGED) if meta.get("privileged") else 0
+
+
+def raw_pool(meta: dict) -> tuple[tuple[int, int], ...]:
+    """Column pairs (x, y) that share one RMS in the normalisation (the isotropic direct actor's)."""
+    if meta.get("actor_inputs") != "odd_isotropic":
+        return ()
+    return tuple((s, s + 1) for s in xyz_blocks(meta))
 
 
 def raw_columns(meta: dict) -> tuple[int, int] | None:
     """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
-    if meta.get("actor_inputs") == "odd":
-        return (0, int(meta["obs_dim"]))
+    if meta.get("actor_inputs") in ODD_ACTORS:
+        return (0, int(meta["obs_dim"]) - n_privileged(meta))
     return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") in ESTIMATE_ACTORS else None
 
 

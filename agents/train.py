@@ -22,7 +22,18 @@ import yaml
 import quad_env  # noqa: F401
 from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
-from agents.runs import make_io, make_vec_env, matching_vecnormalize, raw_columns, raw_scale, run_dir_for, run_dir_of
+from agents.runs import (
+    make_io,
+    make_vec_env,
+    matching_vecnormalize,
+    n_privileged,
+    raw_columns,
+    raw_pool,
+    raw_scale,
+    run_dir_for,
+    run_dir_of,
+    xyz_blocks,
+)
 from agents.wrappers import AgentIO
 from quad_env.evaluation import evaluate, summarize
 
@@ -133,7 +144,8 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
         def evaluate_now(self) -> None:
             policy = AgentPolicy(self.model, AgentIO.from_meta(meta), vecnorm.obs_rms if vecnorm else None,
                                  vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs,
-                                 raw_columns=raw_columns(meta), raw_scale=raw_scale(meta))  # fmt: skip
+                                 raw_columns=raw_columns(meta), raw_scale=raw_scale(meta),
+                                 raw_pool=raw_pool(meta))  # fmt: skip
             rows = summarize(evaluate(policy, "agent", config.eval_scenarios, config.eval_episodes, config.env_id,
                                       config.env_kwargs))  # fmt: skip
             for r in rows:
@@ -149,8 +161,26 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
                 if vecnorm is not None:
                     vecnorm.save(str(run_dir / "best_vecnormalize.pkl"))
 
+    class EntropySchedule(BaseCallback):
+        """``ent_coef: lin_<value>``: the entropy bonus decays linearly to 0 over the run (SB3
+        takes only a constant), set before each rollout's update from the run's progress."""
+
+        def __init__(self, start: float) -> None:
+            super().__init__()
+            self.start = start
+
+        def _on_rollout_end(self) -> None:
+            self.model.ent_coef = self.start * self.model._current_progress_remaining
+            self.logger.record("train/ent_coef", self.model.ent_coef)
+
+        def _on_step(self) -> bool:
+            return True
+
     progress = Progress() if config.progress_bar else None
     cbs: list = [InfoLogger(), PeriodicEval(), *([progress] if progress else [])]
+    ent = schedule(config.ppo.get("ent_coef", 0.0))
+    if isinstance(ent, LinearSchedule):
+        cbs.append(EntropySchedule(ent.value))
     if config.checkpoint_freq:
         cbs.append(CheckpointCallback(max(1, config.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
                                       save_vecnormalize=True))  # fmt: skip
@@ -189,7 +219,9 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     from agents.residual_policy import (
         DisturbanceResidualPolicy,
         GeneralResidualPolicy,
+        IsotropicDirectPolicy,
         IsotropicResidualPolicy,
+        IsotropicScheduledResidualPolicy,
         PartialVecNormalize,
         ScheduledResidualPolicy,
         hand_weights,
@@ -198,18 +230,25 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     ppo = dict(config.ppo)
     cols = raw_columns(meta)
     if cols is not None:
-        venv = PartialVecNormalize(venv, cols, raw_scale(meta), norm_obs=True, norm_reward=config.normalize_reward)
+        venv = PartialVecNormalize(venv, cols, raw_scale(meta), raw_pool(meta), norm_obs=True,
+                                   norm_reward=config.normalize_reward)  # fmt: skip
         kinds = {"general": GeneralResidualPolicy, "scheduled": ScheduledResidualPolicy,
-                 "isotropic": IsotropicResidualPolicy}  # fmt: skip
+                 "isotropic": IsotropicResidualPolicy,
+                 "scheduled_isotropic": IsotropicScheduledResidualPolicy}  # fmt: skip
         policy: Any = kinds.get(config.actor_inputs, DisturbanceResidualPolicy)
-        ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols}
-        if config.actor_inputs == "scheduled":  # the gains multiply the estimates, not the raw history
+        ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols, "critic_only": n_privileged(meta)}
+        if config.actor_inputs == "odd_isotropic":
+            policy = IsotropicDirectPolicy
+            ppo["policy_kwargs"]["blocks"] = xyz_blocks(meta)
+        if config.actor_inputs in ("scheduled", "scheduled_isotropic"):  # gains on the estimates, not the history
             ppo["policy_kwargs"]["gain_columns"] = 3 * len(config.observer_taus)
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
         policy = "MlpPolicy"
     for key in ("learning_rate", "clip_range"):
         ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
+    if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it
+        ppo["ent_coef"] = schedule(ppo["ent_coef"]).value
     ppo = {k: v for k, v in ppo.items() if v is not None}
     model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo)
     if config.mode == "residual":

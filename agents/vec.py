@@ -47,7 +47,8 @@ class QuadSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._ret[:] = 0.0
         self._len[:] = 0
-        return self.io.reset(obs)
+        out = self.io.reset(obs)
+        return self.io.set_privileged(out, self.venv.privileged()) if self.io.privileged else out
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=np.float32)
@@ -76,7 +77,10 @@ class QuadSB3VecEnv(VecEnv):
                     "termination_reason": info["termination_reason"][i],
                 }
             self._ret[done], self._len[done] = 0.0, 0
-            out[done] = self.io.reset(obs[done], rows=done)
+            fresh = self.io.reset(obs[done], rows=done)
+            if self.io.privileged:  # the new episodes' plants (the finished ones' stay in their last obs)
+                fresh = self.io.set_privileged(fresh, self.venv.privileged(done), rows=done)
+            out[done] = fresh
         else:
             out = self.io.observe(obs)
         return out, rewards.astype(np.float32), dones, infos

@@ -23,8 +23,13 @@ trained.
   the command with a lag, or one step late) from a disturbance (it does not follow). Needs the
   observer.
 
+* ``privileged=True`` appends the episode's plant parameters
+  (:data:`quad_env.scenarios.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
+  training envs fill them (:meth:`AgentIO.set_privileged`); no actor reads them, and where nobody
+  fills them (evaluation) they are zero.
+
 Observation layout: env observation, then the integral (3, if on), then the estimates (3 k),
-then the history (6 h: h measurements, then h applied inputs).
+then the history (6 h: h measurements, then h applied inputs), then the privileged block.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from gymnasium import spaces
 
 from baselines import LinearErrorController
 from baselines.observer import DisturbanceObserver
+from quad_env.scenarios import PRIVILEGED
 from quad_env.tasks import OBS
 
 MODES = ("direct", "residual")
@@ -58,6 +64,7 @@ class AgentIO:
         observer_taus: Sequence[float] = (),
         vz_bandwidth: float = 20.0,
         history: int = 0,
+        privileged: bool = False,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -79,6 +86,9 @@ class AgentIO:
         if history and self.observer is None:
             raise ValueError("history needs the disturbance observer (observer_taus)")
         self.history = int(history)
+        self.privileged = bool(privileged)
+        self.n_privileged = len(PRIVILEGED) if self.privileged else 0
+        self._priv = np.zeros((1, self.n_privileged))
         self._i = np.zeros((1, 3))
         self._raw: np.ndarray | None = None
         self._hist_d = np.zeros((1, 3 * self.history))
@@ -89,7 +99,8 @@ class AgentIO:
         """Rebuild from :meth:`meta` (a run's ``agent.yaml``; older runs lack the observer keys)."""
         return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
-                   vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0))  # fmt: skip
+                   vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
+                   privileged=meta.get("privileged", False))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -102,10 +113,25 @@ class AgentIO:
             "observer_taus": list(self.observer_taus),
             "vz_bandwidth": self.base.vz_bandwidth if self.base is not None else 20.0,
             "history": self.history,
+            "privileged": self.privileged,
         }
 
     def obs_dim(self, env_dim: int) -> int:
-        return env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0) + 6 * self.history
+        return (env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0) + 6 * self.history
+                + self.n_privileged)  # fmt: skip
+
+    def set_privileged(self, out: np.ndarray, values: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Set the privileged block of every row (``rows`` None) or of ``rows`` to ``values``, in
+        the state (the next observations carry it) and in ``out``, the observations just returned
+        for those rows by :meth:`reset`; returns ``out``."""
+        if self.privileged:
+            values = np.asarray(values, dtype=float).reshape(-1, self.n_privileged)
+            if rows is None:
+                self._priv[:] = values
+            else:
+                self._priv[rows] = values
+            out[:, -self.n_privileged :] = values
+        return out
 
     def observer_slice(self, env_dim: int) -> tuple[int, int]:
         """Columns (start, stop) of the disturbance columns in the agent observation: the estimates,
@@ -119,6 +145,7 @@ class AgentIO:
         observations."""
         raw_obs = np.atleast_2d(raw_obs)
         if rows is None:
+            self._priv = np.zeros((len(raw_obs), self.n_privileged))
             self._i = np.zeros((len(raw_obs), 3))
             self._hist_d = np.zeros((len(raw_obs), 3 * self.history))
             self._hist_v = np.zeros((len(raw_obs), 3 * self.history))
@@ -127,15 +154,16 @@ class AgentIO:
                 self.observer.update(raw_obs)
             self._raw = raw_obs
             return self._augment(raw_obs, self._i, self.observer.d_hat if self.observer else None,
-                                 self._hist_d, self._hist_v)  # fmt: skip
+                                 self._hist_d, self._hist_v, self._priv)  # fmt: skip
         self._i[rows] = 0.0
+        self._priv[rows] = 0.0
         self._hist_d[rows] = 0.0
         self._hist_v[rows] = 0.0
         if self.observer is not None:
             self.observer.restart(rows, raw_obs)
         self._raw[rows] = raw_obs
         return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None,
-                             self._hist_d[rows], self._hist_v[rows])  # fmt: skip
+                             self._hist_d[rows], self._hist_v[rows], self._priv[rows])  # fmt: skip
 
     def observe(self, raw_obs: np.ndarray) -> np.ndarray:
         """Agent observations (n, obs_dim) from the env's (n, env_dim) after an agent step;
@@ -147,10 +175,10 @@ class AgentIO:
         d_hat = self.observer.update(raw_obs) if self.observer is not None else None
         if self.history:
             self._hist_d = np.concatenate([self.observer.d_raw, self._hist_d[:, :-3]], axis=1)
-        return self._augment(raw_obs, self._i, d_hat, self._hist_d, self._hist_v)
+        return self._augment(raw_obs, self._i, d_hat, self._hist_d, self._hist_v, self._priv)
 
     def _augment(self, raw: np.ndarray, integral: np.ndarray, d_hat: np.ndarray | None, hist_d: np.ndarray,
-                 hist_v: np.ndarray) -> np.ndarray:  # fmt: skip
+                 hist_v: np.ndarray, priv: np.ndarray) -> np.ndarray:  # fmt: skip
         parts = [raw]
         if self.integral:
             parts.append(integral)
@@ -158,6 +186,8 @@ class AgentIO:
             parts.append(d_hat)
         if self.history:
             parts += [hist_d, hist_v]
+        if self.privileged:
+            parts.append(priv)
         return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
 
     def action(self, a: np.ndarray) -> np.ndarray:
@@ -194,7 +224,10 @@ class AgentEnv(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return self.io.reset(obs[None])[0], info
+        out = self.io.reset(obs[None])
+        if self.io.privileged:
+            out = self.io.set_privileged(out, self.env.unwrapped.fx.privileged())
+        return out[0], info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(self.io.action(action)[0])

@@ -77,6 +77,25 @@ class Effects:
         """True when an aerodynamic force has to be computed every physics step."""
         return bool(self.winds) or bool(np.any(self.quadratic_drag))
 
+    def privileged(self) -> np.ndarray:
+        """The episode's plant parameters as numbers (:data:`PRIVILEGED`), for a critic that may
+        know what the controller cannot (an asymmetric actor-critic): mass, inertia and thrust
+        scales, rotor lag rise and fall [s] (0 without lag), mean wind (x, y) [m/s], whether the
+        wind is sinusoidal or Dryden, quadratic drag in units of the Hummingbird's, noise on/off,
+        action delay [steps]."""
+        rise, fall = self.motor_lag if self.motor_lag is not None else (0.0, 0.0)
+        wind = sum((w.speed * w.direction for w in self.winds), np.zeros(3))
+        kinds = {w.kind for w in self.winds}
+        return np.array([self.mass_scale, self.inertia_scale, self.thrust_scale, rise, fall, wind[0], wind[1],
+                         float("sinusoidal" in kinds), float("dryden" in kinds),
+                         float(self.quadratic_drag[2] / QUADRATIC_DRAG[2]), float(self.noise_std is not None),
+                         float(self.action_delay)])  # fmt: skip
+
+
+#: Names of :meth:`Effects.privileged`'s entries.
+PRIVILEGED = ("mass_scale", "inertia_scale", "thrust_scale", "lag_rise", "lag_fall", "wind_x", "wind_y",
+              "wind_sinusoidal", "wind_dryden", "quadratic_drag", "noise", "action_delay")  # fmt: skip
+
 
 class Scenario:
     """Base scenario: changes nothing (the nominal plant)."""

@@ -414,6 +414,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._read_state(i)
         return o
 
+    def privileged(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(len(rows), len(PRIVILEGED)): the current episodes' plant parameters
+        (:meth:`quad_env.scenarios.Effects.privileged`; after an autoreset, the new episode's)."""
+        idx = range(self.num_envs) if rows is None else rows
+        return np.array([self._envs[i].fx.privileged() for i in idx]).reshape(len(idx), -1)
+
     # -- step ---------------------------------------------------------------------------------
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         a = np.asarray(actions, dtype=np.float64)

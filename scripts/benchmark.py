@@ -53,15 +53,19 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
 #: estimate); "residual_isotropic": the same with one x/y gain and one z gain (the default
 #: residual actor); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
-#: MLP of the whole observation and a 4-step history); "direct": v from a linear actor, trained on
-#: the nominal model; "direct_randomized": the same trained on domain randomisation with the 1.5 s
-#: disturbance estimate in its observation.
+#: MLP of the whole observation and a 4-step history); "direct_isotropic": v from a bias-free
+#: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
+#: trained on the nominal model; "direct": the same without the symmetry (the previous default);
+#: "direct_randomized": that one trained on domain randomisation with the 1.5 s disturbance
+#: estimate in its observation. Each kind names its actor, so a recorded run stays reproducible
+#: when a default changes.
 AGENT_KINDS: dict[str, dict] = {
     "residual": {"mode": "residual", "actor_inputs": "disturbance"},
     "residual_scheduled": {"mode": "residual", "actor_inputs": "scheduled", "observer_taus": (0.5, 1.5)},
     "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic"},
-    "direct": {"mode": "direct"},
-    "direct_randomized": {"mode": "direct", "scenario": "randomized", "observer_taus": (1.5,)},
+    "direct": {"mode": "direct", "actor_inputs": "odd"},
+    "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
+    "direct_randomized": {"mode": "direct", "actor_inputs": "odd", "scenario": "randomized", "observer_taus": (1.5,)},
 }
 
 
@@ -75,11 +79,11 @@ class Preset:
 
 PRESETS = {
     "quick": Preset(seeds=1, timesteps={"residual_isotropic": 500_000, "residual_scheduled": 500_000,
-                                        "direct": 3_000_000},
+                                        "direct_isotropic": 3_000_000},
                     scenarios=SUITES["quick"], episodes=3),
     "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
                                        "residual_isotropic": 2_000_000, "direct": 3_000_000,
-                                       "direct_randomized": 5_000_000},
+                                       "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000},
                    scenarios=SUITES["full"], episodes=10),
 }  # fmt: skip
 
@@ -193,7 +197,8 @@ TABLE_ROWS = (
     ("analytic + fast hand observer", "linear_error_observer_fast"), ("SE(3)", "se3"), ("PID", "pid"),
     ("residual PPO, linear actor", "ppo_residual"),
     ("residual PPO, isotropic linear actor", "ppo_residual_isotropic"),
-    ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"), ("direct PPO", "ppo_direct"),
+    ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
+    ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
 )  # fmt: skip
 
@@ -266,12 +271,13 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
                          f"{1000 * lin.rmse:.2f} mm (target within +1 mm): {ok(d <= 1e-3)}")  # fmt: skip
         failing = [sc for sc, x in rows.items() if x["failure_rate"] > 0]
         lines.append(f"- {kind}, failed episodes: {', '.join(failing) or 'none'}: {ok(not failing)}")
-    rows = {x["scenario"]: x for x in agents.get("direct", [])}
-    if "nominal" in rows:
-        n = rows["nominal"]
-        met = n["rmse"] <= 0.02 and n["failure_rate"] == 0
-        lines.append(f"- direct, nominal: {100 * n['rmse']:.2f} ± {100 * n['rmse_ci']:.2f} cm, failure rate "
-                     f"{n['failure_rate']:.0%} (target <= 2 cm, none): {ok(met)}")  # fmt: skip
+    for kind in ("direct", "direct_isotropic"):
+        rows = {x["scenario"]: x for x in agents.get(kind, [])}
+        if "nominal" in rows:
+            n = rows["nominal"]
+            met = n["rmse"] <= 0.02 and n["failure_rate"] == 0
+            lines.append(f"- {kind}, nominal: {100 * n['rmse']:.2f} ± {100 * n['rmse_ci']:.2f} cm, failure rate "
+                         f"{n['failure_rate']:.0%} (target <= 2 cm, none): {ok(met)}")  # fmt: skip
     rows = {x["scenario"]: x for x in agents.get("direct_randomized", [])}
     if "hard" in rows:
         h, ref = rows["hard"], [base[c, "hard"].rmse for c in ("se3", "pid") if (c, "hard") in base]
@@ -348,9 +354,11 @@ def main(argv: list[str] | None = None) -> None:
         trained = []
         for k, path in enumerate(args.agents):
             meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
-            kind = {"scheduled": "residual_scheduled", "isotropic": "residual_isotropic"}.get(
-                meta.get("actor_inputs"), meta["mode"]
-            )
+            kind = {
+                "scheduled": "residual_scheduled",
+                "isotropic": "residual_isotropic",
+                "odd_isotropic": "direct_isotropic",
+            }.get(meta.get("actor_inputs"), meta["mode"])
             if kind == "direct" and meta.get("observer_taus"):
                 kind = "direct_randomized"
             trained.append((kind, path, k, float("nan")))

@@ -46,6 +46,8 @@ EXPERIMENTS: dict[str, dict] = {
     "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": ()},
     # the default: bias-free linear actor on the RMS-scaled observation (zero in, zero out)
     "direct-odd": {"total_timesteps": 3_000_000},
+    # the odd actor with one x/y gain and one z gain per observation block (the plant's symmetry)
+    "direct-odd-isotropic": {"total_timesteps": 3_000_000, "actor_inputs": "odd_isotropic"},
     # the same on Hover-v1 (reach and hold the set point from the perturbed start)
     "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
     # the same trained on domain randomisation, with the observer's 1.5 s estimate in its observation
@@ -94,6 +96,37 @@ EXPERIMENTS: dict[str, dict] = {
         "total_timesteps": 500_000,
         "actor_inputs": "scheduled",
         "observer_taus": (0.5, 1.5),
+    },
+    # isotropic gains scheduled by the observer's columns only (estimates, raw and applied history):
+    # which of a fast and a slow estimate to trust, from how the plant answers the inputs
+    "residual-scheduled-isotropic": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "scheduled_isotropic",
+        "observer_taus": (0.5, 1.5),
+    },
+    # the same starting at the hand observer (1.5 s estimate, G = b2), with less exploration
+    "residual-scheduled-isotropic-hand": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "scheduled_isotropic",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand",
+        "log_std_init": -2.5,
+    },
+    # asymmetric actor-critic: the critic also reads the episode's plant parameters
+    "residual-isotropic-privileged": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "privileged_critic": True,
+    },
+    "residual-scheduled-isotropic-privileged": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "scheduled_isotropic",
+        "observer_taus": (0.5, 1.5),
+        "privileged_critic": True,
     },
     "residual-scheduled-hand": {
         "mode": "residual",

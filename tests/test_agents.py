@@ -13,11 +13,12 @@ import pytest
 from conftest import require
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig, load_hyperparams, resolve
+from agents.config import MLP_ACTORS, TrainConfig, load_hyperparams, resolve
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
 from quad_env.evaluation import evaluate
+from quad_env.tasks import OBS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,14 +49,16 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "all", "general", "scheduled", "isotropic"])
+@pytest.mark.parametrize(
+    "actor_inputs", ["disturbance", "all", "general", "scheduled", "isotropic", "scheduled_isotropic"]
+)
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
     the general actor too, whose MLP (random weights, biases) sees the whole observation."""
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs in ("general", "scheduled") else (1.5,)
+    taus = (0.5, 1.5) if actor_inputs in MLP_ACTORS else (1.5,)
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -65,7 +68,7 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs)
     assert a == b
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "general", "scheduled"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic"])
 def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
     """actor_init="hand": before learning the agent flies as LinearErrorObserver (float32 rounding
     of the observation and the weights apart) where the estimate is large."""
@@ -108,7 +111,7 @@ def test_history_holds_the_last_measurements_and_applied_inputs():
         AgentIO("direct", high, 0.02, history=2)
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled", "isotropic"])
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled", "isotropic", "scheduled_isotropic"])
 def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_inputs):
     """Whatever its weights, an actor linear in the estimates (the disturbance actor; the scheduled
     one, whose gains an MLP of the whole observation sets) leaves the nominal model to the law."""
@@ -117,7 +120,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs == "scheduled" else (1.5,)
+    taus = (0.5, 1.5) if actor_inputs in MLP_ACTORS else (1.5,)
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -135,7 +138,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
     print(f"random-weight residual on nominal: relative RMSE change {abs(a.rmse - b.rmse) / b.rmse:.3g}")
     # the estimates are ~1e-6 m/s^2 on nominal (float32 observations); measured 3.7e-5 and 3.0e-4
     # (the scheduled actor's random gains are ~10x larger)
-    assert abs(a.rmse - b.rmse) < (1e-3 if actor_inputs == "scheduled" else 1e-4) * b.rmse
+    assert abs(a.rmse - b.rmse) < (1e-3 if actor_inputs in MLP_ACTORS else 1e-4) * b.rmse
     assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
@@ -161,9 +164,11 @@ def test_config_validation_and_yaml():
         TrainConfig(actor_inputs="some")
     assert TrainConfig().actor_inputs == "isotropic" and TrainConfig().actor_net == ()  # linear actor
     with pytest.raises(ValueError, match="actor_init"):
-        TrainConfig(actor_inputs="isotropic", actor_init="hand")  # no hand start for the isotropic head
+        TrainConfig(actor_inputs="isotropic", actor_init="hand", observer_taus=(0.5,))  # hand gains are on 1.5 s
     direct = TrainConfig(mode="direct")
-    assert direct.actor_inputs == "odd" and direct.actor_net == () and direct.vec_env == "quad"
+    assert direct.actor_inputs == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
+    with pytest.raises(ValueError, match="privileged"):
+        TrainConfig(mode="direct", actor_inputs="all", privileged_critic=True)  # that actor would read it
     assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-mode defaults
 
 
@@ -246,15 +251,16 @@ def test_batched_adapter_equals_single_agent_envs():
     vec.close()
 
 
-def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path):
-    """The default direct actor is odd: zero observation -> exactly zero action, whatever the
+@pytest.mark.parametrize("actor_inputs", ["odd", "odd_isotropic"])
+def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor_inputs):
+    """The direct actors are odd: zero observation -> exactly zero action, whatever the
     weights and the normalisation statistics; flipping the observation flips the action."""
     import torch
 
-    from agents.runs import make_io, make_vec_env, raw_columns, raw_scale
+    from agents.runs import make_io, make_vec_env, raw_columns, raw_pool, raw_scale
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path)))
+    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor_inputs=actor_inputs))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -263,7 +269,7 @@ def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path):
     with torch.no_grad():
         model.policy.action_net.weight.normal_()
     agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta),
-                        raw_scale=raw_scale(meta))  # fmt: skip
+                        raw_scale=raw_scale(meta), raw_pool=raw_pool(meta))  # fmt: skip
     zero = np.zeros(23, np.float32)
     np.testing.assert_array_equal(agent.predict(zero)[0], 0.0)
     obs = np.random.default_rng(1).normal(0, 0.1, 23).astype(np.float32)
@@ -273,6 +279,57 @@ def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path):
     np.testing.assert_allclose(agent.predict(-obs)[0], -plus, rtol=1e-6)
     assert np.abs(plus).max() > 0
     venv.close()
+
+
+def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_path):
+    """The isotropic direct actor through its normalisation (x and y of a block share one RMS):
+    rotating every (x, y) pair of the observation rotates the snap command's (x, y) the same way,
+    and the yaw columns do not reach the action."""
+    import torch
+
+    from agents.runs import make_io, make_vec_env, raw_columns, raw_pool, raw_scale, xyz_blocks
+    from agents.train import new_model
+
+    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor_inputs="odd_isotropic"))
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    venv.reset()
+    for _ in range(20):  # running statistics with different x and y spreads
+        venv.step(np.random.default_rng(0).uniform(-1, 1, (4, 3)).astype(np.float32))
+    assert xyz_blocks(meta) == (OBS.e_p.start, OBS.e_v.start, OBS.e_a.start, OBS.e_j.start, OBS.ref_acc.start,
+                                OBS.ref_jerk.start, OBS.ref_snap.start)  # fmt: skip
+    with torch.no_grad():
+        model.policy.action_net.weight.normal_()
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta),
+                        raw_scale=raw_scale(meta), raw_pool=raw_pool(meta))  # fmt: skip
+    obs = np.random.default_rng(1).normal(0, 0.1, 23)
+    c, s = np.cos(0.7), np.sin(0.7)
+    rot = obs.copy()
+    for b in xyz_blocks(meta):
+        rot[b], rot[b + 1] = c * obs[b] - s * obs[b + 1], s * obs[b] + c * obs[b + 1]
+    rot[OBS.e_yaw] += 0.3  # yaw is not an input
+    agent.reset()
+    v = agent.predict(obs.astype(np.float32))[0].astype(float)
+    agent.reset()
+    v_rot = agent.predict(rot.astype(np.float32))[0].astype(float)
+    np.testing.assert_allclose(v_rot, [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]], rtol=1e-4, atol=1e-4)
+    assert np.abs(v).max() > 1.0
+    venv.close()
+
+
+def test_entropy_bonus_schedule(tmp_path):
+    """ppo.ent_coef = "lin_<value>": the bonus starts at value and decays linearly to 0."""
+    from agents.train import train
+
+    cfg = TrainConfig(mode="direct", n_envs=8, total_timesteps=1024, runs_dir=str(tmp_path), eval_freq=0,
+                      checkpoint_freq=0, progress_bar=False, ppo={"ent_coef": "lin_0.01", "n_steps": 32,
+                                                                  "batch_size": 128})  # fmt: skip
+    run = train(cfg)
+    from stable_baselines3 import PPO
+
+    model = PPO.load(run / "final_model.zip", device="cpu")
+    # 4 rollouts of 256: set before the last update from progress 1 - 768/1024 = 0.25
+    assert model.ent_coef == pytest.approx(0.01 * 0.25)
 
 
 def test_learning_rate_schedules():
@@ -322,3 +379,51 @@ def test_isotropic_head_commutes_with_rotations_about_the_vertical():
     torch.testing.assert_close(head(d_rot), head(d) @ rot.T)
     np.testing.assert_allclose(head(d).detach().numpy(), [[0.3 * 1.0 - 1.2 * -0.5, 0.3 * 2.0 - 1.2 * 0.25,
                                                           0.7 * 3.0 + 2.0 * 4.0]], rtol=1e-6)  # fmt: skip
+
+
+def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
+    """privileged_critic: the batched training env appends each episode's plant parameters (the
+    new episode's after an autoreset), the single-env wrapper the same; the actor's action does
+    not depend on those columns, and evaluation leaves them zero."""
+    import torch
+
+    from agents.runs import make_io, make_vec_env
+    from agents.train import new_model
+    from quad_env.scenarios import PRIVILEGED
+
+    p = len(PRIVILEGED)
+    cfg = resolve(TrainConfig(n_envs=3, runs_dir=str(tmp_path), actor_inputs="scheduled_isotropic",
+                              observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
+    io, meta = make_io(cfg)
+    vec = make_vec_env(cfg)
+    obs = vec.reset()
+    np.testing.assert_allclose(obs[:, -p:], vec.venv.privileged(), rtol=1e-6)
+    assert len({tuple(np.round(r, 6)) for r in obs[:, -p:]}) == 3  # randomized: three different plants
+    before = obs[:, -p:].copy()
+    for _ in range(500):  # every episode ends by step 500 (truncation at the latest)
+        obs, _, dones, infos = vec.step(np.zeros((3, 3), np.float32))
+        if dones.any():
+            i = int(np.flatnonzero(dones)[0])
+            np.testing.assert_allclose(infos[i]["terminal_observation"][-p:], before[i], rtol=1e-6)
+            np.testing.assert_allclose(obs[i, -p:], vec.venv.privileged([i])[0], rtol=1e-6)
+            assert not np.allclose(obs[i, -p:], before[i])
+            break
+    else:
+        raise AssertionError("no episode ended")
+    single = AgentEnv(gym.make("quad_env/Track-v1", scenario="randomized"), make_io(cfg)[0])
+    o1, _ = single.reset(seed=4)
+    np.testing.assert_allclose(o1[-p:], single.unwrapped.fx.privileged(), rtol=1e-6)
+
+    model, venv = new_model(cfg, vec, meta)
+    with torch.no_grad():
+        for prm in model.policy.parameters():
+            prm.normal_()
+    x = torch.as_tensor(venv.normalize_obs(obs))
+    y = x.clone()
+    y[:, -p:] += 5.0
+    a = model.policy.get_distribution(x).distribution.mean
+    b = model.policy.get_distribution(y).distribution.mean
+    torch.testing.assert_close(a, b)  # the actor does not read the privileged block
+    assert not torch.allclose(model.policy.predict_values(x), model.policy.predict_values(y))  # the critic does
+    assert not io.reset(obs[:, :23]).astype(bool)[:, -p:].any()  # evaluation: nobody fills the block
+    venv.close()
