@@ -19,7 +19,8 @@ HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 #: PPO hyperparameters of direct agents (same format; sized for the batched env).
 HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 
-#: Per-mode defaults of the fields left at None. Both train on the batched env (N = 256; its
+#: Per-mode defaults of the fields left at None. Both train on the batched env (N = 256 residual,
+#: 512 direct: 16384-sample rollouts halved the direct agent's error at the same wall time; its
 #: compiled loop runs every scenario's effects: ~25k PPO timesteps/s for residual agents on
 #: domain randomisation against 2.1k with DummyVecEnv(4), docs/bench_speed_ppo.md). Residual
 #: agents train on domain randomisation; direct agents on the nominal model with a linear actor on
@@ -29,7 +30,7 @@ HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 MODE_DEFAULTS: dict[str, dict[str, Any]] = {
     "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
                  "observer_taus": (1.5,), "log_std_init": -1.5},
-    "direct": {"scenario": "nominal", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": False,
+    "direct": {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2, "integral": False,
                "observer_taus": (), "log_std_init": -1.5},
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")

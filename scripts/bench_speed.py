@@ -182,7 +182,8 @@ PPO_CONFIGS = [
     ("quad", 256, 32, 8192, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 1),
-    ("quad", 256, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
+    ("quad", 256, 32, 2048, 5, 2, 1),  # the direct agents' previous default
+    ("quad", 512, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
 ]
 #: The same for residual agents on domain randomisation (wind, lag, drag, noise, delay per episode).
 RESIDUAL_PPO_CONFIGS = [

@@ -1,13 +1,15 @@
 # PPO hyperparameters of direct agents per env id (rl-baselines3-zoo format, as ppo.yml), sized for
-# the batched env: N = 256 envs x 32 steps = 8192 samples per rollout, 4 minibatches x 5 epochs =
-# 20 Adam steps per rollout at lr 1e-3 (with 4 steps at 3e-4 the linear actor's gains could not
-# grow to the values tracking needs in 3M timesteps; docs/agent-experiments.md). An entropy bonus
+# the batched env: N = 512 envs x 32 steps = 16384 samples per rollout, 8 minibatches x 5 epochs =
+# 40 Adam steps per rollout at lr 1e-3 (with 4 steps at 3e-4 the linear actor's gains could not
+# grow to the values tracking needs in 3M timesteps; with N = 256, 8192-sample rollouts and 20
+# steps each -- the same number of Adam steps in 3M timesteps -- the figure-8 error was about
+# twice as large; docs/agent-experiments.md). An entropy bonus
 # of 0.005 keeps the exploration noise from collapsing before every seed flies full episodes.
 # The actor is linear (TrainConfig.actor_net); the critic 128 x 128.
 quad_env/Track-v1: &direct
   n_timesteps: !!float 3e6
   policy: MlpPolicy
-  n_envs: 256
+  n_envs: 512
   normalize: true
   n_steps: 32
   batch_size: 2048
