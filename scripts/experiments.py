@@ -37,21 +37,40 @@ from quad_env.evaluation import evaluate, mean_ci95
 BASE = {"env_id": "quad_env/Track-v1", "mode": "direct", "eval_freq": 0, "checkpoint_freq": 0}
 _OLD_PPO = {"n_steps": 32, "batch_size": 8192, "n_epochs": 4, "learning_rate": 3e-4}  # 4 Adam steps per rollout
 
+_N256 = {"n_envs": 256}
 EXPERIMENTS: dict[str, dict] = {
+    # Direct agents. The rows before the isotropic default ran with N = 256 envs (the default then)
+    # and pin it, and the odd actor where it was the default, so they reproduce as recorded.
     # v1 reward, SB3's MlpPolicy with a 128 x 128 actor, 4 Adam steps per 8192-sample rollout
-    "direct-mlp": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (128, 128), "ppo": _OLD_PPO},
+    "direct-mlp": {
+        "total_timesteps": 3_000_000,
+        "actor_inputs": "all",
+        "actor_net": (128, 128),
+        "ppo": _OLD_PPO,
+        **_N256,
+    },
     # the same with a linear actor (MlpPolicy, pi = [])
-    "direct-linear": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), "ppo": _OLD_PPO},
+    "direct-linear": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), "ppo": _OLD_PPO, **_N256},
     # linear actor, 20 Adam steps per rollout (4 minibatches x 5 epochs) at lr 1e-3
-    "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": ()},
-    # the default: bias-free linear actor on the RMS-scaled observation (zero in, zero out)
-    "direct-odd": {"total_timesteps": 3_000_000},
+    "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), **_N256},
+    # bias-free linear actor on the RMS-scaled observation (zero in, zero out; the previous default)
+    "direct-odd": {"total_timesteps": 3_000_000, "actor_inputs": "odd", **_N256},
     # the odd actor with one x/y gain and one z gain per observation block (the plant's symmetry)
-    "direct-odd-isotropic": {"total_timesteps": 3_000_000, "actor_inputs": "odd_isotropic"},
-    # the same on Hover-v1 (reach and hold the set point from the perturbed start)
-    "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
-    # the same trained on domain randomisation, with the observer's 1.5 s estimate in its observation
-    "direct-odd-randomized": {"total_timesteps": 6_000_000, "scenario": "randomized", "observer_taus": (1.5,)},
+    "direct-odd-isotropic": {"total_timesteps": 3_000_000, "actor_inputs": "odd_isotropic", **_N256},
+    # the odd actor on Hover-v1 (reach and hold the set point from the perturbed start)
+    "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1", "actor_inputs": "odd", **_N256},
+    # the odd actor trained on domain randomisation, with the observer's 1.5 s estimate in its observation
+    "direct-odd-randomized": {
+        "total_timesteps": 6_000_000,
+        "scenario": "randomized",
+        "observer_taus": (1.5,),
+        "actor_inputs": "odd",
+        **_N256,
+    },
+    # the direct default: the isotropic actor with N = 512 (16384-sample rollouts)
+    "direct-isotropic": {"total_timesteps": 3_000_000},
+    # the same on Hover-v1
+    "direct-isotropic-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},
     # Residual agents (mode residual: trained on `randomized`, evaluated on the headline suite; the
     # rows of docs/agent-experiments.md name the batched-env settings they ran with).
     # the structured default: linear map on the 1.5 s estimate, zero-initialised

@@ -116,3 +116,24 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     n_jobs = 7 + 3  # baselines and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct_isotropic | nominal |") == 1
+
+
+def test_experiments_cli_tiny(tmp_path):
+    """One tiny experiment end to end (train, evaluate, summary row, the jsonl record), and every
+    named experiment is a valid TrainConfig (so a documented command cannot rot silently)."""
+    import json
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import experiments
+    finally:
+        sys.path.pop(0)
+    from agents.config import TrainConfig
+
+    for name, fields in experiments.EXPERIMENTS.items():
+        assert TrainConfig(**{**experiments.BASE, **fields}).total_timesteps > 0, name
+    proc = run("scripts/experiments.py", "direct-isotropic", "--timesteps", "1024", "--episodes", "1",
+               "--set", "n_envs=8", "--set", "ppo.batch_size=256", "--runs-dir", str(tmp_path))  # fmt: skip
+    assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
+    (row,) = [json.loads(x) for x in (tmp_path / "experiments" / "direct-isotropic.jsonl").read_text().splitlines()]
+    assert row["seed"] == 0 and len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] in (0, 1)
