@@ -55,15 +55,15 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: residual actor); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
 #: MLP of the whole observation and a 4-step history); "direct_isotropic": v from a bias-free
 #: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
-#: trained on the nominal model; "direct": the same without the symmetry and with 256 envs (the
-#: previous defaults); "direct_randomized": that one trained on domain randomisation with the
-#: 1.5 s disturbance estimate in its observation. Each kind names its actor, so a recorded run stays reproducible
-#: when a default changes.
+#: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
+#: entropy bonus of 0.005 (the previous defaults); "direct_randomized": that one trained on domain
+#: randomisation with the 1.5 s disturbance estimate in its observation. Each kind names what
+#: differs from the defaults, so a recorded run stays reproducible when a default changes.
 AGENT_KINDS: dict[str, dict] = {
     "residual": {"mode": "residual", "actor_inputs": "disturbance"},
     "residual_scheduled": {"mode": "residual", "actor_inputs": "scheduled", "observer_taus": (0.5, 1.5)},
     "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic"},
-    "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256},
+    "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256, "ppo": {"ent_coef": 0.005}},
     "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
     "direct_randomized": {
         "mode": "direct",

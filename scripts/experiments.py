@@ -35,39 +35,41 @@ from quad_env.evaluation import evaluate, mean_ci95
 #: (nominal, the batched env with N = 256 and 2 env threads, no observer, no integral) and
 #: agents/hyperparams/ppo_direct.yml; an experiment overrides from there.
 BASE = {"env_id": "quad_env/Track-v1", "mode": "direct", "eval_freq": 0, "checkpoint_freq": 0}
-_OLD_PPO = {"n_steps": 32, "batch_size": 8192, "n_epochs": 4, "learning_rate": 3e-4}  # 4 Adam steps per rollout
-
-_N256 = {"n_envs": 256}
+# 4 Adam steps per rollout; the entropy bonus below
+_OLD_PPO = {"n_steps": 32, "batch_size": 8192, "n_epochs": 4, "learning_rate": 3e-4, "ent_coef": 0.005}
+#: What the direct experiments recorded before the isotropic default ran with: N = 256 and the
+#: entropy bonus 0.005 (the rows recorded before that bonus say to add --set ppo.ent_coef=0).
+_PREV = {"n_envs": 256, "ppo": {"ent_coef": 0.005}}
 EXPERIMENTS: dict[str, dict] = {
-    # Direct agents. The rows before the isotropic default ran with N = 256 envs (the default then)
-    # and pin it, and the odd actor where it was the default, so they reproduce as recorded.
+    # Direct agents. The rows recorded before the isotropic default pin what they ran with (_PREV,
+    # and the odd actor where it was the default), so they reproduce as recorded.
     # v1 reward, SB3's MlpPolicy with a 128 x 128 actor, 4 Adam steps per 8192-sample rollout
     "direct-mlp": {
         "total_timesteps": 3_000_000,
         "actor_inputs": "all",
         "actor_net": (128, 128),
+        **_PREV,
         "ppo": _OLD_PPO,
-        **_N256,
     },
     # the same with a linear actor (MlpPolicy, pi = [])
-    "direct-linear": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), "ppo": _OLD_PPO, **_N256},
+    "direct-linear": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), **_PREV, "ppo": _OLD_PPO},
     # linear actor, 20 Adam steps per rollout (4 minibatches x 5 epochs) at lr 1e-3
-    "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), **_N256},
+    "direct-linear-lr": {"total_timesteps": 3_000_000, "actor_inputs": "all", "actor_net": (), **_PREV},
     # bias-free linear actor on the RMS-scaled observation (zero in, zero out; the previous default)
-    "direct-odd": {"total_timesteps": 3_000_000, "actor_inputs": "odd", **_N256},
+    "direct-odd": {"total_timesteps": 3_000_000, "actor_inputs": "odd", **_PREV},
     # the odd actor with one x/y gain and one z gain per observation block (the plant's symmetry)
-    "direct-odd-isotropic": {"total_timesteps": 3_000_000, "actor_inputs": "odd_isotropic", **_N256},
+    "direct-odd-isotropic": {"total_timesteps": 3_000_000, "actor_inputs": "odd_isotropic", **_PREV},
     # the odd actor on Hover-v1 (reach and hold the set point from the perturbed start)
-    "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1", "actor_inputs": "odd", **_N256},
+    "direct-odd-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1", "actor_inputs": "odd", **_PREV},
     # the odd actor trained on domain randomisation, with the observer's 1.5 s estimate in its observation
     "direct-odd-randomized": {
         "total_timesteps": 6_000_000,
         "scenario": "randomized",
         "observer_taus": (1.5,),
         "actor_inputs": "odd",
-        **_N256,
+        **_PREV,
     },
-    # the direct default: the isotropic actor with N = 512 (16384-sample rollouts)
+    # the direct default: the isotropic actor with N = 512 (16384-sample rollouts), entropy bonus 0.01
     "direct-isotropic": {"total_timesteps": 3_000_000},
     # the same on Hover-v1
     "direct-isotropic-hover": {"total_timesteps": 3_000_000, "env_id": "quad_env/Hover-v1"},

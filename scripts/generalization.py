@@ -1,7 +1,8 @@
 r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
     python scripts/generalization.py --from results/benchmark_v2 results/benchmark_v3_scheduled \
-        results/benchmark_v4_isotropic results/benchmark_full_direct --out results/generalization
+        results/benchmark_v4_isotropic results/benchmark_full_direct results/benchmark_v7_direct_isotropic \
+        --out results/generalization
 
 Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the

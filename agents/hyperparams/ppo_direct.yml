@@ -4,7 +4,9 @@
 # grow to the values tracking needs in 3M timesteps; with N = 256, 8192-sample rollouts and 20
 # steps each -- the same number of Adam steps in 3M timesteps -- the figure-8 error was about
 # twice as large; docs/agent-experiments.md). An entropy bonus
-# of 0.005 keeps the exploration noise from collapsing before every seed flies full episodes.
+# keeps the exploration noise from collapsing too early: 0.005 made every seed fly full episodes
+# (none without), 0.01 also moved the one seed of five whose feedforward settled at the wrong
+# sign (9.1 -> 1.0 cm).
 # The actor is linear (TrainConfig.actor_net); the critic 128 x 128.
 quad_env/Track-v1: &direct
   n_timesteps: !!float 3e6
@@ -18,7 +20,7 @@ quad_env/Track-v1: &direct
   gae_lambda: 0.95
   learning_rate: !!float 1e-3
   clip_range: 0.2
-  ent_coef: 0.005
+  ent_coef: 0.01
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch:
