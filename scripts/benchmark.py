@@ -57,7 +57,8 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
 #: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
 #: entropy bonus of 0.005 (the previous defaults); "direct_randomized": that one trained on domain
-#: randomisation with the 1.5 s disturbance estimate in its observation. Each kind names what
+#: randomisation with the 1.5 s disturbance estimate in its observation;
+#: "direct_randomized_isotropic": the same with the direct defaults. Each kind names what
 #: differs from the defaults, so a recorded run stays reproducible when a default changes.
 AGENT_KINDS: dict[str, dict] = {
     "residual": {"mode": "residual", "actor_inputs": "disturbance"},
@@ -69,9 +70,11 @@ AGENT_KINDS: dict[str, dict] = {
         "mode": "direct",
         "actor_inputs": "odd",
         "n_envs": 256,
+        "ppo": {"ent_coef": 0.005},
         "scenario": "randomized",
         "observer_taus": (1.5,),
     },
+    "direct_randomized_isotropic": {"mode": "direct", "scenario": "randomized", "observer_taus": (1.5,)},
 }
 
 
@@ -89,7 +92,8 @@ PRESETS = {
                     scenarios=SUITES["quick"], episodes=3),
     "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
                                        "residual_isotropic": 2_000_000, "direct": 3_000_000,
-                                       "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000},
+                                       "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
+                                       "direct_randomized_isotropic": 3_000_000},
                    scenarios=SUITES["full"], episodes=10),
 }  # fmt: skip
 
@@ -206,6 +210,7 @@ TABLE_ROWS = (
     ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
     ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
+    ("direct PPO, isotropic, trained on randomized", "ppo_direct_randomized_isotropic"),
 )  # fmt: skip
 
 
@@ -284,12 +289,13 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
             met = n["rmse"] <= 0.02 and n["failure_rate"] == 0
             lines.append(f"- {kind}, nominal: {100 * n['rmse']:.2f} ± {100 * n['rmse_ci']:.2f} cm, failure rate "
                          f"{n['failure_rate']:.0%} (target <= 2 cm, none): {ok(met)}")  # fmt: skip
-    rows = {x["scenario"]: x for x in agents.get("direct_randomized", [])}
-    if "hard" in rows:
-        h, ref = rows["hard"], [base[c, "hard"].rmse for c in ("se3", "pid") if (c, "hard") in base]
-        lines.append(f"- direct_randomized, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm, failure rate "
-                     f"{h['failure_rate']:.0%} (target: none, below SE(3) and PID): "
-                     f"{ok(h['failure_rate'] == 0 and all(h['rmse'] < r for r in ref))}")  # fmt: skip
+    for kind in ("direct_randomized", "direct_randomized_isotropic"):
+        rows = {x["scenario"]: x for x in agents.get(kind, [])}
+        if "hard" in rows:
+            h, ref = rows["hard"], [base[c, "hard"].rmse for c in ("se3", "pid") if (c, "hard") in base]
+            lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm, failure rate "
+                         f"{h['failure_rate']:.0%} (target: none, below SE(3) and PID): "
+                         f"{ok(h['failure_rate'] == 0 and all(h['rmse'] < r for r in ref))}")  # fmt: skip
     return lines
 
 
@@ -365,8 +371,8 @@ def main(argv: list[str] | None = None) -> None:
                 "isotropic": "residual_isotropic",
                 "odd_isotropic": "direct_isotropic",
             }.get(meta.get("actor_inputs"), meta["mode"])
-            if kind == "direct" and meta.get("observer_taus"):
-                kind = "direct_randomized"
+            if kind.startswith("direct") and meta.get("observer_taus"):
+                kind = "direct_randomized" if kind == "direct" else "direct_randomized_isotropic"
             trained.append((kind, path, k, float("nan")))
     with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)

@@ -125,13 +125,19 @@ def test_experiments_cli_tiny(tmp_path):
 
     sys.path.insert(0, str(ROOT / "scripts"))
     try:
+        import benchmark
         import experiments
     finally:
         sys.path.pop(0)
-    from agents.config import TrainConfig
+    from agents.config import TrainConfig, resolve
 
     for name, fields in experiments.EXPERIMENTS.items():
         assert TrainConfig(**{**experiments.BASE, **fields}).total_timesteps > 0, name
+    for kind, fields in benchmark.AGENT_KINDS.items():  # and every agent kind the benchmark trains
+        cfg = resolve(TrainConfig(**fields))
+        assert cfg.mode == kind.split("_")[0], kind
+    # the previous direct defaults stay pinned where recorded runs need them
+    assert resolve(TrainConfig(**benchmark.AGENT_KINDS["direct_randomized"])).ppo["ent_coef"] == 0.005
     proc = run("scripts/experiments.py", "direct-isotropic", "--timesteps", "1024", "--episodes", "1",
                "--set", "n_envs=8", "--set", "ppo.batch_size=256", "--runs-dir", str(tmp_path))  # fmt: skip
     assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
