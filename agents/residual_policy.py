@@ -39,6 +39,7 @@ class PartialVecNormalize(VecNormalize):
         self.pool = tuple((int(i), int(j)) for i, j in pool)
 
     def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+        # getattr: statistics pickled before ``pool`` existed have none
         return normalize(obs, obs_rms.mean, obs_rms.var, self.clip_obs, self.epsilon, self.raw, self.raw_scale,
                          getattr(self, "pool", ()))  # fmt: skip
 
@@ -276,6 +277,12 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
         return ScheduledGainHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
 
 
+def _isotropic(g: th.Tensor, d: th.Tensor) -> th.Tensor:
+    """sum over blocks of (g_xy d_x, g_xy d_y, g_z d_z): ``g`` (..., 2, blocks) the x/y and z gains,
+    ``d`` (..., blocks, 3) the blocks' (x, y, z) columns -- what every isotropic head computes."""
+    return (th.stack([g[..., 0, :], g[..., 0, :], g[..., 1, :]], dim=-1) * d).sum(dim=-2)
+
+
 class IsotropicGainHead(nn.Module):
     """a_xy = sum_b g_xy[b] d_xy[b], a_z = sum_b g_z[b] d_z[b]: one gain per estimate block for x
     and y together and one for z, no cross-axis terms -- the residual commutes with rotations
@@ -293,9 +300,7 @@ class IsotropicGainHead(nn.Module):
         self.bias = None
 
     def forward(self, latent: th.Tensor) -> th.Tensor:
-        d = latent.reshape(*latent.shape[:-1], -1, 3)  # (..., blocks, xyz)
-        g = th.stack([self.weight[0], self.weight[0], self.weight[1]], dim=-1)  # (blocks, xyz)
-        return (g * d).sum(dim=-2)
+        return _isotropic(self.weight, latent.reshape(*latent.shape[:-1], -1, 3))
 
 
 class IsotropicResidualPolicy(DisturbanceResidualPolicy):
@@ -328,9 +333,7 @@ class IsotropicScheduledHead(nn.Module):
     def forward(self, latent: th.Tensor) -> th.Tensor:
         d = latent[..., : self.n_estimates].reshape(*latent.shape[:-1], self.blocks, 3)
         phi = latent[..., self.n_estimates :]
-        g = self.weight + self.gain_net(phi).reshape(*phi.shape[:-1], 2, self.blocks)
-        g = th.stack([g[..., 0, :], g[..., 0, :], g[..., 1, :]], dim=-1)  # (..., blocks, xyz)
-        return (g * d).sum(dim=-2)
+        return _isotropic(self.weight + self.gain_net(phi).reshape(*phi.shape[:-1], 2, self.blocks), d)
 
 
 class IsotropicScheduledResidualPolicy(ScheduledResidualPolicy):
@@ -373,9 +376,7 @@ class BlockIsotropicHead(nn.Module):
         self.bias = None
 
     def forward(self, latent: th.Tensor) -> th.Tensor:
-        d = latent[..., self.index]  # (..., blocks, xyz)
-        g = th.stack([self.weight[0], self.weight[0], self.weight[1]], dim=-1)
-        return (g * d).sum(dim=-2)
+        return _isotropic(self.weight, latent[..., self.index])
 
 
 class IsotropicDirectPolicy(DisturbanceResidualPolicy):
