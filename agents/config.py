@@ -29,17 +29,22 @@ HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 #: docs/agent-experiments.md.
 MODE_DEFAULTS: dict[str, dict[str, Any]] = {
     "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
-                 "observer_taus": (1.5,), "log_std_init": -1.5},
+                 "observer_taus": (0.5, 1.5), "log_std_init": -2.0},
     "direct": {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2, "integral": False,
                "observer_taus": (), "log_std_init": -1.5},
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
-#: Bias-free actors on the whole observation scaled by its running RMS (direct agents).
-ODD_ACTORS = ("odd", "odd_isotropic")
+#: Bias-free actors on the whole observation scaled by its running RMS (direct agents; and the
+#: residual feedback actor, which reads the error and estimate blocks of that observation).
+ODD_ACTORS = ("odd", "odd_isotropic", "feedback_isotropic")
 #: Residual actors with an MLP (default widths 64 x 64, a 4-step history).
 MLP_ACTORS = ("general", "scheduled", "scheduled_isotropic")
 #: Actors that read the disturbance observer's estimates through a fixed scale.
 ESTIMATE_ACTORS = ("disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic")
+#: Output-layer starts of the residual actors and the estimates (time constants [s]) each needs:
+#: zero (the analytic controller), "hand" (:class:`baselines.LinearErrorObserver`), "hand_split"
+#: (:class:`baselines.SplitObserver`: fast x/y, slow z).
+ACTOR_INITS: dict[str, tuple[float, ...]] = {"zero": (), "hand": (1.5,), "hand_split": (0.5, 1.5)}
 
 
 @dataclass
@@ -63,9 +68,10 @@ class TrainConfig:
             (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
-            observation (empty: none); see :mod:`baselines.observer`. Default one, 1.5 s: a
-            faster second estimate made the residual agents crash in ``hard``'s start transient
-            (the runs are in ``docs/agent-experiments.md``).
+            observation (empty: none); see :mod:`baselines.observer`. Residual default: 0.5 s and
+            1.5 s -- with gain-space exploration (gSDE, ``agents/hyperparams/ppo.yml``) the
+            isotropic actor learns to take x/y from the fast one and z from the slow one, as the
+            best hand design does (``docs/agent-experiments.md``).
         actor_inputs: "disturbance" (the actor reads only the estimates and, with ``history``, the
             last measurements d_raw -- the columns that are zero on the nominal model -- through
             :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
@@ -75,13 +81,23 @@ class TrainConfig:
             observation, scaled by its running RMS without centering: zero error and zero
             reference give zero action, as the tracking law on the linearised plant does),
             "odd_isotropic" (the same with one x/y gain and one z gain per observation block,
-            x and y sharing one RMS: the plant's symmetry), "all" (SB3's MlpPolicy on the whole
+            x and y sharing one RMS: the plant's symmetry), "feedback_isotropic" (a residual
+            actor of that form on the tracking errors e_p, e_v, e_a, e_j, the integral and the
+            estimates -- not the reference --: it can retune the law's own feedback as well as the
+            estimate gains, and stays zero at zero error and zero estimate), "all" (SB3's MlpPolicy on the whole
             observation) or "auto": isotropic for residual agents, odd_isotropic for direct ones
             -- each the best of its mode over 5 seeds (docs/agent-experiments.md).
         actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
             disturbance actor (cancelling an acceleration is a linear map; a linear actor also
             learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
+        history: Steps of raw measurements and applied inputs appended (None: 4 for the MLP actors, 0 otherwise).
+        actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
+            analytic controller bit for bit), "hand" (the hand observer) or "hand_split" (the split
+            hand observer, fast x/y and slow z estimate; needs observer_taus 0.5 and 1.5).
         residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2.
+        tilt_penalty: Weight w of the training-only tilt-margin term -w max(0, tilt - tilt_margin)^2
+            (:class:`agents.wrappers.TrainingTerms`; 0: off).
+        tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
         env_kwargs: Extra ``gym.make`` arguments.
         ppo: PPO keyword arguments (from the YAML unless given).
         log_std_init: Initial log std of the Gaussian policy (mode-specific default).
@@ -114,6 +130,8 @@ class TrainConfig:
     history: int | None = None
     actor_init: str = "zero"
     residual_penalty: float = 0.1
+    tilt_penalty: float = 0.0
+    tilt_margin: float = 0.8
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: dict[str, Any] = field(default_factory=dict)
     log_std_init: float | None = None
@@ -148,7 +166,9 @@ class TrainConfig:
         if self.actor_inputs not in ("all", *ODD_ACTORS, *ESTIMATE_ACTORS):
             raise ValueError(f"actor_inputs must be one of {('auto', 'all', *ODD_ACTORS, *ESTIMATE_ACTORS)}, "
                              f"got {self.actor_inputs!r}")  # fmt: skip
-        if self.actor_inputs in ESTIMATE_ACTORS and not self.observer_taus:
+        if self.actor_inputs == "feedback_isotropic" and self.mode != "residual":
+            raise ValueError("actor_inputs='feedback_isotropic' is a residual actor (mode='residual')")
+        if self.actor_inputs in (*ESTIMATE_ACTORS, "feedback_isotropic") and not self.observer_taus:
             raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
         if self.actor_net is None and self.actor_inputs in ("disturbance", "isotropic", *ODD_ACTORS):
             self.actor_net = ()
@@ -159,13 +179,14 @@ class TrainConfig:
         self.history = int(self.history)
         if self.privileged_critic and self.actor_inputs == "all":
             raise ValueError("privileged_critic needs an actor that does not read the whole observation (not 'all')")
-        if self.actor_init not in ("zero", "hand"):
-            raise ValueError(f"actor_init must be 'zero' or 'hand', got {self.actor_init!r}")
-        hand_ok = (self.mode == "residual" and 1.5 in self.observer_taus
+        if self.actor_init not in ACTOR_INITS:
+            raise ValueError(f"actor_init must be one of {tuple(ACTOR_INITS)}, got {self.actor_init!r}")
+        needs = ACTOR_INITS[self.actor_init]
+        hand_ok = (self.mode == "residual" and set(needs) <= set(self.observer_taus)
                    and self.actor_inputs in ESTIMATE_ACTORS)  # fmt: skip
-        if self.actor_init == "hand" and not hand_ok:
-            raise ValueError(f"actor_init='hand' needs a residual agent with one of the actors {ESTIMATE_ACTORS} and "
-                             "1.5 among observer_taus")  # fmt: skip
+        if self.actor_init != "zero" and not hand_ok:
+            raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with one of the actors "
+                             f"{ESTIMATE_ACTORS} and {needs} among observer_taus")  # fmt: skip
         if self.actor_net is not None:
             self.actor_net = tuple(int(x) for x in self.actor_net)
         self.eval_scenarios = tuple(self.eval_scenarios)

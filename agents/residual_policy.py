@@ -108,6 +108,12 @@ class _SplitExtractor(nn.Module):
 class DisturbanceResidualPolicy(ActorCriticPolicy):
     """Actor-critic whose mean action is an odd function of the observation's estimate columns.
 
+    Exploration: SB3's Gaussian noise on the action, or with ``use_sde=True`` its state-dependent
+    noise (gSDE) -- noise = latent @ E with E drawn per env and held ``sde_sample_freq`` steps
+    (-1: a whole rollout). On a linear actor the latent *is* the actor's input, so gSDE explores
+    the gains themselves, held over many steps, where white action noise explores each step alone:
+    what lets a sustained gain change be credited with a crash half a second later.
+
     Args:
         actor_columns: (start, stop) of the columns the actor reads (the observer's estimates).
         critic_only: How many trailing columns only the critic reads (the privileged block);
@@ -117,8 +123,6 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
     """
 
     def __init__(self, *args: Any, actor_columns: tuple[int, int], critic_only: int = 0, **kwargs: Any) -> None:
-        if kwargs.get("use_sde"):
-            raise ValueError("DisturbanceResidualPolicy supports Gaussian exploration only (use_sde=False)")
         start, stop = int(actor_columns[0]), int(actor_columns[1])
         if not 0 <= start < stop:
             raise ValueError(f"actor_columns must be 0 <= start < stop, got {actor_columns!r}")
@@ -196,29 +200,55 @@ class GeneralResidualPolicy(DisturbanceResidualPolicy):
 
 
 def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], residual_scale: np.ndarray,
-                 gains: np.ndarray, estimate_scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
-    """Output-layer weights of a linear-on-estimates actor that is dv = -gains d_hat(tau = 1.5 s).
+                 gains: dict[float, np.ndarray], estimate_scale: float = ESTIMATE_SCALE) -> np.ndarray:  # fmt: skip
+    """Output-layer weights of a linear-on-estimates actor that is dv = -sum_tau gains[tau] d_hat(tau).
 
-    The actor reads the estimates divided by ``estimate_scale``; its action a is scaled by
-    ``residual_scale``: a_k = -gains_k * estimate_scale / residual_scale_k * (d_hat_k / scale).
-    Only valid when the estimate block reaches the output layer unchanged (no hidden layers on it).
-    For the isotropic heads (one x/y gain, one z gain per estimate block) the weights are
-    (2 x blocks): the x gain and the z gain of the 1.5 s block.
+    ``gains`` maps time constants (each one of ``taus``) to per-axis gains (x, y, z): {1.5: (96,
+    96, 1)} is :class:`baselines.LinearErrorObserver`, {0.5: (89.05, 89.05, 0), 1.5: (0, 0, 1)}
+    :class:`baselines.SplitObserver` (:data:`HAND_DESIGNS`). The actor reads the estimates divided
+    by ``estimate_scale``; its action a is scaled by ``residual_scale``: a_k = -gain_k *
+    estimate_scale / residual_scale_k * (d_hat_k / scale). Only valid when the estimate block
+    reaches the output layer unchanged (no hidden layers on it). For the isotropic heads (one x/y
+    gain, one z gain per estimate block) the weights are (2 x blocks), and the x and y gains of a
+    block must agree.
     """
     if any(isinstance(m, nn.Linear) for m in policy.mlp_extractor.policy_net):
         raise ValueError("hand initialisation needs a linear map on the estimates (actor_net=() for 'disturbance')")
     head = policy.action_net
-    block = list(taus).index(1.5)
-    w_k = [-gains[k] * estimate_scale / residual_scale[k] for k in range(3)]
-    if isinstance(head, (IsotropicGainHead, IsotropicScheduledHead)):
+    taus = [float(t) for t in taus]
+    missing = [t for t in gains if float(t) not in taus]
+    if missing:
+        raise ValueError(f"the hand design needs the estimates {missing} among observer_taus {taus}")
+    isotropic = isinstance(head, (IsotropicGainHead, IsotropicScheduledHead))
+    if isotropic:
         w = np.zeros(tuple(head.weight.shape), dtype=np.float32)
-        w[0, block], w[1, block] = w_k[0], w_k[2]
-        return w
-    n_in = head.n_estimates if isinstance(head, ScheduledGainHead) else head.in_features
-    w = np.zeros((head.out_features, n_in), dtype=np.float32)
-    for k in range(3):
-        w[k, 3 * block + k] = w_k[k]
+    else:
+        n_in = head.n_estimates if isinstance(head, ScheduledGainHead) else head.in_features
+        w = np.zeros((head.out_features, n_in), dtype=np.float32)
+    for tau, g in gains.items():
+        block = taus.index(float(tau))
+        w_k = [-float(g[k]) * estimate_scale / float(residual_scale[k]) for k in range(3)]
+        if isotropic:
+            if g[0] != g[1]:
+                raise ValueError(f"an isotropic head needs equal x and y gains, got {tuple(g)}")
+            w[0, block], w[1, block] = w_k[0], w_k[2]
+        else:
+            for k in range(3):
+                w[k, 3 * block + k] = w_k[k]
     return w
+
+
+def hand_design(name: str) -> dict[float, np.ndarray]:
+    """The hand observer ``name`` ("hand": :class:`baselines.LinearErrorObserver`, "hand_split":
+    :class:`baselines.SplitObserver`) as {time constant: per-axis gains} for :func:`hand_weights`."""
+    from baselines import LinearErrorObserver, SplitObserver
+
+    if name == "hand":
+        return {1.5: LinearErrorObserver().gains}
+    if name == "hand_split":
+        g = SplitObserver().gains
+        return {0.5: np.array([g[0], g[1], 0.0]), 1.5: np.array([0.0, 0.0, g[2]])}
+    raise ValueError(f"unknown hand design {name!r}")
 
 
 class ScheduledGainHead(nn.Module):
@@ -382,9 +412,11 @@ class BlockIsotropicHead(nn.Module):
 class IsotropicDirectPolicy(DisturbanceResidualPolicy):
     """The direct agents' odd actor with the x/y symmetry built in: a = :class:`BlockIsotropicHead`
     of the whole observation (RMS-scaled, x and y of each block by one pooled RMS), bias-free.
+    With the error and estimate blocks only it is the residual feedback actor
+    (``actor_inputs="feedback_isotropic"``): zero at zero error and zero estimate.
 
     Args:
-        blocks: First columns of the observation's (x, y, z) blocks (``agents.runs.xyz_blocks``).
+        blocks: First columns of the (x, y, z) blocks the actor reads (``agents.runs.actor_blocks``).
     """
 
     def __init__(self, *args: Any, blocks: tuple[int, ...], **kwargs: Any) -> None:

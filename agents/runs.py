@@ -17,7 +17,7 @@ import yaml
 
 import quad_env  # noqa: F401
 from agents.config import ESTIMATE_ACTORS, ODD_ACTORS, TrainConfig
-from agents.wrappers import AgentEnv, AgentIO
+from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 
 def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
@@ -37,6 +37,11 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     return io, meta
 
 
+def training_terms(config: TrainConfig) -> TrainingTerms:
+    """The training-only reward terms of this config."""
+    return TrainingTerms(config.residual_penalty, config.tilt_penalty, config.tilt_margin)
+
+
 def make_vec_env(config: TrainConfig, scenario: str | None = None):
     """The training VecEnv (no VecNormalize): AgentEnv-wrapped envs with Monitor in a Dummy- or
     SubprocVecEnv, or ``vec_env="quad"``: the batched QuadVectorEnv behind QuadSB3VecEnv."""
@@ -51,12 +56,12 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
         kwargs = {**spec.kwargs, **config.env_kwargs, "scenario": scenario or config.scenario}
         venv = QuadVectorEnv(config.n_envs, threads=config.env_threads, max_episode_steps=spec.max_episode_steps,
                              **kwargs)  # fmt: skip
-        vec = QuadSB3VecEnv(venv, make_io(config)[0], config.residual_penalty)
+        vec = QuadSB3VecEnv(venv, make_io(config)[0], training_terms(config))
         vec.seed(config.seed)
         return vec
 
     def wrap(env: gym.Env) -> gym.Env:
-        return AgentEnv(env, make_io(config)[0], config.residual_penalty)
+        return AgentEnv(env, make_io(config)[0], training_terms(config))
 
     return sb3_make_vec_env(
         config.env_id,
@@ -96,9 +101,27 @@ def n_privileged(meta: dict) -> int:
     return len(PRIVILEGED) if meta.get("privileged") else 0
 
 
+#: The env observation's blocks the residual feedback actor reads (the tracking errors).
+FEEDBACK_BLOCKS = ("e_p", "e_v", "e_a", "e_j")
+
+
+def actor_blocks(meta: dict) -> tuple[int, ...]:
+    """First columns of the (x, y, z) blocks a block-isotropic actor reads: every block for the
+    direct actor (:func:`xyz_blocks`), the tracking errors (:data:`FEEDBACK_BLOCKS`) and the
+    appended blocks (integral, estimates, history) for the residual feedback actor -- not the
+    reference, so that its residual is zero at zero error and zero estimate."""
+    from quad_env.tasks import OBS
+
+    blocks = xyz_blocks(meta)
+    if meta.get("actor_inputs") != "feedback_isotropic":
+        return blocks
+    ref = {getattr(OBS, name).start for name in XYZ_BLOCKS if name not in FEEDBACK_BLOCKS}
+    return tuple(b for b in blocks if b not in ref)
+
+
 def raw_pool(meta: dict) -> tuple[tuple[int, int], ...]:
-    """Column pairs (x, y) that share one RMS in the normalisation (the isotropic direct actor's)."""
-    if meta.get("actor_inputs") != "odd_isotropic":
+    """Column pairs (x, y) that share one RMS in the normalisation (the block-isotropic actors')."""
+    if meta.get("actor_inputs") not in ("odd_isotropic", "feedback_isotropic"):
         return ()
     return tuple((s, s + 1) for s in xyz_blocks(meta))
 

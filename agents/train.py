@@ -23,6 +23,7 @@ import quad_env  # noqa: F401
 from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
 from agents.runs import (
+    actor_blocks,
     make_io,
     make_vec_env,
     matching_vecnormalize,
@@ -32,7 +33,6 @@ from agents.runs import (
     raw_scale,
     run_dir_for,
     run_dir_of,
-    xyz_blocks,
 )
 from agents.wrappers import AgentIO
 from quad_env.evaluation import evaluate, summarize
@@ -224,6 +224,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
         IsotropicScheduledResidualPolicy,
         PartialVecNormalize,
         ScheduledResidualPolicy,
+        hand_design,
         hand_weights,
     )
 
@@ -237,9 +238,9 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
                  "scheduled_isotropic": IsotropicScheduledResidualPolicy}  # fmt: skip
         policy: Any = kinds.get(config.actor_inputs, DisturbanceResidualPolicy)
         ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols, "critic_only": n_privileged(meta)}
-        if config.actor_inputs == "odd_isotropic":
+        if config.actor_inputs in ("odd_isotropic", "feedback_isotropic"):
             policy = IsotropicDirectPolicy
-            ppo["policy_kwargs"]["blocks"] = xyz_blocks(meta)
+            ppo["policy_kwargs"]["blocks"] = actor_blocks(meta)
         if config.actor_inputs in ("scheduled", "scheduled_isotropic"):  # gains on the estimates, not the history
             ppo["policy_kwargs"]["gain_columns"] = 3 * len(config.observer_taus)
     else:
@@ -256,11 +257,9 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
             model.policy.action_net.weight.zero_()
             if model.policy.action_net.bias is not None:
                 model.policy.action_net.bias.zero_()
-            if config.actor_init == "hand":
-                from baselines import LinearErrorObserver
-
+            if config.actor_init != "zero":
                 w = hand_weights(model.policy, config.observer_taus, np.asarray(config.residual_scale),
-                                 LinearErrorObserver().gains, raw_scale(meta))  # fmt: skip
+                                 hand_design(config.actor_init), raw_scale(meta))  # fmt: skip
                 model.policy.action_net.weight.copy_(torch.as_tensor(w))
     return model, venv
 

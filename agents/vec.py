@@ -19,21 +19,22 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from agents.wrappers import AgentIO
+from agents.wrappers import AgentIO, TrainingTerms
 from quad_env.vector import QuadVectorEnv
 
 
 class QuadSB3VecEnv(VecEnv):
     """SB3 view of a batched quad_env vector env, through one batched :class:`AgentIO`."""
 
-    def __init__(self, venv: QuadVectorEnv, io: AgentIO, residual_penalty: float = 0.0) -> None:
+    def __init__(self, venv: QuadVectorEnv, io: AgentIO, terms: TrainingTerms | None = None) -> None:
         self.venv = venv
         self.io = io
         dim = io.obs_dim(venv.single_observation_space.shape[0])
         obs_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         act_space = spaces.Box(-1.0, 1.0, venv.single_action_space.shape, dtype=np.float32)
         super().__init__(venv.num_envs, obs_space, act_space)
-        self.residual_penalty = residual_penalty if io.mode == "residual" else 0.0
+        terms = terms or TrainingTerms()
+        self.terms = terms if io.mode == "residual" else TrainingTerms(0.0, terms.tilt_penalty, terms.tilt_margin)
         self._actions: np.ndarray | None = None
         self._ret = np.zeros(self.num_envs)
         self._len = np.zeros(self.num_envs, dtype=np.int64)
@@ -55,9 +56,9 @@ class QuadSB3VecEnv(VecEnv):
 
     def step_wait(self):
         obs, rewards, terminated, truncated, info = self.venv.step(self.io.action(self._actions))
-        if self.residual_penalty:
-            a = np.clip(self._actions, -1.0, 1.0).astype(np.float64)
-            rewards = rewards - self.residual_penalty * np.sum(a * a, axis=1)
+        if self.terms:
+            for value in self.terms.terms(self._actions, info["tilt"]).values():
+                rewards = rewards + value
         self.batch_info = info
         dones = terminated | truncated
         self._ret += rewards

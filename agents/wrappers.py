@@ -206,18 +206,53 @@ class AgentIO:
         return v
 
 
-class AgentEnv(gym.Wrapper):
-    """Training wrapper: observation and action spaces as the policy sees them.
+class TrainingTerms:
+    """The agent-side reward terms added during training only (the env's reward stays the id's):
 
-    ``residual_penalty`` adds the reward term ``residual`` = -w ||a||^2 (in ``info`` as
-    ``reward_residual``) for residual agents: the residual stays at zero unless it pays for itself,
-    which keeps the analytic controller's nominal precision.
+    * ``residual`` = -w_r ||a||^2 for residual agents: the residual stays at zero unless it pays for
+      itself, which keeps the analytic controller's nominal precision;
+    * ``tilt`` = -w_t max(0, tilt - margin)^2 [tilt in rad]: a tilt-margin penalty that grows
+      before the 70 deg (1.22 rad) termination, so the crash in a start transient has a gradient
+      leading to it rather than only the termination penalty at its end.
+
+    Both are reported in ``info`` (``reward_residual``, ``reward_tilt``) by the single-env wrapper.
     """
 
-    def __init__(self, env: gym.Env, io: AgentIO, residual_penalty: float = 0.0) -> None:
+    def __init__(self, residual_penalty: float = 0.0, tilt_penalty: float = 0.0, tilt_margin: float = 0.8) -> None:
+        for name, value in (("residual_penalty", residual_penalty), ("tilt_penalty", tilt_penalty),
+                            ("tilt_margin", tilt_margin)):  # fmt: skip
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        self.residual_penalty, self.tilt_penalty = float(residual_penalty), float(tilt_penalty)
+        self.tilt_margin = float(tilt_margin)
+
+    def __bool__(self) -> bool:
+        return bool(self.residual_penalty or self.tilt_penalty)
+
+    def terms(self, a: np.ndarray, tilt: np.ndarray) -> dict[str, np.ndarray]:
+        """The terms per row for the policy's actions ``a`` (n, 3) and the tilts ``tilt`` (n,) [rad]."""
+        out = {}
+        if self.residual_penalty:
+            a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+            out["residual"] = -self.residual_penalty * np.sum(a * a, axis=-1)
+        if self.tilt_penalty:
+            over = np.maximum(np.asarray(tilt, dtype=np.float64) - self.tilt_margin, 0.0)
+            out["tilt"] = -self.tilt_penalty * over * over
+        return out
+
+
+class AgentEnv(gym.Wrapper):
+    """Training wrapper: observation and action spaces as the policy sees them, and the
+    training-only reward terms of :class:`TrainingTerms` (residual penalty for residual agents,
+    tilt-margin penalty), each in ``info`` as ``reward_<name>``."""
+
+    def __init__(self, env: gym.Env, io: AgentIO, terms: TrainingTerms | None = None) -> None:
         super().__init__(env)
         self.io = io
-        self.residual_penalty = float(residual_penalty) if io.mode == "residual" else 0.0
+        terms = terms or TrainingTerms()
+        if io.mode != "residual":
+            terms = TrainingTerms(0.0, terms.tilt_penalty, terms.tilt_margin)
+        self.terms = terms
         dim = io.obs_dim(env.observation_space.shape[0])
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, env.action_space.shape, dtype=np.float32)
@@ -231,8 +266,8 @@ class AgentEnv(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(self.io.action(action)[0])
-        if self.residual_penalty:
-            a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-            info["reward_residual"] = -self.residual_penalty * float(a @ a)
-            reward = reward + info["reward_residual"]
+        if self.terms:
+            for name, value in self.terms.terms(np.asarray(action)[None], np.array([info["tilt"]])).items():
+                info[f"reward_{name}"] = float(value[0])
+                reward = reward + info[f"reward_{name}"]
         return self.io.observe(obs[None])[0], reward, terminated, truncated, info

@@ -11,6 +11,9 @@
   exactly the paper's law on the nominal model; not from the paper);
 * ``linear_error_observer_fast`` -- the same with a fast estimate (0.5 s) and the model-derived
   gains: the other end of the hand observer's trade (exact in constant wind, crashes in ``hard``);
+* ``linear_error_observer_split`` -- x/y from the fast estimate with the model's gain, z from the
+  slow one with gain 1: the best hand design found here (``hard`` 25 cm against the hand
+  observer's 35);
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """
@@ -26,6 +29,7 @@ from baselines.linear_error import (
     LinearErrorController,
     LinearErrorIntegral,
     LinearErrorObserver,
+    SplitObserver,
 )
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
@@ -36,6 +40,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error_integral": LinearErrorIntegral,
     "linear_error_observer": LinearErrorObserver,
     "linear_error_observer_fast": FastObserver,
+    "linear_error_observer_split": SplitObserver,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -59,5 +64,6 @@ __all__ = [
     "LinearErrorIntegral",
     "LinearErrorObserver",
     "SE3Controller",
+    "SplitObserver",
     "make_controller",
 ]

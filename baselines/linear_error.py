@@ -290,6 +290,47 @@ class FastObserver(LinearErrorObserver):
         super().__init__(tau=tau, gains=gains, **kwargs)
 
 
+class SplitObserver(LinearErrorObserver):
+    """The hand observer with each axis at its safe end: x/y from a fast estimate (tau = 0.5 s)
+    with the model's gain, z from the slow one (tau = 1.5 s) with gain 1.
+
+    Why the split: in ``hard`` and its kin the start transient is decided by z, not by x/y. A
+    stronger or faster z compensation (the model's 2.29, or any fast-estimate z gain) makes the z
+    loop overshoot the payload's sag; the law then commands a steep descent (v_z near its -8 m/s^2
+    bound), the collective thrust collapses while x/y still need their lateral force, and the tilt
+    the x/y chain asks for runs past the 70 deg limit (evaluation seed 1,000,008: 1.22 rad at
+    0.9 s). The x/y estimate can be fast: the grid over the four gains (fast/slow x/y, fast/slow
+    z) in ``docs/agent-experiments.md`` finds this corner. On the nominal model it is
+    :class:`LinearErrorController`, like every observer variant (the estimates are zero).
+
+    Args:
+        tau_xy: Time constant of the x/y estimate [s].
+        tau_z: Time constant of the z estimate [s].
+        gain_z: The z gain (1: the b2 design's; the model's 2.29 crashes ``hard``'s transient).
+        params: The model's parameters (for the x/y gain, :func:`disturbance_gains`).
+        **kwargs: :class:`LinearErrorController` arguments.
+    """
+
+    name = "linear_error_observer_split"
+
+    def __init__(self, tau_xy: float = 0.5, tau_z: float = 1.5, gain_z: float = 1.0,
+                 params: QuadParams | None = None, **kwargs: Any) -> None:  # fmt: skip
+        from baselines.observer import DisturbanceObserver
+
+        if not (np.isfinite(gain_z) and gain_z >= 0):
+            raise ValueError(f"gain_z must be finite and >= 0, got {gain_z!r}")
+        super().__init__(tau=tau_z, gains="model", params=params, **kwargs)
+        self.gains[2] = float(gain_z)
+        self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, (tau_xy, tau_z))
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        d = self.observer.update(obs)  # columns: (x, y, z) at tau_xy, then at tau_z
+        d_hat = np.concatenate([d[:, 0:2], d[:, 5:6]], axis=1)
+        v = self.law.act(obs) - self.gains * d_hat
+        self.observer.applied(v)
+        return v
+
+
 def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
     r"""Per-axis gains G with which dv = -G d cancels a constant unmodelled acceleration d.
 

@@ -325,6 +325,37 @@ class DomainRandomization(Scenario):
             fx.action_delay = max(fx.action_delay, 1)
 
 
+class Mixture(Scenario):
+    """One of several scenarios per episode, drawn with the given probabilities (a training
+    mixture: e.g. half the episodes domain randomisation, half the ``hard`` combination).
+
+    Args:
+        parts: The scenarios (instances or names).
+        weights: Their probabilities (normalised; default equal).
+        name: The mixture's name.
+    """
+
+    def __init__(self, parts: Iterable[Scenario | str], weights: Iterable[float] | None = None,
+                 name: str | None = None) -> None:  # fmt: skip
+        self.parts = tuple(make_scenario(p) for p in parts)
+        if not self.parts:
+            raise ValueError("a mixture needs at least one scenario")
+        w = np.ones(len(self.parts)) if weights is None else np.asarray(list(weights), dtype=float)
+        if w.shape != (len(self.parts),) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+            raise ValueError(f"weights must be {len(self.parts)} finite numbers >= 0 with a positive sum, "
+                             f"got {weights!r}")  # fmt: skip
+        self.weights = w / w.sum()
+        self.name = name or "|".join(p.name for p in self.parts)
+        self.needs_motor_lag = any(p.needs_motor_lag for p in self.parts)
+        self.random_plant = len(self.parts) > 1 or any(p.random_plant for p in self.parts)
+
+    def apply(self, rng: np.random.Generator, fx: Effects) -> None:
+        self.parts[int(rng.choice(len(self.parts), p=self.weights))].apply(rng, fx)
+
+    def __repr__(self) -> str:
+        return f"Mixture({list(self.parts)!r}, weights={self.weights.tolist()!r}, name={self.name!r})"
+
+
 def _positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -348,6 +379,9 @@ SCENARIOS: dict[str, object] = {
     "delay": ActionDelay,
     "hard": _hard,
     "randomized": DomainRandomization,
+    # a training mixture: half the episodes domain randomisation, half the "hard" combination
+    # (fresh wind headings and gusts each episode; docs/agent-experiments.md says why)
+    "randomized_hard": lambda: Mixture(("randomized", "hard"), name="randomized_hard"),
 }
 for _kind in ("constant", "sinusoidal", "dryden"):
     for _speed in (4.2, 8.5, 12.1):

@@ -48,22 +48,48 @@ from quad_env.evaluation import (
 from quad_env.scenarios import SUITES, expand_scenarios
 
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
-             "linear_error_integral", "se3", "pid")  # fmt: skip
+             "linear_error_observer_split", "linear_error_integral", "se3", "pid")  # fmt: skip
 #: The agents the benchmark trains, by kind: the training mode and TrainConfig overrides (on top of
 #: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
 #: estimate); "residual_isotropic": the same with one x/y gain and one z gain (the default
-#: residual actor); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
+#: residual actor before this round; these three pin the Gaussian exploration they ran with);
+#: "residual_isotropic_two_sde": the default residual agent (the isotropic actor on the 0.5 s and
+#: 1.5 s estimates, gSDE); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
 #: MLP of the whole observation and a 4-step history); "direct_isotropic": v from a bias-free
 #: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
 #: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
 #: entropy bonus of 0.005 (the previous defaults); "direct_randomized": that one trained on domain
 #: randomisation with the 1.5 s disturbance estimate in its observation;
-#: "direct_randomized_isotropic": the same with the direct defaults. Each kind names what
+#: "direct_randomized_isotropic": the same with the direct defaults; "residual_isotropic_two":
+#: the isotropic actor on the 0.5 s and 1.5 s estimates, trained on the randomized/hard mixture
+#: with gain-space exploration (gSDE). Each kind names what
 #: differs from the defaults, so a recorded run stays reproducible when a default changes.
+_PREV_RESIDUAL = {"log_std_init": -1.5, "ppo": {"use_sde": False}}  # before the gSDE default
 AGENT_KINDS: dict[str, dict] = {
-    "residual": {"mode": "residual", "actor_inputs": "disturbance"},
-    "residual_scheduled": {"mode": "residual", "actor_inputs": "scheduled", "observer_taus": (0.5, 1.5)},
-    "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic"},
+    "residual": {"mode": "residual", "actor_inputs": "disturbance", "observer_taus": (1.5,), **_PREV_RESIDUAL},
+    "residual_scheduled": {
+        "mode": "residual",
+        "actor_inputs": "scheduled",
+        "observer_taus": (0.5, 1.5),
+        **_PREV_RESIDUAL,
+    },
+    "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (1.5,), **_PREV_RESIDUAL},
+    "residual_isotropic_two_sde": {
+        "mode": "residual",
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized",
+        "log_std_init": -2.0,
+        "ppo": {"use_sde": True, "sde_sample_freq": -1},
+    },
+    "residual_isotropic_two": {
+        "mode": "residual",
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+        "log_std_init": -2.0,
+        "ppo": {"use_sde": True, "sde_sample_freq": -1},
+    },
     "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256, "ppo": {"ent_coef": 0.005}},
     "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
     "direct_randomized": {
@@ -87,11 +113,13 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual_isotropic": 500_000, "residual_scheduled": 500_000,
+    "quick": Preset(seeds=1, timesteps={"residual_isotropic_two_sde": 500_000, "residual_scheduled": 500_000,
                                         "direct_isotropic": 3_000_000},
                     scenarios=SUITES["quick"], episodes=3),
     "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
-                                       "residual_isotropic": 2_000_000, "direct": 3_000_000,
+                                       "residual_isotropic": 2_000_000, "residual_isotropic_two": 2_000_000,
+                                       "residual_isotropic_two_sde": 2_000_000,
+                                       "direct": 3_000_000,
                                        "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
                                        "direct_randomized_isotropic": 3_000_000},
                    scenarios=SUITES["full"], episodes=10),
@@ -204,9 +232,12 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
 #: Rows of the combined table: (label, controller name in the records).
 TABLE_ROWS = (
     ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
-    ("analytic + fast hand observer", "linear_error_observer_fast"), ("SE(3)", "se3"), ("PID", "pid"),
+    ("analytic + fast hand observer", "linear_error_observer_fast"),
+    ("analytic + split hand observer", "linear_error_observer_split"), ("SE(3)", "se3"), ("PID", "pid"),
     ("residual PPO, linear actor", "ppo_residual"),
     ("residual PPO, isotropic linear actor", "ppo_residual_isotropic"),
+    ("residual PPO, isotropic, fast + slow estimate, gSDE", "ppo_residual_isotropic_two_sde"),
+    ("residual PPO, the same trained on the randomized/hard mixture", "ppo_residual_isotropic_two"),
     ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
     ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
@@ -260,7 +291,7 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
         return "MET" if flag else "MISSED"
 
     lines = []
-    for kind in ("residual", "residual_isotropic", "residual_scheduled"):
+    for kind in (k for k, v in AGENT_KINDS.items() if v["mode"] == "residual"):
         rows = {x["scenario"]: x for x in agents.get(kind, [])}
         if not rows:
             continue
@@ -271,6 +302,12 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
             lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm vs hand observer "
                          f"{100 * obs_.rmse:.1f} ± {100 * obs_.rmse_ci:.1f} cm (target <= 30 cm, CIs apart): "
                          f"{ok(h['rmse'] <= 0.30 and apart)}")  # fmt: skip
+        split = {sc: base[c, sc] for (c, sc) in base if c == "linear_error_observer_split"}
+        better = [sc for sc, x in rows.items() if sc in split and x["failure_rate"] == 0
+                  and x["rmse"] + x["rmse_ci"] < split[sc].rmse - split[sc].rmse_ci]  # fmt: skip
+        if split:
+            lines.append(f"- {kind} vs the best hand design (split observer): better with CIs apart in "
+                         f"{', '.join(better) or 'no scenario'} of {len(set(rows) & set(split))}")  # fmt: skip
         for sc, target in (("wind_constant_8.5", 0.06), ("wind_constant_12.1", 0.094)):
             if sc in rows:
                 lines.append(f"- {kind}, {sc}: {100 * rows[sc]['rmse']:.1f} cm (target <= {100 * target:.1f} cm): "

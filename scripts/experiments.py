@@ -136,6 +136,112 @@ EXPERIMENTS: dict[str, dict] = {
         "log_std_init": -2.5,
     },
     # asymmetric actor-critic: the critic also reads the episode's plant parameters
+    # the isotropic actor on a fast and a slow estimate (four gains: x/y and z of each)
+    "residual-isotropic-two": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+    },
+    # the same from the split hand observer (fast x/y, slow z), less exploration
+    "residual-isotropic-split-hand": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand_split",
+        "log_std_init": -2.5,
+    },
+    # a residual of the isotropic form on the tracking errors, the integral and both estimates:
+    # it can retune the law's feedback (z damping against the start transient) with the estimates
+    "residual-feedback-isotropic": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "feedback_isotropic",
+        "observer_taus": (0.5, 1.5),
+    },
+    # the same two actors trained on half domain randomisation, half the hard combination
+    "residual-isotropic-two-mixture": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+    },
+    "residual-feedback-isotropic-mixture": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "feedback_isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+    },
+    # ... with a tilt-margin penalty (training only): -20 max(0, tilt - 0.8 rad)^2 per step
+    "residual-isotropic-two-mixture-tilt": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+        "tilt_penalty": 20.0,
+    },
+    # ... with the privileged critic (the episode's plant parameters)
+    "residual-isotropic-two-mixture-privileged": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+        "privileged_critic": True,
+    },
+    # from the split hand observer, on the mixture
+    "residual-isotropic-split-hand-mixture": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand_split",
+        "log_std_init": -2.5,
+        "scenario": "randomized_hard",
+    },
+    # from the split hand observer, on the mixture, with the tilt-margin penalty
+    "residual-isotropic-split-hand-mixture-tilt": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "actor_init": "hand_split",
+        "log_std_init": -2.5,
+        "scenario": "randomized_hard",
+        "tilt_penalty": 20.0,
+    },
+    # ... exploring the gains (gSDE: noise = estimates @ E, E held over a rollout) instead of the action
+    "residual-isotropic-two-mixture-sde": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+        "log_std_init": -2.0,
+        "ppo": {"use_sde": True, "sde_sample_freq": -1},
+    },
+    # gSDE on the fast and slow estimate, trained on domain randomisation alone (hard held out)
+    "residual-isotropic-two-sde": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "log_std_init": -2.0,
+        "ppo": {"use_sde": True, "sde_sample_freq": -1},
+    },
+    # ... with a longer horizon (gamma 0.99: 2 s instead of 1 s)
+    "residual-isotropic-two-mixture-gamma": {
+        "mode": "residual",
+        "total_timesteps": 2_000_000,
+        "actor_inputs": "isotropic",
+        "observer_taus": (0.5, 1.5),
+        "scenario": "randomized_hard",
+        "ppo": {"gamma": 0.99},
+    },
     "residual-isotropic-privileged": {
         "mode": "residual",
         "total_timesteps": 2_000_000,
@@ -157,6 +263,14 @@ EXPERIMENTS: dict[str, dict] = {
         "actor_init": "hand",
     },
 }
+#: What the residual experiments ran with before the default became the two-estimate gSDE agent
+#: (the 1.5 s estimate alone, log sigma_0 -1.5, Gaussian action noise): pinned in each, under its
+#: own settings, so every recorded row reproduces as recorded.
+_PREV_RESIDUAL = {"observer_taus": (1.5,), "log_std_init": -1.5, "ppo": {"use_sde": False}}
+for _cfg in EXPERIMENTS.values():
+    if _cfg.get("mode") == "residual":
+        _ppo = {**_PREV_RESIDUAL["ppo"], **_cfg.get("ppo", {})}
+        _cfg.update({**_PREV_RESIDUAL, **_cfg, "ppo": _ppo})
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 

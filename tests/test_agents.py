@@ -50,7 +50,8 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
 
 
 @pytest.mark.parametrize(
-    "actor_inputs", ["disturbance", "all", "general", "scheduled", "isotropic", "scheduled_isotropic"]
+    "actor_inputs",
+    ["disturbance", "all", "general", "scheduled", "isotropic", "scheduled_isotropic", "feedback_isotropic"],
 )
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
@@ -58,7 +59,7 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs)
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs in MLP_ACTORS else (1.5,)
+    taus = (0.5, 1.5) if actor_inputs in (*MLP_ACTORS, "feedback_isotropic") else (1.5,)
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -86,6 +87,55 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
     (c,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
     assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse and c.rmse > 3 * b.rmse
     np.testing.assert_allclose(a.position, b.position, atol=1e-5)
+
+
+@pytest.mark.parametrize("actor_inputs", ["disturbance", "isotropic"])
+def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor_inputs):
+    """actor_init="hand_split": before learning the agent flies as SplitObserver (fast x/y, slow z)."""
+    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.train import new_model
+    from baselines import SplitObserver
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, actor_init="hand_split",
+                              observer_taus=(0.5, 1.5)))  # fmt: skip
+    io, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    for scenario in ("wind_constant_8.5", "payload"):
+        (a,) = evaluate(agent, "x", [scenario], 1)
+        (b,) = evaluate(SplitObserver(), "x", [scenario], 1)
+        assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
+        np.testing.assert_allclose(a.position, b.position, atol=1e-5)
+    with pytest.raises(ValueError, match="hand_split"):
+        TrainConfig(actor_inputs="isotropic", actor_init="hand_split", observer_taus=(1.5,))
+
+
+def test_feedback_actor_reads_errors_and_estimates_not_the_reference(tmp_path):
+    """The residual feedback actor's blocks: e_p, e_v, e_a, e_j, the integral, the estimates --
+    never a reference block, so zero error and zero estimate give zero residual for any weights."""
+    import torch
+
+    from agents.runs import actor_blocks, make_io, make_vec_env
+    from agents.train import new_model
+    from quad_env.tasks import OBS
+
+    cfg = resolve(TrainConfig(n_envs=2, runs_dir=str(tmp_path), actor_inputs="feedback_isotropic",
+                              observer_taus=(0.5, 1.5)))  # fmt: skip
+    io, meta = make_io(cfg)
+    blocks = actor_blocks(meta)
+    assert blocks == (OBS.e_p.start, OBS.e_v.start, OBS.e_a.start, OBS.e_j.start, 23, 26, 29)
+    model, _ = new_model(cfg, make_vec_env(cfg), meta)
+    head = model.policy.action_net
+    with torch.no_grad():
+        head.weight.normal_()
+    x = torch.zeros(1, meta["obs_dim"])
+    for name in ("ref_acc", "ref_jerk", "ref_snap"):
+        x[0, getattr(OBS, name)] = torch.randn(3)
+    assert torch.equal(head(x), torch.zeros(1, 3))  # the reference alone: no residual
+    x[0, OBS.e_v.start] = 1.0
+    assert head(x)[0, 0] != 0
+    with pytest.raises(ValueError, match="residual"):
+        TrainConfig(mode="direct", actor_inputs="feedback_isotropic", observer_taus=(1.5,))
 
 
 def test_history_holds_the_last_measurements_and_applied_inputs():
@@ -120,7 +170,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs in MLP_ACTORS else (1.5,)
+    taus = (0.5, 1.5) if actor_inputs in (*MLP_ACTORS, "feedback_isotropic") else (1.5,)
     cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -228,10 +278,13 @@ def test_batched_adapter_equals_single_agent_envs():
     def io():
         return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5), history=3)
 
-    vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload"), io())
+    from agents.wrappers import TrainingTerms
+
+    terms = TrainingTerms(residual_penalty=0.1, tilt_penalty=5.0, tilt_margin=0.0)  # both terms act every step
+    vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload"), io(), terms)
     vec.seed(5)
-    singles = [AgentEnv(gym.wrappers.TimeLimit(gym.make("quad_env/Track-v0", scenario="payload").unwrapped, 30), io())
-               for _ in range(n)]  # fmt: skip
+    singles = [AgentEnv(gym.wrappers.TimeLimit(gym.make("quad_env/Track-v0", scenario="payload").unwrapped, 30), io(),
+                        terms) for _ in range(n)]  # fmt: skip
     obs = vec.reset()
     np.testing.assert_array_equal(obs, np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)]))
     rng, ends = np.random.default_rng(0), 0
@@ -241,6 +294,8 @@ def test_batched_adapter_equals_single_agent_envs():
         for i, e in enumerate(singles):
             o, r, term, trunc, inf = e.step(a[i])
             assert rew[i] == np.float32(r) and dones[i] == (term or trunc)
+            assert inf["reward_tilt"] == pytest.approx(-5.0 * inf["tilt"] ** 2, rel=1e-12)
+            assert inf["reward_residual"] < 0
             if term or trunc:
                 ends += 1
                 np.testing.assert_array_equal(infos[i]["terminal_observation"], o)

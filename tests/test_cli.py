@@ -46,7 +46,7 @@ def test_benchmark_cli_tiny(tmp_path):
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
                "--workers", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
-    assert "## Verdict" in text and "| ppo_residual_isotropic | hard |" in text
+    assert "## Verdict" in text and "| ppo_residual_isotropic_two_sde | hard |" in text
     assert "| ppo_direct_isotropic | nominal |" in text
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip
@@ -61,7 +61,8 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen
     assert "direct PPO, isotropic linear actor (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
-    assert "| controller | nominal | hard |" in table and "| residual PPO, isotropic linear actor (1 seeds) |" in table
+    assert "| controller | nominal | hard |" in table
+    assert "| residual PPO, isotropic, fast + slow estimate, gSDE (1 seeds) |" in table
     assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
 
 
@@ -75,7 +76,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual_isotropic | nominal |" in text and "| ppo_direct_isotropic | nominal |" in text
+    assert "| ppo_residual_isotropic_two_sde | nominal |" in text and "| ppo_direct_isotropic | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
@@ -113,7 +114,7 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
     third = run(*args[1:])
     assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
-    n_jobs = 7 + 3  # baselines and agents (one per kind), one scenario
+    n_jobs = 8 + 3  # baselines and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct_isotropic | nominal |") == 1
 

@@ -159,3 +159,21 @@ def test_partial_normalisation_scales_the_estimates_without_shifting_them():
     assert abs(out[0, 0]) < 0.5  # centred column
     np.testing.assert_allclose(out[0, 2:], raw[0, 2:] / ESTIMATE_SCALE)
     np.testing.assert_allclose(venv.unnormalize_obs(out), raw, rtol=1e-5)
+
+
+def test_split_observer_flies_hard_and_wind_as_documented():
+    """docs: the split hand observer (x/y from the 0.5 s estimate with the model's gain, z from
+    the 1.5 s estimate with gain 1) flies 8.5 m/s constant wind at 1.26 cm, and `hard` at 24.9 cm
+    with no failure -- below the hand observer's 35.1 cm, where the model's z gain on the same
+    estimates (FastObserver's) loses half the episodes."""
+    from baselines import SplitObserver
+
+    wind = summarize(evaluate(SplitObserver(), "s", ["wind_constant_8.5"], 2))[0]
+    assert wind.rmse < 0.0135
+    hard = evaluate(SplitObserver(), "s", ["hard"], 10)
+    assert not any(r.failed for r in hard)
+    assert np.mean([r.rmse for r in hard]) < 0.255
+    hand = evaluate(LinearErrorObserver(), "h", ["hard"], 10)
+    assert np.mean([r.rmse for r in hand]) > 0.34
+    with pytest.raises(ValueError, match="gain_z"):
+        SplitObserver(gain_z=-1.0)

@@ -189,3 +189,32 @@ def test_held_out_wind_speed_is_a_named_scenario():
     env = hover("wind_constant_15.0")
     u = env.unwrapped
     assert np.linalg.norm(u.fx.winds[0].velocity(0.0)) == pytest.approx(15.0)
+
+
+def test_mixture_draws_one_part_per_episode_with_its_weights():
+    """randomized_hard: half the episodes are exactly the hard combination, half domain
+    randomisation; seeded; bad weights raise."""
+    from quad_env.scenarios import Mixture
+
+    env = gym.make("quad_env/Track-v1", scenario="randomized_hard")
+    hard = gym.make("quad_env/Track-v1", scenario="hard")
+    hard.reset(seed=0)
+    ref = hard.unwrapped.fx.privileged()
+    is_hard = []
+    for seed in range(400):
+        env.reset(seed=seed)
+        p = env.unwrapped.fx.privileged()
+        same = np.allclose(np.delete(p, [5, 6]), np.delete(ref, [5, 6]))  # the wind heading is drawn anew
+        is_hard.append(same)
+    assert 0.43 < np.mean(is_hard) < 0.57  # 400 draws of p = 0.5: 3.5 standard deviations
+    env.reset(seed=7)
+    a = env.unwrapped.fx.privileged()
+    env.reset(seed=7)
+    np.testing.assert_array_equal(a, env.unwrapped.fx.privileged())
+    only = Mixture(("payload", "hard"), weights=(1.0, 0.0))
+    assert only.needs_motor_lag and only.random_plant
+    for bad in ((1.0,), (-1.0, 2.0), (0.0, 0.0), (np.nan, 1.0)):
+        with pytest.raises(ValueError, match="weights"):
+            Mixture(("payload", "hard"), weights=bad)
+    with pytest.raises(ValueError, match="unknown scenario"):
+        Mixture(("payload", "storm"))

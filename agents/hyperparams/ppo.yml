@@ -40,8 +40,11 @@ quad_env/Hover-v0:
 
 # v1 ids: residual agents on the batched env (vec_env "quad", agents.config.MODE_DEFAULTS): N = 256
 # envs x 32 steps = 8192 samples per rollout, 4 minibatches x 5 epochs at lr 1e-3, as the direct
-# agents (ppo_direct.yml) but gamma 0.98 and no entropy bonus. The v0 entries above are the
-# earlier DummyVecEnv(4) sizing, kept for rl-zoo3 (tests/test_agents.py) and older runs.
+# agents (ppo_direct.yml) but gamma 0.98 and no entropy bonus; gSDE exploration (use_sde: the
+# noise is the actor's input times a matrix drawn per env and held for the rollout, i.e. the
+# linear actor's gains are explored, not each step's action; measured with the isotropic actor,
+# docs/agent-experiments.md). The v0 entries above are the earlier DummyVecEnv(4) sizing, kept
+# for rl-zoo3 (tests/test_agents.py) and older runs.
 quad_env/Track-v1: &residual
   n_timesteps: !!float 3e6
   policy: MlpPolicy
@@ -56,6 +59,8 @@ quad_env/Track-v1: &residual
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: -1
   policy_kwargs:
     net_arch:
       pi: [128, 128]
