@@ -23,7 +23,9 @@ HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 #: 512 direct: 16384-sample rollouts halved the direct agent's error at the same wall time; its
 #: compiled loop runs every scenario's effects: ~25k PPO timesteps/s for residual agents on
 #: domain randomisation against 2.1k with DummyVecEnv(4), docs/bench_speed_ppo.md). Residual
-#: agents train on domain randomisation; direct agents on the nominal model with a linear actor on
+#: agents train on domain randomisation with a fast and a slow estimate (0.5 s, 1.5 s) and gSDE
+#: exploration (log sigma_0 -2 for the noise matrix; use_sde in agents/hyperparams/ppo.yml);
+#: direct agents on the nominal model with a linear actor on
 #: the error observation (the optimal tracking law on the linearised plant is linear in it) and no
 #: observer or integral (nothing to estimate on the nominal model). The runs behind these choices:
 #: docs/agent-experiments.md.

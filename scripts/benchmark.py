@@ -234,10 +234,10 @@ TABLE_ROWS = (
     ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
     ("analytic + fast hand observer", "linear_error_observer_fast"),
     ("analytic + split hand observer", "linear_error_observer_split"), ("SE(3)", "se3"), ("PID", "pid"),
-    ("residual PPO, linear actor", "ppo_residual"),
-    ("residual PPO, isotropic linear actor", "ppo_residual_isotropic"),
-    ("residual PPO, isotropic, fast + slow estimate, gSDE", "ppo_residual_isotropic_two_sde"),
+    ("**residual PPO, isotropic, fast + slow estimate, gSDE (default)", "ppo_residual_isotropic_two_sde"),
     ("residual PPO, the same trained on the randomized/hard mixture", "ppo_residual_isotropic_two"),
+    ("residual PPO, linear actor", "ppo_residual"),
+    ("residual PPO, isotropic linear actor, 1.5 s estimate", "ppo_residual_isotropic"),
     ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
     ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
@@ -258,7 +258,7 @@ def combined_table(records: list[EpisodeRecord], scenarios: list[str]) -> str:
             seeds = max(x["seeds"] for x in rows.values())
             cells = [(rows[s]["rmse"], rows[s]["rmse_ci"], rows[s]["failure_rate"]) if s in rows else None
                      for s in scenarios]  # fmt: skip
-            label = f"{label} ({seeds} seeds)"
+            label = f"{label} ({seeds} seeds)" + ("**" if label.startswith("**") else "")
         else:
             cells = [(base[name, s].rmse, base[name, s].rmse_ci, base[name, s].failure_rate)
                      if (name, s) in base else None for s in scenarios]  # fmt: skip

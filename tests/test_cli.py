@@ -62,7 +62,7 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "direct PPO, isotropic linear actor (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    assert "| residual PPO, isotropic, fast + slow estimate, gSDE (1 seeds) |" in table
+    assert "| **residual PPO, isotropic, fast + slow estimate, gSDE (default) (1 seeds)** |" in table
     assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
 
 
