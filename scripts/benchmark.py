@@ -65,6 +65,9 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: with gain-space exploration (gSDE). Each kind names what
 #: differs from the defaults, so a recorded run stays reproducible when a default changes.
 _PREV_RESIDUAL = {"log_std_init": -1.5, "ppo": {"use_sde": False}}  # before the gSDE default
+#: The residual default since the gSDE round, every setting named (it must not follow a later default).
+_TWO_SDE = {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (0.5, 1.5), "scenario": "randomized",
+            "log_std_init": -2.0, "ppo": {"use_sde": True, "sde_sample_freq": -1}}  # fmt: skip
 AGENT_KINDS: dict[str, dict] = {
     "residual": {"mode": "residual", "actor_inputs": "disturbance", "observer_taus": (1.5,), **_PREV_RESIDUAL},
     "residual_scheduled": {
@@ -74,22 +77,8 @@ AGENT_KINDS: dict[str, dict] = {
         **_PREV_RESIDUAL,
     },
     "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (1.5,), **_PREV_RESIDUAL},
-    "residual_isotropic_two_sde": {
-        "mode": "residual",
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized",
-        "log_std_init": -2.0,
-        "ppo": {"use_sde": True, "sde_sample_freq": -1},
-    },
-    "residual_isotropic_two": {
-        "mode": "residual",
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-        "log_std_init": -2.0,
-        "ppo": {"use_sde": True, "sde_sample_freq": -1},
-    },
+    "residual_isotropic_two_sde": _TWO_SDE,
+    "residual_isotropic_two": {**_TWO_SDE, "scenario": "randomized_hard"},
     "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256, "ppo": {"ent_coef": 0.005}},
     "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
     "direct_randomized": {

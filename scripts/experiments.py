@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from benchmark import AGENT_KINDS
 
 from agents.config import TrainConfig
 from agents.policy import load_policy
@@ -40,6 +41,9 @@ _OLD_PPO = {"n_steps": 32, "batch_size": 8192, "n_epochs": 4, "learning_rate": 3
 #: What the direct experiments recorded before the isotropic default ran with: N = 256 and the
 #: entropy bonus 0.005 (the rows recorded before that bonus say to add --set ppo.ent_coef=0).
 _PREV = {"n_envs": 256, "ppo": {"ent_coef": 0.005}}
+#: The isotropic residual actor on a fast and a slow estimate (the round of docs/agent-experiments.md
+#: "Four estimate gains"); its experiments add what they change.
+_TWO = {"mode": "residual", "total_timesteps": 2_000_000, "actor_inputs": "isotropic", "observer_taus": (0.5, 1.5)}
 EXPERIMENTS: dict[str, dict] = {
     # Direct agents. The rows recorded before the isotropic default pin what they ran with (_PREV,
     # and the odd actor where it was the default), so they reproduce as recorded.
@@ -137,21 +141,9 @@ EXPERIMENTS: dict[str, dict] = {
     },
     # asymmetric actor-critic: the critic also reads the episode's plant parameters
     # the isotropic actor on a fast and a slow estimate (four gains: x/y and z of each)
-    "residual-isotropic-two": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-    },
+    "residual-isotropic-two": {**_TWO},
     # the same from the split hand observer (fast x/y, slow z), less exploration
-    "residual-isotropic-split-hand": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "actor_init": "hand_split",
-        "log_std_init": -2.5,
-    },
+    "residual-isotropic-split-hand": {**_TWO, "actor_init": "hand_split", "log_std_init": -2.5},
     # a residual of the isotropic form on the tracking errors, the integral and both estimates:
     # it can retune the law's feedback (z damping against the start transient) with the estimates
     "residual-feedback-isotropic": {
@@ -161,13 +153,7 @@ EXPERIMENTS: dict[str, dict] = {
         "observer_taus": (0.5, 1.5),
     },
     # the same two actors trained on half domain randomisation, half the hard combination
-    "residual-isotropic-two-mixture": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-    },
+    "residual-isotropic-two-mixture": {**_TWO, "scenario": "randomized_hard"},
     "residual-feedback-isotropic-mixture": {
         "mode": "residual",
         "total_timesteps": 2_000_000,
@@ -176,72 +162,26 @@ EXPERIMENTS: dict[str, dict] = {
         "scenario": "randomized_hard",
     },
     # ... with a tilt-margin penalty (training only): -20 max(0, tilt - 0.8 rad)^2 per step
-    "residual-isotropic-two-mixture-tilt": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-        "tilt_penalty": 20.0,
-    },
+    "residual-isotropic-two-mixture-tilt": {**_TWO, "scenario": "randomized_hard", "tilt_penalty": 20.0},
     # ... with the privileged critic (the episode's plant parameters)
-    "residual-isotropic-two-mixture-privileged": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-        "privileged_critic": True,
-    },
+    "residual-isotropic-two-mixture-privileged": {**_TWO, "scenario": "randomized_hard", "privileged_critic": True},
     # from the split hand observer, on the mixture
     "residual-isotropic-split-hand-mixture": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
+        **_TWO,
         "actor_init": "hand_split",
         "log_std_init": -2.5,
         "scenario": "randomized_hard",
     },
     # from the split hand observer, on the mixture, with the tilt-margin penalty
     "residual-isotropic-split-hand-mixture-tilt": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
+        **_TWO,
         "actor_init": "hand_split",
         "log_std_init": -2.5,
         "scenario": "randomized_hard",
         "tilt_penalty": 20.0,
     },
-    # ... exploring the gains (gSDE: noise = estimates @ E, E held over a rollout) instead of the action
-    "residual-isotropic-two-mixture-sde": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-        "log_std_init": -2.0,
-        "ppo": {"use_sde": True, "sde_sample_freq": -1},
-    },
-    # gSDE on the fast and slow estimate, trained on domain randomisation alone (hard held out)
-    "residual-isotropic-two-sde": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "log_std_init": -2.0,
-        "ppo": {"use_sde": True, "sde_sample_freq": -1},
-    },
     # ... with a longer horizon (gamma 0.99: 2 s instead of 1 s)
-    "residual-isotropic-two-mixture-gamma": {
-        "mode": "residual",
-        "total_timesteps": 2_000_000,
-        "actor_inputs": "isotropic",
-        "observer_taus": (0.5, 1.5),
-        "scenario": "randomized_hard",
-        "ppo": {"gamma": 0.99},
-    },
+    "residual-isotropic-two-mixture-gamma": {**_TWO, "scenario": "randomized_hard", "ppo": {"gamma": 0.99}},
     "residual-isotropic-privileged": {
         "mode": "residual",
         "total_timesteps": 2_000_000,
@@ -271,6 +211,12 @@ for _cfg in EXPERIMENTS.values():
     if _cfg.get("mode") == "residual":
         _ppo = {**_PREV_RESIDUAL["ppo"], **_cfg.get("ppo", {})}
         _cfg.update({**_PREV_RESIDUAL, **_cfg, "ppo": _ppo})
+# Experiments recorded with the gSDE residual default, defined from the benchmark's agent kinds
+# (one place for each configuration): the default trained on domain randomisation alone (hard held
+# out) and the same on the randomized/hard mixture.
+EXPERIMENTS["residual-isotropic-two-sde"] = {**AGENT_KINDS["residual_isotropic_two_sde"], "total_timesteps": 2_000_000}
+EXPERIMENTS["residual-isotropic-two-mixture-sde"] = {**AGENT_KINDS["residual_isotropic_two"],
+                                                     "total_timesteps": 2_000_000}  # fmt: skip
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 
