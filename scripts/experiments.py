@@ -217,6 +217,9 @@ for _cfg in EXPERIMENTS.values():
 EXPERIMENTS["residual-isotropic-two-sde"] = {**AGENT_KINDS["residual_isotropic_two_sde"], "total_timesteps": 2_000_000}
 EXPERIMENTS["residual-isotropic-two-mixture-sde"] = {**AGENT_KINDS["residual_isotropic_two"],
                                                      "total_timesteps": 2_000_000}  # fmt: skip
+# the gSDE default started at the split hand observer
+EXPERIMENTS["residual-isotropic-two-sde-split-hand"] = {**EXPERIMENTS["residual-isotropic-two-sde"],
+                                                        "actor_init": "hand_split"}  # fmt: skip
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 
