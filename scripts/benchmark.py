@@ -99,6 +99,7 @@ class Preset:
     timesteps: dict[str, int]  # per agent kind (the kinds trained by default)
     scenarios: tuple[str, ...]
     episodes: int
+    crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
 
 
 PRESETS = {
@@ -111,7 +112,7 @@ PRESETS = {
                                        "direct": 3_000_000,
                                        "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
                                        "direct_randomized_isotropic": 3_000_000},
-                   scenarios=SUITES["full"], episodes=10),
+                   scenarios=SUITES["full"], episodes=10, crash_seeds=100),
 }  # fmt: skip
 
 
@@ -174,6 +175,25 @@ def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenar
     if todo:
         run_parallel(_train_one, [tasks[i] for i in todo], backend, min(workers, len(todo)), on_done=done)
     return sorted(out, key=lambda x: (x[0], x[2]))
+
+
+def kind_of_run(run_dir: Path) -> str:
+    """The agent kind (:data:`AGENT_KINDS`) a saved run was trained as: the first kind whose every
+    setting the run's resolved ``config.yaml`` has (PPO settings included), else the run's mode."""
+    import yaml
+
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+
+    def same(key: str, want: object) -> bool:
+        have = config.get(key)
+        if isinstance(want, dict):
+            return isinstance(have, dict) and all(have.get(k, False) == v for k, v in want.items())
+        return (list(want) if isinstance(want, tuple) else want) == have
+
+    for kind, fields in AGENT_KINDS.items():
+        if all(same(key, want) for key, want in fields.items()):
+            return kind
+    return config["mode"]
 
 
 def _train_key(task: tuple) -> str:
@@ -257,6 +277,28 @@ def combined_table(records: list[EpisodeRecord], scenarios: list[str]) -> str:
     return "\n".join(lines)
 
 
+def crash_table(records: list[EpisodeRecord], n: int) -> list[str]:
+    """Markdown rows: per controller (agents: per kind, each training seed's rate listed) the failed
+    episodes of ``n`` seeds of one scenario and the RMSE [cm] of the episodes that flew."""
+    lines = ["| controller | failed | failure rate | RMSE of the survivors [cm] |", "|---|---:|---:|---:|"]
+    groups: dict[str, dict[str, list[EpisodeRecord]]] = {}
+    for r in records:
+        kind, _, seed = r.controller.partition("/")
+        groups.setdefault(kind, {}).setdefault(seed, []).append(r)
+    for kind, by_seed in groups.items():
+        eps = [r for rs in by_seed.values() for r in rs]
+        failed = sum(r.failed for r in eps)
+        flew = [r.rmse for r in eps if not r.failed]
+        rmse = f"{100 * np.mean(flew):.1f}" if flew else "–"
+        if len(by_seed) > 1:
+            per = ", ".join(f"{100 * np.mean([r.failed for r in rs]):.0f}" for _, rs in sorted(by_seed.items()))
+            lines.append(f"| {kind} ({len(by_seed)} seeds × {n}) | {failed} of {len(eps)} | "
+                         f"{failed / len(eps):.1%} (per seed: {per} %) | {rmse} |")  # fmt: skip
+        else:
+            lines.append(f"| {kind} | {failed} of {len(eps)} | {failed / len(eps):.0%} | {rmse} |")
+    return lines
+
+
 def _cell(c: tuple[float, float, float] | None) -> str:
     if c is None:
         return "–"
@@ -331,6 +373,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seeds", type=int, help="training seeds per mode (preset default)")
     ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (preset default)")
     ap.add_argument("--episodes", type=int, help="evaluation episodes per scenario (preset default)")
+    ap.add_argument("--crash-seeds", type=int, default=None,
+                    help="also run `hard` over this many evaluation seeds and report its failure rates "
+                         "(preset default: full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
@@ -387,19 +432,8 @@ def main(argv: list[str] | None = None) -> None:
         trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra,
                                args.backend, out / "cache")  # fmt: skip
     else:
-        import yaml
-
-        trained = []
-        for k, path in enumerate(args.agents):
-            meta = yaml.safe_load((Path(path).parent / "agent.yaml").read_text())
-            kind = {
-                "scheduled": "residual_scheduled",
-                "isotropic": "residual_isotropic",
-                "odd_isotropic": "direct_isotropic",
-            }.get(meta.get("actor_inputs"), meta["mode"])
-            if kind.startswith("direct") and meta.get("observer_taus"):
-                kind = "direct_randomized" if kind == "direct" else "direct_randomized_isotropic"
-            trained.append((kind, path, k, float("nan")))
+        trained = [(kind_of_run(Path(path).parent), path, k, float("nan")) for k, path in enumerate(args.agents)]
+        args.modes = list(dict.fromkeys(kind for kind, *_ in trained))  # the header names these, not a preset's
     with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)
         w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
@@ -414,6 +448,12 @@ def main(argv: list[str] | None = None) -> None:
     baseline_records = [r for r in records if "/" not in r.controller]
     rows = write_results(records, out)
     write_results(baseline_records, out / "baselines", plots=False)
+    crash_seeds = preset.crash_seeds if args.crash_seeds is None else args.crash_seeds
+    crash_md: list[str] = []
+    if "hard" in scenarios and crash_seeds > episodes:
+        more = [Job(spec, "hard", tuple(eval_seeds(crash_seeds)[episodes:])) for spec in specs]
+        extra = run_jobs(more, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
+        crash_md = crash_table([r for r in records if r.scenario == "hard"] + extra, crash_seeds)
 
     base_rows = summarize(baseline_records)
     agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
@@ -435,6 +475,10 @@ def main(argv: list[str] | None = None) -> None:
            f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
            f"{time.perf_counter() - t_start:.0f} s.", ""]  # fmt: skip
     md += ["## Verdict (the agent targets)", "", *verdict(base_rows, agents), ""]
+    if crash_md:
+        md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
+               f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "
+               "per cent (a 5 % design passes 'no failure in 10' with P = 0.6).", "", *crash_md, ""]  # fmt: skip
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "",
            "| agent | scenario | seeds | RMSE [cm] | failure rate |", "|---|---|---:|---:|---:|"]  # fmt: skip
     for mode_rows in agents.values():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import os
 import subprocess
 import sys
@@ -44,9 +45,18 @@ def test_benchmark_cli_tiny(tmp_path):
     out = tmp_path / "bench"
     proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--workers", "2")  # fmt: skip
+               "--workers", "2", "--crash-seeds", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
     assert "## Verdict" in text and "| ppo_residual_isotropic_two_sde | hard |" in text
+    assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_split | " in text
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        from benchmark import kind_of_run
+    finally:
+        sys.path.pop(0)
+    with open(out / "training.csv") as f:  # a saved run's kind is found from its config
+        for row in csv.DictReader(f):
+            assert kind_of_run(Path(row["model"]).parent) == row["mode"]
     assert "| ppo_direct_isotropic | nominal |" in text
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip
