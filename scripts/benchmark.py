@@ -197,15 +197,17 @@ def kind_of_run(run_dir: Path) -> str:
 
 
 def _train_key(task: tuple) -> str:
-    """The resolved training configuration (hyperparameter files included), without runs_dir."""
+    """The resolved training configuration (hyperparameter files included), without runs_dir; nested
+    mappings by sorted keys, so the order a setting comes from (a YAML file or a kind) does not matter."""
     import hashlib
+    import json
 
     from agents.config import resolve
 
     kind, seed, timesteps, scenario, _, extra = task
     cfg = resolve(_config(kind, seed, timesteps, scenario, extra))
     config = {k: v for k, v in cfg.to_dict().items() if k != "runs_dir"}
-    return hashlib.sha256(repr(sorted(config.items())).encode()).hexdigest()[:24]
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 
 
 def agent_rows(records: list[EpisodeRecord], label: str, scenarios: list[str]) -> list[dict]:
