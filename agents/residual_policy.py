@@ -205,7 +205,7 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
 
     ``gains`` maps time constants (each one of ``taus``) to per-axis gains (x, y, z): {1.5: (96,
     96, 1)} is :class:`baselines.LinearErrorObserver`, {0.5: (89.05, 89.05, 0), 1.5: (0, 0, 1)}
-    :class:`baselines.SplitObserver` (:data:`HAND_DESIGNS`). The actor reads the estimates divided
+    :class:`baselines.SplitObserver` (:func:`hand_design`). The actor reads the estimates divided
     by ``estimate_scale``; its action a is scaled by ``residual_scale``: a_k = -gain_k *
     estimate_scale / residual_scale_k * (d_hat_k / scale). Only valid when the estimate block
     reaches the output layer unchanged (no hidden layers on it). For the isotropic heads (one x/y

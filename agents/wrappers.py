@@ -226,6 +226,10 @@ class TrainingTerms:
         self.residual_penalty, self.tilt_penalty = float(residual_penalty), float(tilt_penalty)
         self.tilt_margin = float(tilt_margin)
 
+    def for_mode(self, mode: str) -> TrainingTerms:
+        """These terms for an agent of ``mode`` (the residual penalty acts on residual agents only)."""
+        return self if mode == "residual" else TrainingTerms(0.0, self.tilt_penalty, self.tilt_margin)
+
     def __bool__(self) -> bool:
         return bool(self.residual_penalty or self.tilt_penalty)
 
@@ -249,10 +253,7 @@ class AgentEnv(gym.Wrapper):
     def __init__(self, env: gym.Env, io: AgentIO, terms: TrainingTerms | None = None) -> None:
         super().__init__(env)
         self.io = io
-        terms = terms or TrainingTerms()
-        if io.mode != "residual":
-            terms = TrainingTerms(0.0, terms.tilt_penalty, terms.tilt_margin)
-        self.terms = terms
+        self.terms = (terms or TrainingTerms()).for_mode(io.mode)
         dim = io.obs_dim(env.observation_space.shape[0])
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, env.action_space.shape, dtype=np.float32)

@@ -178,8 +178,9 @@ def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenar
 
 
 def kind_of_run(run_dir: Path) -> str:
-    """The agent kind (:data:`AGENT_KINDS`) a saved run was trained as: the first kind whose every
-    setting the run's resolved ``config.yaml`` has (PPO settings included), else the run's mode."""
+    """The agent kind (:data:`AGENT_KINDS`) a saved run was trained as: of the kinds whose every
+    setting the run's resolved ``config.yaml`` has (PPO settings included), the one naming the most
+    settings ("direct_randomized" over "direct", which leaves the scenario open); else the mode."""
     import yaml
 
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
@@ -190,10 +191,8 @@ def kind_of_run(run_dir: Path) -> str:
             return isinstance(have, dict) and all(have.get(k, False) == v for k, v in want.items())
         return (list(want) if isinstance(want, tuple) else want) == have
 
-    for kind, fields in AGENT_KINDS.items():
-        if all(same(key, want) for key, want in fields.items()):
-            return kind
-    return config["mode"]
+    matches = [kind for kind, fields in AGENT_KINDS.items() if all(same(k, v) for k, v in fields.items())]
+    return max(matches, key=lambda kind: len(AGENT_KINDS[kind])) if matches else config["mode"]
 
 
 def _train_key(task: tuple) -> str:

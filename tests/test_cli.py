@@ -154,3 +154,24 @@ def test_experiments_cli_tiny(tmp_path):
     assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
     (row,) = [json.loads(x) for x in (tmp_path / "experiments" / "direct-isotropic.jsonl").read_text().splitlines()]
     assert row["seed"] == 0 and len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] in (0, 1)
+
+
+def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
+    """benchmark.kind_of_run (what --agents labels a saved run with): every kind's own resolved
+    config maps back to that kind, the more specific one where two match (direct_randomized over
+    direct)."""
+    import yaml
+
+    from agents.config import resolve
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import benchmark
+    finally:
+        sys.path.pop(0)
+    for kind in benchmark.AGENT_KINDS:
+        run_dir = tmp_path / kind
+        run_dir.mkdir()
+        cfg = resolve(benchmark._config(kind, 0, 1000, None, ()))
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+        assert benchmark.kind_of_run(run_dir) == kind
