@@ -246,8 +246,9 @@ def hand_design(name: str) -> dict[float, np.ndarray]:
     if name == "hand":
         return {1.5: LinearErrorObserver().gains}
     if name == "hand_split":
-        g = SplitObserver().gains
-        return {0.5: np.array([g[0], g[1], 0.0]), 1.5: np.array([0.0, 0.0, g[2]])}
+        split = SplitObserver()
+        (tau_xy, tau_z), g = split.observer.taus, split.gains
+        return {float(tau_xy): np.array([g[0], g[1], 0.0]), float(tau_z): np.array([0.0, 0.0, g[2]])}
     raise ValueError(f"unknown hand design {name!r}")
 
 

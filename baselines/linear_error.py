@@ -271,10 +271,14 @@ class LinearErrorObserver(Controller):
         self.observer.reset()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        d_hat = self.observer.update(obs)
+        d_hat = self._estimate(self.observer.update(obs))
         v = self.law.act(obs) - self.gains * d_hat
         self.observer.applied(v)
         return v
+
+    def _estimate(self, d: np.ndarray) -> np.ndarray:
+        """The (n, 3) estimate the gains multiply, from the observer's columns (one estimate here)."""
+        return d
 
 
 class FastObserver(LinearErrorObserver):
@@ -323,12 +327,8 @@ class SplitObserver(LinearErrorObserver):
         self.gains[2] = float(gain_z)
         self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, (tau_xy, tau_z))
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        d = self.observer.update(obs)  # columns: (x, y, z) at tau_xy, then at tau_z
-        d_hat = np.concatenate([d[:, 0:2], d[:, 5:6]], axis=1)
-        v = self.law.act(obs) - self.gains * d_hat
-        self.observer.applied(v)
-        return v
+    def _estimate(self, d: np.ndarray) -> np.ndarray:
+        return np.concatenate([d[:, 0:2], d[:, 5:6]], axis=1)  # x, y at tau_xy; z at tau_z
 
 
 def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
