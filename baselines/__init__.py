@@ -12,8 +12,12 @@
 * ``linear_error_observer_fast`` -- the same with a fast estimate (0.5 s) and the model-derived
   gains: the other end of the hand observer's trade (exact in constant wind, crashes in ``hard``);
 * ``linear_error_observer_split`` -- x/y from the fast estimate with the model's gain, z from the
-  slow one with gain 1: the best hand design found here (``hard`` 25 cm against the hand
-  observer's 35);
+  slow one with gain 1 (``hard`` 25 cm against the hand observer's 35);
+* ``linear_error_observer_guarded``, ``linear_error_observer_split_guarded`` -- the hand and split
+  observers with the guards of :mod:`baselines.guard` (a v_z floor that keeps the thrust axis
+  within 60 deg, setpoint limits on the x/y law's cascade): they remove the crashes of ``hard``
+  (none in 100 evaluation seeds) and change nothing in the other scenarios; the guarded split
+  observer is the best hand design found here;
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """
@@ -25,6 +29,8 @@ from typing import Any
 from baselines.base import Controller
 from baselines.linear_error import (
     FastObserver,
+    GuardedObserver,
+    GuardedSplitObserver,
     InLoopLinearError,
     LinearErrorController,
     LinearErrorIntegral,
@@ -41,6 +47,8 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error_observer": LinearErrorObserver,
     "linear_error_observer_fast": FastObserver,
     "linear_error_observer_split": SplitObserver,
+    "linear_error_observer_guarded": GuardedObserver,
+    "linear_error_observer_split_guarded": GuardedSplitObserver,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -59,6 +67,8 @@ __all__ = [
     "CascadedPID",
     "Controller",
     "FastObserver",
+    "GuardedObserver",
+    "GuardedSplitObserver",
     "InLoopLinearError",
     "LinearErrorController",
     "LinearErrorIntegral",

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from baselines.base import Controller
+from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints
 from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.layers import DEFAULT_V_MAX, ErrorLawInLoop
 from quad_env.params import QuadParams
@@ -57,6 +58,9 @@ class LinearErrorController(Controller):
             mismatch then decays with the filter poles and z keeps its designed dynamics.
         hold_dt: How long each action is held (the env's ctrl_dt); the z feedforward looks
             hold_dt / 2 ahead to cancel the hold's mean delay (0: no look-ahead).
+        limits: Setpoint limits (velocity, acceleration, jerk) [m/s, m/s^2, m/s^3] of the x/y
+            law's cascaded form (:func:`baselines.guard.limit_setpoints`), or None for the plain
+            law; while no setpoint reaches its limit the command is the plain law's, bit for bit.
     """
 
     action_layer = "linearized"
@@ -69,7 +73,13 @@ class LinearErrorController(Controller):
         gains: Sequence[float] | None = None,
         vz_bandwidth: float = 20.0,
         hold_dt: float = 0.02,
+        limits: Sequence[float] | None = None,
     ) -> None:
+        if limits is not None:
+            limits = tuple(float(x) for x in limits)
+            if len(limits) != 3 or not all(np.isfinite(x) and x > 0 for x in limits):
+                raise ValueError(f"limits must be None or three positive finite numbers, got {limits!r}")
+        self.limits = limits
         if not (np.isfinite(hold_dt) and hold_dt >= 0):
             raise ValueError(f"hold_dt must be >= 0, got {hold_dt!r}")
         self.hold_dt = float(hold_dt)
@@ -87,6 +97,8 @@ class LinearErrorController(Controller):
         self.gains = np.asarray(gains, dtype=float)
         if self.gains.shape != (6,) or not np.isfinite(self.gains).all():
             raise ValueError(f"gains must be six finite numbers, got {gains!r}")
+        if self.limits is not None and not (self.b > 0).all():
+            raise ValueError("setpoint limits need positive x/y gains b (the cascaded form divides by them)")
 
     @property
     def a(self) -> np.ndarray:
@@ -106,6 +118,8 @@ class LinearErrorController(Controller):
         ref_acc, ref_jerk, ref_snap = obs[:, OBS.ref_acc], obs[:, OBS.ref_jerk], obs[:, OBS.ref_snap]
         v = np.empty((len(obs), 3))
         v[:, 0:2] = ref_snap[:, 0:2] - b3 * ej[:, 0:2] - b2 * ea[:, 0:2] - b1 * ev[:, 0:2] - b0 * ep[:, 0:2]
+        if self.limits is not None:
+            limit_setpoints(v, obs, self.b, self.limits)
         # Held for one agent step, v acts on average T/2 late: the z feedforward looks T/2 ahead
         # (Taylor series from the observed reference derivatives).
         h = 0.5 * self.hold_dt
@@ -250,12 +264,15 @@ class LinearErrorObserver(Controller):
         tau: The observer's low-pass time constant [s].
         gains: "b2" or "model" (above).
         params: The model's parameters (for ``gains="model"``; default ``QuadParams()``).
+        tilt_guard: Guard tilt [rad] of :func:`baselines.guard.guard_tilt` applied to the final v
+            (the observer is told the guarded v), or None for no guard.
         **kwargs: :class:`LinearErrorController` arguments.
     """
 
     name = "linear_error_observer"
 
-    def __init__(self, tau: float = 1.5, gains: str = "b2", params: QuadParams | None = None, **kwargs: Any) -> None:
+    def __init__(self, tau: float = 1.5, gains: str = "b2", params: QuadParams | None = None,
+                 tilt_guard: float | None = None, **kwargs: Any) -> None:  # fmt: skip
         from baselines.observer import DisturbanceObserver
 
         if not np.isscalar(tau):
@@ -266,6 +283,9 @@ class LinearErrorObserver(Controller):
         b2 = self.law.b[2]
         self.gains = np.array([b2, b2, 1.0]) if gains == "b2" else disturbance_gains(self.law, params)
         self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, tau)
+        if tilt_guard is not None and not (0.0 < tilt_guard < np.pi / 2):
+            raise ValueError(f"tilt_guard must be None or in (0, pi/2) rad, got {tilt_guard!r}")
+        self.tilt_guard = tilt_guard
 
     def reset(self) -> None:
         self.observer.reset()
@@ -273,6 +293,8 @@ class LinearErrorObserver(Controller):
     def act(self, obs: np.ndarray) -> np.ndarray:
         d_hat = self._estimate(self.observer.update(obs))
         v = self.law.act(obs) - self.gains * d_hat
+        if self.tilt_guard is not None:
+            guard_tilt(v, obs, self.tilt_guard)
         self.observer.applied(v)
         return v
 
@@ -318,17 +340,40 @@ class SplitObserver(LinearErrorObserver):
     name = "linear_error_observer_split"
 
     def __init__(self, tau_xy: float = 0.5, tau_z: float = 1.5, gain_z: float = 1.0,
-                 params: QuadParams | None = None, **kwargs: Any) -> None:  # fmt: skip
+                 params: QuadParams | None = None, tilt_guard: float | None = None, **kwargs: Any) -> None:  # fmt: skip
         from baselines.observer import DisturbanceObserver
 
         if not (np.isfinite(gain_z) and gain_z >= 0):
             raise ValueError(f"gain_z must be finite and >= 0, got {gain_z!r}")
-        super().__init__(tau=tau_z, gains="model", params=params, **kwargs)
+        super().__init__(tau=tau_z, gains="model", params=params, tilt_guard=tilt_guard, **kwargs)
         self.gains[2] = float(gain_z)
         self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, (tau_xy, tau_z))
 
     def _estimate(self, d: np.ndarray) -> np.ndarray:
         return np.concatenate([d[:, 0:2], d[:, 5:6]], axis=1)  # x, y at tau_xy; z at tau_z
+
+
+class GuardedObserver(LinearErrorObserver):
+    """:class:`LinearErrorObserver` with both guards of :mod:`baselines.guard`: the tilt guard
+    (60 deg) and the setpoint limits (2 m/s, 6 m/s^2, 60 m/s^3)."""
+
+    name = "linear_error_observer_guarded"
+
+    def __init__(self, tilt_guard: float | None = GUARD_TILT, limits: Sequence[float] | None = SETPOINT_LIMITS,
+                 **kwargs: Any) -> None:  # fmt: skip
+        super().__init__(tilt_guard=tilt_guard, limits=limits, **kwargs)
+
+
+class GuardedSplitObserver(SplitObserver):
+    """:class:`SplitObserver` with both guards of :mod:`baselines.guard`: the best hand design
+    found here (``hard`` 25.0 cm, none of 100 evaluation seeds failed against 5 without the
+    guards, ``docs/agent-experiments.md``)."""
+
+    name = "linear_error_observer_split_guarded"
+
+    def __init__(self, tilt_guard: float | None = GUARD_TILT, limits: Sequence[float] | None = SETPOINT_LIMITS,
+                 **kwargs: Any) -> None:  # fmt: skip
+        super().__init__(tilt_guard=tilt_guard, limits=limits, **kwargs)
 
 
 def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:

@@ -1,0 +1,86 @@
+"""Two guards that keep the analytic law inside the envelope where its linearisation holds.
+
+Both act only in large transients: on the nominal figure-8 and in every scenario of the suite
+but ``hard`` a guarded controller flies as its unguarded self (bit for bit on the nominal model,
+tested), while in ``hard`` they remove the start-transient crashes
+(``docs/agent-experiments.md``, "Guards").
+
+**Tilt guard** (:func:`guard_tilt`). On the model the thrust acceleration is
+S/m n = x'' - g + (D/m) x' (world frame, z up), so the thrust axis' tilt theta obeys
+
+    tan(theta) = |(x'', y'') + (D/m)(x', y')| / (g + z'' + (D_z/m) z').
+
+The x/y chain of the exact law fixes (x'', y'') as a state (x'''' = v_x) while z'' follows v_z
+within the layer's v_z filter. A command asking z'' near -g leaves the lateral acceleration to a
+vanishing thrust: the law tilts the axis as far as the x/y chain needs, past the 70 deg
+termination. The guard lifts v_z to
+
+    v_z >= |(x'', y'')| / tan(theta_max) - g,
+
+giving attitude priority over z when the thrust margin runs out. The drag terms are left out
+(the flat observation carries velocity errors, not velocities; at the figure-8's ~2 m/s they
+shift the bound by about 1 m/s^2, which the choice of theta_max absorbs).
+
+**Setpoint limits** (:func:`limit_setpoints`). The x/y law (32)/(33) multiplied out of a cascade,
+
+    v = s_r - k_4 (e_j - j_d),  j_d = -k_3 (e_a - a_d),  a_d = -k_2 (e_v - v_d),  v_d = -k_1 e_p,
+
+with k_4 = b_3, k_3 = b_2 / b_3, k_2 = b_1 / b_2, k_1 = b_0 / b_1 (e = actual - reference). A
+metre of position error asks a snap of several thousand m/s^4; the layer clips it to its Box
+(100 m/s^4), and a quartic chain driven by clipped linear feedback oscillates with growing
+amplitude (the ``diverged`` endings of ``hard``). Clipping the setpoints v_d, a_d, j_d instead
+corrects a large error at bounded velocity, acceleration and jerk -- the limits a flight
+controller puts on its cascade -- and leaves the law untouched while none is reached.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from quad_env.params import QuadParams
+from quad_env.tasks import OBS
+
+#: Default guard tilt theta_max [rad] (60 deg, 10 deg inside the 70 deg termination).
+GUARD_TILT = math.radians(60.0)
+#: Default setpoint limits (velocity, acceleration, jerk error) [m/s, m/s^2, m/s^3].
+SETPOINT_LIMITS = (2.0, 6.0, 60.0)
+
+
+def vz_floor(obs: np.ndarray, max_tilt: float, gravity: float | None = None) -> np.ndarray:
+    """The lowest v_z [m/s^2] (n,) that keeps the thrust axis within ``max_tilt`` [rad] for the
+    lateral acceleration in the flat observations ``obs`` (n, >= OBS_DIM)."""
+    g = QuadParams().gravity if gravity is None else float(gravity)
+    a = np.asarray(obs[:, OBS.e_a], dtype=np.float64) + obs[:, OBS.ref_acc]  # float64 whatever obs is
+    return np.hypot(a[:, 0], a[:, 1]) / math.tan(max_tilt) - g
+
+
+def guard_tilt(v: np.ndarray, obs: np.ndarray, max_tilt: float) -> np.ndarray:
+    """Raise v_z (column 2 of ``v`` (n, >= 3), in place) to :func:`vz_floor`; returns ``v``."""
+    if not (0.0 < max_tilt < math.pi / 2):
+        raise ValueError(f"max_tilt must be in (0, pi/2) rad, got {max_tilt!r}")
+    np.maximum(v[:, 2], vz_floor(obs, max_tilt), out=v[:, 2])
+    return v
+
+
+def limit_setpoints(v: np.ndarray, obs: np.ndarray, b: Sequence[float], limits: Sequence[float]) -> np.ndarray:
+    """Replace the x/y command (columns 0, 1 of ``v``, in place) by the cascaded law with clipped
+    setpoints wherever a setpoint of the law with gains ``b`` = (b_0, b_1, b_2, b_3) exceeds
+    ``limits`` = (velocity, acceleration, jerk); elsewhere ``v`` is left as it is. Returns ``v``."""
+    b0, b1, b2, b3 = (float(x) for x in b)
+    v_max, a_max, j_max = (float(x) for x in limits)
+    k4, k3, k2, k1 = b3, b2 / b3, b1 / b2, b0 / b1
+    ep, ev, ea, ej = (np.asarray(obs[:, s][:, 0:2], dtype=np.float64) for s in (OBS.e_p, OBS.e_v, OBS.e_a, OBS.e_j))
+    v_d = -k1 * ep
+    v_c = np.clip(v_d, -v_max, v_max)
+    a_d = k2 * (v_c - ev)
+    a_c = np.clip(a_d, -a_max, a_max)
+    j_d = k3 * (a_c - ea)
+    j_c = np.clip(j_d, -j_max, j_max)
+    limited = (v_d != v_c) | (a_d != a_c) | (j_d != j_c)
+    if limited.any():
+        cascade = obs[:, OBS.ref_snap][:, 0:2] + k4 * (j_c - ej)
+        v[:, 0:2] = np.where(limited, cascade, v[:, 0:2])
+    return v

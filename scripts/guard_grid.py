@@ -1,0 +1,50 @@
+"""The guards' grids on the hand designs: ``hard`` over N evaluation seeds, failed and RMSE of the
+survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agent-experiments.md``,
+"Guards").
+
+    python scripts/guard_grid.py --seeds 100
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from baselines import FastObserver, LinearErrorObserver, SplitObserver
+from quad_env.evaluation import eval_seeds, run_episodes
+
+DESIGNS = {"hand observer": LinearErrorObserver, "split observer": SplitObserver, "fast hand observer": FastObserver}
+TILTS = (None, 0.9, 1.0, 1.05, 1.1)
+LIMITS = (None, (3.0, 8.0, 80.0), (2.0, 6.0, 60.0), (1.5, 5.0, 50.0), (2.0, 6.0, 40.0))
+
+
+def cell(controller: object, seeds: list[int]) -> str:
+    records = run_episodes(controller, "hard", seeds)
+    failed = [r for r in records if r.failed]
+    flew = [r.rmse for r in records if not r.failed]
+    return f"{len(failed)} ({100 * np.mean(flew):.1f})" if flew else f"{len(failed)} (–)"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=100, help="evaluation seeds of `hard`")
+    args = ap.parse_args(argv)
+    seeds = eval_seeds(args.seeds)
+    print("Tilt guard (no setpoint limits): failed of", args.seeds, "(RMSE of the survivors, cm)\n")
+    print("| controller | " + " | ".join("no guard" if t is None else f"{t} rad" for t in TILTS) + " |")
+    print("|---|" + "---:|" * len(TILTS))
+    for name, design in DESIGNS.items():
+        print(f"| {name} | " + " | ".join(cell(design(tilt_guard=t), seeds) for t in TILTS) + " |", flush=True)
+    print("\nSetpoint limits (velocity, acceleration, jerk), with the tilt guard at 60 deg:\n")
+    print("| controller | " + " | ".join("none" if lim is None else str(lim) for lim in LIMITS) + " |")
+    print("|---|" + "---:|" * len(LIMITS))
+    for name, design in list(DESIGNS.items())[:2]:
+        row = [cell(design(tilt_guard=np.radians(60.0), limits=lim), seeds) for lim in LIMITS]
+        print(f"| {name} | " + " | ".join(row) + " |", flush=True)
+    without = [cell(d(limits=(2.0, 6.0, 60.0)), seeds) for d in list(DESIGNS.values())[:2]]
+    print(f"\nSetpoint limits (2, 6, 60) without the tilt guard: hand observer {without[0]}, split {without[1]}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,126 @@
+"""The guards (baselines.guard): the tilt floor is the tilt bound and acts only below it, the
+setpoint limits are the plain law multiplied out while no setpoint is reached, both are inactive
+on the nominal figure-8 and the suite's milder scenarios, the observer is told the guarded v, and
+together they fly the ``hard`` transients that crash the unguarded hand observers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.wrappers import AgentIO
+from baselines import GuardedObserver, GuardedSplitObserver, LinearErrorController, LinearErrorObserver, SplitObserver
+from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints, vz_floor
+from quad_env.evaluation import EVAL_SEED_BASE, evaluate, run_episodes
+from quad_env.params import QuadParams
+from quad_env.tasks import OBS, OBS_DIM
+
+G = QuadParams().gravity
+
+
+def _obs(a_xy: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Observations (random errors times ``scale``) whose lateral acceleration is ``a_xy`` (n, 2)."""
+    rng = np.random.default_rng(0)
+    obs = scale * rng.normal(size=(len(a_xy), OBS_DIM))
+    ref = rng.normal(size=(len(a_xy), 2))
+    obs[:, OBS.ref_acc.start : OBS.ref_acc.start + 2] = ref
+    obs[:, OBS.e_a.start : OBS.e_a.start + 2] = a_xy - ref
+    return obs
+
+
+def test_floor_is_the_tilt_bound():
+    """At v_z = floor the thrust acceleration (a_xy, g + v_z) leans by exactly max_tilt."""
+    a = np.random.default_rng(1).uniform(-15.0, 15.0, size=(200, 2))
+    for max_tilt in (0.5, GUARD_TILT, 1.3):
+        floor = vz_floor(_obs(a), max_tilt)
+        tilt = np.arctan2(np.hypot(a[:, 0], a[:, 1]), G + floor)
+        np.testing.assert_allclose(tilt, max_tilt, rtol=0, atol=1e-12)
+
+
+def test_tilt_guard_lifts_only_what_is_below_the_floor():
+    a = np.array([[3.0, 4.0], [3.0, 4.0], [0.0, 0.0]])
+    obs = _obs(a)
+    floor = vz_floor(obs, GUARD_TILT)  # 5 / tan(60 deg) - g = -6.92 m/s^2
+    assert floor[0] == pytest.approx(5.0 / math.sqrt(3.0) - G, abs=1e-12)
+    v = np.array([[10.0, -20.0, -8.0], [10.0, -20.0, -2.0], [1.0, 2.0, -9.0]])
+    out = guard_tilt(v.copy(), obs, GUARD_TILT)
+    np.testing.assert_array_equal(out[:, :2], v[:, :2])
+    assert out[0, 2] == floor[0]  # lifted
+    assert out[1, 2] == -2.0 and out[2, 2] == -9.0  # above the floor (-6.92, -9.81): untouched
+
+
+def test_setpoint_limits_are_the_law_inside_and_bounded_outside():
+    """Small errors: the command is the plain law's, bit for bit. Large ones: it is the cascade
+    with clipped setpoints, whose snap is within k_4 (j_max + |e_j|) of the reference's."""
+    plain, limited = LinearErrorController(), LinearErrorController(limits=SETPOINT_LIMITS)
+    small = _obs(np.zeros((50, 2)), scale=1e-3)
+    np.testing.assert_array_equal(limited.act(small), plain.act(small))
+    big = _obs(np.zeros((50, 2)), scale=3.0)
+    v_plain, v_lim = plain.act(big), limited.act(big)
+    np.testing.assert_array_equal(v_lim[:, 2], v_plain[:, 2])  # z untouched
+    b0, b1, b2, b3 = plain.b
+    j_max = SETPOINT_LIMITS[2]
+    bound = b3 * (j_max + np.abs(big[:, OBS.e_j][:, 0:2]))
+    assert (np.abs(v_lim[:, 0:2] - big[:, OBS.ref_snap][:, 0:2]) <= bound + 1e-9).all()
+    assert np.abs(v_plain[:, 0:2]).max() > 3 * np.abs(v_lim[:, 0:2]).max()
+    # the cascade multiplied out is the law: with limits no setpoint reaches, the formula agrees
+    v = plain.act(big)
+    limit_setpoints(v, big, plain.b, (1e9, 1e9, 1e9))
+    np.testing.assert_array_equal(v, plain.act(big))
+    v_wide = limit_setpoints(plain.act(big), big, plain.b, (1e9, 1e9, 1e-9))  # jerk setpoint pinned at ~0
+    want = big[:, OBS.ref_snap][:, 0:2] - b3 * big[:, OBS.e_j][:, 0:2]
+    np.testing.assert_allclose(v_wide[:, 0:2], want, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, math.pi / 2, 2.0, float("nan")])
+def test_guard_arguments_out_of_range_raise(bad):
+    with pytest.raises(ValueError, match="max_tilt"):
+        guard_tilt(np.zeros((1, 3)), np.zeros((1, OBS_DIM)), bad)
+    with pytest.raises(ValueError, match="tilt_guard"):
+        LinearErrorObserver(tilt_guard=bad)
+    if not bad > 0:  # any positive finite number is a valid limit
+        with pytest.raises(ValueError, match="limits"):
+            LinearErrorController(limits=(2.0, bad, 60.0))
+
+
+def test_observer_is_told_the_guarded_input():
+    """The disturbance observer predicts from the v the env applies: the guarded one."""
+    obs = _obs(np.array([[8.0, 0.0]]), scale=0.0)
+    obs[:, OBS.ref_acc.start] = 8.0
+    obs[:, OBS.e_p.start + 2] = 2.0  # far above the reference: the law asks a steep descent
+    ctl = GuardedObserver()
+    v = ctl.act(obs)
+    assert v[0, 2] == pytest.approx(vz_floor(obs, GUARD_TILT)[0], abs=1e-12)
+    assert ctl.observer._v[0, 2] == v[0, 2]
+    io = AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(1.5,), guard=True)
+    io.reset(obs)
+    v = io.action(np.array([[0.0, 0.0, -1.0]]))
+    assert v[0, 2] == pytest.approx(vz_floor(obs, GUARD_TILT)[0], rel=1e-6)
+    assert io.observer._v[0, 2] == v[0, 2]
+    assert io.base.limits == SETPOINT_LIMITS and AgentIO.from_meta(io.meta()).guard
+
+
+@pytest.mark.parametrize("plain, guarded", [(LinearErrorObserver, GuardedObserver),
+                                            (SplitObserver, GuardedSplitObserver)])  # fmt: skip
+def test_guards_are_inactive_on_the_nominal_figure8(plain, guarded):
+    a = evaluate(plain(), "x", ["nominal", "payload", "wind_constant_8.5"], 2)
+    b = evaluate(guarded(), "x", ["nominal", "payload", "wind_constant_8.5"], 2)
+    assert [r.scalars() for r in a] == [r.scalars() for r in b]
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.position, y.position)
+
+
+def test_guards_fly_the_hard_transients_that_crash_the_hand_observers():
+    """``hard`` evaluation seeds 41, 52, 63 (the hand observer's tilt runs past the law's envelope
+    in the start transient) and 99 (the split observer's x/y chain, its snap clipped by the Box,
+    oscillates and diverges); with the guards both fly them (docs/agent-experiments.md, "Guards")."""
+    seeds = [EVAL_SEED_BASE + k for k in (41, 52, 63, 99)]
+    hand = run_episodes(LinearErrorObserver(), "hard", seeds)
+    split = run_episodes(SplitObserver(), "hard", seeds)
+    assert all(r.failed for r in hand[:3]) and all(r.failed for r in split)
+    assert split[3].termination_reason == "diverged"
+    for ctl in (GuardedObserver(), GuardedSplitObserver()):
+        records = run_episodes(ctl, "hard", seeds)
+        assert not any(r.failed for r in records) and max(r.rmse for r in records) < 0.6, [r.rmse for r in records]
