@@ -24,16 +24,17 @@ HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
 #: compiled loop runs every scenario's effects: ~25k PPO timesteps/s for residual agents on
 #: domain randomisation against 2.1k with DummyVecEnv(4), docs/bench_speed_ppo.md). Residual
 #: agents train on domain randomisation with a fast and a slow estimate (0.5 s, 1.5 s) and gSDE
-#: exploration (log sigma_0 -2 for the noise matrix; use_sde in agents/hyperparams/ppo.yml);
+#: exploration (log sigma_0 -2 for the noise matrix; use_sde in agents/hyperparams/ppo.yml)
+#: and the guards of :mod:`baselines.guard` (tilt guard, setpoint limits: the crashes of ``hard``);
 #: direct agents on the nominal model with a linear actor on
 #: the error observation (the optimal tracking law on the linearised plant is linear in it) and no
 #: observer or integral (nothing to estimate on the nominal model). The runs behind these choices:
 #: docs/agent-experiments.md.
 MODE_DEFAULTS: dict[str, dict[str, Any]] = {
     "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
-                 "observer_taus": (0.5, 1.5), "log_std_init": -2.0},
+                 "observer_taus": (0.5, 1.5), "log_std_init": -2.0, "guard": True},
     "direct": {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2, "integral": False,
-               "observer_taus": (), "log_std_init": -1.5},
+               "observer_taus": (), "log_std_init": -1.5, "guard": False},
 }  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
 #: Bias-free actors on the whole observation scaled by its running RMS (direct agents; and the
@@ -100,6 +101,9 @@ class TrainConfig:
         tilt_penalty: Weight w of the training-only tilt-margin term -w max(0, tilt - tilt_margin)^2
             (:class:`agents.wrappers.TrainingTerms`; 0: off).
         tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
+        guard: Apply the guards of :mod:`baselines.guard` (the tilt guard on the agent's final v,
+            the setpoint limits in a residual agent's analytic controller), in training and
+            evaluation alike. Per mode: on for residual agents, off for direct ones.
         env_kwargs: Extra ``gym.make`` arguments.
         ppo: PPO keyword arguments (from the YAML unless given).
         log_std_init: Initial log std of the Gaussian policy (mode-specific default).
@@ -134,6 +138,7 @@ class TrainConfig:
     residual_penalty: float = 0.1
     tilt_penalty: float = 0.0
     tilt_margin: float = 0.8
+    guard: bool | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: dict[str, Any] = field(default_factory=dict)
     log_std_init: float | None = None

@@ -30,7 +30,7 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     probe.close()
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
-                 privileged=config.privileged_critic)  # fmt: skip
+                 privileged=config.privileged_critic, guard=config.guard)  # fmt: skip
     meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
             "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim)),
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
@@ -159,6 +159,7 @@ def config_from_run(run_dir: str | Path, **overrides: Any) -> TrainConfig:
     """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied."""
     saved = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())
     fields = {k: v for k, v in saved.items() if k in TrainConfig.__dataclass_fields__}
+    fields.setdefault("guard", False)  # a run saved before the guards existed had them off
     for key in ("residual_scale", "observer_taus", "eval_scenarios"):
         if fields.get(key) is not None:
             fields[key] = tuple(fields[key])

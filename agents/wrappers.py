@@ -23,6 +23,12 @@ trained.
   the command with a lag, or one step late) from a disturbance (it does not follow). Needs the
   observer.
 
+* ``guard=True`` applies both guards of :mod:`baselines.guard`: the analytic controller of a
+  residual agent runs with the setpoint limits (``SETPOINT_LIMITS``), and the final v_z is lifted
+  to the tilt guard's floor (``GUARD_TILT``) before the env and the observer see it. Both are
+  inactive on the nominal figure-8, so the untrained residual agent is still the analytic
+  controller bit for bit.
+
 * ``privileged=True`` appends the episode's plant parameters
   (:data:`quad_env.scenarios.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
   training envs fill them (:meth:`AgentIO.set_privileged`); no actor reads them, and where nobody
@@ -41,6 +47,7 @@ import numpy as np
 from gymnasium import spaces
 
 from baselines import LinearErrorController
+from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
 from quad_env.scenarios import PRIVILEGED
 from quad_env.tasks import OBS
@@ -65,6 +72,7 @@ class AgentIO:
         vz_bandwidth: float = 20.0,
         history: int = 0,
         privileged: bool = False,
+        guard: bool = False,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -74,7 +82,10 @@ class AgentIO:
         if self.scale.shape != self.action_high.shape:
             raise ValueError(f"residual_scale must have {len(self.action_high)} entries")
         self.ctrl_dt, self.integral, self.i_max = float(ctrl_dt), bool(integral), float(i_max)
-        self.base = LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth) if mode == "residual" else None
+        self.guard = bool(guard)
+        limits = SETPOINT_LIMITS if self.guard else None
+        self.base = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
+                     if mode == "residual" else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
         self.observer = (
             DisturbanceObserver(ctrl_dt, vz_bandwidth, self.observer_taus, v_max=self.action_high[:3])
@@ -100,7 +111,7 @@ class AgentIO:
         return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
-                   privileged=meta.get("privileged", False))  # fmt: skip
+                   privileged=meta.get("privileged", False), guard=meta.get("guard", False))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -114,6 +125,7 @@ class AgentIO:
             "vz_bandwidth": self.base.vz_bandwidth if self.base is not None else 20.0,
             "history": self.history,
             "privileged": self.privileged,
+            "guard": self.guard,
         }
 
     def obs_dim(self, env_dim: int) -> int:
@@ -198,6 +210,8 @@ class AgentIO:
         else:
             base, _ = self.base.predict(self._raw)
             v = base + self.scale * a
+        if self.guard:
+            guard_tilt(v, self._raw, GUARD_TILT)
         if self.observer is not None:
             self.observer.applied(v)
         if self.history:

@@ -48,14 +48,17 @@ from quad_env.evaluation import (
 from quad_env.scenarios import SUITES, expand_scenarios
 
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
-             "linear_error_observer_split", "linear_error_integral", "se3", "pid")  # fmt: skip
+             "linear_error_observer_split", "linear_error_observer_guarded", "linear_error_observer_split_guarded",
+             "linear_error_integral", "se3", "pid")  # fmt: skip
 #: The agents the benchmark trains, by kind: the training mode and TrainConfig overrides (on top of
 #: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
 #: estimate); "residual_isotropic": the same with one x/y gain and one z gain (the default
 #: residual actor before this round; these three pin the Gaussian exploration they ran with);
-#: "residual_isotropic_two_sde": the default residual agent (the isotropic actor on the 0.5 s and
-#: 1.5 s estimates, gSDE); "residual_scheduled": the general one (gains on 0.5 s and 1.5 s estimates set by an
-#: MLP of the whole observation and a 4-step history); "direct_isotropic": v from a bias-free
+#: "residual_guarded": the default residual agent (the isotropic actor on the 0.5 s and 1.5 s
+#: estimates, gSDE, with the guards of baselines.guard); "residual_isotropic_two_sde": the same
+#: without the guards (the default of the round before); "residual_scheduled": the general one
+#: (gains on 0.5 s and 1.5 s estimates set by an MLP of the whole observation and a 4-step history);
+#: "direct_isotropic": v from a bias-free
 #: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
 #: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
 #: entropy bonus of 0.005 (the previous defaults); "direct_randomized": that one trained on domain
@@ -64,10 +67,10 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: the isotropic actor on the 0.5 s and 1.5 s estimates, trained on the randomized/hard mixture
 #: with gain-space exploration (gSDE). Each kind names what
 #: differs from the defaults, so a recorded run stays reproducible when a default changes.
-_PREV_RESIDUAL = {"log_std_init": -1.5, "ppo": {"use_sde": False}}  # before the gSDE default
+_PREV_RESIDUAL = {"log_std_init": -1.5, "ppo": {"use_sde": False}, "guard": False}  # before the gSDE default
 #: The residual default since the gSDE round, every setting named (it must not follow a later default).
 _TWO_SDE = {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (0.5, 1.5), "scenario": "randomized",
-            "log_std_init": -2.0, "ppo": {"use_sde": True, "sde_sample_freq": -1}}  # fmt: skip
+            "log_std_init": -2.0, "ppo": {"use_sde": True, "sde_sample_freq": -1}, "guard": False}  # fmt: skip
 AGENT_KINDS: dict[str, dict] = {
     "residual": {"mode": "residual", "actor_inputs": "disturbance", "observer_taus": (1.5,), **_PREV_RESIDUAL},
     "residual_scheduled": {
@@ -78,6 +81,7 @@ AGENT_KINDS: dict[str, dict] = {
     },
     "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (1.5,), **_PREV_RESIDUAL},
     "residual_isotropic_two_sde": _TWO_SDE,
+    "residual_guarded": {**_TWO_SDE, "guard": True},
     "residual_isotropic_two": {**_TWO_SDE, "scenario": "randomized_hard"},
     "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256, "ppo": {"ent_coef": 0.005}},
     "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
@@ -103,12 +107,12 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual_isotropic_two_sde": 500_000, "residual_scheduled": 500_000,
+    "quick": Preset(seeds=1, timesteps={"residual_guarded": 500_000, "residual_scheduled": 500_000,
                                         "direct_isotropic": 3_000_000},
                     scenarios=SUITES["quick"], episodes=3),
     "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
                                        "residual_isotropic": 2_000_000, "residual_isotropic_two": 2_000_000,
-                                       "residual_isotropic_two_sde": 2_000_000,
+                                       "residual_isotropic_two_sde": 2_000_000, "residual_guarded": 2_000_000,
                                        "direct": 3_000_000,
                                        "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
                                        "direct_randomized_isotropic": 3_000_000},
@@ -186,7 +190,7 @@ def kind_of_run(run_dir: Path) -> str:
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
 
     def same(key: str, want: object) -> bool:
-        have = config.get(key)
+        have = config.get(key, False if isinstance(want, bool) else None)  # a switch older runs lack was off
         if isinstance(want, dict):
             return isinstance(have, dict) and all(have.get(k, False) == v for k, v in want.items())
         return (list(want) if isinstance(want, tuple) else want) == have
@@ -243,8 +247,12 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
 TABLE_ROWS = (
     ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
     ("analytic + fast hand observer", "linear_error_observer_fast"),
-    ("analytic + split hand observer", "linear_error_observer_split"), ("SE(3)", "se3"), ("PID", "pid"),
-    ("**residual PPO, isotropic, fast + slow estimate, gSDE (default)", "ppo_residual_isotropic_two_sde"),
+    ("analytic + split hand observer", "linear_error_observer_split"),
+    ("analytic + hand observer + guards", "linear_error_observer_guarded"),
+    ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"), ("SE(3)", "se3"),
+    ("PID", "pid"),
+    ("**residual PPO, isotropic, fast + slow estimate, gSDE, guards (default)", "ppo_residual_guarded"),
+    ("residual PPO, the same without the guards", "ppo_residual_isotropic_two_sde"),
     ("residual PPO, the same trained on the randomized/hard mixture", "ppo_residual_isotropic_two"),
     ("residual PPO, linear actor", "ppo_residual"),
     ("residual PPO, isotropic linear actor, 1.5 s estimate", "ppo_residual_isotropic"),
@@ -334,12 +342,17 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
             lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm vs hand observer "
                          f"{100 * obs_.rmse:.1f} ± {100 * obs_.rmse_ci:.1f} cm (target <= 30 cm, CIs apart): "
                          f"{ok(h['rmse'] <= 0.30 and apart)}")  # fmt: skip
-        split = {sc: base[c, sc] for (c, sc) in base if c == "linear_error_observer_split"}
-        better = [sc for sc, x in rows.items() if sc in split and x["failure_rate"] == 0
-                  and x["rmse"] + x["rmse_ci"] < split[sc].rmse - split[sc].rmse_ci]  # fmt: skip
-        if split:
-            lines.append(f"- {kind} vs the best hand design (split observer): better with CIs apart in "
-                         f"{', '.join(better) or 'no scenario'} of {len(set(rows) & set(split))}")  # fmt: skip
+        for hand, label in (("linear_error_observer_split", "split observer"),
+                            ("linear_error_observer_split_guarded", "split observer + guards")):  # fmt: skip
+            split = {sc: base[c, sc] for (c, sc) in base if c == hand}
+            better = [sc for sc, x in rows.items() if sc in split and x["failure_rate"] == 0
+                      and x["rmse"] + x["rmse_ci"] < split[sc].rmse - split[sc].rmse_ci]  # fmt: skip
+            worse = [sc for sc, x in rows.items() if sc in split
+                     and x["rmse"] - x["rmse_ci"] > split[sc].rmse + split[sc].rmse_ci]  # fmt: skip
+            if split:
+                lines.append(f"- {kind} vs the hand design {label}: better with CIs apart in "
+                             f"{', '.join(better) or 'no scenario'}, worse in {', '.join(worse) or 'none'} "
+                             f"of {len(set(rows) & set(split))}")  # fmt: skip
         for sc, target in (("wind_constant_8.5", 0.06), ("wind_constant_12.1", 0.094)):
             if sc in rows:
                 lines.append(f"- {kind}, {sc}: {100 * rows[sc]['rmse']:.1f} cm (target <= {100 * target:.1f} cm): "

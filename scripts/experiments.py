@@ -206,7 +206,7 @@ EXPERIMENTS: dict[str, dict] = {
 #: What the residual experiments ran with before the default became the two-estimate gSDE agent
 #: (the 1.5 s estimate alone, log sigma_0 -1.5, Gaussian action noise): pinned in each, under its
 #: own settings, so every recorded row reproduces as recorded.
-_PREV_RESIDUAL = {"observer_taus": (1.5,), "log_std_init": -1.5, "ppo": {"use_sde": False}}
+_PREV_RESIDUAL = {"observer_taus": (1.5,), "log_std_init": -1.5, "ppo": {"use_sde": False}, "guard": False}
 for _cfg in EXPERIMENTS.values():
     if _cfg.get("mode") == "residual":
         _ppo = {**_PREV_RESIDUAL["ppo"], **_cfg.get("ppo", {})}

@@ -32,7 +32,8 @@ CELLS = (
     ("figure8", "wind_constant_15.0"),
     *((ref, sc) for ref in ("lemniscate", "circle", "random") for sc in ("nominal", "wind_constant_8.5", "hard")),
 )
-BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split")
+BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
+             "linear_error_observer_split_guarded")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:

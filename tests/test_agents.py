@@ -17,6 +17,7 @@ from agents.config import MLP_ACTORS, TrainConfig, load_hyperparams, resolve
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
+from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from quad_env.evaluation import evaluate
 from quad_env.tasks import OBS
 
@@ -55,18 +56,35 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
 )
 def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
-    the general actor too, whose MLP (random weights, biases) sees the whole observation."""
+    the general actor too, whose MLP (random weights, biases) sees the whole observation. With the
+    guards (the default) the baseline is the analytic controller with the guards, and on the
+    nominal model it is the analytic controller itself."""
     from agents.runs import make_io, make_vec_env, raw_columns
     from agents.train import new_model
 
     taus = (0.5, 1.5) if actor_inputs in (*MLP_ACTORS, "feedback_isotropic") else (1.5,)
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
-    io, meta = make_io(cfg)
-    model, venv = new_model(cfg, make_vec_env(cfg), meta)
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
-    a = [r.scalars() for r in evaluate(agent, "x", ["nominal", "hard"], 2)]
-    b = [r.scalars() for r in evaluate(LinearErrorController(), "x", ["nominal", "hard"], 2)]
-    assert a == b
+    for guard, baseline, scenarios in ((False, LinearErrorController(), ["nominal", "hard"]),
+                                       (True, _GuardedAnalytic(), ["hard"]),
+                                       (True, LinearErrorController(), ["nominal"])):  # fmt: skip
+        cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus,
+                                  guard=guard))  # fmt: skip
+        io, meta = make_io(cfg)
+        model, venv = new_model(cfg, make_vec_env(cfg), meta)
+        agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+        a = [r.scalars() for r in evaluate(agent, "x", scenarios, 2)]
+        b = [r.scalars() for r in evaluate(baseline, "x", scenarios, 2)]
+        assert a == b, (guard, scenarios)
+
+
+class _GuardedAnalytic(LinearErrorController):
+    """The analytic controller with both guards of baselines.guard (what an untrained guarded
+    residual agent is)."""
+
+    def __init__(self) -> None:
+        super().__init__(limits=SETPOINT_LIMITS)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return guard_tilt(super().act(obs), obs, GUARD_TILT)
 
 
 @pytest.mark.parametrize("actor_inputs", ["disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic"])

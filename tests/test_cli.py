@@ -47,7 +47,7 @@ def test_benchmark_cli_tiny(tmp_path):
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
                "--workers", "2", "--crash-seeds", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
-    assert "## Verdict" in text and "| ppo_residual_isotropic_two_sde | hard |" in text
+    assert "## Verdict" in text and "| ppo_residual_guarded | hard |" in text
     assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_split | " in text
     sys.path.insert(0, str(ROOT / "scripts"))
     try:
@@ -72,7 +72,7 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "direct PPO, isotropic linear actor (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    assert "| **residual PPO, isotropic, fast + slow estimate, gSDE (default) (1 seeds)** |" in table
+    assert "| **residual PPO, isotropic, fast + slow estimate, gSDE, guards (default) (1 seeds)** |" in table
     assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
 
 
@@ -86,7 +86,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual_isotropic_two_sde | nominal |" in text and "| ppo_direct_isotropic | nominal |" in text
+    assert "| ppo_residual_guarded | nominal |" in text and "| ppo_direct_isotropic | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
@@ -124,9 +124,16 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
     third = run(*args[1:])
     assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
-    n_jobs = 8 + 3  # baselines and agents (one per kind), one scenario
+    n_jobs = 10 + 3  # baselines (benchmark.BASELINES) and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct_isotropic | nominal |") == 1
+
+
+def test_guard_grid_cli_tiny():
+    """scripts/guard_grid.py on two evaluation seeds prints both grids and the without-tilt line."""
+    out = run("scripts/guard_grid.py", "--seeds", "2").stdout
+    assert "| hand observer | 0 (" in out and "| fast hand observer |" in out
+    assert "(2.0, 6.0, 60.0)" in out and "without the tilt guard: hand observer 0 (" in out
 
 
 def test_experiments_cli_tiny(tmp_path):
@@ -175,3 +182,9 @@ def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
         cfg = resolve(benchmark._config(kind, 0, 1000, None, ()))
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         assert benchmark.kind_of_run(run_dir) == kind
+    # a run saved before the guards existed (no "guard" key) had them off
+    old = resolve(benchmark._config("residual_isotropic_two_sde", 0, 1000, None, ())).to_dict()
+    del old["guard"]
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "config.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
+    assert benchmark.kind_of_run(tmp_path / "old") == "residual_isotropic_two_sde"
