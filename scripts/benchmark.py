@@ -57,7 +57,8 @@ BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "l
 #: "residual_guarded": the default residual agent (the isotropic actor on the 0.5 s and 1.5 s
 #: estimates, gSDE, with the guards of baselines.guard); "residual_isotropic_two_sde": the same
 #: without the guards (the default of the round before); "residual_scheduled": the general one
-#: (gains on 0.5 s and 1.5 s estimates set by an MLP of the whole observation and a 4-step history);
+#: (gains on 0.5 s and 1.5 s estimates set by an MLP of the whole observation and a 4-step history;
+#: "residual_scheduled_guarded": the same with the guards);
 #: "direct_isotropic": v from a bias-free
 #: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
 #: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
@@ -78,6 +79,13 @@ AGENT_KINDS: dict[str, dict] = {
         "actor_inputs": "scheduled",
         "observer_taus": (0.5, 1.5),
         **_PREV_RESIDUAL,
+    },
+    "residual_scheduled_guarded": {
+        "mode": "residual",
+        "actor_inputs": "scheduled",
+        "observer_taus": (0.5, 1.5),
+        **_PREV_RESIDUAL,
+        "guard": True,
     },
     "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (1.5,), **_PREV_RESIDUAL},
     "residual_isotropic_two_sde": _TWO_SDE,
@@ -113,6 +121,7 @@ PRESETS = {
     "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
                                        "residual_isotropic": 2_000_000, "residual_isotropic_two": 2_000_000,
                                        "residual_isotropic_two_sde": 2_000_000, "residual_guarded": 2_000_000,
+                                       "residual_scheduled_guarded": 2_000_000,
                                        "direct": 3_000_000,
                                        "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
                                        "direct_randomized_isotropic": 3_000_000},
@@ -257,6 +266,7 @@ TABLE_ROWS = (
     ("residual PPO, linear actor", "ppo_residual"),
     ("residual PPO, isotropic linear actor, 1.5 s estimate", "ppo_residual_isotropic"),
     ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
+    ("residual PPO, scheduled-gain MLP actor, guards", "ppo_residual_scheduled_guarded"),
     ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
     ("direct PPO, trained on randomized", "ppo_direct_randomized"),
     ("direct PPO, isotropic, trained on randomized", "ppo_direct_randomized_isotropic"),
