@@ -47,12 +47,13 @@ from quad_env.tasks import OBS
 GUARD_TILT = math.radians(60.0)
 #: Default setpoint limits (velocity, acceleration, jerk error) [m/s, m/s^2, m/s^3].
 SETPOINT_LIMITS = (2.0, 6.0, 60.0)
+_GRAVITY = QuadParams().gravity  # the model's g, read once (vz_floor runs every agent step)
 
 
 def vz_floor(obs: np.ndarray, max_tilt: float, gravity: float | None = None) -> np.ndarray:
     """The lowest v_z [m/s^2] (n,) that keeps the thrust axis within ``max_tilt`` [rad] for the
     lateral acceleration in the flat observations ``obs`` (n, >= OBS_DIM)."""
-    g = QuadParams().gravity if gravity is None else float(gravity)
+    g = _GRAVITY if gravity is None else float(gravity)
     a = np.asarray(obs[:, OBS.e_a], dtype=np.float64) + obs[:, OBS.ref_acc]  # float64 whatever obs is
     return np.hypot(a[:, 0], a[:, 1]) / math.tan(max_tilt) - g
 

@@ -12,11 +12,12 @@ import argparse
 import numpy as np
 
 from baselines import FastObserver, LinearErrorObserver, SplitObserver
+from baselines.guard import GUARD_TILT, SETPOINT_LIMITS
 from quad_env.evaluation import eval_seeds, run_episodes
 
 DESIGNS = {"hand observer": LinearErrorObserver, "split observer": SplitObserver, "fast hand observer": FastObserver}
 TILTS = (None, 0.9, 1.0, 1.05, 1.1)
-LIMITS = (None, (3.0, 8.0, 80.0), (2.0, 6.0, 60.0), (1.5, 5.0, 50.0), (2.0, 6.0, 40.0))
+LIMITS = (None, (3.0, 8.0, 80.0), SETPOINT_LIMITS, (1.5, 5.0, 50.0), (2.0, 6.0, 40.0))
 
 
 def cell(controller: object, seeds: list[int]) -> str:
@@ -36,14 +37,15 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|" + "---:|" * len(TILTS))
     for name, design in DESIGNS.items():
         print(f"| {name} | " + " | ".join(cell(design(tilt_guard=t), seeds) for t in TILTS) + " |", flush=True)
-    print("\nSetpoint limits (velocity, acceleration, jerk), with the tilt guard at 60 deg:\n")
+    tilt = f"{np.degrees(GUARD_TILT):.0f} deg"
+    print(f"\nSetpoint limits (velocity, acceleration, jerk), with the tilt guard at {tilt}:\n")
     print("| controller | " + " | ".join("none" if lim is None else str(lim) for lim in LIMITS) + " |")
     print("|---|" + "---:|" * len(LIMITS))
     for name, design in list(DESIGNS.items())[:2]:
-        row = [cell(design(tilt_guard=np.radians(60.0), limits=lim), seeds) for lim in LIMITS]
+        row = [cell(design(tilt_guard=GUARD_TILT, limits=lim), seeds) for lim in LIMITS]
         print(f"| {name} | " + " | ".join(row) + " |", flush=True)
-    without = [cell(d(limits=(2.0, 6.0, 60.0)), seeds) for d in list(DESIGNS.values())[:2]]
-    print(f"\nSetpoint limits (2, 6, 60) without the tilt guard: hand observer {without[0]}, split {without[1]}")
+    without = [cell(d(limits=SETPOINT_LIMITS), seeds) for d in list(DESIGNS.values())[:2]]
+    print(f"\nSetpoint limits {SETPOINT_LIMITS} without the tilt guard: hand observer {without[0]}, split {without[1]}")
 
 
 if __name__ == "__main__":
