@@ -8,6 +8,7 @@ fields; the rest are PPO's keyword arguments. No ``eval`` anywhere: ``policy_kwa
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,52 +16,39 @@ from typing import Any
 
 import yaml
 
+from agents.registry import COMMON, actor, agent_kind
+
 HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 #: PPO hyperparameters of direct agents (same format; sized for the batched env).
 HYPERPARAMS_DIRECT = Path(__file__).with_name("hyperparams") / "ppo_direct.yml"
-
-#: Per-mode defaults of the fields left at None. Both train on the batched env (N = 256 residual,
-#: 512 direct: 16384-sample rollouts halved the direct agent's error at the same wall time; its
-#: compiled loop runs every scenario's effects: ~25k PPO timesteps/s for residual agents on
-#: domain randomisation against 2.1k with DummyVecEnv(4), docs/bench_speed_ppo.md). Residual
-#: agents train on domain randomisation with a fast and a slow estimate (0.5 s, 1.5 s) and gSDE
-#: exploration (log sigma_0 -2 for the noise matrix; use_sde in agents/hyperparams/ppo.yml)
-#: and the guards of :mod:`baselines.guard` (tilt guard, setpoint limits: the crashes of ``hard``);
-#: direct agents on the nominal model with a linear actor on
-#: the error observation (the optimal tracking law on the linearised plant is linear in it) and no
-#: observer or integral (nothing to estimate on the nominal model). The runs behind these choices:
-#: docs/agent-experiments.md.
-MODE_DEFAULTS: dict[str, dict[str, Any]] = {
-    "residual": {"scenario": "randomized", "n_envs": 256, "vec_env": "quad", "env_threads": 2, "integral": True,
-                 "observer_taus": (0.5, 1.5), "log_std_init": -2.0, "guard": True},
-    "direct": {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2, "integral": False,
-               "observer_taus": (), "log_std_init": -1.5, "guard": False},
-}  # fmt: skip
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
-#: Bias-free actors on the whole observation scaled by its running RMS (direct agents; and the
-#: residual feedback actor, which reads the error and estimate blocks of that observation).
-ODD_ACTORS = ("odd", "odd_isotropic", "feedback_isotropic")
-#: Residual actors with an MLP (default widths 64 x 64, a 4-step history).
-MLP_ACTORS = ("general", "scheduled", "scheduled_isotropic")
-#: Actors that read the disturbance observer's estimates through a fixed scale.
-ESTIMATE_ACTORS = ("disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic")
 #: Output-layer starts of the residual actors and the estimates (time constants [s]) each needs:
 #: zero (the analytic controller), "hand" (:class:`baselines.LinearErrorObserver`), "hand_split"
 #: (:class:`baselines.SplitObserver`: fast x/y, slow z).
 ACTOR_INITS: dict[str, tuple[float, ...]] = {"zero": (), "hand": (1.5,), "hand_split": (0.5, 1.5)}
+MODES = ("residual", "direct")
+VEC_ENVS = ("dummy", "subproc", "quad")
 
 
 @dataclass
 class TrainConfig:
     """Everything a training run needs; saved resolved as ``config.yaml`` in its run directory.
 
+    Fields left at None come from the agent kind (:data:`agents.registry.AGENTS`), then from
+    :data:`agents.registry.COMMON`; so ``TrainConfig(mode="direct")`` is the default direct agent.
+    A resolved config (every field set, ``ppo`` filled from the YAML) reproduces its run whatever
+    the defaults become: that is what ``agents/configs/*.yaml`` hold.
+
     Attributes:
         env_id: Registered env id.
+        agent: The agent kind whose settings fill the fields left at None (None: the kind named
+            like ``mode``, else "residual").
         mode: "residual" (v = v_analytic + scale a) or "direct" (v = v_max a).
-        scenario: Training scenario. Fields documented "per mode" default to :data:`MODE_DEFAULTS` when None.
-        total_timesteps: PPO timesteps.
+        actor: The actor architecture (:data:`agents.registry.ACTORS`).
+        scenario: Training scenario.
+        total_timesteps: PPO timesteps (None: the kind's budget).
         seed: Training seed (< quad_env.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
-        n_envs: Envs per learner (per mode).
+        n_envs: Envs per learner.
         vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
             QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
         env_threads: Threads stepping the batched env (``vec_env="quad"``).
@@ -71,29 +59,10 @@ class TrainConfig:
             (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
-            observation (empty: none); see :mod:`baselines.observer`. Residual default: 0.5 s and
-            1.5 s -- with gain-space exploration (gSDE, ``agents/hyperparams/ppo.yml``) the
-            isotropic actor learns to take x/y from the fast one and z from the slow one, as the
-            best hand design does (``docs/agent-experiments.md``).
-        actor_inputs: "disturbance" (the actor reads only the estimates and, with ``history``, the
-            last measurements d_raw -- the columns that are zero on the nominal model -- through
-            :class:`agents.residual_policy.DisturbanceResidualPolicy`: zero estimate, zero
-            residual), "isotropic" (the same, one x/y gain and one z gain per estimate),
-            "general" / "scheduled" / "scheduled_isotropic" (MLP residual actors,
-            :mod:`agents.residual_policy`), "odd" (a bias-free linear actor on the whole
-            observation, scaled by its running RMS without centering: zero error and zero
-            reference give zero action, as the tracking law on the linearised plant does),
-            "odd_isotropic" (the same with one x/y gain and one z gain per observation block,
-            x and y sharing one RMS: the plant's symmetry), "feedback_isotropic" (a residual
-            actor of that form on the tracking errors e_p, e_v, e_a, e_j, the integral and the
-            estimates -- not the reference --: it can retune the law's own feedback as well as the
-            estimate gains, and stays zero at zero error and zero estimate), "all" (SB3's MlpPolicy on the whole
-            observation) or "auto": isotropic for residual agents, odd_isotropic for direct ones
-            -- each the best of its mode over 5 seeds (docs/agent-experiments.md).
-        actor_net: Hidden layer widths of the actor (``()``: a linear actor). None: linear for the
-            disturbance actor (cancelling an acceleration is a linear map; a linear actor also
-            learned faster, ``docs/agent-experiments.md``), the YAML's ``net_arch.pi`` otherwise.
-        history: Steps of raw measurements and applied inputs appended (None: 4 for the MLP actors, 0 otherwise).
+            observation (empty: none); see :mod:`baselines.observer`.
+        actor_net: Hidden layer widths of the actor (``()``: a linear actor; None: the actor's
+            default, :attr:`agents.registry.Actor.net`).
+        history: Steps of raw measurements and applied inputs appended (None: the actor's default).
         actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
             analytic controller bit for bit), "hand" (the hand observer) or "hand_split" (the split
             hand observer, fast x/y and slow z estimate; needs observer_taus 0.5 and 1.5).
@@ -103,27 +72,27 @@ class TrainConfig:
         tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
         guard: Apply the guards of :mod:`baselines.guard` (the tilt guard on the agent's final v,
             the setpoint limits in a residual agent's analytic controller), in training and
-            evaluation alike. Per mode: on for residual agents, off for direct ones.
+            evaluation alike.
+        privileged_critic: Append the episode's plant parameters
+            (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
+            asymmetric actor-critic). No actor reads them; the evaluation never provides them.
         env_kwargs: Extra ``gym.make`` arguments.
-        ppo: PPO keyword arguments (from the YAML unless given).
-        log_std_init: Initial log std of the Gaussian policy (mode-specific default).
+        ppo: PPO keyword arguments over the mode's YAML (``agents/hyperparams``).
+        log_std_init: Initial log std of the Gaussian policy.
         eval_freq: Timesteps between periodic evaluations (0: none).
         eval_episodes: Evaluation seeds per scenario at each evaluation.
         eval_scenarios: Scenarios of the periodic evaluation.
         checkpoint_freq: Timesteps between checkpoints (0: none).
         runs_dir: Parent of the run directories.
-        torch_threads: torch.set_num_threads (1: the env threads get the other cores).
-        privileged_critic: Append the episode's plant parameters
-            (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
-            asymmetric actor-critic: the value baseline knows the wind, payload and lag the actor
-            must infer). No actor reads them; the evaluation never provides them.
-        progress_bar: Print a progress line (timesteps, rate, latest evaluation RMSE, ETA) every 10 s.
+        progress_bar: Print a progress line (timesteps, rate, latest evaluation, ETA) every 10 s.
     """
 
     env_id: str = "quad_env/Track-v1"
-    mode: str = "residual"
+    agent: str | None = None
+    mode: str | None = None
+    actor: str | None = None
     scenario: str | None = None
-    total_timesteps: int = 200_000
+    total_timesteps: int | None = None
     seed: int = 0
     n_envs: int | None = None
     vec_env: str | None = None
@@ -131,14 +100,14 @@ class TrainConfig:
     residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
     integral: bool | None = None
     observer_taus: tuple[float, ...] | None = None
-    actor_inputs: str = "auto"
     actor_net: tuple[int, ...] | None = None
     history: int | None = None
-    actor_init: str = "zero"
+    actor_init: str | None = None
     residual_penalty: float = 0.1
     tilt_penalty: float = 0.0
     tilt_margin: float = 0.8
     guard: bool | None = None
+    privileged_critic: bool | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     ppo: dict[str, Any] = field(default_factory=dict)
     log_std_init: float | None = None
@@ -147,64 +116,92 @@ class TrainConfig:
     eval_scenarios: tuple[str, ...] = ("nominal", "hard")
     checkpoint_freq: int = 100_000
     runs_dir: str = "runs"
-    torch_threads: int = 1
     progress_bar: bool = True
-    normalize_reward: bool = True
-    privileged_critic: bool = False
 
     def __post_init__(self) -> None:
         from quad_env.evaluation import EVAL_SEED_BASE
 
-        if self.mode not in ("residual", "direct"):
-            raise ValueError(f"mode must be 'residual' or 'direct', got {self.mode!r}")
-        for key, value in MODE_DEFAULTS[self.mode].items():
-            if getattr(self, key) is None:
+        if self.mode is not None and self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        kind = agent_kind(self.agent or self.mode or "residual")
+        self.agent = kind.name
+        for key, value in {**COMMON, **kind.settings}.items():
+            if key == "ppo":
+                self.ppo = {**value, **self.ppo}
+            elif getattr(self, key) is None:
                 setattr(self, key, value)
+        if self.total_timesteps is None:
+            self.total_timesteps = kind.timesteps
         if not (0 <= self.seed < EVAL_SEED_BASE):
             raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
-        if self.vec_env not in ("dummy", "subproc", "quad"):
-            raise ValueError(f"vec_env must be 'dummy', 'subproc' or 'quad', got {self.vec_env!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         if self.total_timesteps <= 0 or self.n_envs <= 0:
             raise ValueError("total_timesteps and n_envs must be positive")
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
-        if self.actor_inputs == "auto":
-            self.actor_inputs = "isotropic" if self.mode == "residual" else "odd_isotropic"
-        if self.actor_inputs not in ("all", *ODD_ACTORS, *ESTIMATE_ACTORS):
-            raise ValueError(f"actor_inputs must be one of {('auto', 'all', *ODD_ACTORS, *ESTIMATE_ACTORS)}, "
-                             f"got {self.actor_inputs!r}")  # fmt: skip
-        if self.actor_inputs == "feedback_isotropic" and self.mode != "residual":
-            raise ValueError("actor_inputs='feedback_isotropic' is a residual actor (mode='residual')")
-        if self.actor_inputs in (*ESTIMATE_ACTORS, "feedback_isotropic") and not self.observer_taus:
-            raise ValueError(f"actor_inputs={self.actor_inputs!r} needs observer_taus")
-        if self.actor_net is None and self.actor_inputs in ("disturbance", "isotropic", *ODD_ACTORS):
-            self.actor_net = ()
-        if self.actor_net is None and self.actor_inputs in MLP_ACTORS:
-            self.actor_net = (64, 64)
-        if self.history is None:
-            self.history = 4 if self.actor_inputs in MLP_ACTORS else 0
-        self.history = int(self.history)
-        if self.privileged_critic and self.actor_inputs == "all":
-            raise ValueError("privileged_critic needs an actor that does not read the whole observation (not 'all')")
+        spec = actor(self.actor)
+        if self.mode not in spec.modes:
+            raise ValueError(f"actor {self.actor!r} serves {spec.modes} agents, not mode={self.mode!r}")
+        if spec.needs_observer and not self.observer_taus:
+            raise ValueError(f"actor {self.actor!r} needs observer_taus")
+        if self.actor_net is None:
+            self.actor_net = spec.net
+        if self.actor_net is not None:
+            self.actor_net = tuple(int(x) for x in self.actor_net)
+        self.history = int(spec.history if self.history is None else self.history)
+        if self.privileged_critic and spec.reads == "everything":
+            raise ValueError(f"privileged_critic needs an actor that does not read everything (not {self.actor!r})")
         if self.actor_init not in ACTOR_INITS:
             raise ValueError(f"actor_init must be one of {tuple(ACTOR_INITS)}, got {self.actor_init!r}")
         needs = ACTOR_INITS[self.actor_init]
-        hand_ok = (self.mode == "residual" and set(needs) <= set(self.observer_taus)
-                   and self.actor_inputs in ESTIMATE_ACTORS)  # fmt: skip
+        hand_ok = self.mode == "residual" and set(needs) <= set(self.observer_taus) and spec.hand_start
         if self.actor_init != "zero" and not hand_ok:
-            raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with one of the actors "
-                             f"{ESTIMATE_ACTORS} and {needs} among observer_taus")  # fmt: skip
-        if self.actor_net is not None:
-            self.actor_net = tuple(int(x) for x in self.actor_net)
+            raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with an actor that can start "
+                             f"at a hand design and {needs} among observer_taus")  # fmt: skip
         self.eval_scenarios = tuple(self.eval_scenarios)
 
     def to_dict(self) -> dict[str, Any]:
+        """Plain YAML types (tuples as lists)."""
         d = dataclasses.asdict(self)
-        d["residual_scale"] = list(self.residual_scale)
-        d["eval_scenarios"] = list(self.eval_scenarios)
-        d["observer_taus"] = list(self.observer_taus)
+        for key in ("residual_scale", "eval_scenarios", "observer_taus"):
+            d[key] = list(d[key])
         d["actor_net"] = None if self.actor_net is None else list(self.actor_net)
         return d
+
+    @classmethod
+    def from_dict(cls, fields: dict[str, Any], **overrides: Any) -> TrainConfig:
+        """A config from :meth:`to_dict`'s mapping (a ``config.yaml`` or ``agents/configs`` file).
+        Unknown keys raise, so a typo in a config file is an error, not a default."""
+        unknown = set(fields) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise TypeError(f"unknown TrainConfig fields {sorted(unknown)}")
+        fields = {**fields, **overrides}
+        for key in ("residual_scale", "observer_taus", "eval_scenarios", "actor_net"):
+            if fields.get(key) is not None:
+                fields[key] = tuple(fields[key])
+        return cls(**fields)
+
+    @classmethod
+    def from_file(cls, path: str | Path, **overrides: Any) -> TrainConfig:
+        """The config in a YAML file (:meth:`from_dict`), with ``overrides`` applied."""
+        return cls.from_dict(yaml.safe_load(Path(path).read_text()), **overrides)
+
+
+def apply_override(fields: dict[str, Any], assignment: str) -> None:
+    """Apply ``key=value`` (a YAML value) to a TrainConfig mapping; ``ppo.<arg>`` and
+    ``env_kwargs.<arg>`` reach into those mappings."""
+    key, sep, value = assignment.partition("=")
+    if not sep or not key:
+        raise ValueError(f"an override is key=value, got {assignment!r}")
+    target, parts = fields, key.split(".")
+    for p in parts[:-1]:
+        target = target.setdefault(p, {})
+    parsed = yaml.safe_load(value)
+    if isinstance(parsed, str):  # YAML 1.1 reads 1e-3 as a string
+        with contextlib.suppress(ValueError):
+            parsed = float(parsed)
+    target[parts[-1]] = parsed
 
 
 def load_hyperparams(env_id: str, path: str | Path = HYPERPARAMS) -> dict[str, Any]:

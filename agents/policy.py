@@ -14,32 +14,33 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.runs import (
-    config_from_run,
-    make_vec_env,
-    matching_vecnormalize,
-    raw_columns,
-    raw_pool,
-    raw_scale,
-    run_dir_of,
-)
+from agents.registry import actor_of
+from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, run_dir_of
 from agents.wrappers import AgentIO
 
 
 class AgentPolicy:
-    """SB3 model + normalisation + agent I/O as one controller."""
+    """SB3 model + observation normalisation + agent I/O as one controller.
+
+    Args:
+        model: The SB3 model (its ``predict`` maps normalised observations to a in [-1, 1]^3).
+        meta: The run's ``agent.yaml`` (:func:`agents.runs.make_io`): the agent I/O, the env
+            arguments and the actor, whose registry entry says which columns are only scaled.
+        obs_rms: The training run's observation statistics (None: no normalisation).
+        clip_obs: Their clip bound.
+        name: Controller name in evaluation records.
+    """
 
     #: ``predict`` takes a batch (the agent I/O is batched), as the baselines' does.
     batched = True
 
-    def __init__(self, model: Any, io: AgentIO, obs_rms: Any | None, clip_obs: float, env_kwargs: dict,
-                 name: str = "agent", epsilon: float = 1e-8,
-                 raw_columns: tuple[int, int] | None = None, raw_scale: float | None = None,
-                 raw_pool: tuple[tuple[int, int], ...] = ()) -> None:  # fmt: skip
-        self.model, self.io, self.obs_rms, self.raw_columns = model, io, obs_rms, raw_columns
-        self.raw_scale, self.raw_pool = raw_scale, tuple(raw_pool)
+    def __init__(self, model: Any, meta: dict, obs_rms: Any | None, clip_obs: float = 10.0, name: str = "agent",
+                 epsilon: float = 1e-8) -> None:  # fmt: skip
+        spec = actor_of(meta)
+        self.model, self.io, self.obs_rms = model, AgentIO.from_meta(meta), obs_rms
+        self.raw_columns, self.raw_scale, self.raw_pool = spec.raw_columns(meta), spec.raw_scale(), spec.raw_pool(meta)
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
-        self._env_kwargs = dict(env_kwargs)
+        self._env_kwargs = dict(meta.get("env_kwargs") or {})
         self._fresh = True
 
     def env_kwargs(self) -> dict:
@@ -51,11 +52,10 @@ class AgentPolicy:
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
             return obs
-        from agents.residual_policy import ESTIMATE_SCALE, normalize
+        from agents.residual_policy import normalize
 
-        scale = ESTIMATE_SCALE if self.raw_scale is None else self.raw_scale
         return normalize(obs, self.obs_rms.mean, self.obs_rms.var, self.clip_obs, self.epsilon, self.raw_columns,
-                         scale, self.raw_pool)  # fmt: skip
+                         self.raw_scale, self.raw_pool)  # fmt: skip
 
     def predict(self, observation: np.ndarray, state: object = None, episode_start: object = None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
@@ -85,9 +85,7 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
         with open(stats, "rb") as f:
             vn = pickle.load(f)
         obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
-    return AgentPolicy(model, AgentIO.from_meta(meta), obs_rms, clip_obs, meta.get("env_kwargs", {}),
-                       name or run_dir.name, raw_columns=raw_columns(meta), raw_scale=raw_scale(meta),
-                       raw_pool=raw_pool(meta))  # fmt: skip
+    return AgentPolicy(model, meta, obs_rms, clip_obs, name or run_dir.name)
 
 
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:

@@ -1,8 +1,8 @@
-"""A residual policy that is the analytic controller wherever the model is right.
+"""The SB3 policy classes of :data:`agents.registry.ACTORS`: residuals that are the analytic
+controller wherever the model is right, and the direct agents' odd actor.
 
-PPO's usual actor reads the whole (normalised) observation, so a residual trained under domain
-randomisation also acts on the nominal model, where the analytic controller is already exact,
-and costs nominal precision (``docs/agent-experiments.md``). Here the actor reads only the
+An actor that reads the whole (normalised) observation acts on the nominal model too, where the
+analytic controller is already exact, and so can cost nominal precision. These actors read only the
 disturbance observer's estimates (:class:`baselines.observer.DisturbanceObserver`), which are
 zero on the nominal model, and is *odd-symmetric through zero by construction*: bias-free linear
 layers with tanh activations, so a zero estimate gives a zero residual whatever the weights. The
@@ -22,8 +22,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
-#: Fixed scale of the disturbance-estimate columns in the normalised observation [m/s^2].
-ESTIMATE_SCALE = 2.0
+from agents.registry import ESTIMATE_SCALE
 
 
 class PartialVecNormalize(VecNormalize):
@@ -159,16 +158,16 @@ class DisturbanceResidualPolicy(ActorCriticPolicy):
         return data
 
 
-class _GeneralExtractor(_SplitExtractor):
+class _ScheduleExtractor(_SplitExtractor):
     """Actor latent = (the first ``gain_columns`` actor columns as they are -- all of them when
     None --, tanh MLP features of every column); critic as usual."""
 
     def __init__(self, feature_dim: int, actor_columns: tuple[int, int], pi: list[int], vf: list[int],
-                 gain_columns: int | None = None, schedule_from: int = 0, critic_only: int = 0) -> None:  # fmt: skip
+                 gain_columns: int | None = None, critic_only: int = 0) -> None:  # fmt: skip
         super().__init__(feature_dim, actor_columns, [], vf)
-        self.schedule_from, self.schedule_stop = int(schedule_from), feature_dim - int(critic_only)
+        self.schedule_stop = feature_dim - int(critic_only)
         layers: list[nn.Module] = []
-        last = self.schedule_stop - self.schedule_from
+        last = self.schedule_stop
         for width in pi:
             layers += [nn.Linear(last, width), nn.Tanh()]
             last = width
@@ -178,25 +177,7 @@ class _GeneralExtractor(_SplitExtractor):
 
     def forward_actor(self, features: th.Tensor) -> th.Tensor:
         d = features[..., self.start : self.start + self.n_estimates]
-        return th.cat([d, self.general_net(features[..., self.schedule_from : self.schedule_stop])], dim=-1)
-
-
-class GeneralResidualPolicy(DisturbanceResidualPolicy):
-    """The general residual actor: a linear map on the estimate columns *plus* a tanh MLP on the
-    whole normalised observation (env observation, estimates, measurement/input history), summed
-    by one bias-free output layer. ``net_arch["pi"]`` gives the MLP's widths.
-
-    The output layer is what :func:`agents.train.new_model` initialises: zero -- the untrained
-    agent is the analytic controller bit for bit, whatever the MLP computes -- or the hand
-    observer's gains in the estimate block. Unlike :class:`DisturbanceResidualPolicy` the MLP sees
-    everything and has biases, so a trained agent is no longer exact on the nominal model; the
-    residual penalty is what keeps it near zero there.
-    """
-
-    def _build_mlp_extractor(self) -> None:
-        pi, vf = self._arch()
-        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf,
-                                               critic_only=self.critic_only).to(self.device)  # fmt: skip
+        return th.cat([d, self.general_net(features[..., : self.schedule_stop])], dim=-1)
 
 
 def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], residual_scale: np.ndarray,
@@ -219,7 +200,7 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
     missing = [t for t in gains if float(t) not in taus]
     if missing:
         raise ValueError(f"the hand design needs the estimates {missing} among observer_taus {taus}")
-    isotropic = isinstance(head, (IsotropicGainHead, IsotropicScheduledHead))
+    isotropic = isinstance(head, IsotropicGainHead)
     if isotropic:
         w = np.zeros(tuple(head.weight.shape), dtype=np.float32)
     else:
@@ -283,7 +264,7 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
     ``gain_columns``: how many of the actor columns the gains multiply (the estimates; the raw
     measurement history after them then reaches the actor through phi only). None: all of them.
 
-    It reads everything, like :class:`GeneralResidualPolicy`, but its residual is linear in the
+    It reads everything, but its residual is linear in the
     estimates: zero on the nominal model (estimates zero) for any weights, so learning cannot cost
     nominal precision, while the MLP can still tell situations apart (a lagging rotor, a delayed
     action, a gust) and set the gains for each. ``net_arch["pi"]``: the MLP's widths.
@@ -295,7 +276,7 @@ class ScheduledResidualPolicy(DisturbanceResidualPolicy):
 
     def _build_mlp_extractor(self) -> None:
         pi, vf = self._arch()
-        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf, self.gain_columns,
+        self.mlp_extractor = _ScheduleExtractor(self.features_dim, self.actor_columns, pi, vf, self.gain_columns,
                                                critic_only=self.critic_only).to(self.device)  # fmt: skip
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
@@ -342,55 +323,6 @@ class IsotropicResidualPolicy(DisturbanceResidualPolicy):
         return IsotropicGainHead(self.mlp_extractor.latent_dim_pi, self.action_net.out_features)
 
 
-class IsotropicScheduledHead(nn.Module):
-    """:class:`IsotropicGainHead` with scheduled gains: per estimate block one x/y gain and one z
-    gain, g = W + G(phi), G a linear map of the MLP features phi.
-
-    ``weight`` (2 x blocks) and ``gain_net`` start at zero: the untrained head gives a = 0 exactly.
-    Whatever the weights, a zero estimate gives a zero residual, and no gain couples two axes.
-    """
-
-    def __init__(self, n_estimates: int, n_features: int, out: int) -> None:
-        super().__init__()
-        if n_estimates % 3 or out != 3:
-            raise ValueError("the isotropic head needs (x, y, z) estimate blocks and a 3-dim action")
-        self.n_estimates, self.out_features, self.blocks = n_estimates, out, n_estimates // 3
-        self.weight = nn.Parameter(th.zeros(2, self.blocks))
-        self.bias = None
-        self.gain_net = nn.Linear(n_features, 2 * self.blocks)
-        nn.init.zeros_(self.gain_net.weight)
-        nn.init.zeros_(self.gain_net.bias)
-
-    def forward(self, latent: th.Tensor) -> th.Tensor:
-        d = latent[..., : self.n_estimates].reshape(*latent.shape[:-1], self.blocks, 3)
-        phi = latent[..., self.n_estimates :]
-        return _isotropic(self.weight + self.gain_net(phi).reshape(*phi.shape[:-1], 2, self.blocks), d)
-
-
-class IsotropicScheduledResidualPolicy(ScheduledResidualPolicy):
-    """The isotropic actor with gains scheduled by what the observer layer adds to the
-    observation: dv_xy = sum_b g_xy,b(phi) d_hat_b,xy, dv_z = sum_b g_z,b(phi) d_hat_b,z, phi a tanh
-    MLP of the estimates and the history of raw measurements and applied inputs only (not the
-    tracking errors or the reference, so the gains cannot follow the trajectory's phase, which
-    is what made the fully scheduled actor's gains erratic).
-
-    Meant for a fast and a slow estimate: the history shows how the plant answers the applied
-    inputs (rotor lag, a delayed action), which decides how far the fast estimate can be trusted.
-    Zero on the nominal model for any weights (estimates zero); untrained it is the analytic
-    controller bit for bit.
-    """
-
-    def _build_mlp_extractor(self) -> None:
-        pi, vf = self._arch()
-        self.mlp_extractor = _GeneralExtractor(self.features_dim, self.actor_columns, pi, vf, self.gain_columns,
-                                               schedule_from=self.actor_columns[0],
-                                               critic_only=self.critic_only).to(self.device)  # fmt: skip
-
-    def _mean_head(self) -> nn.Module:
-        ex = self.mlp_extractor
-        return IsotropicScheduledHead(ex.n_estimates, ex.latent_dim_pi - ex.n_estimates, self.action_net.out_features)
-
-
 class BlockIsotropicHead(nn.Module):
     """a_xy = sum_b g_xy,b o_b,xy and a_z = sum_b g_z,b o_b,z over the (x, y, z) column blocks that
     start at ``starts`` (one x/y gain and one z gain per block, no cross-axis terms): a linear
@@ -413,11 +345,9 @@ class BlockIsotropicHead(nn.Module):
 class IsotropicDirectPolicy(DisturbanceResidualPolicy):
     """The direct agents' odd actor with the x/y symmetry built in: a = :class:`BlockIsotropicHead`
     of the whole observation (RMS-scaled, x and y of each block by one pooled RMS), bias-free.
-    With the error and estimate blocks only it is the residual feedback actor
-    (``actor_inputs="feedback_isotropic"``): zero at zero error and zero estimate.
 
     Args:
-        blocks: First columns of the (x, y, z) blocks the actor reads (``agents.runs.actor_blocks``).
+        blocks: First columns of the (x, y, z) blocks the actor reads (:func:`agents.registry.xyz_blocks`).
     """
 
     def __init__(self, *args: Any, blocks: tuple[int, ...], **kwargs: Any) -> None:

@@ -16,7 +16,7 @@ import gymnasium as gym
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import ESTIMATE_ACTORS, ODD_ACTORS, TrainConfig
+from agents.config import TrainConfig
 from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 
@@ -32,7 +32,7 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
                  privileged=config.privileged_critic, guard=config.guard)  # fmt: skip
     meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
-            "actor_inputs": config.actor_inputs, "estimate_columns": list(io.observer_slice(env_dim)),
+            "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)),
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
 
@@ -73,66 +73,6 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
     )
 
 
-def raw_scale(meta: dict) -> float:
-    """Fixed scale of the raw columns (the estimates'), or 0: their running RMS (the odd actors')."""
-    from agents.residual_policy import ESTIMATE_SCALE
-
-    return 0.0 if meta.get("actor_inputs") in ODD_ACTORS else ESTIMATE_SCALE
-
-
-#: The env observation's (x, y, z) blocks, in :data:`quad_env.tasks.OBS` names.
-XYZ_BLOCKS = ("e_p", "e_v", "e_a", "e_j", "ref_acc", "ref_jerk", "ref_snap", "ref_vel")
-
-
-def xyz_blocks(meta: dict) -> tuple[int, ...]:
-    """First columns of the agent observation's (x, y, z) blocks: the env's (:data:`XYZ_BLOCKS`
-    present in its layout) and every block the agent I/O appends (integral, estimates, history)."""
-    from quad_env.tasks import OBS
-
-    env_dim = int(meta["env_dim"])
-    starts = [getattr(OBS, name).start for name in XYZ_BLOCKS if getattr(OBS, name).stop <= env_dim]
-    return (*sorted(starts), *range(env_dim, int(meta["obs_dim"]) - n_privileged(meta), 3))
-
-
-def n_privileged(meta: dict) -> int:
-    """Trailing observation columns only the critic reads (the privileged block, if any)."""
-    from quad_env.scenarios import PRIVILEGED
-
-    return len(PRIVILEGED) if meta.get("privileged") else 0
-
-
-#: The env observation's blocks the residual feedback actor reads (the tracking errors).
-FEEDBACK_BLOCKS = ("e_p", "e_v", "e_a", "e_j")
-
-
-def actor_blocks(meta: dict) -> tuple[int, ...]:
-    """First columns of the (x, y, z) blocks a block-isotropic actor reads: every block for the
-    direct actor (:func:`xyz_blocks`), the tracking errors (:data:`FEEDBACK_BLOCKS`) and the
-    appended blocks (integral, estimates, history) for the residual feedback actor -- not the
-    reference, so that its residual is zero at zero error and zero estimate."""
-    from quad_env.tasks import OBS
-
-    blocks = xyz_blocks(meta)
-    if meta.get("actor_inputs") != "feedback_isotropic":
-        return blocks
-    ref = {getattr(OBS, name).start for name in XYZ_BLOCKS if name not in FEEDBACK_BLOCKS}
-    return tuple(b for b in blocks if b not in ref)
-
-
-def raw_pool(meta: dict) -> tuple[tuple[int, int], ...]:
-    """Column pairs (x, y) that share one RMS in the normalisation (the block-isotropic actors')."""
-    if meta.get("actor_inputs") not in ("odd_isotropic", "feedback_isotropic"):
-        return ()
-    return tuple((s, s + 1) for s in xyz_blocks(meta))
-
-
-def raw_columns(meta: dict) -> tuple[int, int] | None:
-    """The observation columns the normalisation only scales (the disturbance-residual actor's)."""
-    if meta.get("actor_inputs") in ODD_ACTORS:
-        return (0, int(meta["obs_dim"]) - n_privileged(meta))
-    return tuple(meta["estimate_columns"]) if meta.get("actor_inputs") in ESTIMATE_ACTORS else None
-
-
 def run_dir_for(config: TrainConfig) -> Path:
     slug = config.env_id.replace("/", "_")
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -155,15 +95,21 @@ def matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
     return cand if cand.exists() else None
 
 
+#: Keys of older runs' ``config.yaml`` that are no TrainConfig field any more (their runs used
+#: the value the code now always uses).
+_RETIRED = ("normalize_reward", "torch_threads")
+
+
 def config_from_run(run_dir: str | Path, **overrides: Any) -> TrainConfig:
-    """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied."""
+    """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied.
+
+    Runs saved by older versions load too: ``actor_inputs`` is the actor's old key, a run saved
+    before the guards existed had them off, and before agent kinds its kind is its mode's.
+    """
     saved = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())
-    fields = {k: v for k, v in saved.items() if k in TrainConfig.__dataclass_fields__}
-    fields.setdefault("guard", False)  # a run saved before the guards existed had them off
-    for key in ("residual_scale", "observer_taus", "eval_scenarios"):
-        if fields.get(key) is not None:
-            fields[key] = tuple(fields[key])
-    if fields.get("actor_net") is not None:
-        fields["actor_net"] = tuple(fields["actor_net"])
-    fields.update(overrides)
-    return TrainConfig(**fields)
+    fields = {k: v for k, v in saved.items() if k not in _RETIRED}
+    if "actor_inputs" in fields:
+        fields["actor"] = fields.pop("actor_inputs")
+    fields.setdefault("guard", False)
+    fields.setdefault("agent", fields.get("mode"))
+    return TrainConfig.from_dict(fields, **overrides)

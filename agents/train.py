@@ -22,19 +22,8 @@ import yaml
 import quad_env  # noqa: F401
 from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
-from agents.runs import (
-    actor_blocks,
-    make_io,
-    make_vec_env,
-    matching_vecnormalize,
-    n_privileged,
-    raw_columns,
-    raw_pool,
-    raw_scale,
-    run_dir_for,
-    run_dir_of,
-)
-from agents.wrappers import AgentIO
+from agents.registry import actor
+from agents.runs import make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
 from quad_env.evaluation import evaluate, summarize
 
 # Diagnostics logged per rollout; each works on one env's info and on the batch's info arrays.
@@ -99,8 +88,8 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
                 self.logger.record("train/failure_rate", self.ends["terminated"] / self.ends["episodes"])
 
     class Progress(BaseCallback):
-        """One line per ``interval`` seconds: timesteps, rate, latest evaluation, ETA (stdout, so the
-        benchmark's parallel pool shows every run's progress)."""
+        """One line per ``interval`` seconds: timesteps, rate, the latest evaluation's RMSE and failure
+        rate per scenario, ETA (stdout, so the benchmark's parallel pool shows every run's progress)."""
 
         def __init__(self, interval: float = 10.0) -> None:
             super().__init__()
@@ -121,7 +110,16 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             done = self.num_timesteps - self.start
             rate = done / max(now - self.t0, 1e-9)
             left = max(config.total_timesteps - done, 0) / max(rate, 1e-9)
-            ev = "" if self.last_eval is None else f", eval RMSE {100 * self.last_eval:.1f} cm"
+            ev = (
+                ""
+                if self.last_eval is None
+                else ", eval "
+                + ", ".join(
+                    f"{r.scenario} {100 * r.rmse:.1f} cm"
+                    + (f" ({r.failure_rate:.0%} failed)" if r.failure_rate else "")
+                    for r in self.last_eval
+                )
+            )
             print(f"[{run_dir.name}] {self.num_timesteps:,} timesteps, {rate:,.0f}/s{ev}, ETA {left:.0f} s",
                   flush=True)  # fmt: skip
 
@@ -142,10 +140,8 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             return True
 
         def evaluate_now(self) -> None:
-            policy = AgentPolicy(self.model, AgentIO.from_meta(meta), vecnorm.obs_rms if vecnorm else None,
-                                 vecnorm.clip_obs if vecnorm else 10.0, config.env_kwargs,
-                                 raw_columns=raw_columns(meta), raw_scale=raw_scale(meta),
-                                 raw_pool=raw_pool(meta))  # fmt: skip
+            policy = AgentPolicy(self.model, meta, vecnorm.obs_rms if vecnorm else None,
+                                 vecnorm.clip_obs if vecnorm else 10.0)  # fmt: skip
             rows = summarize(evaluate(policy, "agent", config.eval_scenarios, config.eval_episodes, config.env_id,
                                       config.env_kwargs))  # fmt: skip
             for r in rows:
@@ -154,7 +150,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             mean = float(np.mean([r.rmse for r in rows]))
             self.logger.record("eval/rmse_mean", mean)
             if progress is not None:
-                progress.last_eval = mean
+                progress.last_eval = rows
             if mean < self.best:
                 self.best = mean
                 self.model.save(run_dir / "best_model.zip")
@@ -216,42 +212,24 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.residual_policy import (
-        DisturbanceResidualPolicy,
-        GeneralResidualPolicy,
-        IsotropicDirectPolicy,
-        IsotropicResidualPolicy,
-        IsotropicScheduledResidualPolicy,
-        PartialVecNormalize,
-        ScheduledResidualPolicy,
-        hand_design,
-        hand_weights,
-    )
+    from agents.residual_policy import PartialVecNormalize, hand_design, hand_weights
 
     ppo = dict(config.ppo)
-    cols = raw_columns(meta)
-    if cols is not None:
-        venv = PartialVecNormalize(venv, cols, raw_scale(meta), raw_pool(meta), norm_obs=True,
-                                   norm_reward=config.normalize_reward)  # fmt: skip
-        kinds = {"general": GeneralResidualPolicy, "scheduled": ScheduledResidualPolicy,
-                 "isotropic": IsotropicResidualPolicy,
-                 "scheduled_isotropic": IsotropicScheduledResidualPolicy}  # fmt: skip
-        policy: Any = kinds.get(config.actor_inputs, DisturbanceResidualPolicy)
-        ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "actor_columns": cols, "critic_only": n_privileged(meta)}
-        if config.actor_inputs in ("odd_isotropic", "feedback_isotropic"):
-            policy = IsotropicDirectPolicy
-            ppo["policy_kwargs"]["blocks"] = actor_blocks(meta)
-        if config.actor_inputs in ("scheduled", "scheduled_isotropic"):  # gains on the estimates, not the history
-            ppo["policy_kwargs"]["gain_columns"] = 3 * len(config.observer_taus)
+    spec = actor(config.actor)
+    cols = spec.raw_columns(meta)
+    if cols is None:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
     else:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=config.normalize_reward)
-        policy = "MlpPolicy"
+        venv = PartialVecNormalize(venv, cols, spec.raw_scale(), spec.raw_pool(meta), norm_obs=True, norm_reward=True)
+    ppo["policy_kwargs"] = {**ppo["policy_kwargs"], **spec.policy_kwargs(meta, 3 * len(config.observer_taus))}
     for key in ("learning_rate", "clip_range"):
         ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
     if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it
         ppo["ent_coef"] = schedule(ppo["ent_coef"]).value
     ppo = {k: v for k, v in ppo.items() if v is not None}
-    model = PPO(policy, venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo)
+    model = PPO(
+        spec.policy_class(), venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo
+    )
     if config.mode == "residual":
         with torch.no_grad():
             model.policy.action_net.weight.zero_()
@@ -259,7 +237,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
                 model.policy.action_net.bias.zero_()
             if config.actor_init != "zero":
                 w = hand_weights(model.policy, config.observer_taus, np.asarray(config.residual_scale),
-                                 hand_design(config.actor_init), raw_scale(meta))  # fmt: skip
+                                 hand_design(config.actor_init), spec.raw_scale())  # fmt: skip
                 model.policy.action_net.weight.copy_(torch.as_tensor(w))
     return model, venv
 
@@ -270,7 +248,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    torch.set_num_threads(config.torch_threads)
+    torch.set_num_threads(1)  # the batched env's threads get the other cores
     config = resolve(config)
     if resume is not None:
         resume = Path(resume)
@@ -294,7 +272,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     venv = make_vec_env(config)
     if resume is not None:
         stats = matching_vecnormalize(resume, run_dir)
-        venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv, norm_reward=config.normalize_reward)
+        venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv)
         model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
     else:
         model, venv = new_model(config, venv, meta, str(run_dir / "tb"))

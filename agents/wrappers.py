@@ -15,7 +15,7 @@ trained.
 * ``observer_taus`` (non-empty) appends the disturbance observer's estimates of the unmodelled
   acceleration (:class:`baselines.observer.DisturbanceObserver`, one (x, y, z) triple per time
   constant, m/s^2). They are zero on the nominal model whatever the tracking error, so a residual
-  that reads only them (``agents.residual_policy``, ``actor_inputs="disturbance"``) is the analytic
+  that reads only them (``agents.residual_policy``, ``actor="disturbance"``) is the analytic
   controller there.
 * ``history`` = h > 0 appends the last h steps' unfiltered disturbance measurements d_raw (3
   each, m/s^2, newest first) and the virtual inputs applied in those steps (3 each, divided by

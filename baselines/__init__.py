@@ -12,12 +12,12 @@
 * ``linear_error_observer_fast`` -- the same with a fast estimate (0.5 s) and the model-derived
   gains: the other end of the hand observer's trade (exact in constant wind, crashes in ``hard``);
 * ``linear_error_observer_split`` -- x/y from the fast estimate with the model's gain, z from the
-  slow one with gain 1 (``hard`` 25 cm against the hand observer's 35);
+  slow one with gain 1 (each axis at the safe end of the observer's trade);
 * ``linear_error_observer_guarded``, ``linear_error_observer_split_guarded`` -- the hand and split
   observers with the guards of :mod:`baselines.guard` (a v_z floor that keeps the thrust axis
-  within 60 deg, setpoint limits on the x/y law's cascade): they remove the crashes of ``hard``
-  (none in 100 evaluation seeds) and change nothing in the other scenarios; the guarded split
-  observer is the best hand design found here;
+  within 60 deg, setpoint limits on the x/y law's cascade), which act only in large transients.
+
+How each compares, with the commands that measure it: ``docs/benchmark.md``.
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
 * ``pid`` -- a PX4-style cascaded PID on the wrench layer.
 """

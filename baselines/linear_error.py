@@ -254,8 +254,7 @@ class LinearErrorObserver(Controller):
       (D/m)^2 d (G_xy = b_2 - b_3 D/m + (D/m)^2 = 89.05 vs 96 at the defaults); and in z the
       policy's filter inversion differentiates the model acceleration, G_z = kappa = 1 + 2 a_1/w
       + a_0/w^2 = 2.29. With the slow estimate (tau = 1.5 s) the overcompensation of G = b_2 partly
-      offsets the estimate's lag; with a fast one (0.5 s) the model gains fly 8.5 m/s constant
-      wind at 1.3 cm (``docs/agent-experiments.md``).
+      offsets the estimate's lag; with a fast one (0.5 s) the model gains are the right ones.
 
     On the nominal model d_hat is zero to float rounding, so this controller *is*
     :class:`LinearErrorController` there.
@@ -324,10 +323,10 @@ class SplitObserver(LinearErrorObserver):
     stronger or faster z compensation (the model's 2.29, or any fast-estimate z gain) makes the z
     loop overshoot the payload's sag; the law then commands a steep descent (v_z near its -8 m/s^2
     bound), the collective thrust collapses while x/y still need their lateral force, and the tilt
-    the x/y chain asks for runs past the 70 deg limit (evaluation seed 1,000,008: 1.22 rad at
-    0.9 s). The x/y estimate can be fast: the grid over the four gains (fast/slow x/y, fast/slow
-    z) in ``docs/agent-experiments.md`` finds this corner. On the nominal model it is
-    :class:`LinearErrorController`, like every observer variant (the estimates are zero).
+    the x/y chain asks for runs past the 70 deg limit. The x/y estimate can be fast: a grid over
+    the four gains (fast/slow x/y, fast/slow z, ``docs/agent-experiments.md``) finds this corner.
+    On the nominal model it is :class:`LinearErrorController`, like every observer variant (the
+    estimates are zero).
 
     Args:
         tau_xy: Time constant of the x/y estimate [s].
@@ -365,9 +364,8 @@ class GuardedObserver(LinearErrorObserver):
 
 
 class GuardedSplitObserver(SplitObserver):
-    """:class:`SplitObserver` with both guards of :mod:`baselines.guard`: the best hand design
-    found here (``hard`` 25.0 cm, none of 100 evaluation seeds failed against 5 without the
-    guards, ``docs/agent-experiments.md``)."""
+    """:class:`SplitObserver` with both guards of :mod:`baselines.guard` (the tilt guard, 60 deg,
+    and the setpoint limits, 2 m/s, 6 m/s^2, 60 m/s^3)."""
 
     name = "linear_error_observer_split_guarded"
 

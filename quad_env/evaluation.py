@@ -151,7 +151,7 @@ def run_episodes(
     baselines act row by row, so their records equal :func:`run_episode`'s; a torch policy's
     batched matrix products could round differently in the last bits
     (``tests/test_agents.py::test_batched_evaluation_of_an_agent_matches_episode_by_episode`` bounds
-    the difference; measured identical). Several times faster than one episode at a time.
+    the difference). Several times faster than one episode at a time.
     """
     from quad_env.vector import QuadVectorEnv
 

@@ -48,7 +48,7 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     rng = np.random.default_rng(0)
     actions = (rng.uniform(-1, 1, (n, *env.action_space.shape)) * 0.02 * env.action_space.high).astype(np.float32)
     if env.unwrapped.layer.name in ("wrench", "rotors"):
-        actions = np.repeat(env.unwrapped._neutral[None].astype(np.float32), n, 0)
+        actions = np.repeat(env.unwrapped.layer.neutral_action()[None].astype(np.float32), n, 0)
     for _ in range(repeats):
         obs, _ = env.reset(seed=0)
         t0 = time.perf_counter()
@@ -182,13 +182,13 @@ PPO_CONFIGS = [
     ("quad", 256, 32, 8192, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 1),
-    ("quad", 256, 32, 2048, 5, 2, 1),  # the direct agents' previous default
+    ("quad", 256, 32, 2048, 5, 2, 1),
     ("quad", 512, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
 ]
 #: The same for residual agents on domain randomisation (wind, lag, drag, noise, delay per episode).
 RESIDUAL_PPO_CONFIGS = [
-    ("dummy", 4, 1024, 512, 10, 1, 1),  # the residual agents' previous default
-    ("quad", 256, 32, 2048, 5, 2, 1),  # their default now (agents/hyperparams/ppo.yml)
+    ("dummy", 4, 1024, 512, 10, 1, 1),  # one process, four envs stepped one by one
+    ("quad", 256, 32, 2048, 5, 2, 1),  # the residual agents' default (agents/hyperparams/ppo.yml)
 ]
 
 

@@ -1,7 +1,7 @@
-"""The benchmark: train (or load) direct and residual PPO agents, evaluate them with the baselines.
+"""The benchmark: train (or load) the default PPO agents, evaluate them with the baselines.
 
-    python scripts/benchmark.py                  # quick default (<= 5 min on 2 cores)
-    python scripts/benchmark.py --full           # 5 training seeds per mode, longer training, all scenarios
+    python scripts/benchmark.py                  # quick: three agents, one seed each, the quick suite
+    python scripts/benchmark.py --full           # every agent kind, 5 training seeds, the full suite
     python scripts/benchmark.py --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
 
 Writes ``results/<name>/``: ``benchmark.md`` (tables and the verdict), ``summary.csv``,
@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.registry import AGENTS
 from quad_env.evaluation import (
     EpisodeRecord,
     Job,
@@ -50,59 +51,6 @@ from quad_env.scenarios import SUITES, expand_scenarios
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
              "linear_error_observer_split", "linear_error_observer_guarded", "linear_error_observer_split_guarded",
              "linear_error_integral", "se3", "pid")  # fmt: skip
-#: The agents the benchmark trains, by kind: the training mode and TrainConfig overrides (on top of
-#: agents.config.MODE_DEFAULTS). "residual": the structured actor (a linear map on the 1.5 s
-#: estimate); "residual_isotropic": the same with one x/y gain and one z gain (the default
-#: residual actor before this round; these three pin the Gaussian exploration they ran with);
-#: "residual_guarded": the default residual agent (the isotropic actor on the 0.5 s and 1.5 s
-#: estimates, gSDE, with the guards of baselines.guard); "residual_isotropic_two_sde": the same
-#: without the guards (the default of the round before); "residual_scheduled": the general one
-#: (gains on 0.5 s and 1.5 s estimates set by an MLP of the whole observation and a 4-step history;
-#: "residual_scheduled_guarded": the same with the guards);
-#: "direct_isotropic": v from a bias-free
-#: linear actor with one x/y gain and one z gain per observation block (the default direct actor),
-#: trained on the nominal model; "direct": the same without the symmetry, with 256 envs and an
-#: entropy bonus of 0.005 (the previous defaults); "direct_randomized": that one trained on domain
-#: randomisation with the 1.5 s disturbance estimate in its observation;
-#: "direct_randomized_isotropic": the same with the direct defaults; "residual_isotropic_two":
-#: the isotropic actor on the 0.5 s and 1.5 s estimates, trained on the randomized/hard mixture
-#: with gain-space exploration (gSDE). Each kind names what
-#: differs from the defaults, so a recorded run stays reproducible when a default changes.
-_PREV_RESIDUAL = {"log_std_init": -1.5, "ppo": {"use_sde": False}, "guard": False}  # before the gSDE default
-#: The residual default since the gSDE round, every setting named (it must not follow a later default).
-_TWO_SDE = {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (0.5, 1.5), "scenario": "randomized",
-            "log_std_init": -2.0, "ppo": {"use_sde": True, "sde_sample_freq": -1}, "guard": False}  # fmt: skip
-AGENT_KINDS: dict[str, dict] = {
-    "residual": {"mode": "residual", "actor_inputs": "disturbance", "observer_taus": (1.5,), **_PREV_RESIDUAL},
-    "residual_scheduled": {
-        "mode": "residual",
-        "actor_inputs": "scheduled",
-        "observer_taus": (0.5, 1.5),
-        **_PREV_RESIDUAL,
-    },
-    "residual_scheduled_guarded": {
-        "mode": "residual",
-        "actor_inputs": "scheduled",
-        "observer_taus": (0.5, 1.5),
-        **_PREV_RESIDUAL,
-        "guard": True,
-    },
-    "residual_isotropic": {"mode": "residual", "actor_inputs": "isotropic", "observer_taus": (1.5,), **_PREV_RESIDUAL},
-    "residual_isotropic_two_sde": _TWO_SDE,
-    "residual_guarded": {**_TWO_SDE, "guard": True},
-    "residual_isotropic_two": {**_TWO_SDE, "scenario": "randomized_hard"},
-    "direct": {"mode": "direct", "actor_inputs": "odd", "n_envs": 256, "ppo": {"ent_coef": 0.005}},
-    "direct_isotropic": {"mode": "direct", "actor_inputs": "odd_isotropic"},
-    "direct_randomized": {
-        "mode": "direct",
-        "actor_inputs": "odd",
-        "n_envs": 256,
-        "ppo": {"ent_coef": 0.005},
-        "scenario": "randomized",
-        "observer_taus": (1.5,),
-    },
-    "direct_randomized_isotropic": {"mode": "direct", "scenario": "randomized", "observer_taus": (1.5,)},
-}
 
 
 @dataclass(frozen=True)
@@ -114,29 +62,24 @@ class Preset:
     crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
 
 
+#: The agents trained by default: every kind of the registry (agents.registry.AGENTS).
+KINDS = tuple(AGENTS)
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual_guarded": 500_000, "residual_scheduled": 500_000,
-                                        "direct_isotropic": 3_000_000},
+    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000, "direct": 3_000_000},
                     scenarios=SUITES["quick"], episodes=3),
-    "full": Preset(seeds=5, timesteps={"residual": 2_000_000, "residual_scheduled": 2_000_000,
-                                       "residual_isotropic": 2_000_000, "residual_isotropic_two": 2_000_000,
-                                       "residual_isotropic_two_sde": 2_000_000, "residual_guarded": 2_000_000,
-                                       "residual_scheduled_guarded": 2_000_000,
-                                       "direct": 3_000_000,
-                                       "direct_isotropic": 3_000_000, "direct_randomized": 5_000_000,
-                                       "direct_randomized_isotropic": 3_000_000},
-                   scenarios=SUITES["full"], episodes=10, crash_seeds=100),
+    "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS}, scenarios=SUITES["full"],
+                   episodes=10, crash_seeds=100),
 }  # fmt: skip
 
 
 def _config(kind: str, seed: int, timesteps: int, scenario: str | None, extra: tuple, **kwargs: object):
-    """The TrainConfig of one agent of ``kind`` (AGENT_KINDS) with ``extra`` overrides."""
+    """The TrainConfig of one agent of ``kind`` (agents.registry.AGENTS) with ``extra`` overrides."""
     from agents.config import TrainConfig
 
-    fields = {**AGENT_KINDS[kind], **dict(extra)}
+    fields = dict(extra)
     if scenario is not None:
         fields["scenario"] = scenario
-    return TrainConfig(seed=seed, total_timesteps=timesteps, **fields, **kwargs)
+    return TrainConfig(agent=kind, seed=seed, total_timesteps=timesteps, **fields, **kwargs)
 
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
@@ -152,18 +95,18 @@ def _train_one(args: tuple) -> tuple[str, str, int, float]:
     return kind, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
 
 
-def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
+def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
                  workers: int, extra: tuple = (), backend: str = "process",
                  cache_dir: Path | None = None) -> list:  # fmt: skip
-    """Train seeds x kinds agents (``modes``: AGENT_KINDS names) as parallel tasks (local processes
-    or Ray); ``timesteps`` per kind; ``scenario`` None: each mode's default
-    (agents.config.MODE_DEFAULTS); ``extra``: (key, value) TrainConfig overrides. Each run prints
+    """Train seeds x kinds agents (``kinds``: agents.registry.AGENTS names) as parallel tasks (local
+    processes or Ray); ``timesteps`` per kind; ``scenario`` None: each kind's own; ``extra``: (key,
+    value) TrainConfig overrides. Each run prints
     its progress lines.
 
     With ``cache_dir`` a finished run is recorded there as it finishes (model path and wall time,
     keyed by its training arguments); a rerun reuses the runs whose model is still on disk.
     """
-    tasks = [(mode, seed, timesteps[mode], scenario, runs_dir, extra) for seed in range(seeds) for mode in modes]
+    tasks = [(kind, seed, timesteps[kind], scenario, runs_dir, extra) for seed in range(seeds) for kind in kinds]
     out: list = [None] * len(tasks)
     keys = [_train_key(t) for t in tasks]
     if cache_dir is not None:
@@ -191,21 +134,23 @@ def train_agents(modes: list[str], seeds: int, timesteps: dict[str, int], scenar
 
 
 def kind_of_run(run_dir: Path) -> str:
-    """The agent kind (:data:`AGENT_KINDS`) a saved run was trained as: of the kinds whose every
-    setting the run's resolved ``config.yaml`` has (PPO settings included), the one naming the most
-    settings ("direct_randomized" over "direct", which leaves the scenario open); else the mode."""
-    import yaml
+    """The label of a saved run in the tables: the agent kind (:data:`agents.registry.AGENTS`) whose
+    every setting its resolved ``config.yaml`` has (PPO settings included), or, for a run of any
+    other configuration, its directory name."""
+    from agents.config import TrainConfig, resolve
+    from agents.runs import config_from_run
 
-    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    have = config_from_run(run_dir).to_dict()
+    for kind in KINDS:
+        want = resolve(TrainConfig(agent=kind)).to_dict()
+        if all(have[k] == want[k] for k in want if k not in _RUN_FIELDS):
+            return kind
+    return run_dir.name
 
-    def same(key: str, want: object) -> bool:
-        have = config.get(key, False if isinstance(want, bool) else None)  # a switch older runs lack was off
-        if isinstance(want, dict):
-            return isinstance(have, dict) and all(have.get(k, False) == v for k, v in want.items())
-        return (list(want) if isinstance(want, tuple) else want) == have
 
-    matches = [kind for kind, fields in AGENT_KINDS.items() if all(same(k, v) for k, v in fields.items())]
-    return max(matches, key=lambda kind: len(AGENT_KINDS[kind])) if matches else config["mode"]
+#: TrainConfig fields that say how a run was made, not which agent it is.
+_RUN_FIELDS = ("agent", "seed", "total_timesteps", "eval_freq", "eval_episodes", "eval_scenarios", "checkpoint_freq",
+               "runs_dir", "progress_bar", "env_threads", "vec_env")  # fmt: skip
 
 
 def _train_key(task: tuple) -> str:
@@ -259,17 +204,7 @@ TABLE_ROWS = (
     ("analytic + split hand observer", "linear_error_observer_split"),
     ("analytic + hand observer + guards", "linear_error_observer_guarded"),
     ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"), ("SE(3)", "se3"),
-    ("PID", "pid"),
-    ("**residual PPO, isotropic, fast + slow estimate, gSDE, guards (default)", "ppo_residual_guarded"),
-    ("residual PPO, the same without the guards", "ppo_residual_isotropic_two_sde"),
-    ("residual PPO, the same trained on the randomized/hard mixture", "ppo_residual_isotropic_two"),
-    ("residual PPO, linear actor", "ppo_residual"),
-    ("residual PPO, isotropic linear actor, 1.5 s estimate", "ppo_residual_isotropic"),
-    ("residual PPO, scheduled-gain MLP actor", "ppo_residual_scheduled"),
-    ("residual PPO, scheduled-gain MLP actor, guards", "ppo_residual_scheduled_guarded"),
-    ("direct PPO, isotropic linear actor", "ppo_direct_isotropic"), ("direct PPO, linear actor", "ppo_direct"),
-    ("direct PPO, trained on randomized", "ppo_direct_randomized"),
-    ("direct PPO, isotropic, trained on randomized", "ppo_direct_randomized_isotropic"),
+    ("PID", "pid"), *((AGENTS[k].summary, f"ppo_{k}") for k in KINDS),
 )  # fmt: skip
 
 
@@ -286,7 +221,7 @@ def combined_table(records: list[EpisodeRecord], scenarios: list[str]) -> str:
             seeds = max(x["seeds"] for x in rows.values())
             cells = [(rows[s]["rmse"], rows[s]["rmse_ci"], rows[s]["failure_rate"]) if s in rows else None
                      for s in scenarios]  # fmt: skip
-            label = f"{label} ({seeds} seeds)" + ("**" if label.startswith("**") else "")
+            label = f"{label} ({seeds} seeds)"
         else:
             cells = [(base[name, s].rmse, base[name, s].rmse_ci, base[name, s].failure_rate)
                      if (name, s) in base else None for s in scenarios]  # fmt: skip
@@ -328,66 +263,37 @@ def _cell(c: tuple[float, float, float] | None) -> str:
 
 
 def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
-    """The targets of the agent issues, each MET or MISSED with the numbers (RMSE after 3 s).
-
-    Residual agents: ``hard`` <= 30 cm and below the hand observer with non-overlapping 95 % CIs;
-    constant wind 8.5 m/s <= 6 cm and 12.1 m/s <= 9.4 cm; nominal within +1 mm of the analytic
-    controller; no failed episode in any scenario. Direct agents: nominal <= 2 cm without a failed
-    episode; trained on ``randomized``: ``hard`` without a failure and below SE(3) and PID.
-    """
-    base = {(r.controller, r.scenario): r for r in base_rows}
-
-    def ok(flag: bool) -> str:
-        return "MET" if flag else "MISSED"
-
+    """Each agent against the best baseline of each scenario (the lowest mean RMSE after 3 s among
+    the hand designs, failures counted in it): better or worse where the 95 % CIs are apart, level
+    where they overlap. With one training seed an agent's CI is undefined, and the lines say so
+    instead of counting scenarios."""
+    best: dict[str, object] = {}
+    for r in base_rows:
+        if r.scenario not in best or r.rmse < best[r.scenario].rmse:
+            best[r.scenario] = r
     lines = []
-    for kind in (k for k, v in AGENT_KINDS.items() if v["mode"] == "residual"):
-        rows = {x["scenario"]: x for x in agents.get(kind, [])}
+    for kind, rows in agents.items():
+        rows = [x for x in rows if x["scenario"] in best]
         if not rows:
             continue
-        obs_ = base.get(("linear_error_observer", "hard"))
-        if "hard" in rows and obs_ is not None:
-            h = rows["hard"]
-            apart = h["rmse"] + h["rmse_ci"] < obs_.rmse - obs_.rmse_ci
-            lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm vs hand observer "
-                         f"{100 * obs_.rmse:.1f} ± {100 * obs_.rmse_ci:.1f} cm (target <= 30 cm, CIs apart): "
-                         f"{ok(h['rmse'] <= 0.30 and apart)}")  # fmt: skip
-        for hand, label in (("linear_error_observer_split", "split observer"),
-                            ("linear_error_observer_split_guarded", "split observer + guards")):  # fmt: skip
-            split = {sc: base[c, sc] for (c, sc) in base if c == hand}
-            better = [sc for sc, x in rows.items() if sc in split and x["failure_rate"] == 0
-                      and x["rmse"] + x["rmse_ci"] < split[sc].rmse - split[sc].rmse_ci]  # fmt: skip
-            worse = [sc for sc, x in rows.items() if sc in split
-                     and x["rmse"] - x["rmse_ci"] > split[sc].rmse + split[sc].rmse_ci]  # fmt: skip
-            if split:
-                lines.append(f"- {kind} vs the hand design {label}: better with CIs apart in "
-                             f"{', '.join(better) or 'no scenario'}, worse in {', '.join(worse) or 'none'} "
-                             f"of {len(set(rows) & set(split))}")  # fmt: skip
-        for sc, target in (("wind_constant_8.5", 0.06), ("wind_constant_12.1", 0.094)):
-            if sc in rows:
-                lines.append(f"- {kind}, {sc}: {100 * rows[sc]['rmse']:.1f} cm (target <= {100 * target:.1f} cm): "
-                             f"{ok(rows[sc]['rmse'] <= target)}")  # fmt: skip
-        lin = base.get(("linear_error", "nominal"))
-        if "nominal" in rows and lin is not None:
-            d = rows["nominal"]["rmse"] - lin.rmse
-            lines.append(f"- {kind}, nominal: {1000 * rows['nominal']['rmse']:.2f} mm vs analytic "
-                         f"{1000 * lin.rmse:.2f} mm (target within +1 mm): {ok(d <= 1e-3)}")  # fmt: skip
-        failing = [sc for sc, x in rows.items() if x["failure_rate"] > 0]
-        lines.append(f"- {kind}, failed episodes: {', '.join(failing) or 'none'}: {ok(not failing)}")
-    for kind in ("direct", "direct_isotropic"):
-        rows = {x["scenario"]: x for x in agents.get(kind, [])}
-        if "nominal" in rows:
-            n = rows["nominal"]
-            met = n["rmse"] <= 0.02 and n["failure_rate"] == 0
-            lines.append(f"- {kind}, nominal: {100 * n['rmse']:.2f} ± {100 * n['rmse_ci']:.2f} cm, failure rate "
-                         f"{n['failure_rate']:.0%} (target <= 2 cm, none): {ok(met)}")  # fmt: skip
-    for kind in ("direct_randomized", "direct_randomized_isotropic"):
-        rows = {x["scenario"]: x for x in agents.get(kind, [])}
-        if "hard" in rows:
-            h, ref = rows["hard"], [base[c, "hard"].rmse for c in ("se3", "pid") if (c, "hard") in base]
-            lines.append(f"- {kind}, hard: {100 * h['rmse']:.1f} ± {100 * h['rmse_ci']:.1f} cm, failure rate "
-                         f"{h['failure_rate']:.0%} (target: none, below SE(3) and PID): "
-                         f"{ok(h['failure_rate'] == 0 and all(h['rmse'] < r for r in ref))}")  # fmt: skip
+        cells, better, worse, level = [], [], [], []
+        for x in rows:
+            b = best[x["scenario"]]
+            cells.append(f"{x['scenario']} {100 * x['rmse']:.1f} vs {b.controller} {100 * b.rmse:.1f} cm"
+                         + (f" ({x['failure_rate']:.0%} failed)" if x["failure_rate"] else ""))  # fmt: skip
+            if np.isnan(x["rmse_ci"]):
+                continue
+            lo, hi = x["rmse"] - x["rmse_ci"], x["rmse"] + x["rmse_ci"]
+            (better if hi < b.rmse - b.rmse_ci else worse if lo > b.rmse + b.rmse_ci else level).append(x["scenario"])
+        failing = [x["scenario"] for x in rows if x["failure_rate"] > 0]
+        fail_text = f"; failed episodes in {', '.join(failing)}" if failing else "; no failed episode"
+        if any(np.isnan(x["rmse_ci"]) for x in rows):
+            lines.append(f"- {kind}: fewer than 2 training seeds, so its CI is undefined and no scenario is "
+                         f"called better or worse{fail_text}. " + "; ".join(cells))  # fmt: skip
+        else:
+            lines.append(f"- {kind} against the best baseline of each scenario: better (CIs apart) in "
+                         f"{', '.join(better) or 'none'}, level in {', '.join(level) or 'none'}, worse in "
+                         f"{', '.join(worse) or 'none'} of {len(rows)}{fail_text}. " + "; ".join(cells))  # fmt: skip
     return lines
 
 
@@ -403,17 +309,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
-    ap.add_argument("--modes", nargs="+", default=None, choices=list(AGENT_KINDS),
-                    help="agent kinds to train (AGENT_KINDS; default: the preset's)")  # fmt: skip
+    ap.add_argument("--kinds", nargs="+", default=None, choices=KINDS,
+                    help="agent kinds to train (agents.registry.AGENTS; default: the preset's)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=None,
-                    help="evaluate these saved agents instead of training (mode read from each run)")  # fmt: skip
-    ap.add_argument(
-        "--observer-taus",
-        type=float,
-        nargs="*",
-        default=None,
-        help="time constants of the agents' disturbance estimates (default: TrainConfig's)",
-    )
+                    help="evaluate these saved agents instead of training (labelled by their kind)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
     ap.add_argument("--runs-dir", default="runs")
@@ -441,9 +340,8 @@ def main(argv: list[str] | None = None) -> None:
         return
     preset = PRESETS["full" if args.full else "quick"]
     seeds = args.seeds or preset.seeds
-    args.modes = args.modes or list(preset.timesteps)
-    full_steps = PRESETS["full"].timesteps
-    timesteps = {k: args.timesteps or preset.timesteps.get(k, full_steps[k]) for k in AGENT_KINDS}
+    kinds = args.kinds or list(preset.timesteps)
+    timesteps = {k: args.timesteps or preset.timesteps.get(k, AGENTS[k].timesteps) for k in KINDS}
     episodes = args.episodes or preset.episodes
     scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
@@ -452,12 +350,11 @@ def main(argv: list[str] | None = None) -> None:
     t_start = time.perf_counter()
 
     if args.agents is None:
-        extra = () if args.observer_taus is None else (("observer_taus", tuple(args.observer_taus)),)
-        trained = train_agents(args.modes, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, extra,
+        trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, (),
                                args.backend, out / "cache")  # fmt: skip
     else:
         trained = [(kind_of_run(Path(path).parent), path, k, float("nan")) for k, path in enumerate(args.agents)]
-        args.modes = list(dict.fromkeys(kind for kind, *_ in trained))  # the header names these, not a preset's
+        kinds = list(dict.fromkeys(kind for kind, *_ in trained))  # the header names these, not a preset's
     with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)
         w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
@@ -480,25 +377,23 @@ def main(argv: list[str] | None = None) -> None:
         crash_md = crash_table([r for r in records if r.scenario == "hard"] + extra, crash_seeds)
 
     base_rows = summarize(baseline_records)
-    agents = {mode: agent_rows(records, f"ppo_{mode}", scenarios) for mode in args.modes}
+    agents = {kind: agent_rows(records, f"ppo_{kind}", scenarios) for kind in kinds}
 
     summary_plot(records, scenarios, out / "rmse_summary.png")
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
-    from agents.config import MODE_DEFAULTS
-
-    def trained_on(kind: str) -> str:
-        return (
-            args.train_scenario
-            or AGENT_KINDS[kind].get("scenario")
-            or MODE_DEFAULTS[AGENT_KINDS[kind]["mode"]]["scenario"]
-        )
-
-    how = ", ".join(f"{m} {timesteps[m]:,} timesteps on `{trained_on(m)}`" for m in args.modes)
-    md += [f"Agents: PPO ({how}), {seeds} seed(s) per mode; "
-           f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
-           f"{time.perf_counter() - t_start:.0f} s.", ""]  # fmt: skip
-    md += ["## Verdict (the agent targets)", "", *verdict(base_rows, agents), ""]
+    if args.agents is None:
+        how = ", ".join(f"{k} {timesteps[k]:,} timesteps on `{args.train_scenario or AGENTS[k].settings['scenario']}`"
+                        for k in kinds)  # fmt: skip
+        md += [f"Agents: PPO ({how}), {seeds} training seed(s) per kind; "]
+    else:
+        md += [f"Agents: {len(trained)} saved runs ({', '.join(kinds)}); "]
+    md[-1] += (
+        f"evaluation: {episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
+        f"{time.perf_counter() - t_start:.0f} s."
+    )
+    md += [""]
+    md += ["## Verdict", "", *verdict(base_rows, agents), ""]
     if crash_md:
         md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
                f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "

@@ -1,11 +1,15 @@
-"""Train a PPO agent (direct or residual) on a quad_env task.
+"""Train a PPO agent: a default agent kind, or a recorded configuration file.
 
-    python scripts/train.py --mode residual --scenario randomized --timesteps 200000 --seed 0
-    python scripts/train.py --mode direct --env-id quad_env/Hover-v1 --timesteps 50000
+    python scripts/train.py --mode residual                    # the default residual agent (2M timesteps)
+    python scripts/train.py --mode direct                      # the default direct agent (3M timesteps)
+    python scripts/train.py --agent residual_mlp --seed 1      # another default kind (agents.registry.AGENTS)
+    python scripts/train.py --config agents/configs/direct-mlp.yaml   # a recorded configuration
+    python scripts/train.py --mode direct --set ppo.gamma=0.995 --set n_envs=256
     python scripts/train.py --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
 
-Each run writes runs/{env}__{mode}__{seed}__{time}/ (see agents/train.py); TensorBoard:
-``tensorboard --logdir runs``.
+Options left unset take the agent kind's settings (or the config file's). Each run writes
+runs/{env}__{mode}__{seed}__{time}/ with its resolved config.yaml and command.txt (see
+agents/train.py); TensorBoard: ``tensorboard --logdir runs``.
 """
 
 from __future__ import annotations
@@ -13,62 +17,60 @@ from __future__ import annotations
 import argparse
 import sys
 
-from agents.config import TrainConfig
+from agents.config import TrainConfig, apply_override
+from agents.registry import ACTORS, AGENTS
 from agents.train import train
+
+_KIND = "the agent kind's"
 
 
 def main(argv: list[str] | None = None) -> None:
-    d = TrainConfig()
+    d = TrainConfig.__dataclass_fields__
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--env-id", default=d.env_id)
-    ap.add_argument("--mode", choices=["residual", "direct"], default=d.mode)
-    ap.add_argument("--scenario", default=None, help="training scenario (default per mode: MODE_DEFAULTS)")
-    ap.add_argument("--timesteps", type=int, default=d.total_timesteps)
-    ap.add_argument("--seed", type=int, default=d.seed)
-    ap.add_argument("--n-envs", type=int, default=None, help="envs (default per mode)")
-    ap.add_argument("--vec-env", choices=["dummy", "subproc", "quad"], default=None, help="(default per mode)")
-    ap.add_argument("--env-threads", type=int, default=None, help="threads of the batched env (default per mode)")
-    ap.add_argument("--integral", action=argparse.BooleanOptionalAction, default=None,
-                    help="position-error integral in the observation (default per mode)")  # fmt: skip
+    src = ap.add_mutually_exclusive_group()
+    src.add_argument("--mode", choices=["residual", "direct"], default=None,
+                     help="train the default agent of this mode (the kind of the same name)")  # fmt: skip
+    src.add_argument("--agent", choices=list(AGENTS), default=None, help="train this default agent kind")
+    src.add_argument("--config", default=None, metavar="FILE", help="train the resolved configuration in FILE")
+    ap.add_argument("--env-id", default=None, help=f"registered env id (default {d['env_id'].default})")
+    ap.add_argument("--timesteps", type=int, default=None, help=f"PPO timesteps (default: {_KIND} budget)")
+    ap.add_argument("--seed", type=int, default=None, help="training seed (default 0)")
+    ap.add_argument("--scenario", default=None, help=f"training scenario (default: {_KIND})")
+    ap.add_argument("--actor", choices=list(ACTORS), default=None, help=f"actor architecture (default: {_KIND})")
+    ap.add_argument("--n-envs", type=int, default=None, help=f"envs per rollout (default: {_KIND})")
+    ap.add_argument("--observer-taus", type=float, nargs="*", default=None,
+                    help=f"time constants [s] of the disturbance estimates (none given: no observer; "
+                         f"default: {_KIND})")  # fmt: skip
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="any other TrainConfig field (YAML value; ppo.<arg> and env_kwargs.<arg> reach into "
+                         "those mappings); may be repeated")  # fmt: skip
+    ap.add_argument("--eval-freq", type=int, default=None,
+                    help=f"timesteps between evaluations, 0: none (default {d['eval_freq'].default})")  # fmt: skip
     ap.add_argument(
-        "--observer-taus",
-        type=float,
-        nargs="*",
-        default=None,
-        help="time constants [s] of the disturbance estimates in the observation (none given: off; default per mode)",
-    )
-    ap.add_argument(
-        "--actor-inputs",
-        choices=["auto", "disturbance", "all"],
-        default=d.actor_inputs,
-        help="what the actor reads (auto: the estimates for residual agents, all for direct)",
-    )
-    ap.add_argument(
-        "--actor-net",
+        "--checkpoint-freq",
         type=int,
-        nargs="*",
         default=None,
-        help="actor hidden widths (none given: a linear actor; option absent: the YAML's)",
+        help=f"timesteps between checkpoints, 0: none (default {d['checkpoint_freq'].default})",
     )
-    ap.add_argument("--log-std-init", type=float, default=None, help="initial log std of the policy")
-    ap.add_argument("--residual-penalty", type=float, default=d.residual_penalty)
-    ap.add_argument("--eval-freq", type=int, default=d.eval_freq)
-    ap.add_argument("--eval-episodes", type=int, default=d.eval_episodes)
-    ap.add_argument("--checkpoint-freq", type=int, default=d.checkpoint_freq)
-    ap.add_argument("--runs-dir", default=d.runs_dir)
-    ap.add_argument("--resume", default=None, help="checkpoint .zip to continue from (same run directory)")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--runs-dir", default=None, help=f"parent of the run directories (default {d['runs_dir'].default})")
+    ap.add_argument("--resume", default=None, metavar="ZIP", help="checkpoint to continue from (same run directory)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress lines")
     args = ap.parse_args(argv)
-    taus = None if args.observer_taus is None else tuple(args.observer_taus)
-    config = TrainConfig(
-        env_id=args.env_id, mode=args.mode, scenario=args.scenario, total_timesteps=args.timesteps, seed=args.seed,
-        n_envs=args.n_envs, vec_env=args.vec_env, env_threads=args.env_threads, integral=args.integral,
-        eval_freq=args.eval_freq,
-        eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, runs_dir=args.runs_dir,
-        progress_bar=not args.no_progress, observer_taus=taus, actor_inputs=args.actor_inputs,
-        log_std_init=args.log_std_init, actor_net=None if args.actor_net is None else tuple(args.actor_net),
-        residual_penalty=args.residual_penalty,
-    )  # fmt: skip
+    fields: dict = {}
+    if args.config is not None:
+        fields = TrainConfig.from_file(args.config).to_dict()
+    elif args.agent or args.mode:
+        fields["agent"] = args.agent or args.mode
+    given = {"env_id": args.env_id, "total_timesteps": args.timesteps, "seed": args.seed, "scenario": args.scenario,
+             "actor": args.actor, "n_envs": args.n_envs, "eval_freq": args.eval_freq,
+             "checkpoint_freq": args.checkpoint_freq, "runs_dir": args.runs_dir,
+             "observer_taus": None if args.observer_taus is None else tuple(args.observer_taus)}  # fmt: skip
+    fields.update({k: v for k, v in given.items() if v is not None})
+    if args.no_progress:
+        fields["progress_bar"] = False
+    for assignment in args.set:
+        apply_override(fields, assignment)
+    config = TrainConfig.from_dict(fields)
     run_dir = train(config, resume=args.resume, command=[sys.executable, *(argv if argv is not None else sys.argv)])
     print(run_dir)
 

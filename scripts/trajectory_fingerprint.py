@@ -1,4 +1,5 @@
-"""Record (or compare) 500-step trajectories of the default env, ``hard``, ``payload`` and the vector env.
+"""Record (or compare) 500-step trajectories of the default env, ``hard``, ``payload`` and the vector env
+(default and ``hard``, observations, rewards and info arrays).
 
 A refactor that must not change behaviour is checked with it: record on the old code, compare on the
 new one (bit for bit: the maximum absolute difference is printed and must be 0).
@@ -20,11 +21,30 @@ import numpy as np
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
+from quad_env.tasks import REWARD_TERMS
 from quad_env.vector import QuadVectorEnv
 
 CASES = {"default": {}, "hard": {"scenario": "hard"}, "payload": {"scenario": "payload"}}
 N_STEPS = 500
 N_VEC = 8
+VECTOR_CASES = {"vector": {}, "vector_hard": {"scenario": "hard"}}
+#: Numeric info keys compared for the vector env.
+INFO_FLOAT = (
+    "time",
+    "position",
+    "reference_position",
+    "velocity",
+    "thrust",
+    "gamma",
+    "q_p",
+    "tilt",
+    "rotor_thrusts",
+    "saturation",
+    "linearization_valid",
+    "action_clipped",
+    "effort",
+    *(f"reward_{k}" for k in REWARD_TERMS),
+)
 
 
 def _actions(ctrl: LinearErrorController, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -50,16 +70,19 @@ def record() -> dict[str, np.ndarray]:
                 rows.append(obs)
         out[f"{name}_obs"], out[f"{name}_rew"] = np.array(rows), np.array(rews)
         env.close()
-    venv = QuadVectorEnv(N_VEC, threads=2)
-    ctrl, rng = LinearErrorController(), np.random.default_rng(11)
-    obs, _ = venv.reset(seed=2000)
-    rows, rews = [obs], []
-    for _ in range(N_STEPS):
-        obs, r, term, trunc, _ = venv.step(_actions(ctrl, obs, rng))
-        rows.append(obs)
-        rews.append(r)
-    out["vector_obs"], out["vector_rew"] = np.array(rows), np.array(rews)
-    venv.close()
+    for name, kwargs in VECTOR_CASES.items():
+        venv = QuadVectorEnv(N_VEC, threads=2, **kwargs)
+        ctrl, rng = LinearErrorController(), np.random.default_rng(11)
+        obs, _ = venv.reset(seed=2000)
+        rows, rews, infos = [obs], [], []
+        for _ in range(N_STEPS):
+            obs, r, term, trunc, info = venv.step(_actions(ctrl, obs, rng))
+            rows.append(obs)
+            rews.append(r)
+            infos.append(np.concatenate([np.asarray(info[k], dtype=np.float64).reshape(N_VEC, -1)
+                                         for k in INFO_FLOAT], axis=1))  # fmt: skip
+        out[f"{name}_obs"], out[f"{name}_rew"], out[f"{name}_info"] = np.array(rows), np.array(rews), np.array(infos)
+        venv.close()
     return out
 
 

@@ -2,33 +2,19 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import require
+from conftest import require, run
 
 import quad_env  # noqa: F401
-from agents.config import MLP_ACTORS, TrainConfig, load_hyperparams, resolve
+from agents.config import TrainConfig, load_hyperparams, resolve
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from quad_env.evaluation import evaluate
 from quad_env.tasks import OBS
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return proc
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "hard"])
@@ -51,26 +37,26 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
 
 
 @pytest.mark.parametrize(
-    "actor_inputs",
-    ["disturbance", "all", "general", "scheduled", "isotropic", "scheduled_isotropic", "feedback_isotropic"],
+    "actor",
+    ["disturbance", "all", "scheduled", "isotropic"],
 )
-def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor_inputs):
+def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor):
     """A residual PPO before learning (zeroed mean head) evaluates exactly as the baseline -- for
-    the general actor too, whose MLP (random weights, biases) sees the whole observation. With the
+    for SB3's MlpPolicy too, whose hidden layers (random weights, biases) see the whole observation. With the
     guards (the default) the baseline is the analytic controller with the guards, and on the
     nominal model it is the analytic controller itself."""
-    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs in (*MLP_ACTORS, "feedback_isotropic") else (1.5,)
+    taus = (0.5, 1.5) if actor == "scheduled" else (1.5,)
     for guard, baseline, scenarios in ((False, LinearErrorController(), ["nominal", "hard"]),
                                        (True, _GuardedAnalytic(), ["hard"]),
                                        (True, LinearErrorController(), ["nominal"])):  # fmt: skip
-        cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus,
+        cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus,
                                   guard=guard))  # fmt: skip
         io, meta = make_io(cfg)
         model, venv = new_model(cfg, make_vec_env(cfg), meta)
-        agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+        agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
         a = [r.scalars() for r in evaluate(agent, "x", scenarios, 2)]
         b = [r.scalars() for r in evaluate(baseline, "x", scenarios, 2)]
         assert a == b, (guard, scenarios)
@@ -87,19 +73,19 @@ class _GuardedAnalytic(LinearErrorController):
         return guard_tilt(super().act(obs), obs, GUARD_TILT)
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "general", "scheduled", "isotropic", "scheduled_isotropic"])
-def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
+@pytest.mark.parametrize("actor", ["disturbance", "scheduled", "isotropic"])
+def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     """actor_init="hand": before learning the agent flies as LinearErrorObserver (float32 rounding
     of the observation and the weights apart) where the estimate is large."""
-    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
     from baselines import LinearErrorObserver
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, actor_init="hand",
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     (a,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
     (b,) = evaluate(LinearErrorObserver(), "x", ["wind_constant_8.5"], 1)
     (c,) = evaluate(LinearErrorController(), "x", ["wind_constant_8.5"], 1)
@@ -107,53 +93,25 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor_inputs):
     np.testing.assert_allclose(a.position, b.position, atol=1e-5)
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "isotropic"])
-def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor_inputs):
+@pytest.mark.parametrize("actor", ["disturbance", "isotropic"])
+def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     """actor_init="hand_split": before learning the agent flies as SplitObserver (fast x/y, slow z)."""
-    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
     from baselines import SplitObserver
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, actor_init="hand_split",
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     for scenario in ("wind_constant_8.5", "payload"):
         (a,) = evaluate(agent, "x", [scenario], 1)
         (b,) = evaluate(SplitObserver(), "x", [scenario], 1)
         assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
         np.testing.assert_allclose(a.position, b.position, atol=1e-5)
     with pytest.raises(ValueError, match="hand_split"):
-        TrainConfig(actor_inputs="isotropic", actor_init="hand_split", observer_taus=(1.5,))
-
-
-def test_feedback_actor_reads_errors_and_estimates_not_the_reference(tmp_path):
-    """The residual feedback actor's blocks: e_p, e_v, e_a, e_j, the integral, the estimates --
-    never a reference block, so zero error and zero estimate give zero residual for any weights."""
-    import torch
-
-    from agents.runs import actor_blocks, make_io, make_vec_env
-    from agents.train import new_model
-    from quad_env.tasks import OBS
-
-    cfg = resolve(TrainConfig(n_envs=2, runs_dir=str(tmp_path), actor_inputs="feedback_isotropic",
-                              observer_taus=(0.5, 1.5)))  # fmt: skip
-    io, meta = make_io(cfg)
-    blocks = actor_blocks(meta)
-    assert blocks == (OBS.e_p.start, OBS.e_v.start, OBS.e_a.start, OBS.e_j.start, 23, 26, 29)
-    model, _ = new_model(cfg, make_vec_env(cfg), meta)
-    head = model.policy.action_net
-    with torch.no_grad():
-        head.weight.normal_()
-    x = torch.zeros(1, meta["obs_dim"])
-    for name in ("ref_acc", "ref_jerk", "ref_snap"):
-        x[0, getattr(OBS, name)] = torch.randn(3)
-    assert torch.equal(head(x), torch.zeros(1, 3))  # the reference alone: no residual
-    x[0, OBS.e_v.start] = 1.0
-    assert head(x)[0, 0] != 0
-    with pytest.raises(ValueError, match="residual"):
-        TrainConfig(mode="direct", actor_inputs="feedback_isotropic", observer_taus=(1.5,))
+        TrainConfig(actor="isotropic", actor_init="hand_split", observer_taus=(1.5,))
 
 
 def test_history_holds_the_last_measurements_and_applied_inputs():
@@ -179,17 +137,17 @@ def test_history_holds_the_last_measurements_and_applied_inputs():
         AgentIO("direct", high, 0.02, history=2)
 
 
-@pytest.mark.parametrize("actor_inputs", ["disturbance", "scheduled", "isotropic", "scheduled_isotropic"])
-def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_inputs):
+@pytest.mark.parametrize("actor", ["disturbance", "scheduled", "isotropic"])
+def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor):
     """Whatever its weights, an actor linear in the estimates (the disturbance actor; the scheduled
     one, whose gains an MLP of the whole observation sets) leaves the nominal model to the law."""
     import torch
 
-    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    taus = (0.5, 1.5) if actor_inputs in (*MLP_ACTORS, "feedback_isotropic") else (1.5,)
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs=actor_inputs, observer_taus=taus))
+    taus = (0.5, 1.5) if actor == "scheduled" else (1.5,)
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     torch.manual_seed(0)
@@ -198,7 +156,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
             p.normal_()  # |a| ~ 1 for estimates ~ 2 m/s^2: a strong residual
         for p in getattr(model.policy.mlp_extractor, "general_net", torch.nn.Sequential()).parameters():
             p.normal_()
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     (a,) = evaluate(agent, "x", ["nominal"], 1)
     (b,) = evaluate(LinearErrorController(), "x", ["nominal"], 1)
     (c,) = evaluate(agent, "x", ["wind_constant_8.5"], 1)
@@ -206,7 +164,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor_in
     print(f"random-weight residual on nominal: relative RMSE change {abs(a.rmse - b.rmse) / b.rmse:.3g}")
     # the estimates are ~1e-6 m/s^2 on nominal (float32 observations); measured 3.7e-5 and 3.0e-4
     # (the scheduled actor's random gains are ~10x larger)
-    assert abs(a.rmse - b.rmse) < (1e-3 if actor_inputs in MLP_ACTORS else 1e-4) * b.rmse
+    assert abs(a.rmse - b.rmse) < (1e-3 if actor == "scheduled" else 1e-4) * b.rmse
     assert abs(c.rmse - d.rmse) > 0.05 * d.rmse  # the same weights do act where there is a disturbance
 
 
@@ -227,31 +185,39 @@ def test_config_validation_and_yaml():
     with pytest.raises(ValueError):
         TrainConfig(mode="hybrid")
     with pytest.raises(ValueError):
-        TrainConfig(actor_inputs="disturbance", observer_taus=())
-    with pytest.raises(ValueError):
-        TrainConfig(actor_inputs="some")
-    assert TrainConfig().actor_inputs == "isotropic" and TrainConfig().actor_net == ()  # linear actor
+        TrainConfig(actor="disturbance", observer_taus=())
+    with pytest.raises(ValueError, match="unknown actor"):
+        TrainConfig(actor="feedback_isotropic")  # an actor no longer in the registry: a clear error
+    with pytest.raises(ValueError, match="unknown agent kind"):
+        TrainConfig(agent="residual_guarded")
+    with pytest.raises(ValueError, match="serves"):
+        TrainConfig(mode="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
+    assert TrainConfig().actor == "isotropic" and TrainConfig().actor_net == ()  # linear actor
     with pytest.raises(ValueError, match="actor_init"):
-        TrainConfig(actor_inputs="isotropic", actor_init="hand", observer_taus=(0.5,))  # hand gains are on 1.5 s
+        TrainConfig(actor="isotropic", actor_init="hand", observer_taus=(0.5,))  # hand gains are on 1.5 s
     direct = TrainConfig(mode="direct")
-    assert direct.actor_inputs == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
+    assert direct.actor == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
     with pytest.raises(ValueError, match="privileged"):
-        TrainConfig(mode="direct", actor_inputs="all", privileged_critic=True)  # that actor would read it
-    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-mode defaults
+        TrainConfig(mode="direct", actor="all", privileged_critic=True)  # that actor would read it
+    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-kind defaults
+    assert (direct.agent, direct.total_timesteps, TrainConfig().total_timesteps) == ("direct", 3_000_000, 2_000_000)
+    with pytest.raises(TypeError, match="unknown TrainConfig fields"):
+        TrainConfig.from_dict({"mode": "direct", "n_env": 4})  # a typo in a config file is an error
 
 
 @pytest.mark.parametrize("vec_env", ["dummy", "quad"])
 def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
     runs = tmp_path / "runs"
-    run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--eval-episodes", "1",
-        "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--vec-env", vec_env, "--no-progress")  # fmt: skip
+    run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--set", "eval_episodes=1",
+        "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--set", f"vec_env={vec_env}",
+        "--no-progress")  # fmt: skip
     (run_dir,) = runs.iterdir()
     for name in ("config.yaml", "command.txt", "agent.yaml", "final_model.zip", "vecnormalize.pkl", "train_time.txt"):
         assert (run_dir / name).exists(), name
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
     ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",
-        "--runs-dir", str(runs), "--vec-env", vec_env, "--no-progress")  # fmt: skip
+        "--runs-dir", str(runs), "--set", f"vec_env={vec_env}", "--no-progress")  # fmt: skip
     lines = (run_dir / "train_time.txt").read_text().splitlines()
     ckpt_steps, resumed = int(ckpt.stem.split("_")[-2]), int(lines[1].split()[0])
     assert resumed >= ckpt_steps + 1024  # continued from the checkpoint's count, not from zero
@@ -324,16 +290,16 @@ def test_batched_adapter_equals_single_agent_envs():
     vec.close()
 
 
-@pytest.mark.parametrize("actor_inputs", ["odd", "odd_isotropic"])
-def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor_inputs):
+@pytest.mark.parametrize("actor", ["odd", "odd_isotropic"])
+def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor):
     """The direct actors are odd: zero observation -> exactly zero action, whatever the
     weights and the normalisation statistics; flipping the observation flips the action."""
     import torch
 
-    from agents.runs import make_io, make_vec_env, raw_columns, raw_pool, raw_scale
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor_inputs=actor_inputs))
+    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor=actor))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -341,8 +307,7 @@ def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor_inputs)
         venv.step(np.random.default_rng(0).uniform(-1, 1, (4, 3)).astype(np.float32))
     with torch.no_grad():
         model.policy.action_net.weight.normal_()
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta),
-                        raw_scale=raw_scale(meta), raw_pool=raw_pool(meta))  # fmt: skip
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     zero = np.zeros(23, np.float32)
     np.testing.assert_array_equal(agent.predict(zero)[0], 0.0)
     obs = np.random.default_rng(1).normal(0, 0.1, 23).astype(np.float32)
@@ -360,10 +325,11 @@ def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_p
     and the yaw columns do not reach the action."""
     import torch
 
-    from agents.runs import make_io, make_vec_env, raw_columns, raw_pool, raw_scale, xyz_blocks
+    from agents.registry import xyz_blocks
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor_inputs="odd_isotropic"))
+    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor="odd_isotropic"))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -373,8 +339,7 @@ def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_p
                                 OBS.ref_jerk.start, OBS.ref_snap.start)  # fmt: skip
     with torch.no_grad():
         model.policy.action_net.weight.normal_()
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta),
-                        raw_scale=raw_scale(meta), raw_pool=raw_pool(meta))  # fmt: skip
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     obs = np.random.default_rng(1).normal(0, 0.1, 23)
     c, s = np.cos(0.7), np.sin(0.7)
     rot = obs.copy()
@@ -418,15 +383,15 @@ def test_learning_rate_schedules():
 def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     """A torch policy on the batch: the same episodes as one at a time, up to the rounding of
     batched matrix products (measured: identical here; bound 1e-6 relative)."""
-    from agents.runs import make_io, make_vec_env, raw_columns
+    from agents.runs import make_io, make_vec_env
     from agents.train import new_model
     from quad_env.evaluation import eval_seeds, make_env, run_episode, run_episodes
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor_inputs="scheduled", actor_init="hand",
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
-    agent = AgentPolicy(model, io, venv.obs_rms, venv.clip_obs, {}, raw_columns=raw_columns(meta))
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     seeds = eval_seeds(3)
     batch = run_episodes(agent, "hard", seeds)
     env = make_env(agent, "hard", "quad_env/Track-v1", None)
@@ -465,7 +430,7 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
     from quad_env.scenarios import PRIVILEGED
 
     p = len(PRIVILEGED)
-    cfg = resolve(TrainConfig(n_envs=3, runs_dir=str(tmp_path), actor_inputs="scheduled_isotropic",
+    cfg = resolve(TrainConfig(n_envs=3, runs_dir=str(tmp_path), actor="scheduled",
                               observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
     io, meta = make_io(cfg)
     vec = make_vec_env(cfg)

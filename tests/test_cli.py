@@ -8,16 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import require
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def run(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return proc
+from conftest import ROOT, require, run, script
 
 
 def test_evaluate_cli(tmp_path):
@@ -47,17 +38,14 @@ def test_benchmark_cli_tiny(tmp_path):
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
                "--workers", "2", "--crash-seeds", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
-    assert "## Verdict" in text and "| ppo_residual_guarded | hard |" in text
+    assert "## Verdict" in text and "| ppo_residual | hard |" in text
+    assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
     assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_split | " in text
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        from benchmark import kind_of_run
-    finally:
-        sys.path.pop(0)
+    kind_of_run = script("benchmark").kind_of_run
     with open(out / "training.csv") as f:  # a saved run's kind is found from its config
-        for row in csv.DictReader(f):
-            assert kind_of_run(Path(row["model"]).parent) == row["mode"]
-    assert "| ppo_direct_isotropic | nominal |" in text
+        kinds = [row["mode"] for row in csv.DictReader(f) if kind_of_run(Path(row["model"]).parent) == row["mode"]]
+    assert sorted(kinds) == ["direct", "residual", "residual_mlp"]  # the quick preset's kinds
+    assert "| ppo_direct | nominal |" in text
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip
         assert (out / name).exists(), name
@@ -69,11 +57,12 @@ def test_benchmark_cli_tiny(tmp_path):
     gen = run("scripts/generalization.py", "--from", str(out), "--out", str(tmp_path / "gen"), "--episodes", "1",
               "--workers", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen
-    assert "direct PPO, isotropic linear actor (1 seeds)" in gen
+    assert "direct PPO: isotropic linear actor, trained on the nominal model (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    assert "| **residual PPO, isotropic, fast + slow estimate, gSDE, guards (default) (1 seeds)** |" in table
-    assert "| residual PPO, scheduled-gain MLP actor (1 seeds) |" in table
+    agents = script("benchmark").AGENTS
+    assert f"| {agents['residual'].summary} (1 seeds) |" in table
+    assert f"| {agents['residual_mlp'].summary} (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
@@ -86,7 +75,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual_guarded | nominal |" in text and "| ppo_direct_isotropic | nominal |" in text
+    assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
@@ -126,7 +115,7 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
     n_jobs = 10 + 3  # baselines (benchmark.BASELINES) and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
-    assert (out / "benchmark.md").read_text().count("| ppo_direct_isotropic | nominal |") == 1
+    assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1
 
 
 def test_guard_grid_cli_tiny():
@@ -136,55 +125,68 @@ def test_guard_grid_cli_tiny():
     assert "(2.0, 6.0, 60.0)" in out and "without the tilt guard: hand observer 0 (" in out
 
 
-def test_experiments_cli_tiny(tmp_path):
-    """One tiny experiment end to end (train, evaluate, summary row, the jsonl record), and every
-    named experiment is a valid TrainConfig (so a documented command cannot rot silently)."""
-    import json
+def test_every_recorded_config_is_a_valid_train_config():
+    """Every file of agents/configs loads as a TrainConfig and writes back unchanged (resolved: the
+    file names every setting), so a documented configuration cannot rot silently."""
+    import yaml
 
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import benchmark
-        import experiments
-    finally:
-        sys.path.pop(0)
     from agents.config import TrainConfig, resolve
 
-    for name, fields in experiments.EXPERIMENTS.items():
-        assert TrainConfig(**{**experiments.BASE, **fields}).total_timesteps > 0, name
-    for kind, fields in benchmark.AGENT_KINDS.items():  # and every agent kind the benchmark trains
-        cfg = resolve(TrainConfig(**fields))
-        assert cfg.mode == kind.split("_")[0], kind
-    # the previous direct defaults stay pinned where recorded runs need them
-    assert resolve(TrainConfig(**benchmark.AGENT_KINDS["direct_randomized"])).ppo["ent_coef"] == 0.005
-    proc = run("scripts/experiments.py", "direct-isotropic", "--timesteps", "1024", "--episodes", "1",
-               "--set", "n_envs=8", "--set", "ppo.batch_size=256", "--runs-dir", str(tmp_path))  # fmt: skip
+    files = sorted((ROOT / "agents" / "configs").glob("*.yaml"))
+    assert len(files) >= 30
+    for path in files:
+        saved = yaml.safe_load(path.read_text())
+        cfg = TrainConfig.from_file(path)
+        assert resolve(cfg).to_dict() == saved, path.name
+
+
+def test_experiments_cli_tiny(tmp_path):
+    """One tiny experiment end to end from a config file: train, evaluate, the summary row, the
+    jsonl record (one evaluation seed of the nominal figure-8, 1024 timesteps: it flies or fails,
+    and the record says which)."""
+    import json
+
+    proc = run("scripts/experiments.py", "agents/configs/direct-isotropic.yaml", "--timesteps", "1024",
+               "--eval-seeds", "1", "--set", "n_envs=8", "--set", "ppo.batch_size=256",
+               "--runs-dir", str(tmp_path))  # fmt: skip
     assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
     (row,) = [json.loads(x) for x in (tmp_path / "experiments" / "direct-isotropic.jsonl").read_text().splitlines()]
-    assert row["seed"] == 0 and len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] in (0, 1)
+    cfg = yaml_load(Path(row["run_dir"]) / "config.yaml")
+    assert (row["seed"], row["timesteps"], cfg["n_envs"], cfg["ppo"]["batch_size"]) == (0, 1024, 8, 256)
+    assert len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] == int(row["failed"][0])
+    listed = run("scripts/experiments.py", "--list").stdout.split()
+    assert "agents/configs/direct-isotropic.yaml" in listed
+
+
+def yaml_load(path: Path) -> dict:
+    import yaml
+
+    return yaml.safe_load(path.read_text())
 
 
 def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
     """benchmark.kind_of_run (what --agents labels a saved run with): every kind's own resolved
-    config maps back to that kind, the more specific one where two match (direct_randomized over
-    direct)."""
+    config maps back to that kind; a run saved before agent kinds and guards existed (actor_inputs,
+    no guard key) to the kind it was; a run of another configuration to its directory name."""
     import yaml
 
-    from agents.config import resolve
+    from agents.config import TrainConfig, resolve
 
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import benchmark
-    finally:
-        sys.path.pop(0)
-    for kind in benchmark.AGENT_KINDS:
+    benchmark = script("benchmark")
+    for kind in benchmark.KINDS:
         run_dir = tmp_path / kind
         run_dir.mkdir()
-        cfg = resolve(benchmark._config(kind, 0, 1000, None, ()))
+        cfg = resolve(benchmark._config(kind, 3, 1000, None, ()))
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         assert benchmark.kind_of_run(run_dir) == kind
-    # a run saved before the guards existed (no "guard" key) had them off
-    old = resolve(benchmark._config("residual_isotropic_two_sde", 0, 1000, None, ())).to_dict()
-    del old["guard"]
+    old = resolve(TrainConfig(agent="direct")).to_dict()
+    old["actor_inputs"] = old.pop("actor")
+    del old["agent"], old["guard"]
+    old.update(normalize_reward=True, torch_threads=1)
     (tmp_path / "old").mkdir()
     (tmp_path / "old" / "config.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
-    assert benchmark.kind_of_run(tmp_path / "old") == "residual_isotropic_two_sde"
+    assert benchmark.kind_of_run(tmp_path / "old") == "direct"
+    other = TrainConfig.from_file(ROOT / "agents" / "configs" / "direct-odd.yaml").to_dict()
+    (tmp_path / "odd").mkdir()
+    (tmp_path / "odd" / "config.yaml").write_text(yaml.safe_dump(other, sort_keys=False))
+    assert benchmark.kind_of_run(tmp_path / "odd") == "odd"

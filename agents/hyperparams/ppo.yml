@@ -38,13 +38,12 @@ quad_env/Hover-v0:
       pi: [128, 128]
       vf: [128, 128]
 
-# v1 ids: residual agents on the batched env (vec_env "quad", agents.config.MODE_DEFAULTS): N = 256
+# v1 ids: residual agents on the batched env (vec_env "quad", agents.registry.AGENTS): N = 256
 # envs x 32 steps = 8192 samples per rollout, 4 minibatches x 5 epochs at lr 1e-3, as the direct
 # agents (ppo_direct.yml) but gamma 0.98 and no entropy bonus; gSDE exploration (use_sde: the
 # noise is the actor's input times a matrix drawn per env and held for the rollout, i.e. the
-# linear actor's gains are explored, not each step's action; measured with the isotropic actor,
-# docs/agent-experiments.md). The v0 entries above are the earlier DummyVecEnv(4) sizing, kept
-# for rl-zoo3 (tests/test_agents.py) and older runs.
+# linear actor's gains are explored, not each step's action; docs/agent-experiments.md). The v0
+# entries above are sized for DummyVecEnv(4), as rl-zoo3 runs them (tests/test_agents.py).
 quad_env/Track-v1: &residual
   n_timesteps: !!float 3e6
   policy: MlpPolicy

@@ -1,12 +1,8 @@
 # PPO hyperparameters of direct agents per env id (rl-baselines3-zoo format, as ppo.yml), sized for
 # the batched env: N = 512 envs x 32 steps = 16384 samples per rollout, 8 minibatches x 5 epochs =
-# 40 Adam steps per rollout at lr 1e-3 (with 4 steps at 3e-4 the linear actor's gains could not
-# grow to the values tracking needs in 3M timesteps; with N = 256, 8192-sample rollouts and 20
-# steps each -- the same number of Adam steps in 3M timesteps -- the figure-8 error was about
-# twice as large; docs/agent-experiments.md). An entropy bonus
-# keeps the exploration noise from collapsing too early: 0.005 made every seed fly full episodes
-# (none without), 0.01 also moved the one seed of five whose feedforward settled at the wrong
-# sign (9.1 -> 1.0 cm).
+# 40 Adam steps per rollout at lr 1e-3 (fewer, smaller steps leave the linear actor's gains short
+# of what tracking needs). An entropy bonus keeps the exploration noise from collapsing before the
+# agent flies whole episodes. The runs behind these numbers: docs/agent-experiments.md.
 # The actor is linear (TrainConfig.actor_net); the critic 128 x 128.
 quad_env/Track-v1: &direct
   n_timesteps: !!float 3e6
