@@ -113,6 +113,12 @@ class DisturbanceObserver:
         self._prev, self._v = obs.copy(), None
         return self.d_hat.copy()
 
+    @property
+    def last_input(self) -> np.ndarray | None:
+        """The virtual input recorded by :meth:`applied` since the last observation (clipped like
+        the env's Box), or None before one is recorded."""
+        return None if self._v is None else self._v.copy()
+
     def applied(self, v: np.ndarray) -> None:
         """Record the virtual input commanded after the last observation (clipped like the env)."""
         v = np.asarray(v, dtype=np.float64).reshape(-1, np.shape(v)[-1])[:, :3]

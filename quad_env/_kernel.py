@@ -163,6 +163,43 @@ def vz_profile(t, cmd):
     return v1 + e, ed, -w * w * e - 2.0 * w * ed
 
 
+@_inline
+def clip_row(action, low, high, out):
+    """``out`` = ``action`` clipped to [low, high] entry by entry; returns how many were clipped.
+    The first thing of every agent step, in ``QuadEnv`` (``ActionLayer.check``) and the vector env."""
+    n = 0
+    for k in range(len(action)):
+        a = action[k]
+        c = min(max(a, low[k]), high[k])
+        out[k] = c
+        if c != a:
+            n += 1
+    return n
+
+
+@_inline
+def delay_row(line, action, out):
+    """One step of a delay line of ``len(line)`` agent steps (rows oldest first): ``out`` = the
+    oldest row, the others move up one, ``action`` becomes the newest."""
+    d = line.shape[0]
+    for k in range(line.shape[1]):
+        out[k] = line[0, k]
+        for j in range(d - 1):
+            line[j, k] = line[j + 1, k]
+        line[d - 1, k] = action[k]
+
+
+@_inline
+def start_command(t, cmd, action, n_act):
+    """Start the law's command row at time t with the action that acts now: the v_z filter's state
+    at t, then v held from t (yaw feedforward from the 4th entry where there is one)."""
+    v, vd, _ = vz_profile(t, cmd)
+    cmd[C_VZ0], cmd[C_VZD0] = v, vd
+    cmd[C_VX], cmd[C_VY], cmd[C_VZ1] = action[0], action[1], action[2]
+    cmd[C_T0] = t
+    cmd[C_VYAW] = action[3] if n_act > 3 else 0.0
+
+
 @_jit
 def law(t, qpos, qvel, cmd, prm, ctrl, diag):
     """Evaluate the linearising law at time t and write saturated rotor thrusts into ``ctrl``.

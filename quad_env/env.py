@@ -175,8 +175,7 @@ class QuadEnv(gym.Env):
         self._renderer = None
         self._trail: list[np.ndarray] = []  # vehicle positions of the frames rendered
         self._diag = np.zeros(K.N_DIAG)
-        self._neutral = self.layer.neutral_action()  # what a delayed action line starts with
-        self._pending: list[np.ndarray] = []
+        self._line = np.zeros((0, self.action_space.shape[0]))  # the action delay line, oldest first
         self.fx = Effects()
         self._needs_reset = True
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt)}
@@ -209,14 +208,13 @@ class QuadEnv(gym.Env):
         self.task.reset(self.np_random, self.physics)
         self._trail.clear()
         self.layer.reset()
-        self._pending = [self._neutral.copy() for _ in range(self.fx.action_delay)]
+        self._line = np.tile(self.layer.neutral_action().astype(np.float64), (self.fx.action_delay, 1))
         self._needs_reset = False
         self.layer.flat_outputs(self._diag)
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
         self.task.terms[:] = 0.0
-        info = self._info(obs, None, 0, self.physics.tilt())
-        info["effort"] = 0.0
-        return self._noisy(obs), info
+        info = self._info(obs, None, 0, self.physics.tilt(), 0.0)
+        return self.apply_noise(obs), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._needs_reset:
@@ -233,11 +231,10 @@ class QuadEnv(gym.Env):
                                                self.terminate_on_saturation)  # fmt: skip
         if reason is not None:
             self._needs_reset = True
-        info = self._info(obs, reason, n_clipped, tilt)
-        info["effort"] = effort
+        info = self._info(obs, reason, n_clipped, tilt, effort)
         if self.render_mode == "human":
             self.render()
-        return self._noisy(obs), reward, reason is not None, False, info
+        return self.apply_noise(obs), reward, reason is not None, False, info
 
     def _advance(self) -> None:
         """The physics steps of one agent step.
@@ -257,39 +254,29 @@ class QuadEnv(gym.Env):
                 mj_step(model, data)
 
     def _delay(self, action: np.ndarray) -> np.ndarray:
-        if not self._pending:
+        """The action that acts now: ``action`` itself, or the oldest of the scenario's delay line."""
+        if not len(self._line):
             return action
-        self._pending.append(action)
-        return self._pending.pop(0)
+        out = np.empty_like(action)
+        K.delay_row(self._line, action, out)
+        return out
 
-    def _noisy(self, obs: np.ndarray) -> np.ndarray:
+    def apply_noise(self, obs: np.ndarray) -> np.ndarray:
+        """The observation as the agent receives it: with the scenario's noise (drawn from this env's
+        generator), or unchanged where the episode has none."""
         std = self.fx.noise_std
         if std is None:
             return obs
         std = std[: len(obs)]
         return (obs + std * self.np_random.standard_normal(obs.shape)).astype(np.float32)
 
-    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, tilt: float) -> dict:
-        ph, d, c = self.physics, self._diag, self.layer.counters
-        info = {
-            "time": ph.time,
-            "position": ph.position(),
-            "reference_position": self.task.last_reference[0].copy(),
-            "velocity": ph.velocity(),
-            "thrust": float(d[K.D_S]),
-            "gamma": float(d[K.D_GAMMA]),
-            "q_p": float(d[K.D_QP]),
-            "tilt": tilt,
-            "rotor_thrusts": ph.rotor_thrusts(),
-            "saturation": float(c[K.K_SAT] / c[K.K_EVAL]) if c[K.K_EVAL] else 0.0,
-            "linearization_valid": bool(d[K.D_VALID]) and not c[K.K_BAD],
-            "virtual_input": self.layer.virtual_input,
-            "action_clipped": n_clipped,
-            "termination_reason": reason,
-        }
-        for name, value in zip(REWARD_TERMS, self.task.terms.tolist(), strict=True):
-            info[f"reward_{name}"] = value
-        return info
+    def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, tilt: float, effort: float) -> dict:
+        ph = self.physics
+        return step_info(time=ph.time, position=ph.position(), reference_position=self.task.last_reference[0],
+                         velocity=ph.velocity(), diag=self._diag, counters=self.layer.counters, tilt=tilt,
+                         rotor_thrusts=ph.rotor_thrusts(), virtual_input=self.layer.virtual_input,
+                         action_clipped=n_clipped, effort=effort, termination_reason=reason,
+                         terms=self.task.terms)  # fmt: skip
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``) or the viewer (``"human"``), with the reference drawn in:
@@ -331,6 +318,52 @@ class QuadEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+#: Keys of ``info`` (of ``QuadEnv``; :class:`~quad_env.vector.QuadVectorEnv` gives each as an array).
+INFO_KEYS = ("time", "position", "reference_position", "velocity", "thrust", "gamma", "q_p", "tilt",
+             "rotor_thrusts", "saturation", "linearization_valid", "virtual_input", "action_clipped", "effort",
+             "termination_reason", *(f"reward_{k}" for k in REWARD_TERMS))  # fmt: skip
+
+
+def _own(x: Any) -> Any:
+    """A copy of an array (a batch's buffers are reused), a scalar as it is."""
+    return x.copy() if isinstance(x, np.ndarray) else x
+
+
+def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray, velocity: np.ndarray,
+              diag: np.ndarray, counters: np.ndarray, tilt: Any, rotor_thrusts: np.ndarray,
+              virtual_input: np.ndarray | None, action_clipped: Any, effort: Any, termination_reason: Any,
+              terms: np.ndarray) -> dict:  # fmt: skip
+    """The ``info`` of one agent step (:data:`INFO_KEYS`), for one env (``diag`` of shape
+    (N_DIAG,), scalars) or a batch (a leading env axis everywhere): the one definition of what
+    ``info`` says, which ``QuadEnv`` and the vector env both call.
+
+    ``diag`` and ``counters`` are the law's diagnostics and per-step counters
+    (:mod:`quad_env._kernel`), ``terms`` the reward terms in :data:`~quad_env.tasks.REWARD_TERMS`
+    order. Arrays are copied, so the caller may reuse its buffers.
+    """
+    d, c = diag, counters
+    info = {
+        "time": _own(time),
+        "position": _own(position),
+        "reference_position": _own(reference_position),
+        "velocity": _own(velocity),
+        "thrust": _own(d[..., K.D_S]),
+        "gamma": _own(d[..., K.D_GAMMA]),
+        "q_p": _own(d[..., K.D_QP]),
+        "tilt": _own(tilt),
+        "rotor_thrusts": _own(rotor_thrusts),
+        "saturation": c[..., K.K_SAT] / np.maximum(c[..., K.K_EVAL], 1.0),
+        "linearization_valid": (d[..., K.D_VALID] > 0) & (c[..., K.K_BAD] == 0),
+        "virtual_input": _own(virtual_input),
+        "action_clipped": _own(action_clipped),
+        "effort": _own(effort),
+        "termination_reason": _own(termination_reason),
+    }
+    for k, name in enumerate(REWARD_TERMS):
+        info[f"reward_{name}"] = _own(terms[..., k])
+    return info
 
 
 _TRAIL = 100  # rendered frames the vehicle's trail keeps

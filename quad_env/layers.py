@@ -85,8 +85,8 @@ class ActionLayer(abc.ABC):
             raise ValueError(f"{self.name} action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError(f"{self.name} action contains NaN or inf: {a}")
-        clipped = np.minimum(np.maximum(a, self.box_low), self.box_high)
-        return clipped, int(np.count_nonzero(clipped != a))
+        clipped = np.empty_like(a)
+        return clipped, K.clip_row(a, self.box_low, self.box_high, clipped)
 
     def effort(self, action: np.ndarray) -> float:
         """Squared norm of the action relative to the Box half-width (0 at the Box centre)."""
@@ -240,11 +240,7 @@ class Linearized(ActionLayer):
         self.counters[:] = 0.0
 
     def begin(self, action: np.ndarray, t: float) -> None:
-        cmd = self.cmd
-        cmd[K.C_VZ0], cmd[K.C_VZD0], _ = K.vz_profile(t, cmd)  # filter state at t
-        cmd[K.C_VX], cmd[K.C_VY], cmd[K.C_VZ1] = action[0], action[1], action[2]
-        cmd[K.C_T0] = t
-        cmd[K.C_VYAW] = action[3] if self.command_yaw else 0.0
+        K.start_command(t, self.cmd, action, len(action))
 
     def before_substep(self, k: int, t: float) -> None:
         if self.law == "sampled" and k % self._every == 0:

@@ -46,7 +46,7 @@ import copy
 import os
 import queue
 import warnings
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -57,7 +57,7 @@ from numba import carray
 
 from quad_env import MAX_EPISODE_STEPS, _native, _plant
 from quad_env import _kernel as K
-from quad_env.env import QuadEnv
+from quad_env.env import INFO_KEYS, QuadEnv, step_info
 from quad_env.layers import Linearized, effort_row
 from quad_env.physics import installed_control
 from quad_env.references import Reference
@@ -67,12 +67,10 @@ _BASE_YAW = Reference.yaw
 
 # State rows of the batch: (time, qpos[7], qvel[6]).
 _NSTATE = 14
+#: Values of ``QuadVectorEnv(physics=...)``.
+PHYSICS_PATHS = ("auto", "threads", "single")
 # Work items per thread of the native path (dynamic balance vs ~10 us of dispatch per item).
 _CHUNKS_PER_THREAD = 4
-#: Keys of ``info`` (those of ``QuadEnv``'s info).
-INFO_KEYS = ("time", "position", "reference_position", "velocity", "thrust", "gamma", "q_p", "tilt",
-             "rotor_thrusts", "saturation", "linearization_valid", "virtual_input", "action_clipped", "effort",
-             "termination_reason", *(f"reward_{k}" for k in REWARD_TERMS))  # fmt: skip
 
 
 @K._inline
@@ -95,128 +93,163 @@ def _get_state(state, i, t, qpos, qvel):
         state[i, 8 + k] = qvel[k]
 
 
+class Rows(NamedTuple):
+    """The batch's per-env buffers: row i of each is env i's. Passed to the compiled passes as one
+    record, so no pass can take one buffer for another."""
+
+    state: np.ndarray  # (n, 14): time, qpos[7], qvel[6] -- the truth for envs on the batch path
+    cmd: np.ndarray  # (n, N_CMD): the law's command rows (the envs' layers work on them)
+    diag: np.ndarray  # (n, N_DIAG): the law's diagnostics
+    counters: np.ndarray  # (n, N_COUNT): the law's counters of the current agent step
+    checked: np.ndarray  # (n, act_dim): the step's clipped action
+    applied: np.ndarray  # (n, act_dim): the action that acts now (the delay line's output)
+    clipped: np.ndarray  # (n,) int64: entries clipped this step
+    line: np.ndarray  # (n, 1, act_dim): each env's one-step delay line
+    delayed: np.ndarray  # (n,) bool: the episode delays its actions one step
+    thrusts: np.ndarray  # (n, 4): rotor commands (MjData.ctrl)
+    act: np.ndarray  # (n, na): rotor activations (MjData.act; rotor lag)
+    obs64: np.ndarray  # (n, obs_dim): the observation in float64 (scored on its float32 values)
+    scratch: np.ndarray  # (n, 4): the law's thrust output when evaluated for flat outputs
+    ref: np.ndarray  # (n, 5, 3): reference position and derivatives 1..4 at the step's end
+    yaw: np.ndarray  # (n,): reference yaw at the step's end
+    ending: np.ndarray  # (n,) int64: ending code (quad_env.tasks.ENDINGS; 0: flying)
+    tilt: np.ndarray  # (n,): tilt after the step [rad]
+    effort: np.ndarray  # (n,): the action's effort
+    terms: np.ndarray  # (n, len(REWARD_TERMS)): the reward terms
+    plant: np.ndarray  # (n, _plant.N_ROW): the plant's per-substep effects (quad_env._plant)
+    wind: np.ndarray  # (n, _plant.N_WIND_STATE): wind and gust state
+    normals: np.ndarray  # (n, n_substeps, 3): the standard normals each env's gust consumes this step
+
+
+class Shared(NamedTuple):
+    """What every env of the batch shares (one model, one task, one layer configuration)."""
+
+    prm: np.ndarray  # the law's parameters (_kernel.pack_params)
+    low: np.ndarray  # the action Box
+    high: np.ndarray
+    mid: np.ndarray
+    half: np.ndarray
+    limits: np.ndarray  # the task's termination limits (tasks.score_row)
+    weights: np.ndarray  # the packed reward weights
+    term_on_sat: bool
+
+
+class Native(NamedTuple):
+    """Raw MuJoCo addresses of the native path (quad_env._native): checked at construction."""
+
+    step_fn: int  # mj_step in the loaded library
+    m_addr: np.ndarray  # (n,) uint64: each env's MjModel
+    dyn_addr: np.ndarray  # (n,) uint64: each env's actuator_dynprm (rotor-lag switching)
+    off: np.ndarray  # (5,) uint64: byte offsets of time, qpos, qvel, ctrl, userdata in struct mjData
+    nsub: int  # physics steps per agent step
+    userdata: np.ndarray  # (n, N_USERDATA): the addresses of each env's law arrays
+
+
+class Thread(NamedTuple):
+    """One worker thread's own MjData (its address, its body's xfrc_applied row, its act array)."""
+
+    d_addr: int
+    f_addr: int
+    act_addr: int
+
+
 @K._inline
-def _pre_row(i, actions, high, t, cmd, counters, checked, clipped, pending, delayed):
-    """Clip env ``i``'s action into ``checked[i]`` (count in ``clipped[i]``) and start its command
-    row at time t with the action that acts now -- what ``ActionLayer.check``, ``QuadEnv``'s
-    one-step delay line (``delayed[i]``: the previous step's checked action, kept in
-    ``pending[i]``) and ``Linearized.begin`` do."""
-    n = 0
-    for k in range(actions.shape[1]):
-        a = actions[i, k]
-        c = min(max(a, -high[k]), high[k])
-        checked[i, k] = c
-        if c != a:
-            n += 1
-    clipped[i] = n
-    row = cmd[i]
-    v, vd, _ = K.vz_profile(t, row)
-    row[K.C_VZ0], row[K.C_VZD0] = v, vd
-    src = pending if delayed[i] else checked
-    row[K.C_VX], row[K.C_VY], row[K.C_VZ1] = src[i, 0], src[i, 1], src[i, 2]
-    row[K.C_T0] = t
-    row[K.C_VYAW] = src[i, 3] if actions.shape[1] > 3 else 0.0
-    if delayed[i]:
-        for k in range(actions.shape[1]):
-            pending[i, k] = checked[i, k]
+def _pre_row(i, actions, r, c):
+    """Env i's agent step up to the physics, with the functions ``QuadEnv.step`` uses: clip the
+    action (``ActionLayer.check``), pass it through the one-step delay line where the episode has
+    one, start the law's command row (``Linearized.begin``), zero the step's counters."""
+    r.clipped[i] = K.clip_row(actions[i], c.low, c.high, r.checked[i])
+    if r.delayed[i]:
+        K.delay_row(r.line[i], r.checked[i], r.applied[i])
+        K.start_command(r.state[i, 0], r.cmd[i], r.applied[i], actions.shape[1])
+    else:
+        K.start_command(r.state[i, 0], r.cmd[i], r.checked[i], actions.shape[1])
     for k in range(K.N_COUNT):
-        counters[i, k] = 0.0
+        r.counters[i, k] = 0.0
 
 
 @K._inline
-def _post_row(i, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, half, term_on_sat, diag, counters,
-              obs64, scratch, obs, rewards, ending, tilt, effort, terms):  # fmt: skip
-    """Flat outputs, observation, termination and reward of env ``i`` (state row i final) with the
+def _post_row(i, obs, rewards, r, c):
+    """Flat outputs, observation, termination and reward of env i (state row i final) with the
     row kernels ``QuadEnv.step`` uses."""
-    qpos, qvel = state[i, 1:8], state[i, 8:14]
-    K.law(state[i, 0], qpos, qvel, cmd[i], prm, scratch[i], diag[i])
-    o = obs64[i]
-    observe_row(qpos, qvel, diag[i], ref[i], yaw_ref[i], o)
+    qpos, qvel = r.state[i, 1:8], r.state[i, 8:14]
+    K.law(r.state[i, 0], qpos, qvel, r.cmd[i], c.prm, r.scratch[i], r.diag[i])
+    o = r.obs64[i]
+    observe_row(qpos, qvel, r.diag[i], r.ref[i], r.yaw[i], o)
     for k in range(len(o)):
         obs[i, k] = o[k]  # float32, as QuadEnv's observation
         o[k] = obs[i, k]  # scored on the float32 values, as QuadEnv.step does
-    e = effort_row(checked[i], mid, half)
-    effort[i] = e
-    code, reward, tl = score_row(qpos, qvel, o, limits, weights, counters[i], term_on_sat, e, terms[i])
-    ending[i] = code
-    tilt[i] = tl
+    e = effort_row(r.checked[i], c.mid, c.half)
+    r.effort[i] = e
+    code, reward, tl = score_row(qpos, qvel, o, c.limits, c.weights, r.counters[i], c.term_on_sat, e, r.terms[i])
+    r.ending[i] = code
+    r.tilt[i] = tl
     rewards[i] = reward
 
 
 @K._jit
-def _pre_batch(idx, actions, high, state, cmd, counters, checked, clipped, pending, delayed):
+def _pre_batch(idx, actions, r, c):
     """:func:`_pre_row` for the envs in ``idx``."""
     for j in range(len(idx)):
-        i = idx[j]
-        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped, pending, delayed)
+        _pre_row(idx[j], actions, r, c)
 
 
 @K._jit
-def _post_batch(idx, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, half, term_on_sat, diag, counters,
-                obs64, scratch, obs, rewards, ending, tilt, effort, terms):  # fmt: skip
+def _post_batch(idx, obs, rewards, r, c):
     """:func:`_post_row` for the envs in ``idx``."""
     for j in range(len(idx)):
-        _post_row(idx[j], state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, half, term_on_sat, diag,
-                  counters, obs64, scratch, obs, rewards, ending, tilt, effort, terms)  # fmt: skip
+        _post_row(idx[j], obs, rewards, r, c)
 
 
 @K._jit
-def _native_chunk(idx, lo, hi, step_fn, m_addr, d_addr, off, nsub, userdata, actions, high, state, cmd, counters,
-                  checked, clipped, thrusts, prm, ref, yaw_ref, limits, weights, mid, half, term_on_sat, diag, obs64,
-                  scratch, obs, rewards, ending, tilt, effort, terms, pending, delayed, rows, wind_state, normals,
-                  dyn_addr, f_addr, act_addr, act_state):  # fmt: skip
-    """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``d_addr``):
-    :func:`_pre_row`, their state and law arrays into the data, ``nsub`` calls of ``mj_step``
+def _native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
+    """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``th``):
+    :func:`_pre_row`, their state and law arrays into the data, ``nat.nsub`` calls of ``mj_step``
     (the law runs as the native ``mjcb_control``) each after the plant's effects of
-    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row at ``f_addr``,
-    rotor-lag switching in env i's model at ``dyn_addr[i]``), the final state, rotor activations
-    (``act_addr``, ``act_state`` with a column per activation) and rotor thrusts back,
+    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row, rotor-lag
+    switching in env i's model), the final state, rotor activations and rotor thrusts back,
     :func:`_post_row`. No GIL, no Python per env.
-
-    ``m_addr[i]``: env i's MjModel; ``off``: byte offsets of time, qpos, qvel, ctrl, userdata in
-    struct mjData; ``userdata[i]``: the addresses of env i's law arrays (``_native.attach``);
-    ``normals[i]``: the standard normals env i's Dryden gust consumes this step, in order.
     """
+    d_addr, off = th.d_addr, nat.off
     t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
     qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
     qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
     ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
     ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
-    force = carray(_native._f64_ptr(f_addr), 6)
-    na = act_state.shape[1]
-    act = carray(_native._f64_ptr(act_addr), na)
+    force = carray(_native._f64_ptr(th.f_addr), 6)
+    na = r.act.shape[1]
+    act = carray(_native._f64_ptr(th.act_addr), na)
     wind = np.empty(3)
     for j in range(lo, hi):
         i = idx[j]
-        _pre_row(i, actions, high, state[i, 0], cmd, counters, checked, clipped, pending, delayed)
-        _put_state(state, i, t_d, qpos, qvel)
+        _pre_row(i, actions, r, c)
+        _put_state(r.state, i, t_d, qpos, qvel)
         for k in range(na):
-            act[k] = act_state[i, k]
+            act[k] = r.act[i, k]
         for k in range(4):
-            ctrl[k] = thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
+            ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
         for k in range(6):
             force[k] = 0.0
         for k in range(_native.N_USERDATA):
-            ud[k] = userdata[i, k]
-        row, ws = rows[i], wind_state[i]
-        dynprm = carray(_native._f64_ptr(dyn_addr[i]), 4 * _plant.N_DYNPRM)
+            ud[k] = nat.userdata[i, k]
+        row, ws = r.plant[i], r.wind[i]
+        dynprm = carray(_native._f64_ptr(nat.dyn_addr[i]), 4 * _plant.N_DYNPRM)
         n_drawn = 0
-        for _ in range(nsub):
+        for _ in range(nat.nsub):
             if row[_plant.R_AERO] != 0.0:
-                z = normals[i, n_drawn]
+                z = r.normals[i, n_drawn]
                 if _plant.needs_draw(t_d[0], row, ws):
                     n_drawn += 1
                 _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
             if row[_plant.R_LAG] != 0.0:
                 _plant.lag_switch(row, ctrl, act, dynprm, _plant.N_DYNPRM)
-            _native._call_vv(step_fn, m_addr[i], d_addr)
-        _get_state(state, i, t_d, qpos, qvel)
+            _native._call_vv(nat.step_fn, nat.m_addr[i], d_addr)
+        _get_state(r.state, i, t_d, qpos, qvel)
         for k in range(na):
-            act_state[i, k] = act[k]
+            r.act[i, k] = act[k]
         for k in range(4):
-            thrusts[i, k] = ctrl[k]
-        _post_row(i, state, cmd, prm, ref, yaw_ref, limits, weights, checked, mid, half, term_on_sat, diag, counters,
-                  obs64, scratch, obs, rewards, ending, tilt, effort, terms)  # fmt: skip
+            r.thrusts[i, k] = ctrl[k]
+        _post_row(i, obs, rewards, r, c)
 
 
 @K._jit
@@ -235,6 +268,9 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         num_envs: Number of quadrotors N.
         threads: Threads stepping the physics (default: the machine's cores).
         max_episode_steps: Truncation horizon (the registered ids use 500 agent steps).
+        physics: Which physics path to use: ``"auto"`` (the fastest this MuJoCo allows: native,
+            else threads, else single), or ``"threads"`` / ``"single"`` to force a slower one
+            (:attr:`physics_path` says which runs; the results are the same on every path).
         **kwargs: ``QuadEnv`` arguments, the same for every sub-env; object arguments (an
             ``ActionLayer``, a ``Reference``, a ``Scenario``) are deep-copied per sub-env, so no
             two envs share one by accident.
@@ -243,10 +279,17 @@ class QuadVectorEnv(gym.vector.VectorEnv):
     metadata: ClassVar[dict] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
     def __init__(
-        self, num_envs: int = 1, threads: int | None = None, max_episode_steps: int = MAX_EPISODE_STEPS, **kwargs: Any
+        self,
+        num_envs: int = 1,
+        threads: int | None = None,
+        max_episode_steps: int = MAX_EPISODE_STEPS,
+        physics: str = "auto",
+        **kwargs: Any,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if physics not in PHYSICS_PATHS:
+            raise ValueError(f"physics must be one of {PHYSICS_PATHS}, got {physics!r}")
         if kwargs.get("render_mode") is not None:
             raise ValueError("QuadVectorEnv does not render; render a single QuadEnv")
         self.num_envs = int(num_envs)
@@ -261,64 +304,49 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self.max_episode_steps = int(max_episode_steps)
         self.ctrl_dt, self.n_substeps = e0.ctrl_dt, e0.n_substeps
         n, obs_dim, act_dim = self.num_envs, self.single_observation_space.shape[0], self.single_action_space.shape[0]
-        # One array per quantity; each batchable env's layer works on its row.
-        self._cmd = np.zeros((n, K.N_CMD))
-        self._diag = np.zeros((n, K.N_DIAG))
-        self._counters = np.zeros((n, K.N_COUNT))
+        # The batch's buffers (Rows): each batchable env's layer and plant work on its own rows.
+        self._r = r = Rows(
+            state=np.zeros((n, _NSTATE)), cmd=np.zeros((n, K.N_CMD)), diag=np.zeros((n, K.N_DIAG)),
+            counters=np.zeros((n, K.N_COUNT)), checked=np.zeros((n, act_dim)), applied=np.zeros((n, act_dim)),
+            clipped=np.zeros(n, dtype=np.int64), line=np.zeros((n, 1, act_dim)), delayed=np.zeros(n, dtype=np.bool_),
+            thrusts=np.zeros((n, 4)), act=np.zeros((n, e0.model.na)), obs64=np.zeros((n, obs_dim)),
+            scratch=np.zeros((n, 4)), ref=np.zeros((n, 5, 3)), yaw=np.zeros(n), ending=np.zeros(n, dtype=np.int64),
+            tilt=np.zeros(n), effort=np.zeros(n), terms=np.zeros((n, len(REWARD_TERMS))),
+            plant=np.zeros((n, _plant.N_ROW)), wind=np.zeros((n, _plant.N_WIND_STATE)),
+            normals=np.zeros((n, e0.n_substeps, 3)),
+        )  # fmt: skip
         batchable = all(isinstance(e.layer, Linearized) and e.layer.law == "exact" for e in self._envs)
         if batchable:
             for i, e in enumerate(self._envs):
-                e.layer.use_rows(self._cmd[i], self._diag[i], self._counters[i])
-        self._native = batchable and all(e.layer.native for e in self._envs)
-        if batchable and not self._native:
+                e.layer.use_rows(r.cmd[i], r.diag[i], r.counters[i])
+        for i, e in enumerate(self._envs):
+            e.plant.use_rows(r.plant[i], r.wind[i])
+        self._native = batchable and all(e.layer.native for e in self._envs) and physics != "single"
+        if batchable and not self._native and physics != "single":
             warnings.warn("QuadVectorEnv: the envs' law does not run as the native callback (unavailable with "
                           "this MuJoCo, or native=False); every env is stepped singly through QuadEnv.step "
                           "(same results, no batch speed)", RuntimeWarning, stacklevel=2)  # fmt: skip
         self._callback = _native.callback() if self._native else None
-        # Batch state (time, qpos, qvel) per env: the truth for envs on the batch path, whose own
-        # MjData is brought up to date only when something outside the batch needs it; ``_stale``
-        # marks those rows.
-        self._state = np.zeros((n, _NSTATE))
+        layer = e0.layer
+        self._c = Shared(prm=layer.ctx.prm, low=layer.box_low,
+                         high=layer.box_high, mid=layer.box_mid, half=layer.box_half, limits=e0.task.limits,
+                         weights=e0.task.packed_weights, term_on_sat=bool(e0.terminate_on_saturation))  # fmt: skip
+        # Envs whose batch rows are newer than their own MjData (brought up to date on demand).
         self._stale = np.zeros(n, dtype=bool)
-        self._checked = np.zeros((n, act_dim))
-        self._clipped = np.zeros(n, dtype=np.int64)
-        self._thrusts = np.zeros((n, 4))
-        self._obs64 = np.zeros((n, obs_dim))
-        self._scratch = np.zeros((n, 4))
-        self._ref = np.zeros((n, 5, 3))
-        self._yaw = np.zeros(n)
-        self._ending = np.zeros(n, dtype=np.int64)
-        self._tilt = np.zeros(n)
-        self._effort = np.zeros(n)
-        self._terms = np.zeros((n, len(REWARD_TERMS)))
+        self._noisy = np.zeros(n, dtype=bool)  # the episode has observation noise
         self._steps = np.zeros(n, dtype=np.int64)
-        # Plant effects of the physics steps (quad_env._plant), the one-step delay line, rotor
-        # activations and the noise flag per env; the envs' plants keep their rows here.
-        self._rows = np.zeros((n, _plant.N_ROW))
-        self._wind_state = np.zeros((n, _plant.N_WIND_STATE))
-        for i, e in enumerate(self._envs):
-            e.plant.use_rows(self._rows[i], self._wind_state[i])
-        self._normals = np.zeros((n, e0.n_substeps, 3))
-        self._pending = np.zeros((n, act_dim))
-        self._delayed = np.zeros(n, dtype=np.bool_)
-        self._noisy = np.zeros(n, dtype=np.bool_)
-        self._act = np.zeros((n, e0.model.na))
-        self._prm = e0.layer.ctx.prm
-        self._term_on_sat = bool(e0.terminate_on_saturation)
-        self._limits = e0.task.limits
-        self._weights = e0.task.packed_weights
-        self._high = e0.layer.box_high
-        self._mid, self._half = e0.layer.box_mid, e0.layer.box_half
         self._threads = max(1, min(int(threads or os.cpu_count() or 1), self.num_envs))
         self._shared_ref = not e0.task.reference.randomized
         self._fast = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
-        self._step_fn = None
+        self._nat: Native | None = None
         self._pool = None
         self._warned_threads = False
+        self._physics = physics
         if self._native:
-            self._setup_native(self._threads)
-            workers = self._threads - 1 if self._step_fn is not None else self._threads
+            if physics == "auto":
+                self._setup_native(self._threads)
+            workers = self._threads - 1 if self._nat is not None else self._threads
             if workers > 0:
                 self._pool = cf.ThreadPoolExecutor(workers)  # native: this thread runs a share too
             chunks = np.array_split(np.arange(self.num_envs), self._threads)
@@ -333,7 +361,13 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         """How batch envs are stepped: ``"native"`` (compiled loops calling ``mj_step``, one per
         thread), ``"threads"`` (a thread pool over the envs' own MjData) or ``"single"`` (no
         native law: every env through its own ``QuadEnv.step``)."""
-        return "native" if self._step_fn is not None else "threads" if self._native else "single"
+        return "native" if self._nat is not None else "threads" if self._native else "single"
+
+    @property
+    def on_batch_path(self) -> np.ndarray:
+        """(num_envs,) bool: which envs the current episodes step in bulk (the others singly,
+        through their own ``QuadEnv.step``: a plant effect or a delay the batch path cannot run)."""
+        return self._fast.copy()
 
     @property
     def envs(self) -> list[QuadEnv]:
@@ -346,18 +380,18 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         stale = self._stale if idx is None else self._stale[idx]
         if stale.any():
             rows = np.flatnonzero(self._stale) if idx is None else idx[stale]
-            _write_states(rows, self._state, self._a_qpos, self._a_qvel, self._a_time)
+            _write_states(rows, self._r.state, self._a_qpos, self._a_qvel, self._a_time)
             for i in rows:
                 d = self._envs[i].data
-                d.act[:], d.ctrl[:] = self._act[i], self._thrusts[i]
+                d.act[:], d.ctrl[:] = self._r.act[i], self._r.thrusts[i]
             self._stale[rows] = False
 
     def _read_state(self, i: int) -> None:
         """Env i's own MjData state (time, qpos, qvel, activations, command) into its batch rows."""
-        d, row = self._envs[i].data, self._state[i]
-        row[0], row[1:8], row[8:14] = d.time, d.qpos, d.qvel
-        self._act[i] = d.act
-        self._thrusts[i] = d.ctrl
+        d, r = self._envs[i].data, self._r
+        r.state[i, 0], r.state[i, 1:8], r.state[i, 8:14] = d.time, d.qpos, d.qvel
+        r.act[i] = d.act
+        r.thrusts[i] = d.ctrl
         self._stale[i] = False
 
     def _setup_native(self, threads: int) -> None:
@@ -369,21 +403,24 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
             return  # another layout of actuator_dynprm than the compiled lag switching assumes
         off = _native.offsets()
-        self._off = np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64)
         self._tdatas = [mujoco.MjData(m) for _ in range(threads)]
         if not all(_native.verify(d) for d in self._tdatas):
             return
-        self._d_addr = [d._address for d in self._tdatas]
         body = self._envs[0].physics.body_id
-        self._f_addr = [d.xfrc_applied[body].ctypes.data for d in self._tdatas]
         self._no_act = np.zeros(1)
-        self._act_addr = [d.act.ctypes.data if m.na else self._no_act.ctypes.data for d in self._tdatas]
-        self._m_addr = np.array([e.model._address for e in self._envs], dtype=np.uint64)
-        self._dyn_addr = np.array([e.model.actuator_dynprm.ctypes.data for e in self._envs], dtype=np.uint64)
-        self._userdata = np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs])
+        self._thread_data = [Thread(d._address, d.xfrc_applied[body].ctypes.data,
+                                    d.act.ctypes.data if m.na else self._no_act.ctypes.data)
+                             for d in self._tdatas]  # fmt: skip
         self._sim_dt = float(m.opt.timestep)
         self._bounds: dict[int, np.ndarray] = {}  # work-item bounds per number of batch envs
-        self._step_fn = step
+        self._nat = Native(
+            step_fn=int(step),
+            m_addr=np.array([e.model._address for e in self._envs], dtype=np.uint64),
+            dyn_addr=np.array([e.model.actuator_dynprm.ctypes.data for e in self._envs], dtype=np.uint64),
+            off=np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64),
+            nsub=int(self.n_substeps),
+            userdata=np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs]),
+        )
 
     # -- reset --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -407,9 +444,9 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         fx = e.fx
         # The batch path needs compiled physics steps for the plant's per-step effects (the thread
         # pool cannot run them) and takes a delay of at most one step.
-        self._fast[i] = self._native and (self._step_fn is not None or not e.plant.per_substep) and fx.action_delay <= 1
-        self._delayed[i] = fx.action_delay == 1
-        self._pending[i] = e._neutral
+        self._fast[i] = self._native and (self._nat is not None or not e.plant.per_substep) and fx.action_delay <= 1
+        self._r.delayed[i] = fx.action_delay == 1
+        self._r.line[i, 0] = e.layer.neutral_action()
         self._noisy[i] = fx.noise_std is not None
         self._read_state(i)
         return o
@@ -427,18 +464,18 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError("actions contain NaN or inf")
-        n = self.num_envs
+        n, r = self.num_envs, self._r
         obs = np.empty((n, *self.single_observation_space.shape), dtype=np.float32)
         rewards = np.zeros(n)
         fast = self._all if self._fast.all() else np.flatnonzero(self._fast)
         slow = np.flatnonzero(~self._fast)
-        self._ending[:] = 0
+        r.ending[:] = 0
         if len(fast):
             self._step_fast(fast, a, obs, rewards)
             for i in fast[self._noisy[fast]]:
-                obs[i] = self._envs[i]._noisy(obs[i])  # QuadEnv's noise, from the env's generator
+                obs[i] = self._envs[i].apply_noise(obs[i])  # QuadEnv's noise, from the env's generator
         info = self._batch_info()
-        terminated = self._ending != 0
+        terminated = r.ending != 0
         for i in slow:
             obs[i], rewards[i], terminated[i], _, inf = self._envs[i].step(a[i].astype(np.float32))
             for key in INFO_KEYS:
@@ -460,77 +497,60 @@ class QuadVectorEnv(gym.vector.VectorEnv):
 
     def _batch_info(self) -> dict[str, np.ndarray]:
         """The step's info arrays from the batch rows (rows of singly stepped envs are overwritten)."""
-        d, c, st = self._diag, self._counters, self._state
+        r = self._r
         reasons = np.full(self.num_envs, None, dtype=object)
-        for i in np.flatnonzero(self._ending):
-            reasons[i] = ENDINGS[int(self._ending[i])]
-        info: dict[str, np.ndarray] = {
-            "time": st[:, 0].copy(),
-            "position": st[:, 1:4].copy(),
-            "reference_position": self._ref[:, 0].copy(),
-            "velocity": st[:, 8:11].copy(),
-            "thrust": d[:, K.D_S].copy(),
-            "gamma": d[:, K.D_GAMMA].copy(),
-            "q_p": d[:, K.D_QP].copy(),
-            "tilt": self._tilt.copy(),
-            "rotor_thrusts": self._thrusts.copy(),
-            "saturation": c[:, K.K_SAT] / np.maximum(c[:, K.K_EVAL], 1.0),
-            "linearization_valid": (d[:, K.D_VALID] > 0) & (c[:, K.K_BAD] == 0),
-            "virtual_input": self._cmd[:, [K.C_VX, K.C_VY, K.C_VZ1]],
-            "action_clipped": self._clipped.copy(),
-            "effort": self._effort.copy(),
-            "termination_reason": reasons,
-        }
-        for k, name in enumerate(REWARD_TERMS):
-            info[f"reward_{name}"] = self._terms[:, k].copy()
-        return info
+        for i in np.flatnonzero(r.ending):
+            reasons[i] = ENDINGS[int(r.ending[i])]
+        return step_info(time=r.state[:, 0], position=r.state[:, 1:4], reference_position=r.ref[:, 0],
+                         velocity=r.state[:, 8:11], diag=r.diag, counters=r.counters, tilt=r.tilt,
+                         rotor_thrusts=r.thrusts, virtual_input=r.cmd[:, [K.C_VX, K.C_VY, K.C_VZ1]],
+                         action_clipped=r.clipped, effort=r.effort, termination_reason=reasons,
+                         terms=r.terms)  # fmt: skip
 
     def _step_fast(self, idx: np.ndarray, a: np.ndarray, obs: np.ndarray, rewards: np.ndarray) -> None:
         """The envs in ``idx`` (all on the batch path): compiled passes around the physics."""
-        if self._step_fn is not None:
+        if self._nat is not None:
             self._step_native(idx, a, obs, rewards)
             self._stale[idx] = True  # their MjData lag behind the batch rows
         else:
-            if not self._warned_threads:
+            if not self._warned_threads and self._physics == "auto":
                 self._warned_threads = True
                 warnings.warn("QuadVectorEnv: compiled code cannot call mj_step here (mj_step not found in the "
                               "loaded MuJoCo library, or the model has actuator states); the batch is stepped by "
                               "a thread pool (physics_path 'threads', slower)", RuntimeWarning,
                               stacklevel=3)  # fmt: skip
-            _pre_batch(idx, a, self._high, self._state, self._cmd, self._counters, self._checked, self._clipped,
-                       self._pending, self._delayed)  # fmt: skip
+            _pre_batch(idx, a, self._r, self._c)
             self._physics_threads(idx)
-            self._references(idx, self._state[idx, 0])
-            _post_batch(idx, self._state, self._cmd, self._prm, self._ref, self._yaw, self._limits, self._weights,
-                        self._checked, self._mid, self._half, self._term_on_sat, self._diag, self._counters,
-                        self._obs64, self._scratch, obs, rewards, self._ending, self._tilt, self._effort,
-                        self._terms)  # fmt: skip
+            self._references(idx, self._r.state[idx, 0])
+            _post_batch(idx, obs, rewards, self._r, self._c)
 
     def _references(self, idx: np.ndarray, tt: np.ndarray) -> None:
         """Reference derivatives and yaw of the envs in ``idx`` at their times ``tt``."""
+        r = self._r
         if self._shared_ref:
             ref = self._envs[0].task.reference
-            self._ref[idx] = ref.derivatives_batch(tt)
+            r.ref[idx] = ref.derivatives_batch(tt)
             if type(ref).yaw is not _BASE_YAW:
-                self._yaw[idx] = [ref.yaw(x) for x in tt]
+                r.yaw[idx] = [ref.yaw(x) for x in tt]
         else:
             for j, i in enumerate(idx):
-                self._ref[i] = self._envs[i].task.reference.derivatives(tt[j])
-                self._yaw[i] = self._envs[i].task.reference.yaw(tt[j])
+                r.ref[i] = self._envs[i].task.reference.derivatives(tt[j])
+                r.yaw[i] = self._envs[i].task.reference.yaw(tt[j])
 
     def _step_native(self, idx: np.ndarray, a: np.ndarray, obs: np.ndarray, rewards: np.ndarray) -> None:
         """One agent step of the envs in ``idx``: a :func:`_native_chunk` per work item (GIL-free)."""
         # The reference is needed at the step's end inside the loop: MuJoCo advances time by
         # time += timestep per physics step, so the end time is known exactly beforehand (checked).
-        t_end = self._state[idx, 0]
+        r = self._r
+        t_end = r.state[idx, 0]
         for _ in range(self.n_substeps):
             t_end = t_end + self._sim_dt
         self._references(idx, t_end)
-        for i in idx[self._rows[idx, _plant.R_KIND] == _plant.DRYDEN]:  # the gusts' normals, drawn in order
-            e, t0 = self._envs[i], self._state[i, 0]
-            n = self.n_substeps - (1 if t0 <= self._wind_state[i, 3] else 0)
-            self._normals[i, :n] = e.np_random.standard_normal((n, 3))
-        n_threads = len(self._d_addr)
+        for i in idx[r.plant[idx, _plant.R_KIND] == _plant.DRYDEN]:  # the gusts' normals, drawn in order
+            e, t0 = self._envs[i], r.state[i, 0]
+            n = self.n_substeps - (1 if t0 <= r.wind[i, 3] else 0)
+            r.normals[i, :n] = e.np_random.standard_normal((n, 3))
+        n_threads = len(self._thread_data)
         bounds = self._bounds.get(len(idx))
         if bounds is None:
             n_chunks = max(1, min(_CHUNKS_PER_THREAD * n_threads, len(idx) // 16))  # no tiny items
@@ -538,29 +558,22 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         todo = queue.SimpleQueue()
         for k in range(len(bounds) - 1):
             todo.put(k)
-        args = (self._step_fn, self._m_addr, self._off, self.n_substeps, self._userdata, a, self._high, self._state,
-                self._cmd, self._counters, self._checked, self._clipped, self._thrusts, self._prm, self._ref,
-                self._yaw, self._limits, self._weights, self._mid, self._half, self._term_on_sat, self._diag,
-                self._obs64, self._scratch, obs, rewards, self._ending, self._tilt, self._effort,
-                self._terms, self._pending, self._delayed, self._rows, self._wind_state, self._normals,
-                self._dyn_addr)  # fmt: skip
 
         def run(thread: int) -> None:
-            d_addr, f_addr, act_addr = self._d_addr[thread], self._f_addr[thread], self._act_addr[thread]
+            th = self._thread_data[thread]
             while True:
                 try:
                     k = todo.get_nowait()
                 except queue.Empty:
                     return
-                _native_chunk(idx, bounds[k], bounds[k + 1], args[0], args[1], d_addr, *args[2:], f_addr, act_addr,
-                              self._act)  # fmt: skip
+                _native_chunk(idx, bounds[k], bounds[k + 1], a, obs, rewards, r, self._c, self._nat, th)
 
         with installed_control(self._callback):
             futs = [self._pool.submit(run, k) for k in range(1, n_threads)] if self._pool else []
             run(0)
             for f in futs:
                 f.result()
-        if not np.array_equal(self._state[idx, 0], t_end):
+        if not np.array_equal(r.state[idx, 0], t_end):
             raise RuntimeError("MuJoCo's time advanced differently than predicted; the reference would be off")
 
     def _physics_threads(self, idx: np.ndarray) -> None:
@@ -582,7 +595,6 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                     f.result()
         for i in idx:
             self._read_state(i)
-            self._thrusts[i] = self._envs[i].data.ctrl
 
     def close(self, **kwargs: Any) -> None:
         if self._pool is not None:

@@ -30,3 +30,11 @@ def test_stamp_changes_with_any_compiled_source(tmp_path, monkeypatch):
     finally:
         monkeypatch.undo()
         _jitcache.package_stamp.cache_clear()
+
+
+def test_every_module_with_compiled_code_is_a_stamped_source():
+    """A module that defines compiled functions (helpers inline across files) must feed the stamp,
+    or an edit to it alone would leave stale machine code in its callers' caches."""
+    marks = ("K._jit", "K._inline", "@_jit", "@_inline", "numba.njit", "numba.cfunc", "_inline(")
+    compiled = {p.name for p in _jitcache._PKG.glob("*.py") if any(m in p.read_text() for m in marks)}
+    assert compiled - {"_jitcache.py"} <= set(_jitcache.SOURCES)

@@ -10,6 +10,7 @@ import quad_env  # noqa: F401
 from baselines import LinearErrorController, LinearErrorObserver, make_controller
 from baselines.observer import DisturbanceObserver
 from quad_env.evaluation import evaluate, summarize
+from quad_env.tasks import OBS
 
 
 def _fly(controller, env_id: str, scenario: str, seed: int, steps: int, observer: DisturbanceObserver | None = None):
@@ -97,7 +98,11 @@ def test_observer_stacks_one_estimate_per_time_constant():
     o2[:, 3] += 0.02  # an unexplained velocity step of 0.02 m/s in x over T = 0.02 s: d_raw_x = 1 m/s^2
     d = obs.update(o2)
     fast, slow = 1 - np.exp(-0.02 / 0.1), 1 - np.exp(-0.02 / 1.0)
-    predicted = obs._predicted_dv(o, o2, np.zeros((2, 3)))[:, 0] / 0.02
+    # what the x chain explains over T with v = 0: the error's own acceleration and jerk, and the
+    # reference snap the zero command does not follow (the same snap at both ends)
+    T = 0.02
+    e_a, e_j, s_ref = o[:, OBS.e_a.start], o[:, OBS.e_j.start], o[:, OBS.ref_snap.start]
+    predicted = (T * e_a + T**2 / 2 * e_j - T**3 / 6 * s_ref) / T
     np.testing.assert_allclose(d[:, 0], fast * (1.0 - predicted), rtol=1e-9)
     np.testing.assert_allclose(d[:, 3], slow * (1.0 - predicted), rtol=1e-9)
 

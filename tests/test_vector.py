@@ -9,10 +9,10 @@ import pytest
 
 import quad_env  # noqa: F401
 from quad_env import _native
-from quad_env.env import QuadEnv
+from quad_env.env import INFO_KEYS, QuadEnv
 from quad_env.params import QuadParams
 from quad_env.physics import Physics
-from quad_env.vector import INFO_KEYS, QuadVectorEnv
+from quad_env.vector import QuadVectorEnv
 
 
 def test_native_offsets_are_resolved_and_verified():
@@ -64,23 +64,24 @@ def test_native_callback_is_restored_after_stepping():
     ],
 )
 @pytest.mark.filterwarnings("ignore:QuadVectorEnv")
-def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
-    if path == "threads":
-        monkeypatch.setattr(QuadVectorEnv, "_setup_native", lambda self, threads: None)
+def test_vector_env_equals_n_single_envs(scenario, options, path):
     n = 5
-    venv = QuadVectorEnv(n, threads=2, scenario=scenario, **options)
+    physics = "auto" if path == "native" else path
+    venv = QuadVectorEnv(n, threads=2, scenario=scenario, physics=physics, **options)
     assert venv.physics_path == path
     singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
     # the batch path is used where it can be
-    assert venv._fast.all() == (path == "native" or (path == "threads" and scenario != "hard"))
+    assert venv.on_batch_path.all() == (path == "native" or (path == "threads" and scenario != "hard"))
     rng = np.random.default_rng(1)
     high = np.array([40, 40, 4, 10][: venv.single_action_space.shape[0]])
     ends = 0
-    for _ in range(80):
+    for k in range(80):
         a = (rng.uniform(-1, 1, (n, len(high))) * high).astype(np.float32)
         a[0, 0] = 1e3  # out of the Box: clipped, counted
+        if k >= 40:
+            a[:, 2] = -8.0  # full descent: every env that still flies crashes (endings and autoresets)
         vobs, vrew, vterm, vtrunc, info = venv.step(a)
         for i, e in enumerate(singles):
             obs, r, term, _, inf = e.step(a[i])
@@ -97,7 +98,7 @@ def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
                 obs, _ = e.reset()
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == term
-    assert ends > 0 or options  # the ending and autoreset path was exercised (yaw case: no ending)
+    assert ends >= n  # the ending and autoreset path was exercised for every env
     # The sub-envs' own MjData are brought up to date when read through ``envs``.
     for e, s in zip(venv.envs, singles, strict=True):
         np.testing.assert_array_equal(e.data.qpos, s.data.qpos)
