@@ -6,22 +6,17 @@ once (the vector env does). Per-env arrays (command, parameters, diagnostics, co
 through ``mjData.userdata``: the model reserves ``N_USERDATA`` slots and :func:`attach` writes the
 arrays' addresses there (exact in float64, addresses < 2^53).
 
-How the callback finds its fields, and why that is safe across MuJoCo versions. The callback
-reads ``time``, ``qpos``, ``qvel``, ``ctrl`` and ``userdata`` of ``struct mjData`` at fixed byte
-offsets. The offsets are never hard-coded: :func:`offsets` discovers them at import time from live
-``MjData`` of two probe models of different sizes, by scanning the struct's memory for values the
-bindings tell us independently -- each array's address (``data.qpos.ctypes.data`` ...) and a
-sentinel written into ``data.time``. A slot counts only if it matches in both probes (a zero-length
-array shares its address with its neighbour, so a wrong slot matches in one probe only); where two
-slots still remain, the one MuJoCo is seen to *read* during ``mj_forward`` wins (:func:`_reads`).
-Then :func:`verify` re-checks the offsets on every ``MjData`` before :func:`attach` uses them: the
-slots must hold that data's own array addresses and its current time. Struct layouts differ
-between MuJoCo releases, but a layout in which these checks pass is one in which the callback reads
-exactly the arrays the bindings expose, so no version pin is needed; when a check fails (an
-unexpected build), nothing native is used: :class:`~quad_env.layers.Linearized` warns and installs
-the Python callback (bit-identical, ``tests/test_vector.py``), and ``layer.native`` is false.
-Checked on MuJoCo 4.0.1 by ``tests/test_vector.py`` (offsets resolved and verified on models with and
-without actuator states; native and Python callbacks bit-identical).
+How the callback finds its fields. It reads ``time``, ``qpos``, ``qvel``, ``ctrl`` and ``userdata``
+of ``struct mjData`` at byte offsets, which differ between MuJoCo releases. :data:`LAYOUTS` holds
+them for each release this package is tested with, taken from that release's own C headers by
+``scripts/native_layout.py`` (``offsetof``, and ``sizeof(mjData)``); pyproject's ``mujoco``
+range is those releases. :func:`offsets` takes the installed release's entry and checks it on a
+probe ``MjData`` (the slots must hold that data's own array addresses and its time), reading
+nothing past ``sizeof(mjData)``; :func:`verify` repeats the check on every ``MjData`` before
+:func:`attach` uses it. Where the release is not in the table or a check fails, nothing native is
+used: :class:`~quad_env.layers.Linearized` installs the Python callback (the same numbers,
+``tests/test_vector.py``), ``layer.native`` is false, and :func:`warn_unavailable` says so once
+per process.
 """
 
 from __future__ import annotations
@@ -40,7 +35,6 @@ from quad_env import _kernel as K
 from quad_env.physics import installed_control
 
 N_USERDATA = 4  # addresses of cmd, prm, diag, counters
-_SCAN_LIMIT = 1 << 21  # bytes of struct mjData searched for the fields (it is ~160 kB in MuJoCo 4)
 
 
 @intrinsic
@@ -89,94 +83,69 @@ def _call_vv(typingctx, fn, a, b):
     return sig, codegen
 
 
-def _targets(data: mujoco.MjData, sentinel: float) -> dict[str, int]:
+#: ``struct mjData`` layouts of the tested MuJoCo releases: byte offsets of the fields the callback
+#: reads and ``size`` = sizeof(mjData) (``python scripts/native_layout.py`` prints a release's entry).
+LAYOUTS: dict[str, dict[str, int]] = {
+    "4.1.0": {"time": 160656, "qpos": 160696, "qvel": 160704, "ctrl": 160752, "userdata": 160816, "size": 162136},
+}
+FIELDS = ("time", "qpos", "qvel", "ctrl", "userdata")
+
+
+def _targets(data: mujoco.MjData) -> dict[str, int]:
+    """What each slot must hold for ``data``: its arrays' addresses and its time's bits."""
     return {
         "qpos": data.qpos.ctypes.data,
         "qvel": data.qvel.ctypes.data,
         "ctrl": data.ctrl.ctypes.data,
         "userdata": data.userdata.ctypes.data,
-        "time": int(np.array([sentinel]).view(np.uint64)[0]),
+        "time": int(np.array([float(data.time)]).view(np.uint64)[0]),
     }
 
 
-def _hits(data: mujoco.MjData) -> dict[str, set[int]]:
-    """All offsets in struct mjData holding each field's value (zero-length arrays can alias)."""
-    sentinel = 1234.5678901234567
-    old_time = data.time
-    data.time = sentinel
-    try:
-        want = _targets(data, sentinel)
-        words = np.frombuffer(ctypes.string_at(data._address, _SCAN_LIMIT), dtype=np.uint64)
-        return {name: {8 * int(i) for i in np.flatnonzero(words == np.uint64(v))} for name, v in want.items()}
-    finally:
-        data.time = old_time
-
-
-def _probe_model(extra: bool) -> mujoco.MjModel:
-    # Two probes of different sizes: an array of length zero shares its address with the next one,
-    # so a wrong slot matches in one probe only; the true slot matches in both.
-    act = ' dyntype="filter" dynprm="0.1"' if extra else ""
-    mocap = '<body mocap="true"><geom size=".1" contype="0" conaffinity="0"/></body>' if extra else ""
-    return mujoco.MjModel.from_xml_string(
-        f'<mujoco><size nuserdata="{N_USERDATA + (3 if extra else 0)}"/><worldbody>{mocap}<body>'
-        '<joint name="j" type="slide"/><geom size=".1" mass="1"/></body></worldbody>'
-        f'<actuator><general joint="j"{act}/></actuator></mujoco>'
-    )
-
-
-def _reads(data: mujoco.MjData, slot: int, field: str) -> bool:
-    """True if MuJoCo reads ``field`` through the pointer at ``slot`` (throwaway probe data only).
-
-    The slot is pointed at a scratch buffer with other values for one mj_forward, then restored.
-    A wrong candidate is a zero-length array's pointer, which MuJoCo never dereferences.
-    """
-    size = {"qpos": data.qpos.size, "ctrl": data.ctrl.size}[field]
-    scratch = np.full(size, 0.75)
-    cell = ctypes.c_uint64.from_address(data._address + slot)
-    saved = cell.value
-    data.qpos[:] = 0.0
-    data.ctrl[:] = 0.0
-    try:
-        cell.value = scratch.ctypes.data
-        mujoco.mj_forward(data.model if hasattr(data, "model") else _PROBE[0], data)
-    finally:
-        cell.value = saved
-    if field == "qpos":
-        return bool(abs(data.geom_xpos[0, 2] - 0.75) < 1e-12)  # the slide joint (axis z) moved the geom
-    return bool(abs(data.actuator_force[0] - 0.75) < 1e-12)
-
-
-_PROBE: list[mujoco.MjModel] = []
+#: A one-joint model with userdata slots: the probe :func:`offsets` checks the layout on.
+_PROBE_XML = (
+    f'<mujoco><size nuserdata="{N_USERDATA}"/><worldbody><body><joint name="j" type="slide"/>'
+    '<geom size=".1" mass="1"/></body></worldbody><actuator><general joint="j"/></actuator></mujoco>'
+)
 
 
 @functools.cache
 def offsets() -> dict[str, int] | None:
-    """Byte offsets of the fields in ``struct mjData`` (or None if they cannot be resolved)."""
+    """Byte offsets of :data:`FIELDS` in ``struct mjData`` for the installed MuJoCo, checked on a
+    probe (None where the release is untested or the check fails)."""
+    layout = LAYOUTS.get(mujoco.__version__)
+    if layout is None or any(layout[k] + 8 > layout["size"] for k in FIELDS):
+        return None
+    off = {k: layout[k] for k in FIELDS}
     try:
-        found: dict[str, set[int]] | None = None
-        for extra in (False, True):
-            h = _hits(mujoco.MjData(_probe_model(extra)))
-            found = h if found is None else {k: found[k] & h[k] for k in found}
-        _PROBE[:] = [_probe_model(False)]
-        for field in ("qpos", "ctrl"):
-            if len(found[field]) > 1:
-                found[field] = {c for c in found[field] if _reads(mujoco.MjData(_PROBE[0]), c, field)}
+        data = mujoco.MjData(mujoco.MjModel.from_xml_string(_PROBE_XML))
+        data.time = 1234.5678901234567  # a value no pointer has
+        return off if _slots_hold(data, off) else None
     except (AttributeError, OSError, ValueError, mujoco.FatalError):
-        # a binding without ``_address``, unreadable memory, or a probe model this build rejects
-        return None
-    if any(len(v) != 1 for v in found.values()):
-        return None
-    return {k: next(iter(v)) for k, v in found.items()}
+        return None  # a binding without ``_address``, or a probe model this build rejects
+
+
+def _slots_hold(data: mujoco.MjData, off: dict[str, int]) -> bool:
+    """True when the slots at ``off`` hold ``data``'s own addresses and time (reads inside the struct)."""
+    words = np.frombuffer(ctypes.string_at(data._address, max(off.values()) + 8), dtype=np.uint64)
+    return all(int(words[off[k] // 8]) == v for k, v in _targets(data).items())
+
+
+@functools.cache
+def warn_unavailable() -> None:
+    """Say once per process why the law runs as a Python callback."""
+    import warnings
+
+    why = (f"MuJoCo {mujoco.__version__} is not among the tested releases {sorted(LAYOUTS)}"
+           if mujoco.__version__ not in LAYOUTS else "the struct mjData check failed")  # fmt: skip
+    warnings.warn(f"the native law callback is unavailable ({why}); using the Python callback (same numbers, "
+                  "slower)", RuntimeWarning, stacklevel=3)  # fmt: skip
 
 
 def verify(data: mujoco.MjData) -> bool:
     """True when the offsets hold this ``data``'s own array addresses (checked before attaching)."""
     off = offsets()
-    if off is None or len(data.userdata) < N_USERDATA:
-        return False
-    words = np.frombuffer(ctypes.string_at(data._address, max(off.values()) + 8), dtype=np.uint64)
-    want = _targets(data, float(data.time))
-    return all(int(words[off[k] // 8]) == v for k, v in want.items())
+    return off is not None and len(data.userdata) >= N_USERDATA and _slots_hold(data, off)
 
 
 @functools.cache

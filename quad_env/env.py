@@ -272,7 +272,7 @@ class QuadEnv(gym.Env):
 
     def _info(self, obs: np.ndarray, reason: str | None, n_clipped: int, tilt: float, effort: float) -> dict:
         ph = self.physics
-        return step_info(time=ph.time, position=ph.position(), reference_position=self.task.last_reference[0],
+        return step_info(time=ph.time, position=ph.position(), reference_position=self.task.last_reference[0].copy(),
                          velocity=ph.velocity(), diag=self._diag, counters=self.layer.counters, tilt=tilt,
                          rotor_thrusts=ph.rotor_thrusts(), virtual_input=self.layer.virtual_input,
                          action_clipped=n_clipped, effort=effort, termination_reason=reason,
@@ -326,43 +326,49 @@ INFO_KEYS = ("time", "position", "reference_position", "velocity", "thrust", "ga
              "termination_reason", *(f"reward_{k}" for k in REWARD_TERMS))  # fmt: skip
 
 
-def _own(x: Any) -> Any:
-    """A copy of an array (a batch's buffers are reused), a scalar as it is."""
-    return x.copy() if isinstance(x, np.ndarray) else x
-
-
 def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray, velocity: np.ndarray,
               diag: np.ndarray, counters: np.ndarray, tilt: Any, rotor_thrusts: np.ndarray,
               virtual_input: np.ndarray | None, action_clipped: Any, effort: Any, termination_reason: Any,
               terms: np.ndarray) -> dict:  # fmt: skip
-    """The ``info`` of one agent step (:data:`INFO_KEYS`), for one env (``diag`` of shape
-    (N_DIAG,), scalars) or a batch (a leading env axis everywhere): the one definition of what
-    ``info`` says, which ``QuadEnv`` and the vector env both call.
+    """The ``info`` of one agent step (:data:`INFO_KEYS`): the one definition of what ``info``
+    says, which ``QuadEnv`` and the vector env both call.
 
-    ``diag`` and ``counters`` are the law's diagnostics and per-step counters
-    (:mod:`quad_env._kernel`), ``terms`` the reward terms in :data:`~quad_env.tasks.REWARD_TERMS`
-    order. Arrays are copied, so the caller may reuse its buffers.
+    For one env (``diag`` of shape (N_DIAG,)): scalars as Python floats, bools and ints, the
+    arrays as given (fresh arrays of the caller's). For a batch (a leading env axis everywhere):
+    every value an array over the envs, copied, so the caller may reuse its buffers. ``diag`` and
+    ``counters`` are the law's diagnostics and per-step counters (:mod:`quad_env._kernel`),
+    ``terms`` the reward terms in :data:`~quad_env.tasks.REWARD_TERMS` order.
     """
     d, c = diag, counters
+    if d.ndim == 1:
+        col: Any = lambda a, k: float(a[k])  # noqa: E731 - one env: a Python scalar
+        own: Any = lambda a: a  # noqa: E731
+        valid = bool(d[K.D_VALID] > 0 and c[K.K_BAD] == 0)
+        saturation = float(c[K.K_SAT] / max(c[K.K_EVAL], 1.0))
+    else:
+        col = lambda a, k: a[:, k].copy()  # noqa: E731 - a batch: a column of its buffers
+        own = np.copy
+        valid = (d[:, K.D_VALID] > 0) & (c[:, K.K_BAD] == 0)
+        saturation = c[:, K.K_SAT] / np.maximum(c[:, K.K_EVAL], 1.0)
     info = {
-        "time": _own(time),
-        "position": _own(position),
-        "reference_position": _own(reference_position),
-        "velocity": _own(velocity),
-        "thrust": _own(d[..., K.D_S]),
-        "gamma": _own(d[..., K.D_GAMMA]),
-        "q_p": _own(d[..., K.D_QP]),
-        "tilt": _own(tilt),
-        "rotor_thrusts": _own(rotor_thrusts),
-        "saturation": c[..., K.K_SAT] / np.maximum(c[..., K.K_EVAL], 1.0),
-        "linearization_valid": (d[..., K.D_VALID] > 0) & (c[..., K.K_BAD] == 0),
-        "virtual_input": _own(virtual_input),
-        "action_clipped": _own(action_clipped),
-        "effort": _own(effort),
-        "termination_reason": _own(termination_reason),
+        "time": own(time),
+        "position": own(position),
+        "reference_position": own(reference_position),
+        "velocity": own(velocity),
+        "thrust": col(d, K.D_S),
+        "gamma": col(d, K.D_GAMMA),
+        "q_p": col(d, K.D_QP),
+        "tilt": own(tilt),
+        "rotor_thrusts": own(rotor_thrusts),
+        "saturation": saturation,
+        "linearization_valid": valid,
+        "virtual_input": own(virtual_input),
+        "action_clipped": own(action_clipped),
+        "effort": own(effort),
+        "termination_reason": own(termination_reason),
     }
     for k, name in enumerate(REWARD_TERMS):
-        info[f"reward_{name}"] = _own(terms[..., k])
+        info[f"reward_{name}"] = col(terms, k)
     return info
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import abc
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -223,8 +222,7 @@ class Linearized(ActionLayer):
             _native.attach(ph.data, self.cmd, self.ctx.prm, self.diag, self.counters)
             return _native.callback()
         if self.native_requested:
-            warnings.warn("the native law callback is unavailable with this MuJoCo build; using the Python "
-                          "callback (same numbers, slower)", RuntimeWarning, stacklevel=4)  # fmt: skip
+            _native.warn_unavailable()
         law_stage, qpos, qvel, cmd, prm = K.law_stage, ph.qpos, ph.qvel, self.cmd, self.ctx.prm
         ctrl, diag, counters = ph.ctrl, self.diag, self.counters
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quad_env._kernel import _jit
+
 #: Height of the centre of every built-in reference [m].
 DEFAULT_HEIGHT = 1.5
 
@@ -44,21 +46,55 @@ class Reference(abc.ABC):
         return 0.0
 
 
-def _harmonic_batch(amplitude: float, omega: float, phase: float, t: np.ndarray) -> np.ndarray:
-    """(n, 5) derivatives 0..4 of amplitude * sin(omega t + phase)."""
-    s, c = np.sin(omega * t + phase), np.cos(omega * t + phase)
-    w = omega
-    return amplitude * np.stack([s, w * c, -w * w * s, -(w**3) * c, w**4 * s], axis=1)
+@_jit
+def _harmonics_into(t, table, offset, out):
+    """out[i] = the (5, 3) derivatives 0..4 at t[i] of a sum of sinusoids plus a constant position.
 
-
-def _harmonics(t: np.ndarray, terms: Iterable[tuple[int, float, float, float]], offset: Sequence[float]) -> np.ndarray:
-    """(n, 5, 3) derivatives of a sum of sinusoids (axis, amplitude, omega, phase) plus a constant
-    position ``offset``: every built-in moving reference is one."""
-    out = np.zeros((len(t), 5, 3))
-    for axis, amp, omega, phase in terms:
-        out[:, :, axis] += _harmonic_batch(amp, omega, phase, t)
-    out[:, 0] += offset
+    ``table`` rows (axis, amplitude, omega, phase, omega, -omega^2, -omega^3, omega^4): the powers
+    are formed once in Python (:func:`_table`), the sums here term by term in table order, so one
+    time and a batch of times give the same numbers bit for bit.
+    """
+    out[:] = 0.0
+    for i in range(len(t)):
+        for j in range(table.shape[0]):
+            axis = int(table[j, 0])
+            amp, omega, phase = table[j, 1], table[j, 2], table[j, 3]
+            arg = omega * t[i] + phase
+            s, c = math.sin(arg), math.cos(arg)
+            out[i, 0, axis] += amp * s
+            out[i, 1, axis] += amp * (table[j, 4] * c)
+            out[i, 2, axis] += amp * (table[j, 5] * s)
+            out[i, 3, axis] += amp * (table[j, 6] * c)
+            out[i, 4, axis] += amp * (table[j, 7] * s)
+        for k in range(3):
+            out[i, 0, k] += offset[k]
     return out
+
+
+def _table(terms: Iterable[tuple[int, float, float, float]]) -> np.ndarray:
+    """The coefficient table of :func:`_harmonics_into` for terms (axis, amplitude, omega, phase)."""
+    return np.array([(axis, amp, w, phase, w, -w * w, -(w**3), w**4) for axis, amp, w, phase in terms], dtype=float)
+
+
+class _Harmonic(Reference):
+    """A sum of sinusoids (axis, amplitude, omega, phase) plus a constant position: every built-in
+    moving reference is one. Subclasses say which (:meth:`terms`, :meth:`offset`)."""
+
+    def terms(self) -> Iterable[tuple[int, float, float, float]]:
+        raise NotImplementedError
+
+    def offset(self) -> Sequence[float]:
+        return (0.0, 0.0, self.height)
+
+    def derivatives(self, t: float) -> np.ndarray:
+        return self._eval(np.array([t], dtype=np.float64))[0]
+
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        return self._eval(np.asarray(t, dtype=np.float64).reshape(-1))
+
+    def _eval(self, t: np.ndarray) -> np.ndarray:
+        offset = np.asarray(self.offset(), dtype=np.float64)
+        return _harmonics_into(t, _table(self.terms()), offset, np.empty((len(t), 5, 3)))
 
 
 @dataclass
@@ -74,7 +110,7 @@ class SetPoint(Reference):
 
 
 @dataclass
-class Figure8(Reference):
+class Figure8(_Harmonic):
     """Neural-Fly's figure-8 in the x-z plane: x = a sin(w t), z = h + b sin(2 w t)."""
 
     a: float = 1.25
@@ -82,39 +118,36 @@ class Figure8(Reference):
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
 
-    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        terms = ((0, self.a, self.omega, 0.0), (2, self.b, 2.0 * self.omega, 0.0))
-        return _harmonics(t, terms, (0.0, 0.0, self.height))
+    def terms(self) -> tuple[tuple[int, float, float, float], ...]:
+        return (0, self.a, self.omega, 0.0), (2, self.b, 2.0 * self.omega, 0.0)
 
 
 @dataclass
-class Lemniscate(Reference):
+class Lemniscate(_Harmonic):
     """Horizontal lemniscate of Gerono: x = a sin(w t), y = (a/2) sin(2 w t), z = h."""
 
     a: float = 1.25
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
 
-    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        terms = ((0, self.a, self.omega, 0.0), (1, 0.5 * self.a, 2.0 * self.omega, 0.0))
-        return _harmonics(t, terms, (0.0, 0.0, self.height))
+    def terms(self) -> tuple[tuple[int, float, float, float], ...]:
+        return (0, self.a, self.omega, 0.0), (1, 0.5 * self.a, 2.0 * self.omega, 0.0)
 
 
 @dataclass
-class Circle(Reference):
+class Circle(_Harmonic):
     """Horizontal circle of radius r, started at (r, 0, h): x = r cos(w t), y = r sin(w t)."""
 
     radius: float = 1.0
     omega: float = 1.0
     height: float = DEFAULT_HEIGHT
 
-    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        terms = ((0, self.radius, self.omega, math.pi / 2), (1, self.radius, self.omega, 0.0))
-        return _harmonics(t, terms, (0.0, 0.0, self.height))
+    def terms(self) -> tuple[tuple[int, float, float, float], ...]:
+        return (0, self.radius, self.omega, math.pi / 2), (1, self.radius, self.omega, 0.0)
 
 
 @dataclass
-class RandomSmooth(Reference):
+class RandomSmooth(_Harmonic):
     """A smooth random trajectory: per axis a sum of ``n_terms`` seeded sinusoids.
 
     Frequencies are drawn in [0.2, ``max_omega``] rad/s and amplitudes scaled so that the peak
@@ -146,8 +179,11 @@ class RandomSmooth(Reference):
         self._offset = np.zeros(3)
         self._offset = np.array([0.0, 0.0, self.height]) - self.derivatives(0.0)[0]
 
-    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
-        return _harmonics(t, self._terms, self._offset)
+    def terms(self) -> list[tuple[int, float, float, float]]:
+        return self._terms
+
+    def offset(self) -> np.ndarray:
+        return self._offset
 
 
 REFERENCES: dict[str, type[Reference]] = {

@@ -15,9 +15,13 @@ from quad_env.physics import Physics
 from quad_env.vector import QuadVectorEnv
 
 
-def test_native_offsets_are_resolved_and_verified():
+def test_native_offsets_are_the_tested_layout_and_verified():
+    """The installed MuJoCo is a tested release: its layout is used, and every layout's fields lie
+    inside its struct (the checks never read past sizeof(mjData))."""
     off = _native.offsets()
-    assert off is not None and set(off) == {"qpos", "qvel", "ctrl", "userdata", "time"}
+    assert off == {k: _native.LAYOUTS[mujoco.__version__][k] for k in _native.FIELDS}
+    for layout in _native.LAYOUTS.values():
+        assert all(0 <= layout[k] and layout[k] + 8 <= layout["size"] for k in _native.FIELDS)
     for lag in (False, True):  # models with and without actuator states (different aliasing)
         assert _native.verify(Physics(QuadParams(), 0.005, lag).data)
 
@@ -39,6 +43,46 @@ def test_native_and_python_callbacks_are_bit_identical(scenario):
     assert len(runs[0]) == len(runs[1])
     for x, y in zip(*runs, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_pyproject_admits_exactly_the_tested_mujoco_releases():
+    import tomllib
+    from pathlib import Path
+
+    from packaging.requirements import Requirement
+
+    deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
+    (spec,) = [Requirement(d).specifier for d in deps["dependencies"] if Requirement(d).name == "mujoco"]
+    assert all(v in spec for v in _native.LAYOUTS), (spec, sorted(_native.LAYOUTS))
+    assert mujoco.__version__ in spec
+
+
+def test_an_untested_mujoco_release_warns_once_and_flies_the_python_callback():
+    """No layout for the release: no native read at all, one warning per process (not one per
+    env), and the vector env steps every env singly with the same numbers."""
+    import subprocess
+    import sys
+
+    code = (
+        "import warnings, mujoco, numpy as np\n"
+        "mujoco.__version__ = '0.0.0'\n"
+        "from quad_env.vector import QuadVectorEnv\n"
+        "from quad_env.env import QuadEnv\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    venv = QuadVectorEnv(6)\n"
+        "    e = QuadEnv()\n"
+        "msgs = [str(x.message) for x in w if 'native law callback' in str(x.message)]\n"
+        "assert len(msgs) == 1 and '0.0.0' in msgs[0], msgs\n"
+        "assert venv.physics_path == 'single' and not e.layer.native\n"
+        "o, _ = venv.reset(seed=3)\n"
+        "o2, _ = e.reset(seed=3)\n"
+        "a = np.zeros((6, 3), np.float32)\n"
+        "assert (venv.step(a)[0][0] == e.step(a[0])[0]).all()\n"
+        "print('ok')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stdout + proc.stderr
 
 
 def test_native_callback_is_restored_after_stepping():
