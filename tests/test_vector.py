@@ -21,7 +21,7 @@ def test_native_offsets_are_the_tested_layout_and_verified():
     off = _native.offsets()
     assert off == {k: _native.LAYOUTS[mujoco.__version__][k] for k in _native.FIELDS}
     for layout in _native.LAYOUTS.values():
-        assert all(0 <= layout[k] and layout[k] + 8 <= layout["size"] for k in _native.FIELDS)
+        assert all(layout[k] >= 0 and layout[k] + 8 <= layout["size"] for k in _native.FIELDS)
     for lag in (False, True):  # models with and without actuator states (different aliasing)
         assert _native.verify(Physics(QuadParams(), 0.005, lag).data)
 
@@ -46,9 +46,9 @@ def test_native_and_python_callbacks_are_bit_identical(scenario):
 
 
 def test_pyproject_admits_exactly_the_tested_mujoco_releases():
-    import tomllib
     from pathlib import Path
 
+    import tomllib
     from packaging.requirements import Requirement
 
     deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
