@@ -24,7 +24,8 @@ from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
 from agents.registry import actor
 from agents.runs import make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
-from quad_env.evaluation import evaluate, summarize
+from quad_env.evaluation import evaluate
+from quad_env.stats import summarize
 
 # Diagnostics logged per rollout; each works on one env's info and on the batch's info arrays.
 _INFO_TAGS = {

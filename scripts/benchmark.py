@@ -31,22 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from agents.registry import AGENTS
-from quad_env.evaluation import (
-    EpisodeRecord,
-    Job,
-    PolicySpec,
-    atomic_open,
-    eval_seeds,
-    mean_ci95,
-    plot_rmse_bars,
-    read_records,
-    run_jobs,
-    run_parallel,
-    summarize,
-    to_markdown,
-    write_results,
-)
+from quad_env.evaluation import EpisodeRecord, eval_seeds
+from quad_env.jobs import Job, PolicySpec, run_jobs, run_parallel
+from quad_env.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
 from quad_env.scenarios import SUITES, expand_scenarios
+from quad_env.stats import mean_ci95, summarize
 
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
              "linear_error_observer_split", "linear_error_observer_guarded", "linear_error_observer_split_guarded",

@@ -15,7 +15,9 @@ import shlex
 import sys
 from pathlib import Path
 
-from quad_env.evaluation import Job, PolicySpec, eval_seeds, run_jobs, to_markdown, write_results
+from quad_env.evaluation import eval_seeds
+from quad_env.jobs import Job, PolicySpec, run_jobs
+from quad_env.reports import to_markdown, write_results
 from quad_env.scenarios import SCENARIOS, SUITES, expand_scenarios
 
 

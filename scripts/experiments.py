@@ -26,7 +26,8 @@ import numpy as np
 from agents.config import TrainConfig, apply_override
 from agents.policy import load_policy
 from agents.train import train
-from quad_env.evaluation import evaluate, mean_ci95
+from quad_env.evaluation import evaluate
+from quad_env.stats import mean_ci95
 
 CONFIGS = Path(__file__).resolve().parents[1] / "agents" / "configs"
 #: Evaluation scenarios per mode (``--scenarios`` overrides).

@@ -25,7 +25,9 @@ from pathlib import Path
 
 from benchmark import combined_table
 
-from quad_env.evaluation import Job, PolicySpec, atomic_open, eval_seeds, run_jobs, write_results
+from quad_env.evaluation import eval_seeds
+from quad_env.jobs import Job, PolicySpec, run_jobs
+from quad_env.reports import atomic_open, write_results
 
 #: Held-out cells: (reference, scenario).
 CELLS = (

@@ -10,20 +10,10 @@ from conftest import require
 from scipy import stats
 
 from baselines import LinearErrorController, make_controller
-from quad_env.evaluation import (
-    EVAL_SEED_BASE,
-    FAILURE_ERROR,
-    Job,
-    PolicySpec,
-    cvar,
-    eval_seeds,
-    evaluate,
-    mean_ci95,
-    run_jobs,
-    summarize,
-    to_markdown,
-    write_results,
-)
+from quad_env.evaluation import EVAL_SEED_BASE, FAILURE_ERROR, eval_seeds, evaluate
+from quad_env.jobs import Job, PolicySpec, run_jobs
+from quad_env.reports import to_markdown, write_results
+from quad_env.stats import cvar, mean_ci95, summarize
 
 
 def test_mean_ci95_matches_student_t():

@@ -1,0 +1,180 @@
+"""Evaluation at scale: picklable (policy, scenario, seeds) jobs run in a local process pool or on
+Ray, with an on-disk cache so that a killed run loses only the jobs in flight. The records are the
+same as :func:`quad_env.evaluation.evaluate`'s, whichever backend runs them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quad_env.evaluation import EpisodeRecord, progress_bar, run_seeds
+from quad_env.reports import atomic_open
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A picklable recipe for a policy: ``factory`` is "module:function", called with kwargs."""
+
+    name: str
+    factory: str
+    kwargs: tuple[tuple[str, Any], ...] = ()
+
+    def build(self) -> Any:
+        module, _, func = self.factory.partition(":")
+        return getattr(importlib.import_module(module), func)(**dict(self.kwargs))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One evaluation job: a policy on a scenario for some seeds."""
+
+    policy: PolicySpec
+    scenario: str
+    seeds: tuple[int, ...]
+    env_id: str = "quad_env/Track-v1"
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    warmup: float = 3.0
+
+
+def run_job(job: Job) -> list[EpisodeRecord]:
+    """Run a job in this process (what pool and Ray workers call)."""
+    policy = job.policy.build()
+    return run_seeds(policy, job.scenario, job.seeds, job.env_id, dict(job.env_kwargs), job.warmup, job.policy.name)
+
+
+def run_parallel(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    backend: str = "process",
+    workers: int | None = None,
+    on_done: Callable[[int, Any], None] | None = None,
+    cpus_per_task: float = 1.0,
+) -> list[Any]:
+    """``[fn(x) for x in items]`` on a backend, in item order; ``on_done(i, result)`` as each finishes.
+
+    Args:
+        fn: A picklable (module-level) function.
+        backend: "process" (a local process pool, the default), "serial" (this process), or
+            "ray" (the cluster at ``RAY_ADDRESS`` if set, else a local one; ``pip install -e .[ray]``).
+        workers: Pool size (default: the machine's cores, at most the number of items); for a local
+            Ray cluster its CPU count.
+        cpus_per_task: CPUs Ray reserves per task.
+    """
+    items = list(items)
+    results: list[Any] = [None] * len(items)
+
+    def done(i: int, value: Any) -> None:
+        results[i] = value
+        if on_done is not None:
+            on_done(i, value)
+
+    if backend == "serial" or (backend == "process" and (workers == 1 or len(items) <= 1)):
+        for i, x in enumerate(items):
+            done(i, fn(x))
+    elif backend == "process":
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        n = min(workers or os.cpu_count() or 1, len(items))
+        with cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_one_thread) as pool:
+            futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
+            for fut in cf.as_completed(futures):
+                done(futures[fut], fut.result())
+    elif backend == "ray":
+        import ray
+
+        if not ray.is_initialized():
+            address = os.environ.get("RAY_ADDRESS")
+            local = {} if address else {"num_cpus": workers}  # an existing cluster has its own size
+            ray.init(address=address, include_dashboard=False, log_to_driver=True, **local)  # tasks print progress
+        remote = ray.remote(num_cpus=cpus_per_task, runtime_env={"env_vars": _ONE_THREAD})(fn)
+        refs = [remote.remote(x) for x in items]
+        index = {ref: i for i, ref in enumerate(refs)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            done(index[ready[0]], ray.get(ready[0]))
+    else:
+        raise ValueError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
+    return results
+
+
+def job_key(job: Job) -> str:
+    """Cache key of a job: its policy recipe (with the checksum of any model file it loads),
+    scenario, seeds, env and warm-up, and the package version."""
+    import hashlib
+
+    from quad_env import __version__
+
+    kwargs = dict(job.policy.kwargs)
+    files = {k: _file_digest(v) for k, v in kwargs.items() if isinstance(v, str) and os.path.isfile(v)}
+    text = repr((__version__, job.policy.name, job.policy.factory, sorted(kwargs.items()), sorted(files.items()),
+                 job.scenario, job.seeds, job.env_id, job.env_kwargs, job.warmup))  # fmt: skip
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _file_digest(path: str) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    backend: str = "process",
+    workers: int | None = None,
+    progress: bool = True,
+    cache_dir: str | Path | None = None,
+) -> list[EpisodeRecord]:
+    """Run independent evaluation jobs (:func:`run_parallel`); records in job order.
+
+    With ``cache_dir``, each finished job's records are stored there (atomically, as it finishes)
+    under :func:`job_key`, and jobs found there are not run again: a killed run loses only the
+    jobs in flight. The number reused is printed.
+    """
+    import pickle
+
+    jobs = list(jobs)
+    results: list[list[EpisodeRecord] | None] = [None] * len(jobs)
+    paths: list[Path | None] = [None] * len(jobs)
+    if cache_dir is not None:
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        for i, job in enumerate(jobs):
+            paths[i] = Path(cache_dir) / f"eval_{job_key(job)}.pkl"
+            if paths[i].exists():
+                with open(paths[i], "rb") as f:
+                    results[i] = pickle.load(f)
+        reused = sum(r is not None for r in results)
+        if reused:
+            print(f"reused {reused} of {len(jobs)} evaluation jobs from {cache_dir}", flush=True)
+    todo = [i for i, r in enumerate(results) if r is None]
+    bar = progress_bar(len(todo), "jobs", progress)
+
+    def done(k: int, records: list[EpisodeRecord]) -> None:
+        i = todo[k]
+        results[i] = records
+        if paths[i] is not None:
+            with atomic_open(paths[i], "wb") as f:
+                pickle.dump(records, f)
+        bar.update(1)
+
+    run_parallel(run_job, [jobs[i] for i in todo], backend, workers, on_done=done)
+    bar.close()
+    return [r for rs in results for r in rs]
+
+
+# Policies may be torch models: one math thread per worker (set before torch is imported).
+_ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _one_thread() -> None:
+    os.environ.update(_ONE_THREAD)

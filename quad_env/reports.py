@@ -1,0 +1,165 @@
+"""Evaluation reports: markdown tables, CSV and NPZ files (each written atomically), plots."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import math
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quad_env.evaluation import EpisodeRecord
+from quad_env.stats import SummaryRow, summarize
+
+
+def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:
+    if math.isnan(ci):
+        return f"{mean * scale:.{digits}f}"
+    return f"{mean * scale:.{digits}f} ± {ci * scale:.{digits}f}"
+
+
+def to_markdown(rows: Sequence[SummaryRow]) -> str:
+    """Markdown table: RMSE and max error in cm (mean ± 95 % CI), CVaR, failures, saturation."""
+    lines = [
+        "| controller | scenario | episodes | RMSE [cm] | max error [cm] | CVaR20 RMSE [cm] | failed | "
+        "saturation | effort |",
+        "|---|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
+    for r in rows:
+        failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
+        lines.append(
+            f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
+            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
+            f"{r.saturation:.3f} | {r.effort:.3g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[Any]:
+    """``open`` for writing whose file appears complete or not at all: written to a temporary file
+    beside ``path`` and renamed over it on success (a killed run leaves no half-written result)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, mode, **kwargs) as f:
+            yield f
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_results(records: Sequence[EpisodeRecord], out_dir: str | Path, plots: bool = True) -> list[SummaryRow]:
+    """Write episodes.csv, summary.csv, summary.md, episodes.npz (and plots) into ``out_dir``
+    (each file atomically)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = summarize(records)
+    with atomic_open(out / "episodes.csv", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(records[0].scalars()))
+        w.writeheader()
+        for r in records:
+            w.writerow(r.scalars())
+    with atomic_open(out / "summary.csv", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
+        w.writeheader()
+        for row in rows:
+            w.writerow(asdict(row))
+    with atomic_open(out / "summary.md") as f:
+        f.write(to_markdown(rows))
+    arrays = {}
+    for i, r in enumerate(records):
+        key = f"{i:04d}_{r.controller}_{r.scenario}_{r.seed}"
+        arrays[f"{key}_time"], arrays[f"{key}_position"], arrays[f"{key}_reference"] = r.time, r.position, r.reference
+    with atomic_open(out / "episodes.npz", "wb") as f:
+        np.savez_compressed(f, **arrays)
+    if plots:
+        plot_all(records, rows, out)
+    return rows
+
+
+def read_records(path: str | Path) -> list[EpisodeRecord]:
+    """Episode records (scalars only, no trajectories) back from an ``episodes.csv``."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            out.append(EpisodeRecord(
+                r["controller"], r["scenario"], int(r["seed"]), float(r["rmse"]), float(r["max_error"]),
+                r["failed"] == "True", r["termination_reason"] or None, int(r["steps"]), float(r["saturation"]),
+                float(r["effort"]), float(r["episode_return"])))  # fmt: skip
+    return out
+
+
+def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: Path) -> None:
+    """trajectories_<scenario>.png (top and side views), errors_<scenario>.png, rmse_by_scenario.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(r.scenario for r in records))
+    controllers = list(dict.fromkeys(r.controller for r in records))
+    for scen in scenarios:
+        first = {c: next(r for r in records if r.scenario == scen and r.controller == c) for c in controllers}
+        fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.5))
+        ref = next(iter(first.values())).reference
+        top.plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="reference")
+        side.plot(ref[:, 0], ref[:, 2], "k--", lw=1, label="reference")
+        for c, r in first.items():
+            top.plot(r.position[:, 0], r.position[:, 1], lw=1.2, label=c)
+            side.plot(r.position[:, 0], r.position[:, 2], lw=1.2, label=c)
+        top.set(xlabel="x [m]", ylabel="y [m]", title=f"top view, {scen} (seed {first[controllers[0]].seed})")
+        side.set(xlabel="x [m]", ylabel="z [m]", title="side view")
+        for ax in (top, side):
+            ax.axis("equal")
+            ax.grid(alpha=0.3)
+        top.legend(fontsize=8)
+        fig.tight_layout()
+        _save(fig, out / f"trajectories_{scen}.png")
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        for c, r in first.items():
+            ax.semilogy(r.time, np.maximum(np.linalg.norm(r.position - r.reference, axis=1), 1e-6), label=c)
+        ax.set(xlabel="t [s]", ylabel="||p - p_ref|| [m]", title=f"tracking error, {scen}")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        _save(fig, out / f"errors_{scen}.png")
+        plt.close(fig)
+    bars = {c: {r.scenario: (r.rmse, r.rmse_ci) for r in rows if r.controller == c} for c in controllers}
+    plot_rmse_bars(bars, scenarios, out / "rmse_by_scenario.png")
+
+
+def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: Sequence[str], path: Path,
+                   title: str = "position RMSE after warm-up") -> None:  # fmt: skip
+    """Grouped bars, log scale: ``bars[controller][scenario] = (rmse [m], ci95 half-width [m])``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = max(1, len(bars))
+    fig, ax = plt.subplots(figsize=(min(18.0, max(6.0, 0.3 * len(scenarios) * n)), 4.5))
+    width = 0.8 / n
+    for j, (c, by_scen) in enumerate(bars.items()):
+        means = [by_scen[s][0] * 100 if s in by_scen else np.nan for s in scenarios]
+        cis = [0.0 if s not in by_scen or math.isnan(by_scen[s][1]) else by_scen[s][1] * 100 for s in scenarios]
+        ax.bar(np.arange(len(scenarios)) + j * width, means, width, yerr=cis, capsize=2, label=c)
+    ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
+    ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title=title)
+    ax.grid(alpha=0.3, axis="y", which="both")
+    ax.legend(fontsize=7, ncol=max(1, n // 8))
+    fig.tight_layout()
+    _save(fig, Path(path))
+    plt.close(fig)
+
+
+def _save(fig: Any, path: Path) -> None:
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, dpi=110, format=path.suffix.lstrip("."))
