@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 export MUJOCO_GL ?= egl
 
-.PHONY: setup test lint benchmark benchmark-full bench-speed exactness clean
+.PHONY: setup test test-fast lint benchmark benchmark-full bench-speed exactness clean
 
 setup: $(VENV)/.installed
 
@@ -19,6 +19,9 @@ $(VENV)/.installed: pyproject.toml
 
 test: setup
 	$(PY) -m pytest -q -n 2
+
+test-fast: setup  # the fast tier: no training, no subprocess (under a minute on 2 cores)
+	$(PY) -m pytest -q -n 2 -m "not slow"
 
 lint: setup
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .

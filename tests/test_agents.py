@@ -36,6 +36,7 @@ def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     assert steps == 500
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "actor",
     ["disturbance", "all", "scheduled", "isotropic"],
@@ -93,6 +94,7 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     np.testing.assert_allclose(a.position, b.position, atol=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("actor", ["disturbance", "isotropic"])
 def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     """actor_init="hand_split": before learning the agent flies as SplitObserver (fast x/y, slow z)."""
@@ -205,6 +207,7 @@ def test_config_validation_and_yaml():
         TrainConfig.from_dict({"mode": "direct", "n_env": 4})  # a typo in a config file is an error
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("vec_env", ["dummy", "quad"])
 def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
     runs = tmp_path / "runs"
@@ -230,6 +233,7 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
     assert policy.io.mode == "residual" and policy.obs_rms is not None
 
 
+@pytest.mark.slow
 def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -244,6 +248,7 @@ def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
     assert np.isfinite(mean) and np.isfinite(std)
 
 
+@pytest.mark.slow
 def test_rl_zoo_trains_by_id(tmp_path):
     require("rl_zoo3")
     run("-m", "rl_zoo3.train", "--algo", "ppo", "--env", "quad_env/Track-v0", "--gym-packages", "quad_env",
@@ -355,6 +360,7 @@ def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_p
     venv.close()
 
 
+@pytest.mark.slow
 def test_entropy_bonus_schedule(tmp_path):
     """ppo.ent_coef = "lin_<value>": the bonus starts at value and decays linearly to 0."""
     from agents.train import train
@@ -380,6 +386,7 @@ def test_learning_rate_schedules():
         schedule("cos_1e-3")
 
 
+@pytest.mark.slow
 def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     """A torch policy on the batch: the same episodes as one at a time, up to the rounding of
     batched matrix products (measured: identical here; bound 1e-6 relative)."""

@@ -8,7 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from conftest import ROOT, require, run, script
+
+pytestmark = pytest.mark.slow  # every test here runs a CLI in a subprocess
 
 
 def test_evaluate_cli(tmp_path):

@@ -59,6 +59,7 @@ def test_same_seeds_identical_tables(tmp_path):
     assert a == b
 
 
+@pytest.mark.slow
 def test_process_pool_and_serial_give_identical_records(tmp_path):
     spec = PolicySpec("se3", "baselines:make_controller", (("name", "se3"),))
     jobs = [Job(spec, s, tuple(eval_seeds(2))) for s in ("nominal", "wind_dryden_4.2")]
@@ -74,6 +75,7 @@ def test_process_pool_and_serial_give_identical_records(tmp_path):
     assert len(saved.files) == 3 * len(serial)
 
 
+@pytest.mark.slow
 def test_ray_backend_matches_local(tmp_path):
     ray = require("ray")
     spec = PolicySpec("le", "baselines:make_controller", (("name", "linear_error"),))
