@@ -78,10 +78,16 @@ class QuadEnv(gym.Env):
     derivative bonuses react to a snap command steps before the position does.
 
     ## Starting State
-    At rest at the reference's start point, level, yaw = reference yaw, then perturbed uniformly
-    by ``reset_noise_scale`` times (0.3 m, 0.3 m/s, 0.15 rad tilt, pi/6 yaw, 0.3 rad/s).
-    ``reset_noise_scale=0`` starts exactly at rest on the start point. Defaults: Hover 1.0,
-    Track 0.1.
+    ``start="reference"`` (``Track-v2``): on the reference's flat state at t = 0 -- position and
+    velocity from the reference, attitude and thrust from its acceleration and yaw, body rates
+    from its jerk (the inverse of the law's flat-output map,
+    :func:`~quad_env.linearization.flat_state`), the v_z filter and lagged rotors consistent with
+    it -- so a controller that tracks the reference starts with zero error, however fast the
+    reference moves at t = 0. ``start="rest"`` (``-v0``, ``-v1``, and Hover, whose set point does
+    not move): at rest at the reference's start point, level, yaw = reference yaw. Either is then
+    perturbed uniformly by ``reset_noise_scale`` times (0.3 m, 0.3 m/s, 0.15 rad tilt, pi/6 yaw,
+    0.3 rad/s; on the reference the tilt and yaw perturb the flat attitude in the body frame).
+    ``reset_noise_scale=0`` starts exactly on that state. Defaults: Hover 1.0, Track 0.1.
 
     ## Episode End
     Terminated (``info["termination_reason"]``): ``crash`` (z < 0.05 m), ``tilt`` (> max_tilt,
@@ -104,7 +110,7 @@ class QuadEnv(gym.Env):
     0.005 s, must divide ctrl_dt), ``reset_noise_scale``, ``max_tilt`` [rad],
     ``min_thrust_fraction``, ``arena``, ``yaw_gains`` ((k_p, k_d) of the twist PD law),
     ``terminate_on_saturation``, ``reward_weights`` (RewardWeights, mapping or "v0" / "v1"),
-    ``observation`` ("flat" | "full"),
+    ``observation`` ("flat" | "full"), ``start`` ("rest" | "reference"),
     ``render_mode`` ("rgb_array" | "human"),
     ``width``, ``height``, ``camera`` ("chase" | "side"). Unknown arguments raise ``TypeError``.
 
@@ -116,6 +122,9 @@ class QuadEnv(gym.Env):
     ``reward_<term>``.
 
     ## Version History
+    * v2 (``Track-v2``): starts on the reference (``start="reference"``); reward, observation,
+      termination and dynamics as v1. The at-rest start stays reachable:
+      ``gym.make("quad_env/Track-v2", start="rest")`` is ``Track-v1``.
     * v1: reward v1 (table above); observation, termination and dynamics unchanged. The v0
       reward stays reachable: ``gym.make("quad_env/Track-v1", reward_weights="v0")`` is v0.
     * v0: initial release.
@@ -141,6 +150,7 @@ class QuadEnv(gym.Env):
         terminate_on_saturation: bool = False,
         reward_weights: RewardWeights | Mapping[str, float] | str | None = None,
         observation: str = "flat",
+        start: str = "rest",
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -161,7 +171,7 @@ class QuadEnv(gym.Env):
         if len(yaw_gains) != 2 or min(yaw_gains) < 0 or not all(map(math.isfinite, yaw_gains)):
             raise ValueError(f"yaw_gains must be two finite numbers >= 0, got {yaw_gains!r}")
         envelope = Envelope(max_tilt=max_tilt, min_thrust_fraction=min_thrust_fraction, arena=tuple(arena))
-        self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope, observation)
+        self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope, observation, start)
         self.scenario = make_scenario(scenario)
         self.physics = Physics(self.params, self.sim_dt, motor_lag=self.scenario.needs_motor_lag)
         self.plant = Plant(self.physics, self.params.drag)
@@ -205,9 +215,11 @@ class QuadEnv(gym.Env):
         super().reset(seed=seed)
         self.fx = self.plant.reset(self.scenario, self.np_random)
         self.physics.ctrl[:] = self.params.hover_thrust / 4.0
-        self.task.reset(self.np_random, self.physics)
+        start = self.task.reset(self.np_random, self.physics)
+        if start is not None:
+            self.physics.ctrl[:] = start.thrust / 4.0
         self._trail.clear()
-        self.layer.reset()
+        self.layer.reset(start)
         self._line = np.tile(self.layer.neutral_action().astype(np.float64), (self.fx.action_delay, 1))
         self._needs_reset = False
         self.layer.flat_outputs(self._diag)

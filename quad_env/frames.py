@@ -83,3 +83,12 @@ def quat_multiply_paper(q: np.ndarray, p: np.ndarray) -> np.ndarray:
         ]
     )
     return Q @ np.asarray(p, dtype=float)
+
+
+def paper_state_to_world(
+    position: np.ndarray, velocity: np.ndarray, quaternion: np.ndarray, rates: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A state in the paper's frames (NED position and velocity, vector-first quaternion, FRD
+    body rates) as MuJoCo's: world position and velocity, (w, x, y, z) quaternion, FLU body rates."""
+    return (vec_ned_to_world(position), vec_ned_to_world(velocity), quat_paper_to_mj(quaternion),
+            vec_ned_to_world(rates))  # fmt: skip

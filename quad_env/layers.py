@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from quad_env import _kernel as K
 from quad_env.params import QuadParams
-from quad_env.physics import ControlCallback, Physics
+from quad_env.physics import ControlCallback, FlatStart, Physics
 from quad_env.references import Reference
 
 #: Default half-widths of the linearised layer's Box (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2].
@@ -91,8 +91,9 @@ class ActionLayer(abc.ABC):
         """Squared norm of the action relative to the Box half-width (0 at the Box centre)."""
         return effort_row(action, self.box_mid, self.box_half)
 
-    def reset(self) -> None:  # noqa: B027 - optional hook
-        """Called at env reset, after the state is set."""
+    def reset(self, start: FlatStart | None = None) -> None:  # noqa: B027 - optional hook
+        """Called at env reset, after the state is set; ``start``: an episode that starts on the
+        reference (the thrust and the v_z filter state it needs), None for a start at rest."""
 
     def neutral_action(self) -> np.ndarray:
         """The action that holds hover on the nominal model (v = 0 for the linearising layers)."""
@@ -231,10 +232,13 @@ class Linearized(ActionLayer):
 
         return control
 
-    def reset(self) -> None:
-        # Start with v = 0 and the v_z filter at rest (z^(2) = z^(3) = 0): consistent with hover.
+    def reset(self, start: FlatStart | None = None) -> None:
+        # At rest: v = 0 and the v_z filter at rest (z^(2) = z^(3) = 0), consistent with hover. On the
+        # reference: the filter at its z acceleration and jerk with that acceleration held.
         self.cmd[:] = 0.0
         self.cmd[K.C_WF] = self.vz_bandwidth
+        if start is not None:
+            self.cmd[K.C_VZ0], self.cmd[K.C_VZD0], self.cmd[K.C_VZ1] = start.z_acc, start.z_jerk, start.z_acc
         self.counters[:] = 0.0
 
     def begin(self, action: np.ndarray, t: float) -> None:
@@ -298,7 +302,7 @@ class ErrorLawInLoop(ActionLayer):
 
         self.callback = control
 
-    def reset(self) -> None:
+    def reset(self, start: FlatStart | None = None) -> None:
         self.dv[:] = 0.0
         self.counters[:] = 0.0
 
@@ -329,8 +333,8 @@ class _HeldThrusts(ActionLayer):
         self.counters[K.K_EVAL] += 1.0
         self.counters[K.K_SAT] += 1.0 if n_sat else 0.0
 
-    def reset(self) -> None:
-        self.ctx.physics.ctrl[:] = self.ctx.params.hover_thrust / 4.0
+    def reset(self, start: FlatStart | None = None) -> None:
+        self.ctx.physics.ctrl[:] = (self.ctx.params.hover_thrust if start is None else start.thrust) / 4.0
         self.counters[:] = 0.0
 
     def flat_outputs(self, diag: np.ndarray) -> None:

@@ -258,6 +258,68 @@ def linearizing_law(
     return LawOutput(S, S_dot, u, w_dot, M, acc, jerk, sp)
 
 
+def flat_state(
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    jerk: np.ndarray,
+    phi: float,
+    p: QuadParams,
+    phi_dot: float = 0.0,
+) -> tuple[PaperState, float, float]:
+    """The state whose flat outputs are the given ones: the inverse of the law's flat-output map.
+
+    Position and velocity are the flat outputs themselves. The model (27) needs the force
+    S n = m x'' + D x' - m g e_3 (NED) along the thrust direction n = (a_1, a_2, gamma), a unit
+    vector: S = |S n|, and q_xy follows from gamma = 2 (q_x^2 + q_y^2) - 1 and
+    a = (-2 q_y q_p, 2 q_x q_p). Differentiating, (S n)' = m x''' + D x'' gives S' = n . (S n)'
+    and n' = ((S n)' - S' n) / S, hence (q_x', q_y') from a' (with q_p' of (36)), the
+    intermediate-frame rates from (19) and (18), and the body rates from (20) with the twist angle
+    phi and its rate phi' = w_z - w~_z.
+
+    Args:
+        position: Flat output x in NED [m].
+        velocity: x' [m/s].
+        acceleration: x'' [m/s^2].
+        jerk: x''' [m/s^3].
+        phi: Twist angle of the body about the thrust axis [rad] (world yaw psi = -phi).
+        p: The model's parameters.
+        phi_dot: Twist rate [rad/s].
+
+    Returns:
+        (state, S, S'): the state in the paper's frames and the thrust and thrust rate it needs.
+
+    Raises:
+        ValueError: Where the required force does not point up (thrust axis at or beyond
+            horizontal, or zero thrust: the law's singular set).
+    """
+    m, D = p.mass, np.asarray(p.drag, dtype=float)
+    force = m * np.asarray(acceleration, float) + D * np.asarray(velocity, float) - np.array([0.0, 0.0, m * p.gravity])
+    S = float(np.linalg.norm(force))
+    if not (S > 0.0 and force[2] / S < 0.0):
+        raise ValueError(f"the flat outputs need a thrust axis at or beyond horizontal (force {force} N, NED)")
+    n = force / S
+    r = 0.5 * (1.0 + n[2])  # q_x^2 + q_y^2
+    qp = float(np.sqrt(1.0 - r))
+    qx, qy = n[1] / (2.0 * qp), -n[0] / (2.0 * qp)
+    force_dot = m * np.asarray(jerk, float) + D * np.asarray(acceleration, float)
+    S_dot = float(n @ force_dot)
+    n_dot = (force_dot - S_dot * n) / S
+    # a_1' = -2 (q_y' q_p + q_y q_p'), a_2' = 2 (q_x' q_p + q_x q_p'), q_p' = -(q_x q_x' + q_y q_y') / q_p
+    M = np.array([[2.0 * qy * qx / qp, -2.0 * qp + 2.0 * qy * qy / qp],
+                  [2.0 * qp - 2.0 * qx * qx / qp, -2.0 * qx * qy / qp]])  # fmt: skip
+    q_dot = np.linalg.solve(M, n_dot[:2])
+    Z = np.array([[1.0 - qx * qx, -qx * qy], [-qx * qy, 1.0 - qy * qy]])
+    wt_xy = np.linalg.solve(0.5 / qp * Z, q_dot)  # (19) solved for w~_xy
+    wt_z = (qy * wt_xy[0] - qx * wt_xy[1]) / qp  # (18)
+    qz, qw = float(np.sin(0.5 * phi)), float(np.cos(0.5 * phi))
+    c, s = qw * qw - qz * qz, 2.0 * qz * qw
+    w_xy = np.array([[c, s], [-s, c]]) @ wt_xy  # (20) inverted (R_phi is a rotation)
+    rates = np.array([w_xy[0], w_xy[1], phi_dot + wt_z])
+    state = PaperState(np.asarray(position, float), np.asarray(velocity, float), compose_quaternion(qx, qy, qz), rates)
+    return state, S, S_dot
+
+
 def rotor_thrusts(thrust: float, torque: np.ndarray, p: QuadParams) -> np.ndarray:
     """Mixer inverse of (2)-(5): (S, M_FRD) -> (F_1, ..., F_4), unsaturated."""
     return p.mixer_inverse @ np.array([thrust, *torque])

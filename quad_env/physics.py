@@ -21,6 +21,7 @@ environments in one process, and other MuJoCo users, are unaffected.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -96,6 +97,16 @@ def build_mjcf(params: QuadParams, sim_dt: float, motor_lag: bool = False) -> st
 """
 
 
+class FlatStart(NamedTuple):
+    """How the actuators and the law's v_z filter start when an episode starts on the reference
+    (``Track(start="reference")``): the collective thrust S [N] the start state needs, and the
+    world-frame z acceleration [m/s^2] and jerk [m/s^3] the filter starts at."""
+
+    thrust: float
+    z_acc: float
+    z_jerk: float
+
+
 class Physics:
     """MuJoCo model and data of one quadrotor, with named accessors (world frame, SI units).
 
@@ -159,15 +170,17 @@ class Physics:
         quaternion: np.ndarray,
         body_rates: np.ndarray,
         time: float = 0.0,
+        thrust: float | None = None,
     ) -> None:
-        """Set the full state (world frame, MuJoCo quaternion) and recompute derived quantities."""
+        """Set the full state (world frame, MuJoCo quaternion) and recompute derived quantities;
+        lagged rotors start at ``thrust`` / 4 each (default: hover)."""
         q = np.asarray(quaternion, dtype=float)
         self.qpos[0:3] = position
         self.qpos[3:7] = q / np.linalg.norm(q)
         self.qvel[0:3] = velocity
         self.qvel[3:6] = body_rates
         self.data.time = time
-        self.data.act[:] = self.params.hover_thrust / 4.0  # rotors (if lagged) start at hover
+        self.data.act[:] = (self.params.hover_thrust if thrust is None else thrust) / 4.0  # lagged rotors
         self.force[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
 

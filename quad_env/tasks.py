@@ -52,7 +52,9 @@ import numpy as np
 from gymnasium import spaces
 
 from quad_env import _kernel as K
-from quad_env.physics import Physics
+from quad_env import frames
+from quad_env.linearization import flat_state
+from quad_env.physics import FlatStart, Physics
 from quad_env.references import Reference, SetPoint, make_reference
 
 
@@ -233,7 +235,10 @@ class Envelope:
 
 @dataclass
 class TrackingTask:
-    """Follow ``reference``; start at rest at its start point, perturbed by ``StartNoise``."""
+    """Follow ``reference`` from a start perturbed by ``StartNoise``: ``start="rest"`` at rest,
+    level, at its start point; ``start="reference"`` on its flat state at t = 0 (position and
+    velocity from the reference, attitude and thrust from its acceleration and yaw, body rates from
+    its jerk: :func:`quad_env.linearization.flat_state`), so a controller starts with zero error."""
 
     reference: Reference
     reset_noise_scale: float = 0.0
@@ -242,8 +247,11 @@ class TrackingTask:
     envelope: Envelope = field(default_factory=Envelope)
     name: str = "track"
     observation: str = "flat"
+    start: str = "rest"
 
     def __post_init__(self) -> None:
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
         if not (math.isfinite(self.reset_noise_scale) and self.reset_noise_scale >= 0.0):
             raise ValueError(f"reset_noise_scale must be finite and >= 0, got {self.reset_noise_scale!r}")
         if self.observation not in OBSERVATIONS:
@@ -259,17 +267,32 @@ class TrackingTask:
         self.terms = np.zeros(len(REWARD_TERMS))
 
     # -- reset ----------------------------------------------------------------------------------
-    def reset(self, rng: np.random.Generator, physics: Physics) -> None:
-        """Draw the reference's random parameters and the perturbed start state."""
+    def reset(self, rng: np.random.Generator, physics: Physics) -> FlatStart | None:
+        """Draw the reference's random parameters and the perturbed start state; returns how the
+        actuators and the layer start (:class:`~quad_env.physics.FlatStart`) for a start on the
+        reference, None for a start at rest (hover thrust, the v_z filter at rest)."""
         self.reference.reset(rng)
         ref = self.reference.derivatives(0.0)
         k, n = self.reset_noise_scale, self.start_noise
         u = rng.uniform(-1.0, 1.0, 11) * k
-        pos = ref[0] + n.position * u[0:3]
-        vel = n.velocity * u[3:6]
-        roll, pitch, yaw = n.tilt * u[6], n.tilt * u[7], self.reference.yaw(0.0) + n.yaw * u[8]
-        rates = n.rates * rng.uniform(-1.0, 1.0, 3) * k if k > 0 else np.zeros(3)
-        physics.set_state(pos, vel, _quat_from_rpy(roll, pitch, yaw), rates)
+        if self.start == "rest":
+            pos = ref[0] + n.position * u[0:3]
+            vel = n.velocity * u[3:6]
+            roll, pitch, yaw = n.tilt * u[6], n.tilt * u[7], self.reference.yaw(0.0) + n.yaw * u[8]
+            rates = n.rates * rng.uniform(-1.0, 1.0, 3) * k if k > 0 else np.zeros(3)
+            physics.set_state(pos, vel, _quat_from_rpy(roll, pitch, yaw), rates)
+            return None
+        ned = frames.vec_world_to_ned(ref[:4])
+        state, thrust, _ = flat_state(*ned, -self.reference.yaw(0.0), physics.params)
+        pos, vel, quat, rates = frames.paper_state_to_world(state.position, state.velocity, state.quaternion,
+                                                            state.rates)  # fmt: skip
+        if k > 0:  # the same perturbation as at rest, in the body frame of the flat attitude
+            pos = pos + n.position * u[0:3]
+            vel = vel + n.velocity * u[3:6]
+            quat = _quat_multiply(quat, _quat_from_rpy(n.tilt * u[6], n.tilt * u[7], n.yaw * u[8]))
+            rates = rates + n.rates * rng.uniform(-1.0, 1.0, 3) * k
+        physics.set_state(pos, vel, quat, rates, thrust=thrust)
+        return FlatStart(thrust, float(ref[2, 2]), float(ref[3, 2]))
 
     # -- observation ----------------------------------------------------------------------------
     def observe(self, t: float, physics: Physics, diag: np.ndarray) -> np.ndarray:
@@ -392,6 +415,7 @@ def make_task(
     weights: RewardWeights | Mapping[str, float] | str | None,
     envelope: Envelope,
     observation: str = "flat",
+    start: str = "rest",
 ) -> TrackingTask:
     """Build the named task (``TASK_DEFAULTS``), filling unset arguments with its defaults."""
     try:
@@ -408,7 +432,20 @@ def make_task(
         envelope=envelope,
         name=task,
         observation=observation,
+        start=start,
     )
+
+
+#: Values of ``start`` (:class:`TrackingTask`).
+STARTS = ("rest", "reference")
+
+
+def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b of MuJoCo quaternions (w, x, y, z): rotation b, then a."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])  # fmt: skip
 
 
 def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:

@@ -327,3 +327,53 @@ def test_crash_costs_the_termination_weight():
             break
     assert term and info["termination_reason"] in ("crash", "singular_thrust")
     assert info["reward_termination"] == -20.0 and info["reward_alive"] == 0.0 and r < -19.0
+
+
+@pytest.mark.parametrize("reference", ["figure8", "lemniscate", "circle", "random"])
+def test_start_on_the_reference_is_exact(reference):
+    """Track-v2 starts on the reference's flat state: with no perturbation every error block of
+    the first observation is zero to machine precision, and after the first step what remains is
+    the input hold alone -- the RK4 truncation for the law evaluated in the loop (measured at most
+    9.0e-11 m), the zero-order hold of the snap and the v_z filter at the agent rate (8.1e-8 m)."""
+    from baselines import make_controller
+    from quad_env.tasks import OBS
+
+    for name, bound in (("linear_error_in_loop", 2e-10), ("linear_error", 2e-7)):
+        ctrl = make_controller(name)
+        env = gym.make("quad_env/Track-v2", reference=reference, reset_noise_scale=0.0, **ctrl.env_kwargs())
+        obs, info = env.reset(seed=1)
+        assert np.array_equal(info["position"], info["reference_position"])
+        for block in (OBS.e_p, OBS.e_v, OBS.e_a, OBS.e_j):
+            assert np.abs(obs[block]).max() <= 1e-12, (reference, block)
+        obs, _, terminated, _, info = env.step(ctrl.predict(obs)[0])
+        assert not terminated and np.linalg.norm(info["position"] - info["reference_position"]) <= bound, name
+
+
+def test_start_at_rest_stays_reachable_and_track_v1_is_unchanged():
+    """``start="rest"`` on Track-v2 is Track-v1 step for step; a fast reference started at rest
+    asks for the snap the Box clips, started on it the analytic controller tracks it."""
+    from baselines import LinearErrorController
+    from quad_env.references import Figure8
+
+    a, b = gym.make("quad_env/Track-v1"), gym.make("quad_env/Track-v2", start="rest")
+    oa, _ = a.reset(seed=7)
+    ob, _ = b.reset(seed=7)
+    ctrl = LinearErrorController()
+    for _ in range(50):
+        oa, ra, *_ = a.step(ctrl.predict(oa)[0])
+        ob, rb, *_ = b.step(ctrl.predict(ob)[0])
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb
+    fast = Figure8(omega=1.5)
+    for start, ends in (("rest", True), ("reference", False)):
+        env = gym.make("quad_env/Track-v2", reference=fast, start=start)
+        obs, _ = env.reset(seed=0)
+        ended = False
+        for _ in range(200):
+            obs, _, terminated, _, _ = env.step(ctrl.predict(obs)[0])
+            ended = ended or terminated
+            if terminated:
+                break
+        assert ended == ends, start
+    with pytest.raises(ValueError, match="start"):
+        gym.make("quad_env/Track-v2", start="moving")

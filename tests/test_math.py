@@ -294,3 +294,29 @@ class TestKernel:
         ok = K.law(0.0, np.array([0, 0, 1, 1, 0, 0, 0.0]), np.zeros(6), cmd, prm, ctrl, diag)
         assert not ok and diag[K.D_REASON] == K.REASON_THRUST
         assert np.isfinite(ctrl).all()
+
+
+def test_flat_state_inverts_the_flat_output_map():
+    """flat_state gives the state whose model acceleration and jerk (under its S, S') are the
+    demanded ones, and whose twist is the demanded one, to machine precision; where the force
+    would need a thrust axis at or beyond horizontal it raises."""
+    from quad_env.linearization import (
+        flat_state,
+        thrust_axis_rates,
+        translational_acceleration,
+        translational_jerk,
+    )
+
+    p = QuadParams()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        pos, vel, acc, jerk = rng.normal(size=(4, 3)) * [[1.0], [1.0], [3.0], [5.0]]
+        phi, phi_dot = rng.uniform(-3.0, 3.0), rng.uniform(-1.0, 1.0)
+        state, S, S_dot = flat_state(pos, vel, acc, jerk, phi, p, phi_dot)
+        sp = thrust_axis_rates(state)
+        a = translational_acceleration(state, sp, S, p)
+        np.testing.assert_allclose(a, acc, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(translational_jerk(sp, a, S, S_dot, p), jerk, rtol=0, atol=1e-13)
+        assert abs(sp.phi - phi) < 1e-13 and abs(state.rates[2] - sp.omega_tilde[2] - phi_dot) < 1e-13
+    with pytest.raises(ValueError, match="horizontal"):
+        flat_state(np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 9.81]), np.zeros(3), 0.0, p)  # free fall

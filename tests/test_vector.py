@@ -105,6 +105,7 @@ def test_native_callback_is_restored_after_stepping():
         ("nominal", {}, "threads"),
         ("payload", {}, "threads"),
         ("nominal", {"layer_options": {"native": False}}, "single"),
+        ("hard", {"start": "reference"}, "native"),  # started on the reference: thrust, lag states, filter
     ],
 )
 @pytest.mark.filterwarnings("ignore:QuadVectorEnv")
