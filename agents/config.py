@@ -87,7 +87,7 @@ class TrainConfig:
         progress_bar: Print a progress line (timesteps, rate, latest evaluation, ETA) every 10 s.
     """
 
-    env_id: str = "quad_env/Track-v1"
+    env_id: str = "quad_env/Track-v2"
     agent: str | None = None
     mode: str | None = None
     actor: str | None = None

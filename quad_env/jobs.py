@@ -36,7 +36,7 @@ class Job:
     policy: PolicySpec
     scenario: str
     seeds: tuple[int, ...]
-    env_id: str = "quad_env/Track-v1"
+    env_id: str = "quad_env/Track-v2"
     env_kwargs: tuple[tuple[str, Any], ...] = ()
     warmup: float = 3.0
 

@@ -64,7 +64,7 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
 def _start_states(model: mujoco.MjModel, n: int, start: str) -> np.ndarray:
     """(n, nstate) full-physics start states of the floor's rollouts.
 
-    ``"env"``: the vector env's own reset states (Track-v1, seeds 0..n-1, as ``_vector_timer``
+    ``"env"``: the vector env's own reset states (Track-v2, seeds 0..n-1, as ``_vector_timer``
     resets it): small tilts, velocities and body rates. ``"rest"``: exact hover attitude at zero
     velocity and zero body rates, where MuJoCo's step is usually cheaper (5-18 % faster in six of
     seven runs here, 2 % slower in one), so a floor started there overstates the bare physics speed
@@ -99,7 +99,7 @@ def _floor_timer(n: int, n_steps: int, threads: int, per_call: int | None = None
 
     from quad_env.params import QuadParams
 
-    model = gym.make("quad_env/Track-v1").unwrapped.model
+    model = gym.make("quad_env/Track-v2").unwrapped.model
     datas = [mujoco.MjData(model) for _ in range(threads)]
     init = _start_states(model, n, start)
     ctrl = np.full((n, n_steps, model.nu), QuadParams().hover_thrust / 4.0)
@@ -214,7 +214,7 @@ def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None, 
     from agents.train import new_model
 
     print(
-        f"\n| PPO ({mode}, Track-v1 {scenario}) | N | n_steps | batch | epochs | env / torch threads | timesteps/s | "
+        f"\n| PPO ({mode}, Track-v2 {scenario}) | N | n_steps | batch | epochs | env / torch threads | timesteps/s | "
         "collection share | update share |"
     )
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
@@ -289,11 +289,11 @@ def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
 
 
 CASES = {
-    "Track-v1, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
-    "Track-v1, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
-    "Track-v1, rotors layer (no law)": {"action_layer": "rotors"},
-    "Track-v1, exact, sim_dt 10 ms": {"sim_dt": 0.01},
-    "Track-v1, exact, scenario hard": {"scenario": "hard"},
+    "Track-v2, default (exact law at every RK4 stage, sim_dt 5 ms)": {},
+    "Track-v2, sampled law (law_dt = sim_dt = 5 ms)": {"layer_options": {"law": "sampled"}},
+    "Track-v2, rotors layer (no law)": {"action_layer": "rotors"},
+    "Track-v2, exact, sim_dt 10 ms": {"sim_dt": 0.01},
+    "Track-v2, exact, scenario hard": {"scenario": "hard"},
 }
 
 
@@ -316,7 +316,7 @@ def main(argv: list[str] | None = None) -> None:
     print(PEERS)
     peers = run_peers(args.peers, args.repeats) if args.peers else []
 
-    base_env = gym.make("quad_env/Track-v1")
+    base_env = gym.make("quad_env/Track-v2")
     model = base_env.unwrapped.model
     rk4 = bare_mj_step_seconds(model, args.steps * 4, args.repeats)
     m_euler = mujoco.MjModel.from_xml_string(quad_env.physics.build_mjcf(quad_env.QuadParams(), 0.005))
@@ -331,15 +331,15 @@ def main(argv: list[str] | None = None) -> None:
     print("| case | env steps/s | physics steps/env step | per-physics-step cost / bare RK4 mj_step |")
     print("|---|---:|---:|---:|")
     for name, kwargs in CASES.items():
-        env = gym.make("quad_env/Track-v1", **kwargs)
+        env = gym.make("quad_env/Track-v2", **kwargs)
         sec = env_step_seconds(env, args.steps, args.repeats)
         n_sub = env.unwrapped.n_substeps
         print(f"| {name} | {1 / sec:,.0f} | {n_sub} | {sec / n_sub / rk4:.2f} |")
-        if name.startswith("Track-v1, default"):
+        if name.startswith("Track-v2, default"):
             single = 1 / sec
-    env = gym.make("quad_env/Track-v1")
+    env = gym.make("quad_env/Track-v2")
     sec = env_step_seconds(env, args.steps, args.repeats, policy=LinearErrorController())
-    print(f"| Track-v1, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
+    print(f"| Track-v2, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
     if args.vector:
         print(f"\n| vector env (exact law, {args.threads} threads; round-robin medians) | N | env steps/s | "
@@ -361,7 +361,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"\nQuadVectorEnv N = {n}: physics path {path!r}; {share:.0%} of step time in its physics section "
               "(cProfile, 40 steps); the rest is the Python around it (info, endings, autoreset)")  # fmt: skip
     if peers:
-        print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v1 default (N = 1) / peer |")
+        print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v2 default (N = 1) / peer |")
         print("|---|---:|---:|---:|")
         for name, n, rate in peers:
             print(

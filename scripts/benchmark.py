@@ -61,7 +61,7 @@ PRESETS = {
 }  # fmt: skip
 
 
-def _config(kind: str, seed: int, timesteps: int, scenario: str | None, extra: tuple, **kwargs: object):
+def kind_config(kind: str, seed: int, timesteps: int, scenario: str | None, extra: tuple, **kwargs: object):
     """The TrainConfig of one agent of ``kind`` (agents.registry.AGENTS) with ``extra`` overrides."""
     from agents.config import TrainConfig
 
@@ -77,7 +77,7 @@ def _train_one(args: tuple) -> tuple[str, str, int, float]:
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.train import train
 
-    cfg = _config(kind, seed, timesteps, scenario, extra, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
+    cfg = kind_config(kind, seed, timesteps, scenario, extra, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
                   checkpoint_freq=0)  # fmt: skip
     t0 = time.perf_counter()
     run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {kind} seed {seed})"])
@@ -151,7 +151,7 @@ def _train_key(task: tuple) -> str:
     from agents.config import resolve
 
     kind, seed, timesteps, scenario, _, extra = task
-    cfg = resolve(_config(kind, seed, timesteps, scenario, extra))
+    cfg = resolve(kind_config(kind, seed, timesteps, scenario, extra))
     config = {k: v for k, v in cfg.to_dict().items() if k != "runs_dir"}
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 

@@ -29,7 +29,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     names = ", ".join(sorted(SCENARIOS))
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
                     help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full); all: {names}")  # fmt: skip
-    ap.add_argument("--env-id", default="quad_env/Track-v1")
+    ap.add_argument("--env-id", default="quad_env/Track-v2")
     ap.add_argument("--episodes", type=int, default=5, help="evaluation seeds per scenario")
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")

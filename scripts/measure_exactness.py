@@ -82,7 +82,7 @@ def in_loop_rows() -> None:
     Ax = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-b0, -b1, -b2, -b3]])
     Az = np.array([[0, 1], [-a0, -a1]])
     for reference in ("figure8", "circle", "lemniscate"):
-        env = gym.make("quad_env/Track-v1", reference=reference, reset_noise_scale=0.0, action_layer=c.in_loop_layer())
+        env = gym.make("quad_env/Track-v2", reference=reference, reset_noise_scale=0.0, action_layer=c.in_loop_layer())
         obs, _ = env.reset(seed=0)
         e0 = -obs.astype(np.float64)
         worst = 0.0

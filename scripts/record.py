@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--controllers", nargs="*", default=["linear_error"], help="baseline names")
     ap.add_argument("--agent", nargs="*", default=[], help="saved agents (final_model.zip)")
     ap.add_argument("--scenarios", nargs="+", default=["nominal"])
-    ap.add_argument("--env-id", default="quad_env/Track-v1")
+    ap.add_argument("--env-id", default="quad_env/Track-v2")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--fps", type=int, default=25)
     ap.add_argument("--width", type=int, default=640)

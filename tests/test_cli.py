@@ -179,7 +179,7 @@ def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
     for kind in benchmark.KINDS:
         run_dir = tmp_path / kind
         run_dir.mkdir()
-        cfg = resolve(benchmark._config(kind, 3, 1000, None, ()))
+        cfg = resolve(benchmark.kind_config(kind, 3, 1000, None, ()))
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         assert benchmark.kind_of_run(run_dir) == kind
     old = resolve(TrainConfig(agent="direct")).to_dict()
@@ -193,3 +193,20 @@ def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
     (tmp_path / "odd").mkdir()
     (tmp_path / "odd" / "config.yaml").write_text(yaml.safe_dump(other, sort_keys=False))
     assert benchmark.kind_of_run(tmp_path / "odd") == "odd"
+
+
+@pytest.mark.parametrize("mode", ["direct", "residual"])
+def test_train_cli_trains_the_default_agent_of_its_mode(tmp_path, mode):
+    """``train --mode <m>`` with no other option but a tiny budget trains the benchmark's default
+    agent of that mode: its saved, resolved config is the registry kind's, setting for setting."""
+    import yaml
+
+    from agents.config import TrainConfig, resolve
+
+    run("scripts/train.py", "--mode", mode, "--timesteps", "1024", "--runs-dir", str(tmp_path), "--no-progress")
+    (run_dir,) = tmp_path.iterdir()
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    want = resolve(TrainConfig(agent=mode)).to_dict()
+    differ = {k for k in want if saved[k] != want[k]}
+    assert differ == {"total_timesteps", "runs_dir", "progress_bar"}, differ
+    assert want["total_timesteps"] == script("benchmark").PRESETS["full"].timesteps[mode]

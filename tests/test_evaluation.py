@@ -103,7 +103,7 @@ def test_batched_evaluation_equals_episode_by_episode(name, scenario):
     seeds = eval_seeds(3)
     batch = run_episodes(make_controller(name), scenario, seeds, name=name)
     policy = make_controller(name)
-    env = make_env(policy, scenario, "quad_env/Track-v1", None)
+    env = make_env(policy, scenario, "quad_env/Track-v2", None)
     for rec, seed in zip(batch, seeds, strict=True):
         one = run_episode(policy, env, seed, 3.0, name, scenario)
         assert rec.scalars() == one.scalars()

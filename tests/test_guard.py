@@ -115,12 +115,13 @@ def test_guards_are_inactive_on_the_nominal_figure8(plain, guarded):
 def test_guards_fly_the_hard_transients_that_crash_the_hand_observers():
     """``hard`` evaluation seeds 41, 52, 63 (the hand observer's tilt runs past the law's envelope
     in the start transient) and 99 (the split observer's x/y chain, its snap clipped by the Box,
-    oscillates and diverges); with the guards both fly them (docs/agent-experiments.md, "Guards")."""
-    seeds = [EVAL_SEED_BASE + k for k in (41, 52, 63, 99)]
-    hand = run_episodes(LinearErrorObserver(), "hard", seeds)
-    split = run_episodes(SplitObserver(), "hard", seeds)
+    oscillates and diverges); with the guards both fly them (docs/agent-experiments.md, "Guards").
+    Those are transients of the start at rest (Track-v1)."""
+    seeds, v1 = [EVAL_SEED_BASE + k for k in (41, 52, 63, 99)], "quad_env/Track-v1"
+    hand = run_episodes(LinearErrorObserver(), "hard", seeds, v1)
+    split = run_episodes(SplitObserver(), "hard", seeds, v1)
     assert all(r.failed for r in hand[:3]) and all(r.failed for r in split)
     assert split[3].termination_reason == "diverged"
     for ctl in (GuardedObserver(), GuardedSplitObserver()):
-        records = run_episodes(ctl, "hard", seeds)
+        records = run_episodes(ctl, "hard", seeds, v1)
         assert not any(r.failed for r in records) and max(r.rmse for r in records) < 0.6, [r.rmse for r in records]

@@ -65,3 +65,4 @@ quad_env/Track-v1: &residual
       pi: [128, 128]
       vf: [128, 128]
 quad_env/Hover-v1: *residual
+quad_env/Track-v2: *residual

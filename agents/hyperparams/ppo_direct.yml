@@ -23,5 +23,6 @@ quad_env/Track-v1: &direct
       pi: []
       vf: [128, 128]
 quad_env/Hover-v1: *direct
+quad_env/Track-v2: *direct
 quad_env/Track-v0: *direct
 quad_env/Hover-v0: *direct
