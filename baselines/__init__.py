@@ -15,7 +15,9 @@
   slow one with gain 1 (each axis at the safe end of the observer's trade);
 * ``linear_error_observer_guarded``, ``linear_error_observer_split_guarded`` -- the hand and split
   observers with the guards of :mod:`baselines.guard` (a v_z floor that keeps the thrust axis
-  within 60 deg, setpoint limits on the x/y law's cascade), which act only in large transients.
+  within 60 deg, setpoint limits on the x/y law's cascade), which act only in large transients;
+* ``linear_error_observer_wide`` -- the guarded split observer on a layer whose v_z Box reaches
+  past the default +-8 m/s^2 (what an unmodelled payload needs to hover);
 
 How each compares, with the commands that measure it: ``docs/benchmark.md``.
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
@@ -36,6 +38,7 @@ from baselines.linear_error import (
     LinearErrorIntegral,
     LinearErrorObserver,
     SplitObserver,
+    WideSplitObserver,
 )
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
@@ -49,6 +52,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error_observer_split": SplitObserver,
     "linear_error_observer_guarded": GuardedObserver,
     "linear_error_observer_split_guarded": GuardedSplitObserver,
+    "linear_error_observer_wide": WideSplitObserver,
     "se3": SE3Controller,
     "pid": CascadedPID,
 }
@@ -75,5 +79,6 @@ __all__ = [
     "LinearErrorObserver",
     "SE3Controller",
     "SplitObserver",
+    "WideSplitObserver",
     "make_controller",
 ]

@@ -374,6 +374,39 @@ class GuardedSplitObserver(SplitObserver):
         super().__init__(tilt_guard=tilt_guard, limits=limits, **kwargs)
 
 
+#: v_z half-width [m/s^2] of :class:`WideSplitObserver`'s layer: what a +100 % payload on the
+#: figure-8 needs (about g + 3 m/s^2) with margin, far inside the rotors' 4 F_max / m - g = 90.
+WIDE_VZ_MAX = 20.0
+
+
+class WideSplitObserver(GuardedSplitObserver):
+    """:class:`GuardedSplitObserver` on a linearised layer whose v_z Box reaches past the default
+    +-8 m/s^2: a payload the model does not know needs v_z ~ (m_true / m - 1) g above the
+    reference's z'' just to hover, and the default Box clips that at +60 % (the vehicle then sinks
+    and crashes). The x/y Box is the default; the observer is told the wider Box (it predicts
+    from the clipped v). Everything else is the guarded split design, so inside the default Box
+    it flies bit for bit as that one.
+
+    Args:
+        vz_max: The layer's v_z half-width [m/s^2].
+        **kwargs: :class:`GuardedSplitObserver` arguments.
+    """
+
+    name = "linear_error_observer_wide"
+
+    def __init__(self, vz_max: float = WIDE_VZ_MAX, **kwargs: Any) -> None:
+        from quad_env.layers import DEFAULT_V_MAX
+
+        if not (np.isfinite(vz_max) and vz_max >= DEFAULT_V_MAX[2]):
+            raise ValueError(f"vz_max must be finite and >= the default {DEFAULT_V_MAX[2]}, got {vz_max!r}")
+        super().__init__(**kwargs)
+        self.v_max = (*DEFAULT_V_MAX[:2], float(vz_max))
+        self.observer.v_max = np.asarray(self.v_max, dtype=float)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {**super().env_kwargs(), "layer_options": {"v_max": self.v_max}}
+
+
 def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
     r"""Per-axis gains G with which dv = -G d cancels a constant unmodelled acceleration d.
 

@@ -121,7 +121,7 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
             ax.grid(alpha=0.3)
         top.legend(fontsize=8)
         fig.tight_layout()
-        _save(fig, out / f"trajectories_{scen}.png")
+        save_figure(fig, out / f"trajectories_{scen}.png")
         plt.close(fig)
         fig, ax = plt.subplots(figsize=(8, 3.5))
         for c, r in first.items():
@@ -130,7 +130,7 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        _save(fig, out / f"errors_{scen}.png")
+        save_figure(fig, out / f"errors_{scen}.png")
         plt.close(fig)
     bars = {c: {r.scenario: (r.rmse, r.rmse_ci) for r in rows if r.controller == c} for c in controllers}
     plot_rmse_bars(bars, scenarios, out / "rmse_by_scenario.png")
@@ -156,10 +156,11 @@ def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: S
     ax.grid(alpha=0.3, axis="y", which="both")
     ax.legend(fontsize=7, ncol=max(1, n // 8))
     fig.tight_layout()
-    _save(fig, Path(path))
+    save_figure(fig, Path(path))
     plt.close(fig)
 
 
-def _save(fig: Any, path: Path) -> None:
+def save_figure(fig: Any, path: Path) -> None:
+    """Save a matplotlib figure atomically, in the format of the file name's suffix."""
     with atomic_open(path, "wb") as f:
         fig.savefig(f, dpi=110, format=path.suffix.lstrip("."))

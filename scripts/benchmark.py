@@ -39,7 +39,7 @@ from quad_env.stats import mean_ci95, summarize
 
 BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
              "linear_error_observer_split", "linear_error_observer_guarded", "linear_error_observer_split_guarded",
-             "linear_error_integral", "se3", "pid")  # fmt: skip
+             "linear_error_observer_wide", "linear_error_integral", "se3", "pid")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -49,15 +49,25 @@ class Preset:
     scenarios: tuple[str, ...]
     episodes: int
     crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
+    envelope: tuple[int, int, tuple[str, ...] | None, dict | None] = (0, 0, None, None)
+    # the envelope sweep (quad_env.envelope) of the baselines and each agent kind's first training
+    # seed: (evaluation seeds, bisection rounds, baselines or None for all, coarse grids per axis or
+    # None); seeds 0: no sweep
 
 
+#: The quick preset's envelope grids: three magnitudes per axis, inside, near and past where the
+#: hand designs break.
+COARSE_GRIDS = {"speed": (1.0, 1.5, 2.0), "rotor_lag": (0.0, 0.05, 0.1), "wind": (0.0, 15.0, 30.0),
+                "payload": (0.0, 0.5, 1.0), "offset": (0.0, 2.5, 5.0), "noise": (0.0, 4.0, 16.0),
+                "delay": (0.0, 2.0, 4.0)}  # fmt: skip
 #: The agents trained by default: every kind of the registry (agents.registry.AGENTS).
 KINDS = tuple(AGENTS)
 PRESETS = {
     "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000, "direct": 3_000_000},
-                    scenarios=SUITES["quick"], episodes=3),
+                    scenarios=SUITES["quick"], episodes=3,
+                    envelope=(1, 1, ("linear_error", "linear_error_observer_wide", "se3", "pid"), COARSE_GRIDS)),
     "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS}, scenarios=SUITES["full"],
-                   episodes=10, crash_seeds=100),
+                   episodes=10, crash_seeds=100, envelope=(5, 3, None, None)),
 }  # fmt: skip
 
 
@@ -192,7 +202,8 @@ TABLE_ROWS = (
     ("analytic + fast hand observer", "linear_error_observer_fast"),
     ("analytic + split hand observer", "linear_error_observer_split"),
     ("analytic + hand observer + guards", "linear_error_observer_guarded"),
-    ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"), ("SE(3)", "se3"),
+    ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"),
+    ("the same with a wide v_z Box", "linear_error_observer_wide"), ("SE(3)", "se3"),
     ("PID", "pid"), *((AGENTS[k].summary, f"ppo_{k}") for k in KINDS),
 )  # fmt: skip
 
@@ -296,6 +307,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="also run `hard` over this many evaluation seeds and report its failure rates "
                          "(preset default: full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
+    ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.envelope)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
     ap.add_argument("--kinds", nargs="+", default=None, choices=KINDS,
@@ -369,6 +381,22 @@ def main(argv: list[str] | None = None) -> None:
     agents = {kind: agent_rows(records, f"ppo_{kind}", scenarios) for kind in kinds}
 
     summary_plot(records, scenarios, out / "rmse_summary.png")
+    env_seeds, env_refine, env_baselines, env_grids = preset.envelope
+    envelope_md = ""
+    if env_seeds and not args.no_envelope:
+        from quad_env.envelope import AXES, report, sweep
+
+        # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
+        wanted = set(BASELINES if env_baselines is None else env_baselines)
+        env_specs = [x for x in specs if x.name.endswith("/s0") or x.name in wanted]
+        points = sweep(env_specs, tuple(AXES), env_seeds, env_refine, backend=args.backend, workers=args.workers,
+                       cache_dir=out / "cache", grids=env_grids)  # fmt: skip
+        report(points, tuple(AXES), out / "envelope", env_seeds, commands[0])
+        envelope_md = "See [the envelope](envelope/envelope.md) for every plot and the RMSE at fixed magnitudes."
+        from quad_env.envelope import breaking_table
+
+        envelope_md = "\n".join(["## Envelope: breaking points", "", breaking_table(points, tuple(AXES)), "",
+                                  envelope_md, ""])  # fmt: skip
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]
     if args.agents is None:
@@ -387,6 +415,8 @@ def main(argv: list[str] | None = None) -> None:
         md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
                f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "
                "per cent (a 5 % design passes 'no failure in 10' with P = 0.6).", "", *crash_md, ""]  # fmt: skip
+    if envelope_md:
+        md += [envelope_md]
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "",
            "| agent | scenario | seeds | RMSE [cm] | failure rate |", "|---|---|---:|---:|---:|"]  # fmt: skip
     for mode_rows in agents.values():

@@ -210,3 +210,19 @@ def test_train_cli_trains_the_default_agent_of_its_mode(tmp_path, mode):
     differ = {k for k in want if saved[k] != want[k]}
     assert differ == {"total_timesteps", "runs_dir", "progress_bar"}, differ
     assert want["total_timesteps"] == script("benchmark").PRESETS["full"].timesteps[mode]
+
+
+def test_envelope_cli_tiny_and_resumed(tmp_path):
+    """scripts/envelope.py on two controllers and one axis: the tables, the plot, the CSV; a rerun
+    with the same --out reuses every job from its cache."""
+    out = tmp_path / "env"
+    args = ("scripts/envelope.py", "--controllers", "linear_error", "pid", "--axes", "delay", "--eval-seeds", "1",
+            "--refine", "1", "--jobs", "2", "--out", str(out))  # fmt: skip
+    proc = run(*args)
+    text = (out / "envelope.md").read_text()
+    assert "## Breaking points" in text and "| linear_error |" in text and "| pid |" in text
+    assert (out / "envelope_delay.png").stat().st_size > 1000 and "wrote" in proc.stdout
+    rows = (out / "envelope.csv").read_text().splitlines()
+    assert rows[0] == "controller,axis,magnitude,rmse_m,failed,seeds" and len(rows) > 2 * 6
+    again = run(*args)
+    assert "reused" in again.stdout and (out / "envelope.md").read_text() == text

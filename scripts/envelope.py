@@ -1,0 +1,58 @@
+"""Sweep each disturbance to where each controller breaks: the robustness envelope.
+
+    python scripts/envelope.py                                   # every baseline, every axis
+    python scripts/envelope.py --controllers linear_error pid --axes speed rotor_lag --eval-seeds 3
+    python scripts/envelope.py --agents runs/<run>/final_model.zip --controllers se3
+
+Writes <out>/envelope.md (breaking points, RMSE at fixed magnitudes, the plots), envelope.csv (every
+evaluated point), envelope_<axis>.png and command.txt. Finished jobs are cached under <out>/cache:
+rerunning with the same --out after a kill evaluates only what is missing. The axes and how the
+breaking point is found: quad_env/envelope.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from baselines import CONTROLLERS
+from quad_env.envelope import AXES, report, sweep
+from quad_env.jobs import PolicySpec
+
+
+def agent_specs(paths: list[str]) -> list[PolicySpec]:
+    """Recipes of saved agents, named after their run directories."""
+    return [PolicySpec(Path(p).parent.name, "agents.policy:load_policy", (("path", str(p)),)) for p in paths]
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--controllers", nargs="*", default=list(CONTROLLERS), choices=list(CONTROLLERS),
+                    metavar="NAME", help="baselines (default: all of baselines.CONTROLLERS)")  # fmt: skip
+    ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
+    ap.add_argument("--axes", nargs="+", default=list(AXES), choices=list(AXES), help="axes (default: all)")
+    ap.add_argument("--eval-seeds", type=int, default=5, help="evaluation seeds per magnitude (default 5)")
+    ap.add_argument("--refine", type=int, default=3, help="bisection rounds after the grid (default 3)")
+    ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id (default quad_env/Track-v2)")
+    ap.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: the machine's cores)")
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process",
+                    help="where the jobs run (default process)")  # fmt: skip
+    ap.add_argument("--out", default="results/envelope", help="output directory (default results/envelope)")
+    args = ap.parse_args(argv)
+    specs = [PolicySpec(n, "baselines:make_controller", (("name", n),)) for n in args.controllers]
+    specs += agent_specs(args.agents)
+    if not specs:
+        raise SystemExit("nothing to sweep: give --controllers or --agents")
+    out = Path(args.out)
+    points = sweep(specs, args.axes, args.eval_seeds, args.refine, args.env_id, args.backend, args.jobs,
+                   out / "cache")  # fmt: skip
+    command = shlex.join([sys.executable, *(argv if argv is not None else sys.argv)])
+    print(report(points, args.axes, out, args.eval_seeds, command))
+    (out / "command.txt").write_text(command + "\n")
+    print(f"wrote {out}/")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""The robustness envelope: breaking points, the sweep against direct evaluation, the axes."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from baselines import make_controller
+from quad_env.envelope import AXES, Point, breaking_point, breaking_table, sweep
+from quad_env.evaluation import eval_seeds, run_episodes
+from quad_env.jobs import PolicySpec
+
+
+def _pts(flags: dict[float, bool]) -> list[Point]:
+    return [Point("c", "a", x, 0.01, 0 if ok else 1, 1) for x, ok in flags.items()]
+
+
+def test_breaking_point_is_the_last_magnitude_before_the_first_failure():
+    assert breaking_point(_pts({2.0: True, 0.0: True, 3.0: False, 1.0: True})).text() == "2"
+    assert breaking_point(_pts({0.0: True, 1.0: False, 2.0: True})).flown == 0.0  # the first failure decides
+    assert breaking_point(_pts({0.0: True, 4.0: True})).text() == "≥ 4"
+    assert breaking_point(_pts({0.5: False, 1.0: False})).text() == "< 0.5"
+
+
+@pytest.mark.parametrize("axis", list(AXES))
+def test_every_axis_builds_its_envs(axis):
+    """Every grid magnitude and mark of every axis makes an env that resets and steps (the
+    largest ones may fail the episode, never the construction)."""
+    a = AXES[axis]
+    assert list(a.grid) == sorted(a.grid)
+    for x in (*a.grid, *a.marks):
+        scenario, kwargs = a.build(x)
+        env = gym.make("quad_env/Track-v2", scenario=scenario, **kwargs)
+        obs, _ = env.reset(seed=0)
+        obs, *_ = env.step(np.zeros(3, np.float32))
+        assert np.isfinite(obs).all()
+        env.close()
+
+
+def test_sweep_refines_to_what_direct_evaluation_says():
+    """A coarse delay grid and one bisection round: the breaking point is the largest magnitude
+    flown by every seed, checked against running the episodes directly."""
+    spec = PolicySpec("linear_error", "baselines:make_controller", (("name", "linear_error"),))
+    points = sweep([spec], ["delay"], n_seeds=2, refine=1, backend="serial", grids={"delay": (0.0, 4.0, 6.0)})
+    mags = sorted(p.magnitude for p in points)
+    assert 5.0 in mags  # the bisection's midpoint of (4, 6)
+    flies = {}
+    for x in (4.0, 5.0, 6.0):
+        scenario, kwargs = AXES["delay"].build(x)
+        records = run_episodes(make_controller("linear_error"), scenario, eval_seeds(2), "quad_env/Track-v2", kwargs)
+        flies[x] = not any(r.failed for r in records)
+    b = breaking_point(points)
+    assert flies[4.0] and not flies[6.0]  # the interval the bisection works in
+    assert b.flown == (5.0 if flies[5.0] else 4.0)
+    assert "| linear_error |" in breaking_table(points, ["delay"])
+
+
+def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
+    """The wide v_z Box lets the guarded split design hover an unmodelled +80 % payload, which the
+    default +-8 m/s^2 Box clips into a crash; inside the default Box it is that design bit for bit."""
+    seeds = eval_seeds(2)
+    scenario, kwargs = AXES["payload"].build(0.8)
+    narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds,
+                          "quad_env/Track-v2", kwargs)  # fmt: skip
+    wide = run_episodes(make_controller("linear_error_observer_wide"), scenario, seeds, "quad_env/Track-v2", kwargs)
+    assert all(r.termination_reason == "crash" for r in narrow) and not any(r.failed for r in wide)
+    for scen in ("nominal", "wind_constant_8.5"):
+        a = run_episodes(make_controller("linear_error_observer_split_guarded"), scen, seeds)
+        b = run_episodes(make_controller("linear_error_observer_wide"), scen, seeds)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x.position, y.position)
+    with pytest.raises(ValueError, match="vz_max"):
+        make_controller("linear_error_observer_wide", vz_max=4.0)
