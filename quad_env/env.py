@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Iterable, Mapping
 from typing import Any, ClassVar
 
@@ -188,7 +190,10 @@ class QuadEnv(gym.Env):
         self._line = np.zeros((0, self.action_space.shape[0]))  # the action delay line, oldest first
         self.fx = Effects()
         self._needs_reset = True
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt)}
+        # "human" is offered only where a window can open (gymnasium's check_env renders every mode
+        # listed); asked for without a display, render() says so instead of aborting in GLFW
+        modes = [m for m in self.metadata["render_modes"] if m != "human" or has_display() or render_mode == m]
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt), "render_modes": modes}
 
     # gymnasium's MuJoCo envs expose these
     @property
@@ -308,6 +313,9 @@ class QuadEnv(gym.Env):
                 _add_sphere(self._renderer.scene, pos, size, rgba)
             return self._renderer.render()
         if self._renderer is None:
+            if not has_display():
+                raise RuntimeError("render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use "
+                                   "render_mode='rgb_array' headless (MUJOCO_GL=egl)")  # fmt: skip
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
             w, h = self._render_size
@@ -336,6 +344,14 @@ class QuadEnv(gym.Env):
 INFO_KEYS = ("time", "position", "reference_position", "velocity", "thrust", "gamma", "q_p", "tilt",
              "rotor_thrusts", "saturation", "linearization_valid", "virtual_input", "action_clipped", "effort",
              "termination_reason", *(f"reward_{k}" for k in REWARD_TERMS))  # fmt: skip
+
+
+def has_display() -> bool:
+    """True where a window can open: always on macOS and Windows, on Linux when an X or Wayland
+    display is set."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray, velocity: np.ndarray,

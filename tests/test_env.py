@@ -377,3 +377,31 @@ def test_start_at_rest_stays_reachable_and_track_v1_is_unchanged():
         assert ended == ends, start
     with pytest.raises(ValueError, match="start"):
         gym.make("quad_env/Track-v2", start="moving")
+
+
+@pytest.mark.slow
+def test_check_env_with_its_render_check_runs_headless():
+    """Without a display, gymnasium's full check_env (render modes included) passes on every id,
+    and render_mode="human" fails at render() with a clear error -- not a GLFW abort (a subprocess,
+    so that an abort could not take the test run down)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, quad_env\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "for env_id in quad_env.ENV_IDS:\n"
+        "    check_env(gym.make(env_id).unwrapped)\n"
+        "env = gym.make('quad_env/Track-v2', render_mode='human')\n"
+        "env.reset(seed=0)\n"
+        "try:\n"
+        "    env.render()\n"
+        "except RuntimeError as e:\n"
+        "    print('error:', e)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, env=env,
+                          timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "error: render_mode='human' needs a display" in proc.stdout
