@@ -1,21 +1,25 @@
 # One command each: `make benchmark` (the main job, quick default) and `make test`.
-# Both create .venv and install the project on first use.
+# Both create .venv and install the project with the tested versions (constraints.txt) on first use;
+# `make benchmark` installs only what it needs ([train]), `make test` everything the tests use ([dev]).
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 export MUJOCO_GL ?= egl
 
-.PHONY: setup test test-fast lint benchmark benchmark-full bench-speed exactness clean
+.PHONY: setup setup-train test test-fast lint benchmark benchmark-full envelope bench-speed exactness clean
 
-setup: $(VENV)/.installed
-
-$(VENV)/.installed: pyproject.toml
+$(VENV)/bin/python:
 	python3 -m venv $(VENV)
-	# CPU build of torch where a local wheel provides it (this project never needs a GPU);
-	# elsewhere pip resolves torch from pyproject.toml as usual.
-	$(PIP) install -q "torch==2.13.0" || true
-	$(PIP) install -q -e ".[dev]"
+
+setup-train: $(VENV)/.train
+$(VENV)/.train: pyproject.toml constraints.txt | $(VENV)/bin/python
+	$(PIP) install -q -c constraints.txt -e ".[train]"
 	touch $@
+
+setup: $(VENV)/.dev
+$(VENV)/.dev: pyproject.toml constraints.txt | $(VENV)/bin/python
+	$(PIP) install -q -c constraints.txt -e ".[dev]"
+	touch $@ $(VENV)/.train
 
 test: setup
 	$(PY) -m pytest -q -n 2
@@ -26,16 +30,19 @@ test-fast: setup  # the fast tier: no training, no subprocess (under a minute on
 lint: setup
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
 
-benchmark: setup
+benchmark: setup-train
 	$(PY) scripts/benchmark.py
 
-benchmark-full: setup
+benchmark-full: setup-train
 	$(PY) scripts/benchmark.py --full
 
-bench-speed: setup
+envelope: setup-train
+	$(PY) scripts/envelope.py
+
+bench-speed: setup-train
 	$(PY) scripts/bench_speed.py
 
-exactness: setup
+exactness: setup-train
 	$(PY) scripts/measure_exactness.py
 
 clean:
