@@ -16,8 +16,9 @@
 * ``linear_error_observer_guarded``, ``linear_error_observer_split_guarded`` -- the hand and split
   observers with the guards of :mod:`baselines.guard` (a v_z floor that keeps the thrust axis
   within 60 deg, setpoint limits on the x/y law's cascade), which act only in large transients;
-* ``linear_error_observer_wide`` -- the guarded split observer on a layer whose v_z Box reaches
-  past the default +-8 m/s^2 (what an unmodelled payload needs to hover);
+* ``linear_error_observer_wide`` -- the guarded split observer on a layer with a wider action Box
+  (the default Box, not the law, is where that design breaks under payload, start offsets and
+  noise);
 
 How each compares, with the commands that measure it: ``docs/benchmark.md``.
 * ``se3`` -- Lee et al.'s geometric controller on the wrench layer;

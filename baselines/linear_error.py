@@ -374,34 +374,43 @@ class GuardedSplitObserver(SplitObserver):
         super().__init__(tilt_guard=tilt_guard, limits=limits, **kwargs)
 
 
-#: v_z half-width [m/s^2] of :class:`WideSplitObserver`'s layer: what a +100 % payload on the
-#: figure-8 needs (about g + 3 m/s^2) with margin, far inside the rotors' 4 F_max / m - g = 90.
-WIDE_VZ_MAX = 20.0
+#: The action Box of :class:`WideSplitObserver`'s layer: x/y snap [m/s^4] and v_z [m/s^2]
+#: half-widths. v_z: what a +100 % payload on the figure-8 needs (about g + 3 m/s^2) with margin,
+#: far inside the rotors' 4 F_max / m - g = 90 m/s^2. Snap: ten times the default, so the rotors'
+#: torque limits rather than the Box bound it.
+WIDE_V_MAX = (1000.0, 1000.0, 20.0)
 
 
 class WideSplitObserver(GuardedSplitObserver):
-    """:class:`GuardedSplitObserver` on a linearised layer whose v_z Box reaches past the default
-    +-8 m/s^2: a payload the model does not know needs v_z ~ (m_true / m - 1) g above the
-    reference's z'' just to hover, and the default Box clips that at +60 % (the vehicle then sinks
-    and crashes). The x/y Box is the default; the observer is told the wider Box (it predicts
-    from the clipped v). Everything else is the guarded split design, so inside the default Box
-    it flies bit for bit as that one.
+    """:class:`GuardedSplitObserver` on a linearised layer with a wider action Box
+    (:data:`WIDE_V_MAX`). Two of the envelope's breaking points of the guarded split design are the
+    default Box's, not the law's:
+
+    * v_z: a payload the model does not know needs v_z ~ (m_true / m - 1) g above the reference's
+      z'' just to hover; the default +-8 m/s^2 clips that near +60 % and the vehicle sinks;
+    * snap: a large start perturbation or strong observation noise drives the x/y chain's snap
+      past the default +-100 m/s^4, and the quartic chain under clipped feedback diverges.
+
+    The observer is told the wider Box (it predicts from the clipped v). Everything else is the
+    guarded split design, so wherever the default Box does not clip it flies bit for bit as that
+    one (tested).
 
     Args:
-        vz_max: The layer's v_z half-width [m/s^2].
+        v_max: The layer's half-widths (v_x, v_y [m/s^4], v_z [m/s^2]), each at least the default.
         **kwargs: :class:`GuardedSplitObserver` arguments.
     """
 
     name = "linear_error_observer_wide"
 
-    def __init__(self, vz_max: float = WIDE_VZ_MAX, **kwargs: Any) -> None:
+    def __init__(self, v_max: Sequence[float] = WIDE_V_MAX, **kwargs: Any) -> None:
         from quad_env.layers import DEFAULT_V_MAX
 
-        if not (np.isfinite(vz_max) and vz_max >= DEFAULT_V_MAX[2]):
-            raise ValueError(f"vz_max must be finite and >= the default {DEFAULT_V_MAX[2]}, got {vz_max!r}")
+        v = tuple(float(x) for x in v_max)
+        if len(v) != 3 or not all(np.isfinite(x) and x >= d for x, d in zip(v, DEFAULT_V_MAX, strict=True)):
+            raise ValueError(f"v_max must be three finite numbers, each >= the default {DEFAULT_V_MAX}, got {v_max!r}")
         super().__init__(**kwargs)
-        self.v_max = (*DEFAULT_V_MAX[:2], float(vz_max))
-        self.observer.v_max = np.asarray(self.v_max, dtype=float)
+        self.v_max = v
+        self.observer.v_max = np.asarray(v)
 
     def env_kwargs(self) -> dict[str, Any]:
         return {**super().env_kwargs(), "layer_options": {"v_max": self.v_max}}

@@ -203,7 +203,7 @@ TABLE_ROWS = (
     ("analytic + split hand observer", "linear_error_observer_split"),
     ("analytic + hand observer + guards", "linear_error_observer_guarded"),
     ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"),
-    ("the same with a wide v_z Box", "linear_error_observer_wide"), ("SE(3)", "se3"),
+    ("the same with a wide action Box", "linear_error_observer_wide"), ("SE(3)", "se3"),
     ("PID", "pid"), *((AGENTS[k].summary, f"ppo_{k}") for k in KINDS),
 )  # fmt: skip
 

@@ -58,18 +58,26 @@ def test_sweep_refines_to_what_direct_evaluation_says():
 
 
 def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
-    """The wide v_z Box lets the guarded split design hover an unmodelled +80 % payload, which the
-    default +-8 m/s^2 Box clips into a crash; inside the default Box it is that design bit for bit."""
+    """The wide Box lets the guarded split design hover an unmodelled +80 % payload, which the
+    default +-8 m/s^2 v_z Box clips into a crash, and fly a start perturbation of five times the
+    default, which the default snap Box clips into divergence; where the default Box does not
+    clip it is that design bit for bit."""
     seeds = eval_seeds(2)
     scenario, kwargs = AXES["payload"].build(0.8)
     narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds,
                           "quad_env/Track-v2", kwargs)  # fmt: skip
     wide = run_episodes(make_controller("linear_error_observer_wide"), scenario, seeds, "quad_env/Track-v2", kwargs)
     assert all(r.termination_reason == "crash" for r in narrow) and not any(r.failed for r in wide)
+    scenario, kwargs = AXES["offset"].build(5.0)
+    seeds5 = eval_seeds(5)
+    narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds5,
+                          "quad_env/Track-v2", kwargs)  # fmt: skip
+    wide = run_episodes(make_controller("linear_error_observer_wide"), scenario, seeds5, "quad_env/Track-v2", kwargs)
+    assert any(r.termination_reason == "diverged" for r in narrow) and not any(r.failed for r in wide)
     for scen in ("nominal", "wind_constant_8.5"):
         a = run_episodes(make_controller("linear_error_observer_split_guarded"), scen, seeds)
         b = run_episodes(make_controller("linear_error_observer_wide"), scen, seeds)
         for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x.position, y.position)
-    with pytest.raises(ValueError, match="vz_max"):
-        make_controller("linear_error_observer_wide", vz_max=4.0)
+    with pytest.raises(ValueError, match="v_max"):
+        make_controller("linear_error_observer_wide", v_max=(1000.0, 1000.0, 4.0))
