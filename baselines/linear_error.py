@@ -379,6 +379,10 @@ class GuardedSplitObserver(SplitObserver):
 #: far inside the rotors' 4 F_max / m - g = 90 m/s^2. Snap: ten times the default, so the rotors'
 #: torque limits rather than the Box bound it.
 WIDE_V_MAX = (1000.0, 1000.0, 20.0)
+#: Setpoint limits of :class:`WideSplitObserver` (velocity, acceleration, jerk) [m/s, m/s^2,
+#: m/s^3]: the default's velocity limit; acceleration and jerk limits that a steady disturbance
+#: of up to ~15 m/s^2 (30 m/s of wind) can be held with, where the default's 6 m/s^2 clips it.
+WIDE_LIMITS = (2.0, 15.0, 150.0)
 
 
 class WideSplitObserver(GuardedSplitObserver):
@@ -391,24 +395,30 @@ class WideSplitObserver(GuardedSplitObserver):
     * snap: a large start perturbation or strong observation noise drives the x/y chain's snap
       past the default +-100 m/s^4, and the quartic chain under clipped feedback diverges.
 
+    And one is the guard's: the setpoint limits (2 m/s, 6 m/s^2, 60 m/s^3) clip the acceleration
+    setpoint that holds a strong steady disturbance (about the disturbance itself, 13 m/s^2 in
+    30 m/s of wind); :data:`WIDE_LIMITS` leave room for it.
+
     The observer is told the wider Box (it predicts from the clipped v). Everything else is the
-    guarded split design, so wherever the default Box does not clip it flies bit for bit as that
-    one (tested).
+    guarded split design, so wherever neither the default Box nor the default limits act it flies
+    bit for bit as that one (tested).
 
     Args:
         v_max: The layer's half-widths (v_x, v_y [m/s^4], v_z [m/s^2]), each at least the default.
+        limits: Setpoint limits of :func:`baselines.guard.limit_setpoints`.
         **kwargs: :class:`GuardedSplitObserver` arguments.
     """
 
     name = "linear_error_observer_wide"
 
-    def __init__(self, v_max: Sequence[float] = WIDE_V_MAX, **kwargs: Any) -> None:
+    def __init__(self, v_max: Sequence[float] = WIDE_V_MAX, limits: Sequence[float] | None = WIDE_LIMITS,
+                 **kwargs: Any) -> None:  # fmt: skip
         from quad_env.layers import DEFAULT_V_MAX
 
         v = tuple(float(x) for x in v_max)
         if len(v) != 3 or not all(np.isfinite(x) and x >= d for x, d in zip(v, DEFAULT_V_MAX, strict=True)):
             raise ValueError(f"v_max must be three finite numbers, each >= the default {DEFAULT_V_MAX}, got {v_max!r}")
-        super().__init__(**kwargs)
+        super().__init__(limits=limits, **kwargs)
         self.v_max = v
         self.observer.v_max = np.asarray(v)
 

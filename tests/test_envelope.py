@@ -60,8 +60,9 @@ def test_sweep_refines_to_what_direct_evaluation_says():
 def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
     """The wide Box lets the guarded split design hover an unmodelled +80 % payload, which the
     default +-8 m/s^2 v_z Box clips into a crash, and fly a start perturbation of five times the
-    default, which the default snap Box clips into divergence; where the default Box does not
-    clip it is that design bit for bit."""
+    default, which the default snap Box clips into divergence; its setpoint limits hold 30 m/s of
+    wind, which the default ones clip into divergence. Where neither acts it is that design bit
+    for bit."""
     seeds = eval_seeds(2)
     scenario, kwargs = AXES["payload"].build(0.8)
     narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds,
@@ -74,6 +75,11 @@ def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
                           "quad_env/Track-v2", kwargs)  # fmt: skip
     wide = run_episodes(make_controller("linear_error_observer_wide"), scenario, seeds5, "quad_env/Track-v2", kwargs)
     assert any(r.termination_reason == "diverged" for r in narrow) and not any(r.failed for r in wide)
+    scenario, kwargs = AXES["wind"].build(30.0)  # the acceleration setpoint that holds 30 m/s of wind
+    narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds,
+                          "quad_env/Track-v2", kwargs)  # fmt: skip
+    wide = run_episodes(make_controller("linear_error_observer_wide"), scenario, seeds, "quad_env/Track-v2", kwargs)
+    assert all(r.termination_reason == "diverged" for r in narrow) and not any(r.failed for r in wide)
     for scen in ("nominal", "wind_constant_8.5"):
         a = run_episodes(make_controller("linear_error_observer_split_guarded"), scen, seeds)
         b = run_episodes(make_controller("linear_error_observer_wide"), scen, seeds)
