@@ -15,13 +15,14 @@ constant hover-ish command; no peer terminates within the timed window except wh
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import time
 from collections.abc import Callable
 
 import numpy as np
+
+from quad_env.cli import parser
 
 os.environ.setdefault("SCIPY_ARRAY_API", "1")  # crazyflow refuses to load after scipy without it
 
@@ -111,11 +112,11 @@ def crazyflow_rows(sizes: list[int], calls: int, repeats: int) -> list[tuple[str
 
 
 def main(argv: list[str] | None = None) -> list[tuple[str, int, float]]:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("--calls", type=int, default=200, help="batch steps per timed run")
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64])
-    ap.add_argument("--crazyflow-sizes", type=int, nargs="+", default=[1, 64, 1024])
+    ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64], help="RotorPy vector sizes N")
+    ap.add_argument("--crazyflow-sizes", type=int, nargs="+", default=[1, 64, 1024], help="crazyflow vector sizes N")
     args = ap.parse_args(argv)
     rows: list[tuple[str, int, float]] = []
     for name, fn, sizes in (("rotorpy", rotorpy_rows, args.sizes), ("crazyflow", crazyflow_rows, args.crazyflow_sizes)):

@@ -10,7 +10,6 @@ Per physics step ratio = (seconds per env.step / physics steps per env step) / (
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import time
 
@@ -20,6 +19,7 @@ import numpy as np
 
 import quad_env
 from baselines import LinearErrorController
+from quad_env.cli import parser
 from quad_env.physics import installed_control
 
 PEERS = """Peers (RotorPy, crazyflow) are timed in the same run only with `--peers PYTHON`
@@ -298,7 +298,7 @@ CASES = {
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("--steps", type=int, default=3000, help="env steps per timed run")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure (median)")
     ap.add_argument("--vector", nargs="*", type=int, default=[1, 64, 1024], help="vector env sizes N")

@@ -18,7 +18,6 @@ episodes) and their CIs are over training seeds.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import os
@@ -31,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.registry import AGENTS
+from quad_env.cli import parser
 from quad_env.evaluation import EpisodeRecord, eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs, run_parallel
 from quad_env.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
@@ -298,15 +298,15 @@ def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--full", action="store_true", help="the full benchmark (several hours of CPU)")
-    ap.add_argument("--seeds", type=int, help="training seeds per mode (preset default)")
-    ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (preset default)")
-    ap.add_argument("--episodes", type=int, help="evaluation episodes per scenario (preset default)")
+    ap = parser(__doc__)
+    ap.add_argument("--full", action="store_true", help="the full preset (about two hours on 2 cores)")
+    ap.add_argument("--seeds", type=int, help="training seeds per kind (default: the preset's, quick 1, full 5)")
+    ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (default: the preset's per kind)")
+    ap.add_argument("--eval-seeds", type=int, help="evaluation seeds per scenario (default: quick 3, full 10)")
     ap.add_argument("--crash-seeds", type=int, default=None,
                     help="also run `hard` over this many evaluation seeds and report its failure rates "
                          "(preset default: full 100, quick 0)")  # fmt: skip
-    ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios (preset default)")
+    ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.envelope)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
@@ -314,9 +314,9 @@ def main(argv: list[str] | None = None) -> None:
                     help="agent kinds to train (agents.registry.AGENTS; default: the preset's)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=None,
                     help="evaluate these saved agents instead of training (labelled by their kind)")  # fmt: skip
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
-    ap.add_argument("--runs-dir", default="runs")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="parallel jobs (training runs, evaluations)")
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the jobs run")
+    ap.add_argument("--runs-dir", default="runs", help="parent of the training run directories")
     ap.add_argument("--out", default=None, help="results directory (default results/benchmark_<preset>)")
     ap.add_argument("--replot", default=None, metavar="DIR",
                     help="only redraw DIR/rmse_summary.png from DIR/episodes.csv")  # fmt: skip
@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> None:
     seeds = args.seeds or preset.seeds
     kinds = args.kinds or list(preset.timesteps)
     timesteps = {k: args.timesteps or preset.timesteps.get(k, AGENTS[k].timesteps) for k in KINDS}
-    episodes = args.episodes or preset.episodes
+    episodes = args.eval_seeds or preset.episodes
     scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
     out.mkdir(parents=True, exist_ok=True)
@@ -351,7 +351,7 @@ def main(argv: list[str] | None = None) -> None:
     t_start = time.perf_counter()
 
     if args.agents is None:
-        trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.workers, (),
+        trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.jobs, (),
                                args.backend, out / "cache")  # fmt: skip
     else:
         trained = [(kind_of_run(Path(path).parent), path, k, float("nan")) for k, path in enumerate(args.agents)]
@@ -366,7 +366,7 @@ def main(argv: list[str] | None = None) -> None:
     specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for mode, path, seed, _ in trained]  # fmt: skip
     jobs = [Job(spec, s, tuple(eval_seeds(episodes))) for spec in specs for s in scenarios]
-    records = run_jobs(jobs, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
+    records = run_jobs(jobs, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
     baseline_records = [r for r in records if "/" not in r.controller]
     rows = write_results(records, out)
     write_results(baseline_records, out / "baselines", plots=False)
@@ -374,7 +374,7 @@ def main(argv: list[str] | None = None) -> None:
     crash_md: list[str] = []
     if "hard" in scenarios and crash_seeds > episodes:
         more = [Job(spec, "hard", tuple(eval_seeds(crash_seeds)[episodes:])) for spec in specs]
-        extra = run_jobs(more, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
+        extra = run_jobs(more, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
         crash_md = crash_table([r for r in records if r.scenario == "hard"] + extra, crash_seeds)
 
     base_rows = summarize(baseline_records)
@@ -389,7 +389,7 @@ def main(argv: list[str] | None = None) -> None:
         # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
         wanted = set(BASELINES if env_baselines is None else env_baselines)
         env_specs = [x for x in specs if x.name.endswith("/s0") or x.name in wanted]
-        points = sweep(env_specs, tuple(AXES), env_seeds, env_refine, backend=args.backend, workers=args.workers,
+        points = sweep(env_specs, tuple(AXES), env_seeds, env_refine, backend=args.backend, workers=args.jobs,
                        cache_dir=out / "cache", grids=env_grids)  # fmt: skip
         report(points, tuple(AXES), out / "envelope", env_seeds, commands[0])
         envelope_md = "See [the envelope](envelope/envelope.md) for every plot and the RMSE at fixed magnitudes."

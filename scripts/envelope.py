@@ -12,12 +12,12 @@ breaking point is found: quad_env/envelope.py.
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 from pathlib import Path
 
 from baselines import CONTROLLERS
+from quad_env.cli import parser
 from quad_env.envelope import AXES, report, sweep
 from quad_env.jobs import PolicySpec
 
@@ -28,7 +28,7 @@ def agent_specs(paths: list[str]) -> list[PolicySpec]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("--controllers", nargs="*", default=list(CONTROLLERS), choices=list(CONTROLLERS),
                     metavar="NAME", help="baselines (default: all of baselines.CONTROLLERS)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")

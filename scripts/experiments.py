@@ -14,7 +14,6 @@ the headline suite, unless ``--scenarios`` says otherwise -- and appended to
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import sys
@@ -26,6 +25,7 @@ import numpy as np
 from agents.config import TrainConfig, apply_override
 from agents.policy import load_policy
 from agents.train import train
+from quad_env.cli import parser
 from quad_env.evaluation import evaluate
 from quad_env.stats import mean_ci95
 
@@ -98,7 +98,7 @@ def run(path: str | Path, seeds: int = 1, timesteps: int | None = None, sets: tu
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("config", nargs="?", help="a configuration file (agents/configs/*.yaml)")
     ap.add_argument("--list", action="store_true", help="list the recorded configurations and exit")
     ap.add_argument("--seeds", type=int, default=1, help="training seeds (default 1)")

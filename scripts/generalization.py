@@ -1,6 +1,6 @@
 r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
-    python scripts/generalization.py --from results/benchmark_v2 results/benchmark_v3_scheduled \
+    python scripts/generalization.py --results results/benchmark_v2 results/benchmark_v3_scheduled \
         results/benchmark_v4_isotropic results/benchmark_full_direct results/benchmark_v7_direct_isotropic \
         --out results/generalization
 
@@ -15,7 +15,6 @@ controller, a column per cell; agents: mean ± 95 % CI over training seeds), ``e
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import os
@@ -25,6 +24,7 @@ from pathlib import Path
 
 from benchmark import combined_table
 
+from quad_env.cli import parser
 from quad_env.evaluation import eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs
 from quad_env.reports import atomic_open, write_results
@@ -39,13 +39,13 @@ BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fas
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--from", dest="sources", nargs="+", required=True,
+    ap = parser(__doc__)
+    ap.add_argument("--results", dest="sources", nargs="+", required=True, metavar="DIR",
                     help="benchmark results directories (a later one's agent of a kind and seed wins)")  # fmt: skip
-    ap.add_argument("--out", default="results/generalization")
-    ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process")
+    ap.add_argument("--out", default="results/generalization", help="output directory")
+    ap.add_argument("--eval-seeds", type=int, default=10, help="evaluation seeds per cell")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2, help="parallel jobs")
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the jobs run")
     ap.add_argument("--cells", nargs="+", default=None, metavar="REF:SCENARIO",
                     help="only these cells (default: the held-out cells above)")  # fmt: skip
     args = ap.parse_args(argv)
@@ -60,9 +60,9 @@ def main(argv: list[str] | None = None) -> None:
     specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for kind, path, seed in trained]  # fmt: skip
-    seeds = tuple(eval_seeds(args.episodes))
+    seeds = tuple(eval_seeds(args.eval_seeds))
     jobs = [Job(spec, sc, seeds, env_kwargs=(("reference", ref),)) for spec in specs for ref, sc in cells_run]
-    records = run_jobs(jobs, backend=args.backend, workers=args.workers, cache_dir=out / "cache")
+    records = run_jobs(jobs, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
     # run_jobs returns the records in job order, one per seed: label each with its cell
     cell_of = [f"{dict(job.env_kwargs)['reference']}: {job.scenario}" for job in jobs for _ in job.seeds]
     labelled = [dataclasses.replace(r, scenario=cell) for r, cell in zip(records, cell_of, strict=True)]

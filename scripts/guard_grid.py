@@ -7,12 +7,11 @@ survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agent
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 from baselines import FastObserver, LinearErrorObserver, SplitObserver
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS
+from quad_env.cli import parser
 from quad_env.evaluation import eval_seeds, run_episodes
 
 DESIGNS = {"hand observer": LinearErrorObserver, "split observer": SplitObserver, "fast hand observer": FastObserver}
@@ -28,11 +27,11 @@ def cell(controller: object, seeds: list[int]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seeds", type=int, default=100, help="evaluation seeds of `hard`")
+    ap = parser(__doc__)
+    ap.add_argument("--eval-seeds", type=int, default=100, help="evaluation seeds of `hard`")
     args = ap.parse_args(argv)
-    seeds = eval_seeds(args.seeds)
-    print("Tilt guard (no setpoint limits): failed of", args.seeds, "(RMSE of the survivors, cm)\n")
+    seeds = eval_seeds(args.eval_seeds)
+    print("Tilt guard (no setpoint limits): failed of", args.eval_seeds, "(RMSE of the survivors, cm)\n")
     print("| controller | " + " | ".join("no guard" if t is None else f"{t} rad" for t in TILTS) + " |")
     print("|---|" + "---:|" * len(TILTS))
     for name, design in DESIGNS.items():

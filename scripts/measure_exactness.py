@@ -10,14 +10,13 @@ against the designed linear error ODE over 10 s.
 
 from __future__ import annotations
 
-import argparse
-
 import gymnasium as gym
 import numpy as np
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
 from quad_env.chain import expm
+from quad_env.cli import parser
 from quad_env.verification import aggressive_snap_sequence, open_loop_deviation
 
 
@@ -95,11 +94,11 @@ def in_loop_rows() -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seeds", type=int, default=3, help="random input sequences per row (max over them)")
+    ap = parser(__doc__)
+    ap.add_argument("--sequences", type=int, default=3, help="random input sequences per row (max over them)")
     ap.add_argument("--plot", default=None, help="also write the convergence figure to this PNG")
     args = ap.parse_args(argv)
-    table = open_loop_rows(list(range(args.seeds)))
+    table = open_loop_rows(list(range(args.sequences)))
     in_loop_rows()
     if args.plot:
         plot(table, args.plot)

@@ -12,12 +12,13 @@ under ``mujoco/include``) by compiling a small C program with ``offsetof``. It n
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from quad_env.cli import parser
 
 FIELDS = ("time", "qpos", "qvel", "ctrl", "userdata")
 
@@ -43,7 +44,7 @@ def layout(include: Path, compiler: str = "cc") -> dict[str, int]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("--include", default=None, help="the release's include directory (default: the installed wheel's)")
     ap.add_argument("--version", default=None, help="the release the headers belong to (default: the installed one)")
     ap.add_argument("--cc", default=os.environ.get("CC", "cc"), help="C compiler (default $CC or cc)")

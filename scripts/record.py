@@ -1,8 +1,8 @@
 """Record videos: one MP4 per controller and scenario, headless (MUJOCO_GL=egl).
 
-    python scripts/record.py --controllers linear_error --agent runs/<run>/final_model.zip \\
+    python scripts/record.py --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios nominal wind_constant_8.5 --out videos/
-    python scripts/record.py --controllers linear_error --agent runs/<run>/final_model.zip \\
+    python scripts/record.py --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios wind_constant_8.5 --strip docs/strip_wind.png --out videos/
 
 Each frame is the env's own ``rgb_array`` render (side camera by default: the figure-8 lies in
@@ -15,13 +15,14 @@ column per time in ``--strip-times``.
 
 from __future__ import annotations
 
-import argparse
 import os
 import shlex
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from quad_env.cli import parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -85,24 +86,30 @@ def write_mp4(frames: list[np.ndarray], path: Path, fps: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controllers", nargs="*", default=["linear_error"], help="baseline names")
-    ap.add_argument("--agent", nargs="*", default=[], help="saved agents (final_model.zip)")
-    ap.add_argument("--scenarios", nargs="+", default=["nominal"])
-    ap.add_argument("--env-id", default="quad_env/Track-v2")
-    ap.add_argument("--seconds", type=float, default=10.0)
-    ap.add_argument("--fps", type=int, default=25)
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=480)
-    ap.add_argument("--camera", default="side", choices=["side", "chase"])
-    ap.add_argument("--out", default="videos")
+    ap = parser(__doc__)
+    ap.add_argument("--controllers", nargs="*", default=["linear_error"], help="baselines by name")
+    ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
+    ap.add_argument("--scenarios", nargs="+", default=["nominal"], help="scenarios")
+    ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
+    ap.add_argument("--seconds", type=float, default=10.0, help="length of each video [s]")
+    ap.add_argument("--fps", type=int, default=25, help="frames per second")
+    ap.add_argument("--width", type=int, default=640, help="frame width [px]")
+    ap.add_argument("--height", type=int, default=480, help="frame height [px]")
+    ap.add_argument("--camera", default="side", choices=["side", "chase"], help="camera")
+    ap.add_argument("--out", default="videos", help="output directory")
     ap.add_argument("--strip", default=None, help="also write this PNG: a row per controller, a column per time")
-    ap.add_argument("--strip-times", type=float, nargs="+", default=[1.0, 3.0, 5.0, 7.0, 9.0])
+    ap.add_argument(
+        "--strip-times",
+        type=float,
+        nargs="+",
+        default=[1.0, 3.0, 5.0, 7.0, 9.0],
+        help="times [s] of the strip's columns",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for name, policy in _policies(args.controllers, args.agent):
+    for name, policy in _policies(args.controllers, args.agents):
         for scenario in args.scenarios:
             frames, times = record_episode(policy, name, scenario, args.seconds, args.fps, args.width, args.height,
                                            args.camera, args.env_id)  # fmt: skip

@@ -2,7 +2,7 @@
 
     python scripts/train.py --mode residual                    # the default residual agent (2M timesteps)
     python scripts/train.py --mode direct                      # the default direct agent (3M timesteps)
-    python scripts/train.py --agent residual_mlp --seed 1      # another default kind (agents.registry.AGENTS)
+    python scripts/train.py --kind residual_mlp --seed 1       # another default kind (agents.registry.AGENTS)
     python scripts/train.py --config agents/configs/direct-mlp.yaml   # a recorded configuration
     python scripts/train.py --mode direct --set ppo.gamma=0.995 --set n_envs=256
     python scripts/train.py --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
@@ -14,28 +14,28 @@ agents/train.py); TensorBoard: ``tensorboard --logdir runs``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from agents.config import TrainConfig, apply_override
 from agents.registry import ACTORS, AGENTS
 from agents.train import train
+from quad_env.cli import parser
 
 _KIND = "the agent kind's"
 
 
 def main(argv: list[str] | None = None) -> None:
     d = TrainConfig.__dataclass_fields__
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--mode", choices=["residual", "direct"], default=None,
                      help="train the default agent of this mode (the kind of the same name)")  # fmt: skip
-    src.add_argument("--agent", choices=list(AGENTS), default=None, help="train this default agent kind")
+    src.add_argument("--kind", choices=list(AGENTS), default=None, help="train this default agent kind")
     src.add_argument("--config", default=None, metavar="FILE", help="train the resolved configuration in FILE")
     ap.add_argument("--env-id", default=None, help=f"registered env id (default {d['env_id'].default})")
     ap.add_argument("--timesteps", type=int, default=None, help=f"PPO timesteps (default: {_KIND} budget)")
     ap.add_argument("--seed", type=int, default=None, help="training seed (default 0)")
-    ap.add_argument("--scenario", default=None, help=f"training scenario (default: {_KIND})")
+    ap.add_argument("--train-scenario", default=None, help=f"training scenario (default: {_KIND})")
     ap.add_argument("--actor", choices=list(ACTORS), default=None, help=f"actor architecture (default: {_KIND})")
     ap.add_argument("--n-envs", type=int, default=None, help=f"envs per rollout (default: {_KIND})")
     ap.add_argument("--observer-taus", type=float, nargs="*", default=None,
@@ -59,10 +59,10 @@ def main(argv: list[str] | None = None) -> None:
     fields: dict = {}
     if args.config is not None:
         fields = TrainConfig.from_file(args.config).to_dict()
-    elif args.agent or args.mode:
-        fields["agent"] = args.agent or args.mode
-    given = {"env_id": args.env_id, "total_timesteps": args.timesteps, "seed": args.seed, "scenario": args.scenario,
-             "actor": args.actor, "n_envs": args.n_envs, "eval_freq": args.eval_freq,
+    elif args.kind or args.mode:
+        fields["agent"] = args.kind or args.mode
+    given = {"env_id": args.env_id, "total_timesteps": args.timesteps, "seed": args.seed,
+             "scenario": args.train_scenario, "actor": args.actor, "n_envs": args.n_envs, "eval_freq": args.eval_freq,
              "checkpoint_freq": args.checkpoint_freq, "runs_dir": args.runs_dir,
              "observer_taus": None if args.observer_taus is None else tuple(args.observer_taus)}  # fmt: skip
     fields.update({k: v for k, v in given.items() if v is not None})

@@ -4,7 +4,7 @@
 A refactor that must not change behaviour is checked with it: record on the old code, compare on the
 new one (bit for bit: the maximum absolute difference is printed and must be 0).
 
-    python scripts/trajectory_fingerprint.py --out /tmp/before.npz
+    python scripts/trajectory_fingerprint.py --write /tmp/before.npz
     python scripts/trajectory_fingerprint.py --compare /tmp/before.npz
 
 Actions are the analytic controller's plus a seeded random perturbation (so the law sees varied
@@ -13,7 +13,6 @@ inputs, the clip bounds included); episodes that end are reset with the next see
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import gymnasium as gym
@@ -21,6 +20,7 @@ import numpy as np
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
+from quad_env.cli import parser
 from quad_env.tasks import REWARD_TERMS
 from quad_env.vector import QuadVectorEnv
 
@@ -87,15 +87,15 @@ def record() -> dict[str, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = parser(__doc__)
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--out", help="write the recording here (.npz)")
+    g.add_argument("--write", metavar="FILE", help="write the recording to this .npz file")
     g.add_argument("--compare", help="compare with this recording; exit 1 on any difference")
     args = p.parse_args(argv)
     rec = record()
-    if args.out:
-        np.savez_compressed(args.out, **rec)
-        print(f"wrote {args.out}: " + ", ".join(f"{k} {v.shape}" for k, v in rec.items()))
+    if args.write:
+        np.savez_compressed(args.write, **rec)
+        print(f"wrote {args.write}: " + ", ".join(f"{k} {v.shape}" for k, v in rec.items()))
         return 0
     ref = np.load(args.compare)
     worst = 0.0

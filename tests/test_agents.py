@@ -226,8 +226,8 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
     assert resumed >= ckpt_steps + 1024  # continued from the checkpoint's count, not from zero
     assert len((run_dir / "command.txt").read_text().splitlines()) == 2
     out = tmp_path / "eval"
-    proc = run("scripts/evaluate.py", "--controllers", "linear_error", "--agent", str(run_dir / "final_model.zip"),
-               "--scenarios", "nominal", "--episodes", "1", "--out", str(out), "--no-plots")  # fmt: skip
+    proc = run("scripts/evaluate.py", "--controllers", "linear_error", "--agents", str(run_dir / "final_model.zip"),
+               "--scenarios", "nominal", "--eval-seeds", "1", "--out", str(out), "--no-plots")  # fmt: skip
     assert run_dir.name in proc.stdout
     policy = load_policy(run_dir / "final_model.zip")
     assert policy.io.mode == "residual" and policy.obs_rms is not None

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow  # every test here runs a CLI in a subprocess
 def test_evaluate_cli(tmp_path):
     out = tmp_path / "eval"
     proc = run("scripts/evaluate.py", "--controllers", "linear_error", "se3", "--scenarios", "nominal", "delay",
-               "--episodes", "1", "--workers", "2", "--out", str(out))  # fmt: skip
+               "--eval-seeds", "1", "--jobs", "2", "--out", str(out))  # fmt: skip
     assert "| linear_error | nominal |" in proc.stdout
     assert (out / "summary.md").read_text().count("\n") == 2 + 4
     assert (out / "command.txt").exists() and (out / "rmse_by_scenario.png").exists()
@@ -31,15 +31,15 @@ def test_bench_speed_cli():
 
 
 def test_measure_exactness_cli():
-    proc = run("scripts/measure_exactness.py", "--seeds", "1")
+    proc = run("scripts/measure_exactness.py", "--sequences", "1")
     assert "| exact | filter | 5 |" in proc.stdout and "figure8" in proc.stdout
 
 
 def test_benchmark_cli_tiny(tmp_path):
     out = tmp_path / "bench"
-    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
+    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--workers", "2", "--crash-seeds", "2")  # fmt: skip
+               "--jobs", "2", "--crash-seeds", "2")  # fmt: skip
     text = (out / "benchmark.md").read_text()
     assert "## Verdict" in text and "| ppo_residual | hard |" in text
     assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
@@ -57,8 +57,8 @@ def test_benchmark_cli_tiny(tmp_path):
     (out / "rmse_summary.png").unlink()
     run("scripts/benchmark.py", "--replot", str(out))  # redrawn from episodes.csv alone
     assert (out / "rmse_summary.png").exists()
-    gen = run("scripts/generalization.py", "--from", str(out), "--out", str(tmp_path / "gen"), "--episodes", "1",
-              "--workers", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
+    gen = run("scripts/generalization.py", "--results", str(out), "--out", str(tmp_path / "gen"), "--eval-seeds", "1",
+              "--jobs", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen
     assert "direct PPO: isotropic linear actor, trained on the nominal model (1 seeds)" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
@@ -72,9 +72,9 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     """--backend ray runs the training jobs (seeds x agent kinds) as Ray tasks too, on a local cluster."""
     require("ray")
     out = tmp_path / "bench"
-    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
+    proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
                "--scenarios", "nominal", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--workers", "2", "--backend", "ray")  # fmt: skip
+               "--jobs", "2", "--backend", "ray")  # fmt: skip
     assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
@@ -100,8 +100,8 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     import time
 
     out, runs = tmp_path / "bench", tmp_path / "runs"
-    args = [sys.executable, "scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--episodes", "1",
-            "--scenarios", "nominal", "--runs-dir", str(runs), "--out", str(out), "--workers", "1"]  # fmt: skip
+    args = [sys.executable, "scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
+            "--scenarios", "nominal", "--runs-dir", str(runs), "--out", str(out), "--jobs", "1"]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)  # fmt: skip
@@ -123,7 +123,7 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
 
 def test_guard_grid_cli_tiny():
     """scripts/guard_grid.py on two evaluation seeds prints both grids and the without-tilt line."""
-    out = run("scripts/guard_grid.py", "--seeds", "2").stdout
+    out = run("scripts/guard_grid.py", "--eval-seeds", "2").stdout
     assert "| hand observer | 0 (" in out and "| fast hand observer |" in out
     assert "(2.0, 6.0, 60.0)" in out and "without the tilt guard: hand observer 0 (" in out
 
@@ -226,3 +226,38 @@ def test_envelope_cli_tiny_and_resumed(tmp_path):
     assert rows[0] == "controller,axis,magnitude,rmse_m,failed,seeds" and len(rows) > 2 * 6
     again = run(*args)
     assert "reused" in again.stdout and (out / "envelope.md").read_text() == text
+
+
+def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch):
+    """Each script's parser (built by quad_env.cli.parser): every option has a help text, and the
+    shared flags mean one thing (--eval-seeds and --jobs are numbers, --out a directory default)."""
+    import argparse
+
+    seen: dict[str, argparse.ArgumentParser] = {}
+
+    def capture(self, args=None, namespace=None):
+        raise _ParsedError(self)
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
+    names = sorted(p.stem for p in (ROOT / "scripts").glob("*.py"))
+    for name in names:
+        mod = script(name)
+        try:
+            mod.main([])
+        except _ParsedError as parsed:
+            seen[name] = parsed.parser
+    assert set(seen) == set(names)
+    for name, p in seen.items():
+        assert p.formatter_class.__name__ == "HelpFormatter", name
+        for action in p._actions:
+            if action.option_strings and action.dest != "help":
+                assert action.help, (name, action.option_strings)
+            if "--eval-seeds" in action.option_strings or "--jobs" in action.option_strings:
+                assert action.type is int, (name, action.option_strings)
+            assert not {"--episodes", "--workers", "--agent", "--from"} & set(action.option_strings), name
+
+
+class _ParsedError(Exception):
+    def __init__(self, parser) -> None:
+        super().__init__("parsed")
+        self.parser = parser
