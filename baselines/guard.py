@@ -17,9 +17,17 @@ termination. The guard lifts v_z to
 
     v_z >= |(x'', y'')| / tan(theta_max) - g,
 
-giving attitude priority over z when the thrust margin runs out. The drag terms are left out
-(the flat observation carries velocity errors, not velocities; at the figure-8's ~2 m/s they
-shift the bound by about 1 m/s^2, which the choice of theta_max absorbs).
+giving attitude priority over z when the thrust margin runs out. With the "flat"
+observation the drag terms are left out (it carries velocity errors, not velocities; at the
+figure-8's ~2 m/s they shift the bound by about 1 m/s^2, which the choice of theta_max absorbs);
+with the "full" one (reference velocity included) they are in, exactly.
+
+**Thrust floor** (``guard_tilt(..., min_thrust=...)``). Near free fall the x/y chain's input
+matrix B = 2 S W shrinks with the thrust S: the attitude that holds the lateral acceleration then
+moves ever faster, and the tilt runs past the envelope before a v_z raised through the layer's
+filter takes effect. A floor v_z >= -(1 - s) g keeps S >= s m g, so the chain keeps its authority
+where a reference asks for near free fall (the figure-8 past 1.6 times its speed); the height
+error this costs is the price of staying inside the envelope.
 
 **Setpoint limits** (:func:`limit_setpoints`). The x/y law (32)/(33) multiplied out of a cascade,
 
@@ -41,28 +49,44 @@ from collections.abc import Sequence
 import numpy as np
 
 from quad_env.params import QuadParams
-from quad_env.tasks import OBS
+from quad_env.tasks import FULL_OBS_DIM, OBS
 
 #: Default guard tilt theta_max [rad] (60 deg, 10 deg inside the 70 deg termination).
 GUARD_TILT = math.radians(60.0)
 #: Default setpoint limits (velocity, acceleration, jerk error) [m/s, m/s^2, m/s^3].
 SETPOINT_LIMITS = (2.0, 6.0, 60.0)
-_GRAVITY = QuadParams().gravity  # the model's g, read once (vz_floor runs every agent step)
+_PARAMS = QuadParams()  # the model's parameters, read once (vz_floor runs every agent step)
+_GRAVITY = _PARAMS.gravity
 
 
 def vz_floor(obs: np.ndarray, max_tilt: float, gravity: float | None = None) -> np.ndarray:
     """The lowest v_z [m/s^2] (n,) that keeps the thrust axis within ``max_tilt`` [rad] for the
-    lateral acceleration in the flat observations ``obs`` (n, >= OBS_DIM)."""
+    lateral acceleration in the observations ``obs`` (n, >= OBS_DIM).
+
+    With the "full" observation (it carries the reference velocity, so the velocity is known) the
+    model's linear drag enters both sides of tan(theta) exactly; with the "flat" one it is left
+    out (module docstring)."""
     g = _GRAVITY if gravity is None else float(gravity)
     a = np.asarray(obs[:, OBS.e_a], dtype=np.float64) + obs[:, OBS.ref_acc]  # float64 whatever obs is
-    return np.hypot(a[:, 0], a[:, 1]) / math.tan(max_tilt) - g
+    if obs.shape[1] < FULL_OBS_DIM:
+        return np.hypot(a[:, 0], a[:, 1]) / math.tan(max_tilt) - g
+    vel = np.asarray(obs[:, OBS.e_v], dtype=np.float64) + obs[:, OBS.ref_vel]
+    d = np.asarray(_PARAMS.drag) / _PARAMS.mass
+    lateral = np.hypot(a[:, 0] + d[0] * vel[:, 0], a[:, 1] + d[1] * vel[:, 1])
+    return lateral / math.tan(max_tilt) - g - d[2] * vel[:, 2]
 
 
-def guard_tilt(v: np.ndarray, obs: np.ndarray, max_tilt: float) -> np.ndarray:
-    """Raise v_z (column 2 of ``v`` (n, >= 3), in place) to :func:`vz_floor`; returns ``v``."""
+def guard_tilt(v: np.ndarray, obs: np.ndarray, max_tilt: float, min_thrust: float = 0.0) -> np.ndarray:
+    """Raise v_z (column 2 of ``v`` (n, >= 3), in place) to :func:`vz_floor`, and with
+    ``min_thrust`` > 0 also to -(1 - min_thrust) g: the collective thrust then stays above
+    ``min_thrust`` m g (the thrust floor; see the module docstring). Returns ``v``."""
     if not (0.0 < max_tilt < math.pi / 2):
         raise ValueError(f"max_tilt must be in (0, pi/2) rad, got {max_tilt!r}")
+    if not (0.0 <= min_thrust < 1.0):
+        raise ValueError(f"min_thrust must be in [0, 1), got {min_thrust!r}")
     np.maximum(v[:, 2], vz_floor(obs, max_tilt), out=v[:, 2])
+    if min_thrust > 0.0:
+        np.maximum(v[:, 2], -(1.0 - min_thrust) * _GRAVITY, out=v[:, 2])
     return v
 
 

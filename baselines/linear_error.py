@@ -265,13 +265,14 @@ class LinearErrorObserver(Controller):
         params: The model's parameters (for ``gains="model"``; default ``QuadParams()``).
         tilt_guard: Guard tilt [rad] of :func:`baselines.guard.guard_tilt` applied to the final v
             (the observer is told the guarded v), or None for no guard.
+        min_thrust: Thrust floor of the guard, a fraction of m g (0: none; needs ``tilt_guard``).
         **kwargs: :class:`LinearErrorController` arguments.
     """
 
     name = "linear_error_observer"
 
     def __init__(self, tau: float = 1.5, gains: str = "b2", params: QuadParams | None = None,
-                 tilt_guard: float | None = None, **kwargs: Any) -> None:  # fmt: skip
+                 tilt_guard: float | None = None, min_thrust: float = 0.0, **kwargs: Any) -> None:  # fmt: skip
         from baselines.observer import DisturbanceObserver
 
         if not np.isscalar(tau):
@@ -284,7 +285,9 @@ class LinearErrorObserver(Controller):
         self.observer = DisturbanceObserver(self.law.hold_dt or 0.02, self.law.vz_bandwidth, tau)
         if tilt_guard is not None and not (0.0 < tilt_guard < np.pi / 2):
             raise ValueError(f"tilt_guard must be None or in (0, pi/2) rad, got {tilt_guard!r}")
-        self.tilt_guard = tilt_guard
+        if min_thrust and tilt_guard is None:
+            raise ValueError("min_thrust is part of the tilt guard: give tilt_guard too")
+        self.tilt_guard, self.min_thrust = tilt_guard, float(min_thrust)
 
     def reset(self) -> None:
         self.observer.reset()
@@ -293,7 +296,7 @@ class LinearErrorObserver(Controller):
         d_hat = self._estimate(self.observer.update(obs))
         v = self.law.act(obs) - self.gains * d_hat
         if self.tilt_guard is not None:
-            guard_tilt(v, obs, self.tilt_guard)
+            guard_tilt(v, obs, self.tilt_guard, self.min_thrust)
         self.observer.applied(v)
         return v
 
@@ -383,6 +386,8 @@ WIDE_V_MAX = (1000.0, 1000.0, 20.0)
 #: m/s^3]: the default's velocity limit; acceleration and jerk limits that a steady disturbance
 #: of up to ~15 m/s^2 (30 m/s of wind) can be held with, where the default's 6 m/s^2 clips it.
 WIDE_LIMITS = (2.0, 15.0, 150.0)
+#: Thrust floor of :class:`WideSplitObserver`'s tilt guard, a fraction of m g.
+WIDE_MIN_THRUST = 0.4
 
 
 class WideSplitObserver(GuardedSplitObserver):
@@ -395,30 +400,36 @@ class WideSplitObserver(GuardedSplitObserver):
     * snap: a large start perturbation or strong observation noise drives the x/y chain's snap
       past the default +-100 m/s^4, and the quartic chain under clipped feedback diverges.
 
-    And one is the guard's: the setpoint limits (2 m/s, 6 m/s^2, 60 m/s^3) clip the acceleration
-    setpoint that holds a strong steady disturbance (about the disturbance itself, 13 m/s^2 in
-    30 m/s of wind); :data:`WIDE_LIMITS` leave room for it.
+    The others are the guards': the setpoint limits (2 m/s, 6 m/s^2, 60 m/s^3) clip the
+    acceleration setpoint that holds a strong steady disturbance (about the disturbance itself,
+    13 m/s^2 in 30 m/s of wind), where :data:`WIDE_LIMITS` leave room for it; the tilt guard
+    ignores drag with the flat observation, where this design reads the "full" one (the reference
+    velocity) and takes drag into the bound exactly; and near free fall (a figure-8 past 1.6 times
+    its speed asks for it) the thrust, and with it the x/y chain's authority, vanishes: a thrust
+    floor of :data:`WIDE_MIN_THRUST` m g keeps it, at the cost of the height error it takes.
 
     The observer is told the wider Box (it predicts from the clipped v). Everything else is the
-    guarded split design, so wherever neither the default Box nor the default limits act it flies
-    bit for bit as that one (tested).
+    guarded split design: where none of these acts it flies as that one (tested).
 
     Args:
         v_max: The layer's half-widths (v_x, v_y [m/s^4], v_z [m/s^2]), each at least the default.
         limits: Setpoint limits of :func:`baselines.guard.limit_setpoints`.
+        min_thrust: The tilt guard's thrust floor, a fraction of m g.
         **kwargs: :class:`GuardedSplitObserver` arguments.
     """
 
     name = "linear_error_observer_wide"
 
+    observation = "full"
+
     def __init__(self, v_max: Sequence[float] = WIDE_V_MAX, limits: Sequence[float] | None = WIDE_LIMITS,
-                 **kwargs: Any) -> None:  # fmt: skip
+                 min_thrust: float = WIDE_MIN_THRUST, **kwargs: Any) -> None:  # fmt: skip
         from quad_env.layers import DEFAULT_V_MAX
 
         v = tuple(float(x) for x in v_max)
         if len(v) != 3 or not all(np.isfinite(x) and x >= d for x, d in zip(v, DEFAULT_V_MAX, strict=True)):
             raise ValueError(f"v_max must be three finite numbers, each >= the default {DEFAULT_V_MAX}, got {v_max!r}")
-        super().__init__(limits=limits, **kwargs)
+        super().__init__(limits=limits, min_thrust=min_thrust, **kwargs)
         self.v_max = v
         self.observer.v_max = np.asarray(v)
 

@@ -125,3 +125,42 @@ def test_guards_fly_the_hard_transients_that_crash_the_hand_observers():
     for ctl in (GuardedObserver(), GuardedSplitObserver()):
         records = run_episodes(ctl, "hard", seeds, v1)
         assert not any(r.failed for r in records) and max(r.rmse for r in records) < 0.6, [r.rmse for r in records]
+
+
+def test_floor_with_the_full_observation_is_the_tilt_bound_with_drag():
+    """With the reference velocity in the observation ("full") the floor takes the model's linear
+    drag in: the force the model needs at v_z = floor (linearization.flat_state, drag included)
+    leans by exactly max_tilt."""
+    from quad_env import frames
+    from quad_env.linearization import flat_state, split_quaternion
+    from quad_env.tasks import FULL_OBS_DIM
+
+    rng = np.random.default_rng(2)
+    n = 50
+    obs = rng.normal(size=(n, FULL_OBS_DIM))
+    obs[:, OBS.ref_vel] = rng.uniform(-3.0, 3.0, size=(n, 3))
+    p = QuadParams()
+    for max_tilt in (0.6, GUARD_TILT):
+        floor = vz_floor(obs, max_tilt)
+        vel = obs[:, OBS.e_v] + obs[:, OBS.ref_vel]
+        acc = obs[:, OBS.e_a] + obs[:, OBS.ref_acc]
+        acc[:, 2] = floor
+        for i in range(n):
+            ned = frames.vec_world_to_ned(np.array([np.zeros(3), vel[i], acc[i], np.zeros(3)]))
+            state, _, _ = flat_state(*ned, 0.0, p)
+            qx, qy, *_ = split_quaternion(state.quaternion)
+            gamma = 2.0 * (qx * qx + qy * qy) - 1.0  # = -cos(tilt of the thrust axis)
+            assert math.acos(-gamma) == pytest.approx(max_tilt, abs=1e-9)
+
+
+def test_thrust_floor_keeps_the_collective_thrust_above_its_fraction():
+    obs = _obs(np.zeros((3, 2)))
+    v = np.array([[0.0, 0.0, -9.5], [0.0, 0.0, -3.0], [0.0, 0.0, -9.7]])
+    out = guard_tilt(v.copy(), obs, GUARD_TILT, min_thrust=0.4)
+    assert out[0, 2] == pytest.approx(-0.6 * G) and out[2, 2] == pytest.approx(-0.6 * G)
+    assert out[1, 2] == -3.0  # above the floor: untouched
+    np.testing.assert_array_equal(guard_tilt(v.copy(), obs, GUARD_TILT), np.maximum(v, [[-np.inf, -np.inf, -G]]))
+    with pytest.raises(ValueError, match="min_thrust"):
+        guard_tilt(v.copy(), obs, GUARD_TILT, min_thrust=1.0)
+    with pytest.raises(ValueError, match="min_thrust"):
+        LinearErrorObserver(min_thrust=0.4)  # a floor without the guard it belongs to
