@@ -261,3 +261,63 @@ class _ParsedError(Exception):
     def __init__(self, parser) -> None:
         super().__init__("parsed")
         self.parser = parser
+
+
+#: What each README command gets appended in the test (argparse: a later flag wins), so that
+#: it runs with a tiny budget; a script the README shows that is missing here fails the test.
+TINY = {
+    "train.py": ["--timesteps", "1024", "--no-progress"],
+    "evaluate.py": ["--eval-seeds", "1", "--scenarios", "nominal", "--no-plots"],
+    "record.py": ["--seconds", "0.2", "--width", "96", "--height", "72"],
+    "envelope.py": ["--axes", "delay", "--eval-seeds", "1", "--refine", "0"],
+    "benchmark.py": ["--timesteps", "1024", "--seeds", "1", "--eval-seeds", "1", "--scenarios", "nominal",
+                     "--crash-seeds", "0", "--no-envelope", "--kinds", "direct"],
+    "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8"],
+}  # fmt: skip
+
+
+def readme_commands() -> list[list[str]]:
+    """The ``python scripts/...`` commands of the README's bash blocks, split into arguments."""
+    import re
+    import shlex
+
+    text = (ROOT / "README.md").read_text()
+    out = []
+    for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
+        for line in block.splitlines():
+            line = line.split("  #")[0].strip()
+            if line.startswith("python scripts/"):
+                out.append(shlex.split(line)[1:])
+    return out
+
+
+def test_every_readme_command_runs_with_a_tiny_budget(tmp_path):
+    """Each command the README shows, in order, with a tiny budget and outputs in a temporary
+    folder; ``runs/<run>`` is the run the README's first training command made."""
+    cmds = readme_commands()
+    assert cmds and cmds[0][0] == "scripts/train.py"  # the training command comes first: the others use its run
+    runs, run_dir = tmp_path / "runs", None
+    for k, cmd in enumerate(cmds):
+        name = Path(cmd[0]).name
+        assert name in TINY, f"README command {cmd} has no tiny budget in TINY"
+        if run_dir is not None:
+            cmd = [a.replace("runs/<run>", str(run_dir)) for a in cmd]
+        assert not any("<" in a for a in cmd), cmd
+        extra = ["--runs-dir", str(runs)] if name in ("train.py", "benchmark.py", "experiments.py") else []
+        if name in ("evaluate.py", "record.py", "envelope.py", "benchmark.py"):
+            extra += ["--out", str(tmp_path / f"out{k}")]
+        run(*cmd, *TINY[name], *extra)
+        if name == "train.py" and run_dir is None:
+            run_dir = next(runs.iterdir())
+
+
+def test_the_readme_python_example_runs_and_prints_what_it_says():
+    import re
+    import subprocess
+
+    (code,) = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
+    proc = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, cwd=ROOT,
+                          timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    error, reason = proc.stdout.split()
+    assert 0.05 < float(error) < 0.2 and reason == "None"  # the README: about 0.12 m, no failure
