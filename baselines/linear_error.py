@@ -24,6 +24,7 @@ Two ways to run it:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -388,6 +389,9 @@ WIDE_V_MAX = (1000.0, 1000.0, 20.0)
 WIDE_LIMITS = (2.0, 15.0, 150.0)
 #: Thrust floor of :class:`WideSplitObserver`'s tilt guard, a fraction of m g.
 WIDE_MIN_THRUST = 0.4
+#: :class:`WideSplitObserver`'s guard tilt [rad] (65 deg): a steady 35 m/s wind alone needs ~58 deg
+#: of tilt, which the default 60 deg (the hand designs') caps.
+WIDE_TILT = math.radians(65.0)
 
 
 class WideSplitObserver(GuardedSplitObserver):
@@ -406,7 +410,8 @@ class WideSplitObserver(GuardedSplitObserver):
     ignores drag with the flat observation, where this design reads the "full" one (the reference
     velocity) and takes drag into the bound exactly; and near free fall (a figure-8 past 1.6 times
     its speed asks for it) the thrust, and with it the x/y chain's authority, vanishes: a thrust
-    floor of :data:`WIDE_MIN_THRUST` m g keeps it, at the cost of the height error it takes.
+    floor of :data:`WIDE_MIN_THRUST` m g keeps it, at the cost of the height error it takes; with
+    that floor the guard tilt can be :data:`WIDE_TILT`, which a steady 35 m/s wind needs.
 
     The observer is told the wider Box (it predicts from the clipped v). Everything else is the
     guarded split design: where none of these acts it flies as that one (tested).
@@ -415,6 +420,7 @@ class WideSplitObserver(GuardedSplitObserver):
         v_max: The layer's half-widths (v_x, v_y [m/s^4], v_z [m/s^2]), each at least the default.
         limits: Setpoint limits of :func:`baselines.guard.limit_setpoints`.
         min_thrust: The tilt guard's thrust floor, a fraction of m g.
+        tilt_guard: The tilt guard's angle [rad].
         **kwargs: :class:`GuardedSplitObserver` arguments.
     """
 
@@ -423,13 +429,14 @@ class WideSplitObserver(GuardedSplitObserver):
     observation = "full"
 
     def __init__(self, v_max: Sequence[float] = WIDE_V_MAX, limits: Sequence[float] | None = WIDE_LIMITS,
-                 min_thrust: float = WIDE_MIN_THRUST, **kwargs: Any) -> None:  # fmt: skip
+                 min_thrust: float = WIDE_MIN_THRUST, tilt_guard: float | None = WIDE_TILT,
+                 **kwargs: Any) -> None:  # fmt: skip
         from quad_env.layers import DEFAULT_V_MAX
 
         v = tuple(float(x) for x in v_max)
         if len(v) != 3 or not all(np.isfinite(x) and x >= d for x, d in zip(v, DEFAULT_V_MAX, strict=True)):
             raise ValueError(f"v_max must be three finite numbers, each >= the default {DEFAULT_V_MAX}, got {v_max!r}")
-        super().__init__(limits=limits, min_thrust=min_thrust, **kwargs)
+        super().__init__(limits=limits, min_thrust=min_thrust, tilt_guard=tilt_guard, **kwargs)
         self.v_max = v
         self.observer.v_max = np.asarray(v)
 

@@ -208,12 +208,22 @@ TABLE_ROWS = (
 )  # fmt: skip
 
 
-def combined_table(records: list[EpisodeRecord], scenarios: list[str]) -> str:
+#: The README's rows: the paper's law, the hand observer, the best hand design, the two classic
+#: controllers, the four agent kinds (short labels).
+README_ROWS = (
+    ("analytic (the paper's law)", "linear_error"), ("+ hand observer", "linear_error_observer"),
+    ("+ wide hand design", "linear_error_observer_wide"), ("SE(3)", "se3"), ("PID", "pid"),
+    ("residual PPO (default)", "ppo_residual"), ("residual PPO, MLP actor", "ppo_residual_mlp"),
+    ("direct PPO", "ppo_direct"), ("direct PPO, randomised", "ppo_direct_randomized"),
+)  # fmt: skip
+
+
+def combined_table(records: list[EpisodeRecord], scenarios: list[str], rows: tuple = TABLE_ROWS) -> str:
     """Markdown: a row per controller, a column per scenario, RMSE [cm] mean ± 95 % CI (agents:
     over training seeds; controllers: over evaluation seeds) and the failure rate where not 0."""
     base = {(r.controller, r.scenario): r for r in summarize([r for r in records if "/" not in r.controller])}
     lines = ["| controller | " + " | ".join(scenarios) + " |", "|---|" + "---:|" * len(scenarios)]
-    for label, name in TABLE_ROWS:
+    for label, name in rows:
         if name.startswith("ppo_"):
             rows = {x["scenario"]: x for x in agent_rows(records, name, scenarios)}
             if not rows:
@@ -323,6 +333,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--table", nargs="+", default=None, metavar="DIR",
                     help="only print the combined results table of DIR/episodes.csv (several DIRs: a later "
                          "DIR's record replaces the same controller, scenario and seed)")  # fmt: skip
+    ap.add_argument("--short", action="store_true", help="with --table: only the README's rows, short labels")
     args = ap.parse_args(argv)
     if args.table:
         merged: dict[tuple, EpisodeRecord] = {}
@@ -332,7 +343,7 @@ def main(argv: list[str] | None = None) -> None:
         scenarios = (
             expand_scenarios(args.scenarios) if args.scenarios else list(dict.fromkeys(r.scenario for r in records))
         )
-        print(combined_table(records, scenarios))
+        print(combined_table(records, scenarios, README_ROWS if args.short else TABLE_ROWS))
         return
     if args.replot:
         records = read_records(Path(args.replot) / "episodes.csv")
