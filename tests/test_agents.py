@@ -401,7 +401,7 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     seeds = eval_seeds(3)
     batch = run_episodes(agent, "hard", seeds)
-    env = make_env(agent, "hard", "quad_env/Track-v1", None)
+    env = make_env(agent, "hard", "quad_env/Track-v2", None)
     for rec, seed in zip(batch, seeds, strict=True):
         one = run_episode(agent, env, seed, 3.0, "", "hard")
         print("batched vs single rmse", rec.rmse, one.rmse, abs(rec.rmse - one.rmse))

@@ -116,7 +116,7 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
     third = run(*args[1:])
     assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
-    n_jobs = 10 + 3  # baselines (benchmark.BASELINES) and agents (one per kind), one scenario
+    n_jobs = len(script("benchmark").BASELINES) + 3  # baselines and agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1
 
