@@ -392,6 +392,9 @@ WIDE_MIN_THRUST = 0.4
 #: :class:`WideSplitObserver`'s guard tilt [rad] (65 deg): a steady 35 m/s wind alone needs ~58 deg
 #: of tilt, which the default 60 deg (the hand designs') caps.
 WIDE_TILT = math.radians(65.0)
+#: The layer's twist PD gains (k_p [1/s^2], k_d [1/s]) for :class:`WideSplitObserver`: critically
+#: damped at 3 rad/s (the default (25, 10): at 5 rad/s).
+WIDE_YAW_GAINS = (9.0, 6.0)
 
 
 class WideSplitObserver(GuardedSplitObserver):
@@ -411,10 +414,14 @@ class WideSplitObserver(GuardedSplitObserver):
     velocity) and takes drag into the bound exactly; and near free fall (a figure-8 past 1.6 times
     its speed asks for it) the thrust, and with it the x/y chain's authority, vanishes: a thrust
     floor of :data:`WIDE_MIN_THRUST` m g keeps it, at the cost of the height error it takes; with
-    that floor the guard tilt can be :data:`WIDE_TILT`, which a steady 35 m/s wind needs.
+    that floor the guard tilt can be :data:`WIDE_TILT`, which a steady 35 m/s wind needs. And a
+    large yaw error (a start perturbed by several times the default: up to +-200 deg) makes the
+    default twist gains ask a yaw torque that saturates the rotors the tilt needs; the layer's
+    twist law here is slower (:data:`WIDE_YAW_GAINS`).
 
     The observer is told the wider Box (it predicts from the clipped v). Everything else is the
-    guarded split design: where none of these acts it flies as that one (tested).
+    guarded split design: where none of these acts it flies as that one, to the nanometres the
+    slower twist law makes of the start's yaw (tested).
 
     Args:
         v_max: The layer's half-widths (v_x, v_y [m/s^4], v_z [m/s^2]), each at least the default.
@@ -441,7 +448,7 @@ class WideSplitObserver(GuardedSplitObserver):
         self.observer.v_max = np.asarray(v)
 
     def env_kwargs(self) -> dict[str, Any]:
-        return {**super().env_kwargs(), "layer_options": {"v_max": self.v_max}}
+        return {**super().env_kwargs(), "layer_options": {"v_max": self.v_max}, "yaw_gains": WIDE_YAW_GAINS}
 
 
 def disturbance_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:

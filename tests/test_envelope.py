@@ -61,8 +61,8 @@ def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
     """The wide Box lets the guarded split design hover an unmodelled +80 % payload, which the
     default +-8 m/s^2 v_z Box clips into a crash, and fly a start perturbation of five times the
     default, which the default snap Box clips into divergence; its setpoint limits hold 30 m/s of
-    wind, which the default ones clip into divergence. Where neither acts it is that design bit
-    for bit."""
+    wind, which the default ones clip into divergence. Where none acts it flies as that design (to
+    the slower twist law's nanometres)."""
     seeds = eval_seeds(2)
     scenario, kwargs = AXES["payload"].build(0.8)
     narrow = run_episodes(make_controller("linear_error_observer_split_guarded"), scenario, seeds,
@@ -83,7 +83,7 @@ def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
     for scen in ("nominal", "wind_constant_8.5"):
         a = run_episodes(make_controller("linear_error_observer_split_guarded"), scen, seeds)
         b = run_episodes(make_controller("linear_error_observer_wide"), scen, seeds)
-        for x, y in zip(a, b, strict=True):
-            np.testing.assert_array_equal(x.position, y.position)
+        for x, y in zip(a, b, strict=True):  # only the slower twist law acts (the start's yaw): 4e-9 m measured
+            np.testing.assert_allclose(x.position, y.position, rtol=0, atol=1e-8)
     with pytest.raises(ValueError, match="v_max"):
         make_controller("linear_error_observer_wide", v_max=(1000.0, 1000.0, 4.0))
