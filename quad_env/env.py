@@ -354,6 +354,18 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _scalar(a: np.ndarray, k: int) -> float:
+    return float(a[k])
+
+
+def _same(a: Any) -> Any:
+    return a
+
+
+def _column(a: np.ndarray, k: int) -> np.ndarray:
+    return a[:, k].copy()
+
+
 def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray, velocity: np.ndarray,
               diag: np.ndarray, counters: np.ndarray, tilt: Any, rotor_thrusts: np.ndarray,
               virtual_input: np.ndarray | None, action_clipped: Any, effort: Any, termination_reason: Any,
@@ -369,13 +381,11 @@ def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray
     """
     d, c = diag, counters
     if d.ndim == 1:
-        col: Any = lambda a, k: float(a[k])  # noqa: E731 - one env: a Python scalar
-        own: Any = lambda a: a  # noqa: E731
+        col, own = _scalar, _same
         valid = bool(d[K.D_VALID] > 0 and c[K.K_BAD] == 0)
         saturation = float(c[K.K_SAT] / max(c[K.K_EVAL], 1.0))
     else:
-        col = lambda a, k: a[:, k].copy()  # noqa: E731 - a batch: a column of its buffers
-        own = np.copy
+        col, own = _column, np.copy
         valid = (d[:, K.D_VALID] > 0) & (c[:, K.K_BAD] == 0)
         saturation = c[:, K.K_SAT] / np.maximum(c[:, K.K_EVAL], 1.0)
     info = {

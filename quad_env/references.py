@@ -80,8 +80,9 @@ class _Harmonic(Reference):
     """A sum of sinusoids (axis, amplitude, omega, phase) plus a constant position: every built-in
     moving reference is one. Subclasses say which (:meth:`terms`, :meth:`offset`)."""
 
-    def terms(self) -> Iterable[tuple[int, float, float, float]]:
-        raise NotImplementedError
+    @abc.abstractmethod
+    def terms(self) -> Sequence[tuple[int, float, float, float]]:
+        """The sinusoids (axis, amplitude [m], omega [rad/s], phase [rad])."""
 
     def offset(self) -> Sequence[float]:
         return (0.0, 0.0, self.height)
@@ -93,8 +94,12 @@ class _Harmonic(Reference):
         return self._eval(np.asarray(t, dtype=np.float64).reshape(-1))
 
     def _eval(self, t: np.ndarray) -> np.ndarray:
-        offset = np.asarray(self.offset(), dtype=np.float64)
-        return _harmonics_into(t, _table(self.terms()), offset, np.empty((len(t), 5, 3)))
+        # The table and offset are rebuilt only when the parameters change (env.step calls this
+        # every agent step; the fields of a reference may be edited between episodes).
+        key = (tuple(self.terms()), tuple(self.offset()))
+        if getattr(self, "_key", None) != key:
+            self._key, self._tab, self._off = key, _table(key[0]), np.asarray(key[1], dtype=np.float64)
+        return _harmonics_into(t, self._tab, self._off, np.empty((len(t), 5, 3)))
 
 
 @dataclass
