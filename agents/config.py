@@ -52,11 +52,13 @@ class TrainConfig:
         vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
             QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
         env_threads: Threads stepping the batched env (``vec_env="quad"``).
-        residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. To cancel a
-            disturbance acceleration d the residual must supply -b_2 d in snap (the analytic law's
-            acceleration feedback b_2 = 96 1/s^2 resists the tilt that d needs): 576 = 96 x 6 m/s^2
-            covers 12 m/s wind (4.7 m/s^2 on this airframe); 8 m/s^2 in z covers +30 % payload
-            (2.9 m/s^2) times the 2.3 gain of the v_z filter inversion.
+        residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. On the paper's
+            law (:data:`agents.registry.COMMON`: 576, 576, 8): to cancel a disturbance acceleration d
+            the residual must supply -b_2 d in snap (the law's acceleration feedback b_2 = 96 1/s^2
+            resists the tilt that d needs): 576 = 96 x 6 m/s^2 covers 12 m/s wind (4.7 m/s^2 on
+            this airframe); 8 m/s^2 in z covers +30 % payload (2.9 m/s^2) times the 2.3 gain of
+            the v_z filter inversion. On an observer design that cancels d itself the residual is
+            a correction and a smaller x/y range serves (the kinds' settings say which).
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
             observation (empty: none); see :mod:`baselines.observer`.
@@ -66,13 +68,18 @@ class TrainConfig:
         actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
             analytic controller bit for bit), "hand" (the hand observer) or "hand_split" (the split
             hand observer, fast x/y and slow z estimate; needs observer_taus 0.5 and 1.5).
-        residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2.
+        base: The hand design a residual agent rides on: "linear_error" (the paper's law) or an
+            observer design of :data:`baselines.CONTROLLERS` (e.g. "linear_error_observer_wide"),
+            whose env arguments (action Box, observation, twist gains) its envs are built with
+            and whose guards act on the final v (:mod:`agents.wrappers`).
+        residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2 (default 0.1).
         tilt_penalty: Weight w of the training-only tilt-margin term -w max(0, tilt - tilt_margin)^2
             (:class:`agents.wrappers.TrainingTerms`; 0: off).
         tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
         guard: Apply the guards of :mod:`baselines.guard` (the tilt guard on the agent's final v,
             the setpoint limits in a residual agent's analytic controller), in training and
-            evaluation alike.
+            evaluation alike. With an observer design as ``base`` the design's own guards act
+            whatever this says (they are part of the design).
         privileged_critic: Append the episode's plant parameters
             (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
             asymmetric actor-critic). No actor reads them; the evaluation never provides them.
@@ -97,13 +104,14 @@ class TrainConfig:
     n_envs: int | None = None
     vec_env: str | None = None
     env_threads: int | None = None
-    residual_scale: tuple[float, float, float] = (576.0, 576.0, 8.0)
+    residual_scale: tuple[float, float, float] | None = None
     integral: bool | None = None
     observer_taus: tuple[float, ...] | None = None
     actor_net: tuple[int, ...] | None = None
     history: int | None = None
     actor_init: str | None = None
-    residual_penalty: float = 0.1
+    base: str | None = None
+    residual_penalty: float | None = None
     tilt_penalty: float = 0.0
     tilt_margin: float = 0.8
     guard: bool | None = None
@@ -159,7 +167,25 @@ class TrainConfig:
         if self.actor_init != "zero" and not hand_ok:
             raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with an actor that can start "
                              f"at a hand design and {needs} among observer_taus")  # fmt: skip
+        if self.base != "linear_error":
+            from agents.wrappers import base_design
+
+            if self.mode != "residual":
+                raise ValueError(f"base={self.base!r} needs a residual agent (a direct agent has no base)")
+            if self.actor_init != "zero":
+                raise ValueError(f"actor_init={self.actor_init!r} starts the residual at a hand observer on the "
+                                 f"paper's law; base {self.base!r} is one already (use actor_init='zero')")  # fmt: skip
+            design = base_design(self.base)
+            missing = sorted(set(map(float, design.observer.taus)) - set(self.observer_taus))
+            if missing:
+                raise ValueError(f"base {self.base!r} needs observer_taus to include {missing}")
         self.eval_scenarios = tuple(self.eval_scenarios)
+
+    def all_env_kwargs(self) -> dict[str, Any]:
+        """The ``gym.make`` arguments of this config's envs: the base design's, then ``env_kwargs``."""
+        from agents.wrappers import base_env_kwargs
+
+        return {**base_env_kwargs(self.base), **self.env_kwargs}
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML types (tuples as lists)."""

@@ -155,10 +155,13 @@ ACTORS: dict[str, Actor] = _actors(
 )  # fmt: skip
 
 #: Settings every kind shares unless it says otherwise: the batched env on both cores.
-COMMON: dict[str, Any] = {"vec_env": "quad", "env_threads": 2, "actor_init": "zero", "privileged_critic": False}
+COMMON: dict[str, Any] = {"vec_env": "quad", "env_threads": 2, "actor_init": "zero", "privileged_critic": False,
+                          "base": "linear_error", "residual_scale": (576.0, 576.0, 8.0),
+                          "residual_penalty": 0.1}  # fmt: skip
 
-_RESIDUAL: dict[str, Any] = {"mode": "residual", "scenario": "randomized", "n_envs": 256, "integral": True,
-                             "observer_taus": (0.5, 1.5)}  # fmt: skip
+_RESIDUAL: dict[str, Any] = {"mode": "residual", "scenario": "randomized_sparse", "n_envs": 256, "integral": True,
+                             "observer_taus": (0.5, 1.5), "base": "linear_error_observer_wide",
+                             "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0}  # fmt: skip
 _DIRECT: dict[str, Any] = {"mode": "direct", "actor": "odd_isotropic", "n_envs": 512, "integral": False,
                            "log_std_init": -1.5, "guard": False}  # fmt: skip
 
@@ -166,16 +169,19 @@ _DIRECT: dict[str, Any] = {"mode": "direct", "actor": "odd_isotropic", "n_envs":
 AGENTS: dict[str, AgentKind] = {
     k.name: k
     for k in (
-        AgentKind("residual", "residual PPO: isotropic linear actor on a fast and a slow estimate, gSDE, guards",
-                  {**_RESIDUAL, "actor": "isotropic", "log_std_init": -2.0, "guard": True}, 2_000_000),
-        AgentKind("residual_mlp", "residual PPO: gain-scheduling MLP actor (64 x 64, 4-step history), guards",
-                  {**_RESIDUAL, "actor": "scheduled", "log_std_init": -1.5, "guard": True,
-                   "ppo": {"use_sde": False}}, 2_000_000),
+        AgentKind("residual", "residual PPO on the wide hand design: isotropic linear actor on a fast and a slow "
+                  "estimate, gSDE", {**_RESIDUAL, "actor": "isotropic", "log_std_init": -2.0, "guard": True},
+                  2_000_000),
+        AgentKind("residual_mlp", "residual PPO on the wide hand design: SB3's MLP actor (64 x 64) on the whole "
+                  "observation, the estimates and a 4-step history, gSDE",
+                  {**_RESIDUAL, "actor": "all", "actor_net": (64, 64), "history": 4, "log_std_init": -2.0,
+                   "residual_penalty": 3.0, "guard": True, "ppo": {"use_sde": True, "learning_rate": 3e-4}},
+                  2_000_000),
         AgentKind("direct", "direct PPO: isotropic linear actor, trained on the nominal model",
                   {**_DIRECT, "scenario": "nominal", "observer_taus": ()}, 3_000_000),
-        AgentKind("direct_randomized", "direct PPO: isotropic linear actor with the 1.5 s estimate, "
+        AgentKind("direct_randomized", "direct PPO: isotropic linear actor with a fast and a slow estimate, "
                   "trained on domain randomisation",
-                  {**_DIRECT, "scenario": "randomized", "observer_taus": (1.5,)}, 3_000_000),
+                  {**_DIRECT, "scenario": "randomized", "observer_taus": (0.5, 1.5)}, 3_000_000),
     )
 }  # fmt: skip
 

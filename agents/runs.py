@@ -22,7 +22,8 @@ from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     """The agent I/O for this config and the metadata that restores it (``agent.yaml``)."""
-    probe = gym.make(config.env_id, **config.env_kwargs)
+    env_kwargs = config.all_env_kwargs()
+    probe = gym.make(config.env_id, **env_kwargs)
     high = probe.action_space.high.astype(float)
     ctrl_dt = probe.unwrapped.ctrl_dt
     vz_bandwidth = float(getattr(probe.unwrapped.layer, "vz_bandwidth", 20.0))
@@ -30,8 +31,8 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     probe.close()
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
-                 privileged=config.privileged_critic, guard=config.guard)  # fmt: skip
-    meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": config.env_kwargs,
+                 privileged=config.privileged_critic, guard=config.guard, base=config.base)  # fmt: skip
+    meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": env_kwargs,
             "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)),
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
@@ -53,7 +54,7 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
         from quad_env.vector import QuadVectorEnv
 
         spec = gym.spec(config.env_id)  # the id's own defaults, as gym.make would apply them
-        kwargs = {**spec.kwargs, **config.env_kwargs, "scenario": scenario or config.scenario}
+        kwargs = {**spec.kwargs, **config.all_env_kwargs(), "scenario": scenario or config.scenario}
         venv = QuadVectorEnv(config.n_envs, threads=config.env_threads, max_episode_steps=spec.max_episode_steps,
                              **kwargs)  # fmt: skip
         vec = QuadSB3VecEnv(venv, make_io(config)[0], training_terms(config))
@@ -67,7 +68,7 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
         config.env_id,
         n_envs=config.n_envs,
         seed=config.seed,
-        env_kwargs={**config.env_kwargs, "scenario": scenario or config.scenario},
+        env_kwargs={**config.all_env_kwargs(), "scenario": scenario or config.scenario},
         wrapper_class=wrap,
         vec_env_cls=DummyVecEnv if config.vec_env == "dummy" else SubprocVecEnv,
     )
@@ -111,5 +112,6 @@ def config_from_run(run_dir: str | Path, **overrides: Any) -> TrainConfig:
     if "actor_inputs" in fields:
         fields["actor"] = fields.pop("actor_inputs")
     fields.setdefault("guard", False)
+    fields.setdefault("base", "linear_error")
     fields.setdefault("agent", fields.get("mode"))
     return TrainConfig.from_dict(fields, **overrides)

@@ -23,11 +23,19 @@ trained.
   the command with a lag, or one step late) from a disturbance (it does not follow). Needs the
   observer.
 
-* ``guard=True`` applies both guards of :mod:`baselines.guard`: the analytic controller of a
-  residual agent runs with the setpoint limits (``SETPOINT_LIMITS``), and the final v_z is lifted
-  to the tilt guard's floor (``GUARD_TILT``) before the env and the observer see it. Both are
-  inactive on the nominal figure-8, so the untrained residual agent is still the analytic
-  controller bit for bit.
+* ``base`` names the hand design a residual agent rides on: ``"linear_error"`` (the paper's law,
+  above) or a disturbance-observer design of :data:`baselines.CONTROLLERS`
+  (:class:`baselines.linear_error.LinearErrorObserver` and its kin, e.g.
+  ``"linear_error_observer_wide"``). An observer design's command is computed from this I/O's own
+  estimates (``observer_taus`` must include the design's time constants), its guards act on the
+  final v, and its env arguments (action Box, observation, twist gains: :func:`base_env_kwargs`)
+  build the agent's envs; with a = 0 the agent *is* that design, bit for bit (tested).
+
+* ``guard=True`` applies both guards of :mod:`baselines.guard` (on an observer design as base its
+  own guards act instead): the analytic controller of a residual agent runs with the setpoint
+  limits (``SETPOINT_LIMITS``), and the final v_z is lifted to the tilt guard's floor
+  (``GUARD_TILT``) before the env and the observer see it. Both are inactive on the nominal
+  figure-8, so the untrained residual agent is still the analytic controller bit for bit.
 
 * ``privileged=True`` appends the episode's plant parameters
   (:data:`quad_env.scenarios.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
@@ -46,13 +54,34 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from baselines import LinearErrorController
+from baselines import CONTROLLERS, LinearErrorController, LinearErrorObserver
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
 from quad_env.scenarios import PRIVILEGED
 from quad_env.tasks import OBS
 
 MODES = ("direct", "residual")
+#: The base of the paper's law (the other bases are observer designs of :data:`baselines.CONTROLLERS`).
+LAW = "linear_error"
+
+
+def base_design(base: str, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0) -> LinearErrorObserver | None:
+    """The observer design ``base`` names (None for :data:`LAW`); a clear error for any other
+    controller (a residual composes with a design of the linearised layer's law family only)."""
+    if base == LAW:
+        return None
+    cls = CONTROLLERS.get(base)
+    if cls is None:
+        raise ValueError(f"unknown controller {base!r} for base; choose {LAW!r} or one of {sorted(CONTROLLERS)}")
+    if not issubclass(cls, LinearErrorObserver):
+        raise ValueError(f"base must be {LAW!r} or a disturbance-observer design, not {base!r}")
+    return cls(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth)
+
+
+def base_env_kwargs(base: str) -> dict:
+    """The env arguments the design ``base`` flies with (empty for the paper's law)."""
+    design = base_design(base)
+    return {} if design is None else design.env_kwargs()
 
 
 class AgentIO:
@@ -73,6 +102,7 @@ class AgentIO:
         history: int = 0,
         privileged: bool = False,
         guard: bool = False,
+        base: str = LAW,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -83,10 +113,22 @@ class AgentIO:
             raise ValueError(f"residual_scale must have {len(self.action_high)} entries")
         self.ctrl_dt, self.integral, self.i_max = float(ctrl_dt), bool(integral), float(i_max)
         self.guard = bool(guard)
+        self.vz_bandwidth = float(vz_bandwidth)
         limits = SETPOINT_LIMITS if self.guard else None
+        self.base_name = str(base)
+        self.design = base_design(self.base_name, ctrl_dt, vz_bandwidth) if mode == "residual" else None
         self.base = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
-                     if mode == "residual" else None)  # fmt: skip
+                     if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
+        if self.design is not None:
+            missing = [float(t) for t in self.design.observer.taus if float(t) not in self.observer_taus]
+            if missing:
+                raise ValueError(f"base {base!r} needs the estimates of time constants {missing} among observer_taus")
+            if not np.array_equal(self.design.observer.v_max, self.action_high[:3]):
+                raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.observer.v_max)}; "
+                                 "build the env with base_env_kwargs(base)")  # fmt: skip
+            idx = [self.observer_taus.index(float(t)) for t in self.design.observer.taus]
+            self._design_cols = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in idx])
         self.observer = (
             DisturbanceObserver(ctrl_dt, vz_bandwidth, self.observer_taus, v_max=self.action_high[:3])
             if self.observer_taus
@@ -111,7 +153,8 @@ class AgentIO:
         return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
-                   privileged=meta.get("privileged", False), guard=meta.get("guard", False))  # fmt: skip
+                   privileged=meta.get("privileged", False), guard=meta.get("guard", False),
+                   base=meta.get("base", LAW))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -122,10 +165,11 @@ class AgentIO:
             "residual_scale": self.scale.astype(float).tolist(),
             "integral": self.integral,
             "observer_taus": list(self.observer_taus),
-            "vz_bandwidth": self.base.vz_bandwidth if self.base is not None else 20.0,
+            "vz_bandwidth": self.vz_bandwidth,
             "history": self.history,
             "privileged": self.privileged,
             "guard": self.guard,
+            "base": self.base_name,
         }
 
     def obs_dim(self, env_dim: int) -> int:
@@ -207,10 +251,14 @@ class AgentIO:
         a = np.clip(np.atleast_2d(np.asarray(a, dtype=np.float32)), -1.0, 1.0)
         if self.mode == "direct":
             v = a * self.action_high
+        elif self.design is not None:  # the observer design on this I/O's estimates, its guard on the final v
+            raw = np.asarray(self._raw, dtype=np.float64)
+            v = self.design.command(raw, self.observer.d_hat[:, self._design_cols]) + self.scale * a
+            self.design.guard(v, raw)
         else:
             base, _ = self.base.predict(self._raw)
             v = base + self.scale * a
-        if self.guard:
+        if self.guard and self.design is None:
             guard_tilt(v, self._raw, GUARD_TILT)
         if self.observer is not None:
             self.observer.applied(v)

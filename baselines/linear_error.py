@@ -294,11 +294,20 @@ class LinearErrorObserver(Controller):
         self.observer.reset()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        d_hat = self._estimate(self.observer.update(obs))
-        v = self.law.act(obs) - self.gains * d_hat
+        v = self.guard(self.command(obs, self.observer.update(obs)), obs)
+        self.observer.applied(v)
+        return v
+
+    def command(self, obs: np.ndarray, d_hat: np.ndarray) -> np.ndarray:
+        """The design's v (n, 3) before its guard, from the observer's columns ``d_hat`` (n, 3 k;
+        one (x, y, z) triple per time constant of ``self.observer.taus``, in that order). A
+        residual agent riding on this design calls it with its own observer's estimates."""
+        return self.law.act(obs) - self.gains * self._estimate(d_hat)
+
+    def guard(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Apply the design's tilt guard (and thrust floor) to ``v`` in place; returns ``v``."""
         if self.tilt_guard is not None:
             guard_tilt(v, obs, self.tilt_guard, self.min_thrust)
-        self.observer.applied(v)
         return v
 
     def _estimate(self, d: np.ndarray) -> np.ndarray:

@@ -217,8 +217,14 @@ class Physics:
         mujoco.mj_setConst(m, self.data)  # MuJoCo caches inertia-derived constants
 
     def set_motor_lag(self, lag: tuple[float, float] | None) -> None:
-        """Set the rotor time constants (None: 1 ms, effectively no lag, on a lag-capable model)."""
-        self.model.actuator_dynprm[:, 0] = 1e-3 if lag is None else lag[0]
+        """Set the rotor time constants (rise, fall) [s]; None: one physics step, the shortest lag
+        a lag-capable model has (RK4 integrates the first-order activation stably only for
+        sim_dt / tau < 2.78: a shorter time constant makes the state blow up, so it raises)."""
+        dt = float(self.model.opt.timestep)
+        if lag is not None and min(lag) < dt / 2.5:
+            raise ValueError(f"rotor time constants {lag} below sim_dt / 2.5 = {dt / 2.5:g} s cannot be integrated "
+                             "stably; use a smaller sim_dt")  # fmt: skip
+        self.model.actuator_dynprm[:, 0] = dt if lag is None else lag[0]
 
 
 class installed_control:  # noqa: N801 - used like a function: ``with installed_control(cb): ...``

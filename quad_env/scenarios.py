@@ -295,7 +295,14 @@ class Compose(Scenario):
 
 @dataclass(repr=True)
 class DomainRandomization(Scenario):
-    """Training-time randomisation over the same knobs, drawn per episode (uniform ranges)."""
+    """Training-time randomisation over the same knobs, drawn per episode (uniform ranges).
+
+    ``effect_probability`` < 1 draws each of the four effect groups -- the plant's scales (mass,
+    inertia, thrust), the rotor lag, the wind and the quadratic drag -- only with that probability
+    per episode (else the group stays nominal), so the episodes include each effect alone, in
+    every combination and none at all (``randomized_sparse``: 0.5, a sixteenth of its episodes
+    nominal). With 1 (``randomized``) every group is drawn every episode.
+    """
 
     mass_scale: tuple[float, float] = (0.9, 1.4)
     inertia_scale: tuple[float, float] = (0.8, 1.3)
@@ -306,19 +313,34 @@ class DomainRandomization(Scenario):
     quadratic_drag_scale: tuple[float, float] = (0.0, 1.5)
     noise_probability: float = 0.5
     delay_probability: float = 0.3
+    effect_probability: float = 1.0
     name: str = "randomized"
     needs_motor_lag = True
     random_plant = True
 
+    def __post_init__(self) -> None:
+        for key in ("noise_probability", "delay_probability", "effect_probability"):
+            if not (0.0 <= getattr(self, key) <= 1.0):
+                raise ValueError(f"{key} must be in [0, 1], got {getattr(self, key)!r}")
+
+    def _draw(self, rng: np.random.Generator) -> bool:
+        """Whether this episode has the next effect group (no draw at all with probability 1, so
+        ``randomized`` keeps its sequence of random numbers)."""
+        return self.effect_probability >= 1.0 or rng.random() < self.effect_probability
+
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
-        fx.mass_scale *= rng.uniform(*self.mass_scale)
-        fx.inertia_scale *= rng.uniform(*self.inertia_scale)
-        fx.thrust_scale *= rng.uniform(*self.thrust_scale)
-        rise = rng.uniform(*self.lag_rise)
-        fx.motor_lag = (rise, rise * rng.uniform(*self.lag_fall_ratio))
-        kind = ("constant", "sinusoidal", "dryden")[int(rng.integers(3))]
-        fx.winds.append(WindModel(kind, rng.uniform(*self.wind_speed), rng.uniform(0, 2 * math.pi), rng))
-        fx.quadratic_drag = fx.quadratic_drag + rng.uniform(*self.quadratic_drag_scale) * np.array(QUADRATIC_DRAG)
+        if self._draw(rng):
+            fx.mass_scale *= rng.uniform(*self.mass_scale)
+            fx.inertia_scale *= rng.uniform(*self.inertia_scale)
+            fx.thrust_scale *= rng.uniform(*self.thrust_scale)
+        if self._draw(rng):
+            rise = rng.uniform(*self.lag_rise)
+            fx.motor_lag = (rise, rise * rng.uniform(*self.lag_fall_ratio))
+        if self._draw(rng):
+            kind = ("constant", "sinusoidal", "dryden")[int(rng.integers(3))]
+            fx.winds.append(WindModel(kind, rng.uniform(*self.wind_speed), rng.uniform(0, 2 * math.pi), rng))
+        if self._draw(rng):
+            fx.quadratic_drag = fx.quadratic_drag + rng.uniform(*self.quadratic_drag_scale) * np.array(QUADRATIC_DRAG)
         if rng.random() < self.noise_probability:
             fx.noise_std = NOISE_STD.copy()
         if rng.random() < self.delay_probability:
@@ -379,6 +401,8 @@ SCENARIOS: dict[str, object] = {
     "delay": ActionDelay,
     "hard": _hard,
     "randomized": DomainRandomization,
+    # each effect group drawn with probability 0.5: every effect alone, combined, or none
+    "randomized_sparse": lambda: DomainRandomization(effect_probability=0.5, name="randomized_sparse"),
     # a training mixture: half the episodes domain randomisation, half the "hard" combination
     # (fresh wind headings and gusts each episode; docs/agent-experiments.md says why)
     "randomized_hard": lambda: Mixture(("randomized", "hard"), name="randomized_hard"),

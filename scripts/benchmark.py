@@ -26,6 +26,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -71,11 +72,11 @@ PRESETS = {
 }  # fmt: skip
 
 
-def kind_config(kind: str, seed: int, timesteps: int, scenario: str | None, extra: tuple, **kwargs: object):
-    """The TrainConfig of one agent of ``kind`` (agents.registry.AGENTS) with ``extra`` overrides."""
+def kind_config(kind: str, seed: int, timesteps: int, scenario: str | None, **kwargs: object):
+    """The TrainConfig of one agent of ``kind`` (agents.registry.AGENTS), on ``scenario`` if given."""
     from agents.config import TrainConfig
 
-    fields = dict(extra)
+    fields = {}
     if scenario is not None:
         fields["scenario"] = scenario
     return TrainConfig(agent=kind, seed=seed, total_timesteps=timesteps, **fields, **kwargs)
@@ -83,11 +84,11 @@ def kind_config(kind: str, seed: int, timesteps: int, scenario: str | None, extr
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
     """One training run (a process-pool or Ray task): returns (kind, model path, seed, wall time)."""
-    kind, seed, timesteps, scenario, runs_dir, extra = args
+    kind, seed, timesteps, scenario, runs_dir = args
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.train import train
 
-    cfg = kind_config(kind, seed, timesteps, scenario, extra, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
+    cfg = kind_config(kind, seed, timesteps, scenario, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
                   checkpoint_freq=0)  # fmt: skip
     t0 = time.perf_counter()
     run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {kind} seed {seed})"])
@@ -95,17 +96,16 @@ def _train_one(args: tuple) -> tuple[str, str, int, float]:
 
 
 def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenario: str | None, runs_dir: str,
-                 workers: int, extra: tuple = (), backend: str = "process",
+                 workers: int, backend: str = "process",
                  cache_dir: Path | None = None) -> list:  # fmt: skip
     """Train seeds x kinds agents (``kinds``: agents.registry.AGENTS names) as parallel tasks (local
-    processes or Ray); ``timesteps`` per kind; ``scenario`` None: each kind's own; ``extra``: (key,
-    value) TrainConfig overrides. Each run prints
-    its progress lines.
+    processes or Ray), the longest first; ``timesteps`` per kind; ``scenario`` None: each kind's own.
+    Each run prints its progress lines.
 
     With ``cache_dir`` a finished run is recorded there as it finishes (model path and wall time,
     keyed by its training arguments); a rerun reuses the runs whose model is still on disk.
     """
-    tasks = [(kind, seed, timesteps[kind], scenario, runs_dir, extra) for seed in range(seeds) for kind in kinds]
+    tasks = [(kind, seed, timesteps[kind], scenario, runs_dir) for seed in range(seeds) for kind in kinds]
     out: list = [None] * len(tasks)
     keys = [_train_key(t) for t in tasks]
     if cache_dir is not None:
@@ -117,7 +117,9 @@ def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenar
                 if Path(cached[1]).exists():
                     out[i] = tuple(cached)
                     print(f"reused training run {cached[0]} seed {cached[2]}: {cached[1]}", flush=True)
-    todo = [i for i, r in enumerate(out) if r is None]
+    # the longest runs first: the short ones fill the other workers meanwhile (the quick preset's
+    # direct agent trains for about as long as the two residual agents together)
+    todo = sorted((i for i, r in enumerate(out) if r is None), key=lambda i: -tasks[i][2])
 
     def done(k: int, result: tuple) -> None:
         mode, path, seed, wall = result
@@ -160,8 +162,8 @@ def _train_key(task: tuple) -> str:
 
     from agents.config import resolve
 
-    kind, seed, timesteps, scenario, _, extra = task
-    cfg = resolve(kind_config(kind, seed, timesteps, scenario, extra))
+    kind, seed, timesteps, scenario, _ = task
+    cfg = resolve(kind_config(kind, seed, timesteps, scenario))
     config = {k: v for k, v in cfg.to_dict().items() if k != "runs_dir"}
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 
@@ -272,38 +274,58 @@ def _cell(c: tuple[float, float, float] | None) -> str:
     return text + (f" ({fail:.0%} failed)" if fail > 0 else "")
 
 
-def verdict(base_rows: list, agents: dict[str, list[dict]]) -> list[str]:
-    """Each agent against the best baseline of each scenario (the lowest mean RMSE after 3 s among
-    the hand designs, failures counted in it): better or worse where the 95 % CIs are apart, level
-    where they overlap. With one training seed an agent's CI is undefined, and the lines say so
-    instead of counting scenarios."""
-    best: dict[str, object] = {}
+#: Baselines that run at the physics rate (the law inside the RK4 loop): a reference, not a design an
+#: agent at the agent rate could be; the verdict compares agents with the others.
+PHYSICS_RATE = ("linear_error_in_loop",)
+
+
+def _against(rows: list[dict], ref: dict[str, Any]) -> tuple[list[str], list[str], list[str], list[str]]:
+    """(cells, better, level, worse): each agent row against the baseline row ``ref[scenario]``,
+    better or worse where the 95 % CIs are apart."""
+    cells, better, level, worse = [], [], [], []
+    for x in rows:
+        b = ref[x["scenario"]]
+        cells.append(f"{x['scenario']} {100 * x['rmse']:.2f} vs {b.controller} {100 * b.rmse:.2f} cm"
+                     + (f" ({x['failure_rate']:.0%} failed)" if x["failure_rate"] else ""))  # fmt: skip
+        if np.isnan(x["rmse_ci"]):
+            continue
+        lo, hi = x["rmse"] - x["rmse_ci"], x["rmse"] + x["rmse_ci"]
+        (better if hi < b.rmse - b.rmse_ci else worse if lo > b.rmse + b.rmse_ci else level).append(x["scenario"])
+    return cells, better, level, worse
+
+
+def verdict(base_rows: list, agents: dict[str, list[dict]], bases: dict[str, str] | None = None) -> list[str]:
+    """Each agent against the best agent-rate hand design of each scenario (the lowest mean RMSE
+    after 3 s among the baselines but :data:`PHYSICS_RATE`, failures counted in it) and, where
+    ``bases`` names one for its kind, against the hand design it rides on: better or worse where the
+    95 % CIs are apart, level where they overlap. With one training seed an agent's CI is undefined,
+    and the lines say so instead of counting scenarios."""
+    best: dict[str, Any] = {}
     for r in base_rows:
-        if r.scenario not in best or r.rmse < best[r.scenario].rmse:
+        if r.controller not in PHYSICS_RATE and (r.scenario not in best or r.rmse < best[r.scenario].rmse):
             best[r.scenario] = r
     lines = []
     for kind, rows in agents.items():
         rows = [x for x in rows if x["scenario"] in best]
         if not rows:
             continue
-        cells, better, worse, level = [], [], [], []
-        for x in rows:
-            b = best[x["scenario"]]
-            cells.append(f"{x['scenario']} {100 * x['rmse']:.1f} vs {b.controller} {100 * b.rmse:.1f} cm"
-                         + (f" ({x['failure_rate']:.0%} failed)" if x["failure_rate"] else ""))  # fmt: skip
-            if np.isnan(x["rmse_ci"]):
-                continue
-            lo, hi = x["rmse"] - x["rmse_ci"], x["rmse"] + x["rmse_ci"]
-            (better if hi < b.rmse - b.rmse_ci else worse if lo > b.rmse + b.rmse_ci else level).append(x["scenario"])
         failing = [x["scenario"] for x in rows if x["failure_rate"] > 0]
         fail_text = f"; failed episodes in {', '.join(failing)}" if failing else "; no failed episode"
-        if any(np.isnan(x["rmse_ci"]) for x in rows):
-            lines.append(f"- {kind}: fewer than 2 training seeds, so its CI is undefined and no scenario is "
-                         f"called better or worse{fail_text}. " + "; ".join(cells))  # fmt: skip
-        else:
-            lines.append(f"- {kind} against the best baseline of each scenario: better (CIs apart) in "
-                         f"{', '.join(better) or 'none'}, level in {', '.join(level) or 'none'}, worse in "
-                         f"{', '.join(worse) or 'none'} of {len(rows)}{fail_text}. " + "; ".join(cells))  # fmt: skip
+        refs = [("the best agent-rate hand design of each scenario", best)]
+        base = (bases or {}).get(kind)
+        if base is not None and base != "linear_error":
+            own = {r.scenario: r for r in base_rows if r.controller == base}
+            if all(x["scenario"] in own for x in rows):
+                refs.append((f"its base `{base}`", own))
+        for what, ref in refs:
+            cells, better, level, worse = _against(rows, ref)
+            if any(np.isnan(x["rmse_ci"]) for x in rows):
+                lines.append(f"- {kind} against {what}: fewer than 2 training seeds, so its CI is undefined and no "
+                             f"scenario is called better or worse{fail_text}. " + "; ".join(cells))  # fmt: skip
+            else:
+                lines.append(f"- {kind} against {what}: better (CIs apart) in {', '.join(better) or 'none'}, "
+                             f"level in {', '.join(level) or 'none'}, worse in {', '.join(worse) or 'none'} "
+                             f"of {len(rows)}{fail_text}. " + "; ".join(cells))  # fmt: skip
     return lines
 
 
@@ -362,8 +384,8 @@ def main(argv: list[str] | None = None) -> None:
     t_start = time.perf_counter()
 
     if args.agents is None:
-        trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.jobs, (),
-                               args.backend, out / "cache")  # fmt: skip
+        trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.jobs, args.backend,
+                               out / "cache")  # fmt: skip
     else:
         trained = [(kind_of_run(Path(path).parent), path, k, float("nan")) for k, path in enumerate(args.agents)]
         kinds = list(dict.fromkeys(kind for kind, *_ in trained))  # the header names these, not a preset's
@@ -421,7 +443,8 @@ def main(argv: list[str] | None = None) -> None:
         f"{time.perf_counter() - t_start:.0f} s."
     )
     md += [""]
-    md += ["## Verdict", "", *verdict(base_rows, agents), ""]
+    bases = {kind: AGENTS[kind].settings.get("base") for kind in kinds if kind in AGENTS}
+    md += ["## Verdict", "", *verdict(base_rows, agents, bases), ""]
     if crash_md:
         md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
                f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "

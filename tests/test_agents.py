@@ -53,7 +53,8 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor):
     for guard, baseline, scenarios in ((False, LinearErrorController(), ["nominal", "hard"]),
                                        (True, _GuardedAnalytic(), ["hard"]),
                                        (True, LinearErrorController(), ["nominal"])):  # fmt: skip
-        cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus,
+        cfg = resolve(TrainConfig(base="linear_error",
+                                  n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus,
                                   guard=guard))  # fmt: skip
         io, meta = make_io(cfg)
         model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -74,6 +75,45 @@ class _GuardedAnalytic(LinearErrorController):
         return guard_tilt(super().act(obs), obs, GUARD_TILT)
 
 
+@pytest.mark.parametrize("actor", ["isotropic", "all"])
+def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, actor):
+    """base="linear_error_observer_wide": the untrained agent (the design's command from the
+    agent's own estimates, its guards on the final v, its env arguments) flies as the design itself,
+    bit for bit, on the scenarios where its guards, Box and twist law act (hard) and where its
+    observer does (wind); a saved run's metadata rebuilds the same I/O."""
+    from agents.runs import make_io, make_vec_env
+    from agents.train import new_model
+    from baselines import WideSplitObserver
+
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base="linear_error_observer_wide",
+                              history=4 if actor == "all" else None))  # fmt: skip
+    io, meta = make_io(cfg)
+    assert meta["env_kwargs"] == {**WideSplitObserver().env_kwargs()} and meta["base"] == cfg.base
+    assert AgentIO.from_meta(meta).design is not None
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
+    scenarios = ["hard", "wind_constant_8.5"]
+    a = [r.scalars() for r in evaluate(agent, "x", scenarios, 2)]
+    b = [r.scalars() for r in evaluate(WideSplitObserver(), "x", scenarios, 2)]
+    assert a == b
+
+
+def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
+    with pytest.raises(ValueError, match="observer_taus to include"):
+        TrainConfig(base="linear_error_observer_wide", observer_taus=(1.5,))
+    with pytest.raises(ValueError, match="needs a residual agent"):
+        TrainConfig(mode="direct", base="linear_error_observer_wide")
+    with pytest.raises(ValueError, match="disturbance-observer design"):
+        TrainConfig(base="pid")
+    with pytest.raises(ValueError, match="unknown controller"):
+        TrainConfig(base="no_such_design")
+    with pytest.raises(ValueError, match="is one already"):
+        TrainConfig(base="linear_error_observer_wide", actor_init="hand")
+    with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
+        AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(0.5, 1.5),
+                base="linear_error_observer_wide")  # fmt: skip
+
+
 @pytest.mark.parametrize("actor", ["disturbance", "scheduled", "isotropic"])
 def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     """actor_init="hand": before learning the agent flies as LinearErrorObserver (float32 rounding
@@ -82,7 +122,8 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import LinearErrorObserver
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand",
+    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
+                              n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -102,7 +143,8 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import SplitObserver
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
+    cfg = resolve(TrainConfig(base="linear_error",
+                              n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -149,7 +191,7 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor):
     from agents.train import new_model
 
     taus = (0.5, 1.5) if actor == "scheduled" else (1.5,)
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus))
+    cfg = resolve(TrainConfig(base="linear_error", n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     torch.manual_seed(0)
@@ -201,7 +243,7 @@ def test_config_validation_and_yaml():
     assert direct.actor == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
     with pytest.raises(ValueError, match="privileged"):
         TrainConfig(mode="direct", actor="all", privileged_critic=True)  # that actor would read it
-    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized"  # per-kind defaults
+    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized_sparse"  # per-kind defaults
     assert (direct.agent, direct.total_timesteps, TrainConfig().total_timesteps) == ("direct", 3_000_000, 2_000_000)
     with pytest.raises(TypeError, match="unknown TrainConfig fields"):
         TrainConfig.from_dict({"mode": "direct", "n_env": 4})  # a typo in a config file is an error
@@ -394,7 +436,8 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     from agents.train import new_model
     from quad_env.evaluation import eval_seeds, make_env, run_episode, run_episodes
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",
+    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
+                              n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -437,7 +480,7 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
     from quad_env.scenarios import PRIVILEGED
 
     p = len(PRIVILEGED)
-    cfg = resolve(TrainConfig(n_envs=3, runs_dir=str(tmp_path), actor="scheduled",
+    cfg = resolve(TrainConfig(base="linear_error", n_envs=3, runs_dir=str(tmp_path), actor="scheduled",
                               observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
     io, meta = make_io(cfg)
     vec = make_vec_env(cfg)

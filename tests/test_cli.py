@@ -179,7 +179,7 @@ def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
     for kind in benchmark.KINDS:
         run_dir = tmp_path / kind
         run_dir.mkdir()
-        cfg = resolve(benchmark.kind_config(kind, 3, 1000, None, ()))
+        cfg = resolve(benchmark.kind_config(kind, 3, 1000, None))
         (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         assert benchmark.kind_of_run(run_dir) == kind
     old = resolve(TrainConfig(agent="direct")).to_dict()

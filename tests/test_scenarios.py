@@ -146,11 +146,45 @@ def test_domain_randomization_draws_per_episode_and_is_seeded():
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_every_named_scenario_runs(name):
-    env = gym.make("quad_env/Track-v0", scenario=name)
-    env.reset(seed=1)
-    for _ in range(5):
-        obs, r, *_ = env.step(np.zeros(3, np.float32))
-    assert np.isfinite(obs).all() and np.isfinite(r)
+    """The analytic law flies 0.2 s of every named scenario on four seeds with finite states (an
+    unstable rotor-lag integration blows up within a few physics steps)."""
+    from baselines import LinearErrorController
+
+    env, law = gym.make("quad_env/Track-v2", scenario=name), LinearErrorController()
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(10):
+            obs, r, *_ = env.step(law.predict(obs)[0])
+        assert np.isfinite(obs).all() and np.isfinite(r), seed
+
+
+def test_sparse_randomization_draws_each_group_with_its_probability():
+    """randomized_sparse: each effect group in about half the episodes, independently, so some
+    episodes are nominal; randomized itself draws every group every episode."""
+    env = gym.make("quad_env/Track-v2", scenario="randomized_sparse")
+    have = []
+    for seed in range(200):
+        env.reset(seed=seed)
+        fx = env.unwrapped.fx
+        have.append((fx.mass_scale != 1.0, fx.motor_lag is not None, bool(fx.winds), bool(np.any(fx.quadratic_drag))))
+    have = np.array(have)
+    assert np.all(np.abs(have.mean(axis=0) - 0.5) < 0.12), have.mean(axis=0)
+    assert 3 <= np.sum(~have.any(axis=1)) <= 25  # a sixteenth nominal: 12.5 expected of 200
+    env = gym.make("quad_env/Track-v2", scenario="randomized")
+    env.reset(seed=3)
+    fx = env.unwrapped.fx
+    assert fx.mass_scale != 1.0 and fx.motor_lag is not None and fx.winds and np.any(fx.quadratic_drag)
+    with pytest.raises(ValueError, match="effect_probability"):
+        SCENARIOS["randomized"]().__class__(effect_probability=1.5)
+
+
+def test_a_rotor_lag_too_short_to_integrate_raises():
+    env = gym.make("quad_env/Track-v2", scenario="motor_lag")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="stably"):
+        env.unwrapped.physics.set_motor_lag((0.001, 0.002))
+    env.unwrapped.physics.set_motor_lag(None)  # one physics step: stable
+    assert env.unwrapped.model.actuator_dynprm[0, 0] == env.unwrapped.sim_dt
 
 
 def test_composition_by_name_and_list_and_bad_input():

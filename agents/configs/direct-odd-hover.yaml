@@ -20,6 +20,7 @@ observer_taus: []
 actor_net: []
 history: 0
 actor_init: zero
+base: linear_error
 residual_penalty: 0.1
 tilt_penalty: 0.0
 tilt_margin: 0.8

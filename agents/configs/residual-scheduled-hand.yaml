@@ -24,6 +24,7 @@ actor_net:
 - 64
 history: 4
 actor_init: hand
+base: linear_error
 residual_penalty: 0.1
 tilt_penalty: 0.0
 tilt_margin: 0.8
