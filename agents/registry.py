@@ -179,9 +179,9 @@ AGENTS: dict[str, AgentKind] = {
                   2_000_000),
         AgentKind("direct", "direct PPO: isotropic linear actor, trained on the nominal model",
                   {**_DIRECT, "scenario": "nominal", "observer_taus": ()}, 3_000_000),
-        AgentKind("direct_randomized", "direct PPO: isotropic linear actor with a fast and a slow estimate, "
+        AgentKind("direct_randomized", "direct PPO: isotropic linear actor with the 1.5 s estimate, "
                   "trained on domain randomisation",
-                  {**_DIRECT, "scenario": "randomized", "observer_taus": (0.5, 1.5)}, 3_000_000),
+                  {**_DIRECT, "scenario": "randomized", "observer_taus": (1.5,)}, 3_000_000),
     )
 }  # fmt: skip
 

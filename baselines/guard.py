@@ -3,7 +3,7 @@
 Both act only in large transients: on the nominal figure-8 and in every scenario of the suite
 but ``hard`` a guarded controller flies as its unguarded self (bit for bit on the nominal model,
 tested), while in ``hard`` they remove the start-transient crashes
-(``docs/agent-experiments.md``, "Guards").
+(``docs/agents.md``, "Guards").
 
 **Tilt guard** (:func:`guard_tilt`). On the model the thrust acceleration is
 S/m n = x'' - g + (D/m) x' (world frame, z up), so the thrust axis' tilt theta obeys

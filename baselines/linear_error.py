@@ -320,7 +320,7 @@ class FastObserver(LinearErrorObserver):
 
     The other end of the hand design's trade: near-exact in constant wind and payload, but the
     fast estimate feeds the one-step delay and rotor lag of ``hard`` back into the command and
-    crashes there (``docs/agent-experiments.md``)."""
+    crashes there (``docs/agents.md``)."""
 
     name = "linear_error_observer_fast"
 
@@ -337,7 +337,7 @@ class SplitObserver(LinearErrorObserver):
     loop overshoot the payload's sag; the law then commands a steep descent (v_z near its -8 m/s^2
     bound), the collective thrust collapses while x/y still need their lateral force, and the tilt
     the x/y chain asks for runs past the 70 deg limit. The x/y estimate can be fast: a grid over
-    the four gains (fast/slow x/y, fast/slow z, ``docs/agent-experiments.md``) finds this corner.
+    the four gains (fast/slow x/y, fast/slow z, ``docs/agents.md``) finds this corner.
     On the nominal model it is :class:`LinearErrorController`, like every observer variant (the
     estimates are zero).
 

@@ -404,7 +404,7 @@ SCENARIOS: dict[str, object] = {
     # each effect group drawn with probability 0.5: every effect alone, combined, or none
     "randomized_sparse": lambda: DomainRandomization(effect_probability=0.5, name="randomized_sparse"),
     # a training mixture: half the episodes domain randomisation, half the "hard" combination
-    # (fresh wind headings and gusts each episode; docs/agent-experiments.md says why)
+    # (fresh wind headings and gusts each episode; docs/agents.md says why)
     "randomized_hard": lambda: Mixture(("randomized", "hard"), name="randomized_hard"),
 }
 for _kind in ("constant", "sinusoidal", "dryden"):

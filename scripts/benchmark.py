@@ -215,7 +215,7 @@ TABLE_ROWS = (
 README_ROWS = (
     ("analytic (the paper's law)", "linear_error"), ("+ hand observer", "linear_error_observer"),
     ("+ wide hand design", "linear_error_observer_wide"), ("SE(3)", "se3"), ("PID", "pid"),
-    ("residual PPO (default)", "ppo_residual"), ("residual PPO, MLP actor", "ppo_residual_mlp"),
+    ("residual PPO on the wide design", "ppo_residual"), ("the same, MLP actor", "ppo_residual_mlp"),
     ("direct PPO", "ppo_direct"), ("direct PPO, randomised", "ppo_direct_randomized"),
 )  # fmt: skip
 

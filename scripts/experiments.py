@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+import agents
 from agents.config import TrainConfig, apply_override
 from agents.policy import load_policy
 from agents.train import train
@@ -29,7 +30,7 @@ from quad_env.cli import parser
 from quad_env.evaluation import evaluate
 from quad_env.stats import mean_ci95
 
-CONFIGS = Path(__file__).resolve().parents[1] / "agents" / "configs"
+CONFIGS = Path(agents.__file__).with_name("configs")  # package data of an installed agents package
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 

@@ -22,12 +22,11 @@ import shlex
 import sys
 from pathlib import Path
 
-from benchmark import combined_table
-
 from quad_env.cli import parser
 from quad_env.evaluation import eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs
 from quad_env.reports import atomic_open, write_results
+from quad_env_scripts.benchmark import combined_table
 
 #: Held-out cells: (reference, scenario).
 CELLS = (

@@ -1,5 +1,5 @@
 """The guards' grids on the hand designs: ``hard`` over N evaluation seeds, failed and RMSE of the
-survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agent-experiments.md``,
+survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agents.md``,
 "Guards").
 
     python scripts/guard_grid.py --seeds 100

@@ -38,6 +38,16 @@ def run(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
     return proc
 
 
+def quad_env_command(*args: str, timeout: int = 900) -> subprocess.CompletedProcess:
+    """Run the installed console script ``quad-env *args`` (beside this interpreter) in the
+    repository root; assert it exits 0."""
+    exe = Path(sys.executable).with_name("quad-env")
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([str(exe), *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc
+
+
 def script(name: str) -> ModuleType:
     """Import ``scripts/<name>.py`` as a module (the CLIs' functions, without a subprocess)."""
     sys.path.insert(0, str(ROOT / "scripts"))

@@ -143,7 +143,7 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import SplitObserver
 
-    cfg = resolve(TrainConfig(base="linear_error",
+    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)

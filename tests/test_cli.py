@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, require, run, script
+from conftest import ROOT, quad_env_command, require, run, script
 
 pytestmark = pytest.mark.slow  # every test here runs a CLI in a subprocess
 
@@ -239,7 +239,7 @@ def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch)
         raise _ParsedError(self)
 
     monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
-    names = sorted(p.stem for p in (ROOT / "scripts").glob("*.py"))
+    names = sorted(p.stem for p in (ROOT / "scripts").glob("*.py") if p.stem not in ("__init__", "cli"))  # cli: below
     for name in names:
         mod = script(name)
         try:
@@ -277,9 +277,12 @@ TINY = {
 
 
 def readme_commands() -> list[list[str]]:
-    """The ``python scripts/...`` commands of the README's bash blocks, split into arguments."""
+    """The ``quad-env ...`` and ``python scripts/...`` commands of the README's bash blocks, split
+    into arguments, each as (module file, arguments): ``quad-env train X`` is ("train.py", ["train", "X"])."""
     import re
     import shlex
+
+    from quad_env_scripts.cli import COMMANDS
 
     text = (ROOT / "README.md").read_text()
     out = []
@@ -287,18 +290,22 @@ def readme_commands() -> list[list[str]]:
         for line in block.splitlines():
             line = line.split("  #")[0].strip()
             if line.startswith("python scripts/"):
-                out.append(shlex.split(line)[1:])
+                args = shlex.split(line)[1:]
+                out.append((Path(args[0]).name, args))
+            elif line.startswith("quad-env "):
+                args = shlex.split(line)[1:]
+                out.append((COMMANDS[args[0]][0] + ".py", args))
     return out
 
 
 def test_every_readme_command_runs_with_a_tiny_budget(tmp_path):
     """Each command the README shows, in order, with a tiny budget and outputs in a temporary
-    folder; ``runs/<run>`` is the run the README's first training command made."""
+    folder (``quad-env`` ones through the installed console script); ``runs/<run>`` is the run the
+    README's first training command made."""
     cmds = readme_commands()
-    assert cmds and cmds[0][0] == "scripts/train.py"  # the training command comes first: the others use its run
+    assert cmds and cmds[0][0] == "train.py"  # the training command comes first: the others use its run
     runs, run_dir = tmp_path / "runs", None
-    for k, cmd in enumerate(cmds):
-        name = Path(cmd[0]).name
+    for k, (name, cmd) in enumerate(cmds):
         assert name in TINY, f"README command {cmd} has no tiny budget in TINY"
         if run_dir is not None:
             cmd = [a.replace("runs/<run>", str(run_dir)) for a in cmd]
@@ -306,9 +313,42 @@ def test_every_readme_command_runs_with_a_tiny_budget(tmp_path):
         extra = ["--runs-dir", str(runs)] if name in ("train.py", "benchmark.py", "experiments.py") else []
         if name in ("evaluate.py", "record.py", "envelope.py", "benchmark.py"):
             extra += ["--out", str(tmp_path / f"out{k}")]
-        run(*cmd, *TINY[name], *extra)
+        (run if cmd[0].startswith("scripts/") else quad_env_command)(*cmd, *TINY[name], *extra)
         if name == "train.py" and run_dir is None:
             run_dir = next(runs.iterdir())
+
+
+def test_the_console_script_dispatches_every_command():
+    """``quad-env`` lists every command with its summary; ``quad-env <command> --help`` is that
+    module's own help; an unknown command exits 2 with the list."""
+    from quad_env_scripts.cli import COMMANDS
+
+    text = quad_env_command("--help").stdout
+    for name, (module, summary) in COMMANDS.items():
+        assert f"{name}" in text and summary in text and (ROOT / "scripts" / f"{module}.py").exists()
+    assert {m for m, _ in COMMANDS.values()} == {p.stem for p in (ROOT / "scripts").glob("*.py")} - {"cli", "__init__"}
+    assert "--eval-seeds" in quad_env_command("evaluate", "--help").stdout
+    exe = Path(sys.executable).with_name("quad-env")
+    proc = subprocess.run([str(exe), "no-such-command"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2 and "unknown command" in proc.stderr
+
+
+def test_a_wheel_carries_the_console_script_the_commands_and_the_configs(tmp_path):
+    """A non-editable install gets the CLI: the wheel holds the ``quad-env`` entry point, every
+    command module (as quad_env_scripts) and the recorded configurations and hyperparameters."""
+    import zipfile
+
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
+                    str(tmp_path), str(ROOT)], check=True, capture_output=True, timeout=600)  # fmt: skip
+    (wheel,) = tmp_path.glob("quad_env-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    entry = next(n for n in names if n.endswith("entry_points.txt"))
+    assert "quad-env = quad_env_scripts.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
+    for module in ("cli", "train", "benchmark", "evaluate", "record", "envelope"):
+        assert f"quad_env_scripts/{module}.py" in names
+    configs = {Path(n).name for n in names if n.startswith("agents/configs/")}
+    assert configs == {p.name for p in (ROOT / "agents" / "configs").glob("*.yaml")}
+    assert "agents/hyperparams/ppo.yml" in names
 
 
 def test_the_readme_python_example_runs_and_prints_what_it_says():

@@ -115,7 +115,7 @@ def test_guards_are_inactive_on_the_nominal_figure8(plain, guarded):
 def test_guards_fly_the_hard_transients_that_crash_the_hand_observers():
     """``hard`` evaluation seeds 41, 52, 63 (the hand observer's tilt runs past the law's envelope
     in the start transient) and 99 (the split observer's x/y chain, its snap clipped by the Box,
-    oscillates and diverges); with the guards both fly them (docs/agent-experiments.md, "Guards").
+    oscillates and diverges); with the guards both fly them (docs/agents.md, "Guards").
     Those are transients of the start at rest (Track-v1)."""
     seeds, v1 = [EVAL_SEED_BASE + k for k in (41, 52, 63, 99)], "quad_env/Track-v1"
     hand = run_episodes(LinearErrorObserver(), "hard", seeds, v1)
