@@ -1,8 +1,6 @@
 r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
-    python scripts/generalization.py --results results/benchmark_v2 results/benchmark_v3_scheduled \
-        results/benchmark_v4_isotropic results/benchmark_full_direct results/benchmark_v7_direct_isotropic \
-        --out results/generalization
+    python scripts/generalization.py --results results/benchmark_full --out results/generalization
 
 Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the
@@ -34,7 +32,7 @@ CELLS = (
     *((ref, sc) for ref in ("lemniscate", "circle", "random") for sc in ("nominal", "wind_constant_8.5", "hard")),
 )
 BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
-             "linear_error_observer_split_guarded")  # fmt: skip
+             "linear_error_observer_split_guarded", "linear_error_observer_wide")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
