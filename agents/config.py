@@ -78,8 +78,8 @@ class TrainConfig:
         tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
         guard: Apply the guards of :mod:`baselines.guard` (the tilt guard on the agent's final v,
             the setpoint limits in a residual agent's analytic controller), in training and
-            evaluation alike. With an observer design as ``base`` the design's own guards act
-            whatever this says (they are part of the design).
+            evaluation alike. With an observer design as ``base`` it must be True: the design's
+            own guards act (they are part of the design).
         privileged_critic: Append the episode's plant parameters
             (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
             asymmetric actor-critic). No actor reads them; the evaluation never provides them.
@@ -172,6 +172,9 @@ class TrainConfig:
 
             if self.mode != "residual":
                 raise ValueError(f"base={self.base!r} needs a residual agent (a direct agent has no base)")
+            if not self.guard:
+                raise ValueError(f"base {self.base!r} flies with its own guards (part of the design): guard must be "
+                                 "True")  # fmt: skip
             if self.actor_init != "zero":
                 raise ValueError(f"actor_init={self.actor_init!r} starts the residual at a hand observer on the "
                                  f"paper's law; base {self.base!r} is one already (use actor_init='zero')")  # fmt: skip

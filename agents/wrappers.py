@@ -32,10 +32,11 @@ trained.
   build the agent's envs; with a = 0 the agent *is* that design, bit for bit (tested).
 
 * ``guard=True`` applies both guards of :mod:`baselines.guard` (on an observer design as base its
-  own guards act instead): the analytic controller of a residual agent runs with the setpoint
-  limits (``SETPOINT_LIMITS``), and the final v_z is lifted to the tilt guard's floor
-  (``GUARD_TILT``) before the env and the observer see it. Both are inactive on the nominal
-  figure-8, so the untrained residual agent is still the analytic controller bit for bit.
+  own guards act instead, and :class:`agents.config.TrainConfig` requires ``guard=True``): the
+  analytic controller of a residual agent runs with the setpoint limits (``SETPOINT_LIMITS``),
+  and the final v_z is lifted to the tilt guard's floor (``GUARD_TILT``) before the env and the
+  observer see it. Both are inactive on the nominal figure-8, so the untrained residual agent is
+  still the analytic controller bit for bit.
 
 * ``privileged=True`` appends the episode's plant parameters
   (:data:`quad_env.scenarios.PRIVILEGED`) for the critic of an asymmetric actor-critic: the

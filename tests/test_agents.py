@@ -107,6 +107,8 @@ def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
         TrainConfig(base="pid")
     with pytest.raises(ValueError, match="unknown controller"):
         TrainConfig(base="no_such_design")
+    with pytest.raises(ValueError, match="its own guards"):
+        TrainConfig(base="linear_error_observer_wide", guard=False)
     with pytest.raises(ValueError, match="is one already"):
         TrainConfig(base="linear_error_observer_wide", actor_init="hand")
     with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
