@@ -79,6 +79,20 @@ def base_design(base: str, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0) ->
     return cls(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth)
 
 
+def design_columns(design: LinearErrorObserver, observer_taus: Sequence[float]) -> slice | np.ndarray:
+    """The columns of an observer output with one (x, y, z) estimate per time constant of
+    ``observer_taus`` that ``design``'s estimate reads, in the design's order (a slice, so a view,
+    where they lead in that order); a clear error where a time constant is missing."""
+    taus = [float(t) for t in observer_taus]
+    missing = sorted({float(t) for t in design.observer.taus} - set(taus))
+    if missing:
+        raise ValueError(f"base {design.name!r} needs observer_taus to include {missing}")
+    idx = [taus.index(float(t)) for t in design.observer.taus]
+    if idx == list(range(len(idx))):
+        return slice(0, 3 * len(idx))
+    return np.concatenate([np.arange(3 * i, 3 * i + 3) for i in idx])
+
+
 def base_env_kwargs(base: str) -> dict:
     """The env arguments the design ``base`` flies with (empty for the paper's law)."""
     design = base_design(base)
@@ -122,14 +136,10 @@ class AgentIO:
                      if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
         if self.design is not None:
-            missing = [float(t) for t in self.design.observer.taus if float(t) not in self.observer_taus]
-            if missing:
-                raise ValueError(f"base {base!r} needs the estimates of time constants {missing} among observer_taus")
+            self._design_cols = design_columns(self.design, self.observer_taus)
             if not np.array_equal(self.design.observer.v_max, self.action_high[:3]):
                 raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.observer.v_max)}; "
                                  "build the env with base_env_kwargs(base)")  # fmt: skip
-            idx = [self.observer_taus.index(float(t)) for t in self.design.observer.taus]
-            self._design_cols = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in idx])
         self.observer = (
             DisturbanceObserver(ctrl_dt, vz_bandwidth, self.observer_taus, v_max=self.action_high[:3])
             if self.observer_taus

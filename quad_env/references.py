@@ -15,6 +15,7 @@ import abc
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -93,12 +94,17 @@ class _Harmonic(Reference):
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         return self._eval(np.asarray(t, dtype=np.float64).reshape(-1))
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        # Assigning any field (a, omega, ..., RandomSmooth's drawn terms) drops the cached
+        # coefficient table, so env.step, which calls derivatives every agent step, neither builds
+        # the table nor checks the parameters: a field edited between episodes still takes effect.
+        object.__setattr__(self, name, value)
+        if name not in ("_tab", "_off"):
+            object.__setattr__(self, "_tab", None)
+
     def _eval(self, t: np.ndarray) -> np.ndarray:
-        # The table and offset are rebuilt only when the parameters change (env.step calls this
-        # every agent step; the fields of a reference may be edited between episodes).
-        key = (tuple(self.terms()), tuple(self.offset()))
-        if getattr(self, "_key", None) != key:
-            self._key, self._tab, self._off = key, _table(key[0]), np.asarray(key[1], dtype=np.float64)
+        if self._tab is None:
+            self._tab, self._off = _table(self.terms()), np.asarray(self.offset(), dtype=np.float64)
         return _harmonics_into(t, self._tab, self._off, np.empty((len(t), 5, 3)))
 
 
@@ -173,14 +179,15 @@ class RandomSmooth(_Harmonic):
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng: np.random.Generator) -> None:
-        self._terms = []
+        terms = []
         for axis, scale in ((0, self.extent), (1, self.extent), (2, 0.5 * self.extent)):
             amps = rng.uniform(0.2, 1.0, self.n_terms)
             amps *= scale / amps.sum()
             for amp in amps:
                 omega = rng.uniform(0.2, self.max_omega)
                 phase = rng.uniform(0.0, 2.0 * math.pi)
-                self._terms.append((axis, float(amp), float(omega), float(phase)))
+                terms.append((axis, float(amp), float(omega), float(phase)))
+        self._terms = terms  # assigned whole: that drops the cached table (_Harmonic.__setattr__)
         self._offset = np.zeros(3)
         self._offset = np.array([0.0, 0.0, self.height]) - self.derivatives(0.0)[0]
 

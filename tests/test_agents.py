@@ -111,6 +111,12 @@ def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
         TrainConfig(base="linear_error_observer_wide", guard=False)
     with pytest.raises(ValueError, match="is one already"):
         TrainConfig(base="linear_error_observer_wide", actor_init="hand")
+    from agents.wrappers import design_columns
+    from baselines import WideSplitObserver
+
+    wide = WideSplitObserver()  # reads the 0.5 s, then the 1.5 s estimate
+    assert design_columns(wide, (0.5, 1.5, 3.0)) == slice(0, 6)
+    np.testing.assert_array_equal(design_columns(wide, (1.5, 0.5)), [3, 4, 5, 0, 1, 2])
     with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
         AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(0.5, 1.5),
                 base="linear_error_observer_wide")  # fmt: skip

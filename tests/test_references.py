@@ -41,3 +41,21 @@ def test_random_reference_is_seeded_and_starts_at_the_centre():
 def test_unknown_reference_raises():
     with pytest.raises(ValueError, match="unknown reference"):
         make_reference("spiral")
+
+
+def test_a_field_edited_after_use_takes_effect():
+    """The coefficient table is cached between calls; assigning a field (or drawing new random
+    terms) rebuilds it, so the derivatives are those of a fresh reference with the new values."""
+    ref = Figure8()
+    t = np.linspace(0.0, 5.0, 11)
+    before = ref.derivatives_batch(t)
+    ref.omega, ref.b = 1.3, 0.5
+    np.testing.assert_array_equal(ref.derivatives_batch(t), Figure8(omega=1.3, b=0.5).derivatives_batch(t))
+    assert not np.array_equal(ref.derivatives_batch(t), before)
+    rand = RandomSmooth()  # drawn (and its table built) with seed 0
+    rand.reset(np.random.default_rng(7))
+    position = np.array(rand.offset(), dtype=float)
+    for axis, amp, omega, phase in rand.terms():  # the newly drawn sinusoids, summed by hand
+        position[axis] += amp * np.sin(omega * 1.7 + phase)
+    np.testing.assert_allclose(rand.derivatives(1.7)[0], position, atol=1e-12)
+    np.testing.assert_allclose(rand.derivatives(0.0)[0], (0.0, 0.0, rand.height), atol=1e-12)

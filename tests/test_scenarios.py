@@ -146,16 +146,19 @@ def test_domain_randomization_draws_per_episode_and_is_seeded():
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_every_named_scenario_runs(name):
-    """The analytic law flies 0.2 s of every named scenario on four seeds with finite states (an
-    unstable rotor-lag integration blows up within a few physics steps)."""
+    """The analytic law flies 0.2 s of every named scenario on four seeds: finite states, no
+    ending, the position within 0.3 m of the reference (an unstable rotor-lag integration blows up
+    within a few physics steps)."""
     from baselines import LinearErrorController
 
     env, law = gym.make("quad_env/Track-v2", scenario=name), LinearErrorController()
     for seed in range(4):
         obs, _ = env.reset(seed=seed)
         for _ in range(10):
-            obs, r, *_ = env.step(law.predict(obs)[0])
+            obs, r, terminated, truncated, info = env.step(law.predict(obs)[0])
+            assert not (terminated or truncated), (seed, info["termination_reason"])
         assert np.isfinite(obs).all() and np.isfinite(r), seed
+        assert np.linalg.norm(info["position"] - info["reference_position"]) < 0.3, seed
 
 
 def test_sparse_randomization_draws_each_group_with_its_probability():
