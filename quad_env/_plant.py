@@ -11,7 +11,8 @@ Array layouts (indices are the constants below):
   :class:`~quad_env.scenarios.Effects`): whether an aerodynamic force is applied, the model's
   linear drag D (the plant gets +D w, the -D v part being the slide joints' damping), the
   quadratic drag coefficients c, the wind (kind, speed, unit direction, phase, Dryden
-  intensities and time constants), and the rotor lag (on/off, rise and fall time constants).
+  intensities and time constants), the rotor lag (on/off, rise and fall time constants), and a
+  sinusoidal wind's amplitude and angular frequency.
 * wind state ``ws``: the Dryden gust (3, mean-wind frame: longitudinal, lateral, vertical) and
   the time of its last update.
 * ``z``: three standard normals for a Dryden update (drawn by the caller from the env's seeded
@@ -27,8 +28,8 @@ import numpy as np
 from quad_env._kernel import _inline, _jit
 
 (R_AERO, R_DX, R_DY, R_DZ, R_CX, R_CY, R_CZ, R_KIND, R_SPEED, R_DIRX, R_DIRY, R_DIRZ, R_PHASE, R_SIGU, R_SIGV,
- R_SIGW, R_TAUU, R_TAUV, R_TAUW, R_LAG, R_RISE, R_FALL) = range(22)  # fmt: skip
-N_ROW = 22
+ R_SIGW, R_TAUU, R_TAUV, R_TAUW, R_LAG, R_RISE, R_FALL, R_AMP, R_OMEGA) = range(24)  # fmt: skip
+N_ROW = 24
 N_WIND_STATE = 4  # gust (u, v, w), time of the last update
 #: Wind kinds in the plant row (0: no wind).
 WIND_KINDS = {"constant": 1.0, "sinusoidal": 2.0, "dryden": 3.0}
@@ -55,7 +56,7 @@ def wind_velocity(t, row, ws, z, out):
     elif kind == 1.0:
         out[0], out[1], out[2] = speed * dx, speed * dy, speed * dz
     elif kind == 2.0:
-        s = speed * (1.0 + 0.5 * math.sin(2.0 * math.pi * 0.2 * t + row[R_PHASE]))
+        s = speed + row[R_AMP] * math.sin(row[R_OMEGA] * t + row[R_PHASE])
         out[0], out[1], out[2] = s * dx, s * dy, s * dz
     else:
         dt = t - ws[3]

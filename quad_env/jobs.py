@@ -47,6 +47,84 @@ def run_job(job: Job) -> list[EpisodeRecord]:
     return run_seeds(policy, job.scenario, job.seeds, job.env_id, dict(job.env_kwargs), job.warmup, job.policy.name)
 
 
+class TaskPool:
+    """Tasks submitted one at a time, results taken as they finish, on one backend for the pool's
+    whole life (workers start once: a study that asks for its next trial when one finishes keeps
+    every worker busy without paying a pool start per batch).
+
+    Args:
+        backend: "process" (a local process pool, the default), "serial" (this process, each task
+            run when submitted), or "ray" (the cluster at ``RAY_ADDRESS`` if set, else a local one;
+            ``pip install -e .[ray]``).
+        workers: Pool size (default: the machine's cores); for a local Ray cluster its CPU count.
+        cpus_per_task: CPUs Ray reserves per task.
+    """
+
+    def __init__(self, backend: str = "process", workers: int | None = None, cpus_per_task: float = 1.0) -> None:
+        if backend not in ("process", "serial", "ray"):
+            raise ValueError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
+        self.backend, self.workers = backend, workers or os.cpu_count() or 1
+        self._done: list[tuple[Any, Any]] = []  # serial: finished (tag, result) in order
+        self._pending: dict[Any, Any] = {}  # future or Ray ref -> tag
+        self._pool: Any = None
+        if backend == "process":
+            import concurrent.futures as cf
+            import multiprocessing as mp
+
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
+                                                initializer=_one_thread)  # fmt: skip
+        elif backend == "ray":
+            import ray
+
+            if not ray.is_initialized():
+                address = os.environ.get("RAY_ADDRESS")
+                local = {} if address else {"num_cpus": self.workers}  # an existing cluster has its own size
+                ray.init(address=address, include_dashboard=False, log_to_driver=True, **local)  # tasks print
+            self._ray, self._cpus = ray, cpus_per_task
+            self._remote: dict[Callable, Any] = {}
+
+    def __enter__(self) -> TaskPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __len__(self) -> int:
+        """Tasks submitted and not yet taken by :meth:`next_done`."""
+        return len(self._pending) + len(self._done)
+
+    def submit(self, fn: Callable[[Any], Any], item: Any, tag: Any) -> None:
+        """Start ``fn(item)`` (``fn`` picklable, module-level); :meth:`next_done` returns it with ``tag``."""
+        if self.backend == "serial":
+            self._done.append((tag, fn(item)))
+        elif self.backend == "process":
+            self._pending[self._pool.submit(fn, item)] = tag
+        else:
+            if fn not in self._remote:
+                self._remote[fn] = self._ray.remote(num_cpus=self._cpus, runtime_env={"env_vars": _ONE_THREAD})(fn)
+            self._pending[self._remote[fn].remote(item)] = tag
+
+    def next_done(self) -> tuple[Any, Any]:
+        """(tag, result) of a finished task, waiting for one if none has finished yet."""
+        if self._done:
+            return self._done.pop(0)
+        if not self._pending:
+            raise RuntimeError("no task is pending")
+        if self.backend == "process":
+            import concurrent.futures as cf
+
+            fut = next(iter(cf.wait(self._pending, return_when=cf.FIRST_COMPLETED).done))
+            return self._pending.pop(fut), fut.result()
+        ready, _ = self._ray.wait(list(self._pending), num_returns=1)
+        return self._pending.pop(ready[0]), self._ray.get(ready[0])
+
+    def close(self) -> None:
+        """Shut the pool down (tasks still pending are cancelled where the backend can)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
 def run_parallel(
     fn: Callable[[Any], Any],
     items: Sequence[Any],
@@ -55,52 +133,29 @@ def run_parallel(
     on_done: Callable[[int, Any], None] | None = None,
     cpus_per_task: float = 1.0,
 ) -> list[Any]:
-    """``[fn(x) for x in items]`` on a backend, in item order; ``on_done(i, result)`` as each finishes.
-
-    Args:
-        fn: A picklable (module-level) function.
-        backend: "process" (a local process pool, the default), "serial" (this process), or
-            "ray" (the cluster at ``RAY_ADDRESS`` if set, else a local one; ``pip install -e .[ray]``).
-        workers: Pool size (default: the machine's cores, at most the number of items); for a local
-            Ray cluster its CPU count.
-        cpus_per_task: CPUs Ray reserves per task.
+    """``[fn(x) for x in items]`` on a :class:`TaskPool` backend, in item order; ``on_done(i,
+    result)`` as each finishes. A local process pool is not started for one item or one worker
+    (those run here, as ``backend="serial"``); ``workers`` defaults to the machine's cores, at most
+    the number of items.
     """
     items = list(items)
     results: list[Any] = [None] * len(items)
-
-    def done(i: int, value: Any) -> None:
-        results[i] = value
-        if on_done is not None:
-            on_done(i, value)
-
-    if backend == "serial" or (backend == "process" and (workers == 1 or len(items) <= 1)):
+    if backend == "process" and (workers == 1 or len(items) <= 1):
+        backend = "serial"
+    n = min(workers or os.cpu_count() or 1, max(1, len(items))) if backend == "process" else workers
+    with TaskPool(backend, n, cpus_per_task) as pool:
         for i, x in enumerate(items):
-            done(i, fn(x))
-    elif backend == "process":
-        import concurrent.futures as cf
-        import multiprocessing as mp
-
-        n = min(workers or os.cpu_count() or 1, len(items))
-        with cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_one_thread) as pool:
-            futures = {pool.submit(fn, x): i for i, x in enumerate(items)}
-            for fut in cf.as_completed(futures):
-                done(futures[fut], fut.result())
-    elif backend == "ray":
-        import ray
-
-        if not ray.is_initialized():
-            address = os.environ.get("RAY_ADDRESS")
-            local = {} if address else {"num_cpus": workers}  # an existing cluster has its own size
-            ray.init(address=address, include_dashboard=False, log_to_driver=True, **local)  # tasks print progress
-        remote = ray.remote(num_cpus=cpus_per_task, runtime_env={"env_vars": _ONE_THREAD})(fn)
-        refs = [remote.remote(x) for x in items]
-        index = {ref: i for i, ref in enumerate(refs)}
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            done(index[ready[0]], ray.get(ready[0]))
-    else:
-        raise ValueError(f"backend must be 'process', 'serial' or 'ray', got {backend!r}")
+            pool.submit(fn, x, i)
+            if backend == "serial":  # report each as it finishes, before the next starts
+                _, value = pool.next_done()
+                results[i] = value
+                if on_done is not None:
+                    on_done(i, value)
+        while len(pool):
+            i, value = pool.next_done()
+            results[i] = value
+            if on_done is not None:
+                on_done(i, value)
     return results
 
 

@@ -17,7 +17,9 @@ Magnitudes and their sources:
   seeded heading. The force is the vehicle's own aerodynamics on the *air-relative* velocity:
   the modelled linear drag D acts on (v - w), i.e. the plant gets an extra +D w the model does
   not know (Hummingbird-scaled: 8.5 m/s -> 1.9 N = 0.39 m g). Kinds: constant; sinusoidal (speed
-  w0 (1 + 0.5 sin(2 pi 0.2 t + phase))); Dryden turbulence -- the mean wind plus first-order
+  w0 + A sin(2 pi t / P + phase), by default A = w0 / 2 and P = 5 s; Neural-Fly's tunnel setting
+  8.5 + 2.4 sin t is ``Wind("sinusoidal", 8.5, amplitude=2.4, period=2 pi)``, the scenario
+  ``wind_sinusoidal_8.5_2.4``); Dryden turbulence -- the mean wind plus first-order
   Gauss-Markov gusts with the MIL-F-8785C low-altitude intensities and length scales at
   h = 1.5 m (sigma_u = sigma_v = 0.2 W, sigma_w = 0.1 W, L_u = L_v = 11.9 m, L_w = 1.5 m,
   time constants L / W), the first-order (longitudinal) Dryden form used for all axes.
@@ -180,8 +182,12 @@ class WindModel:
     the same kernel from Python.
     """
 
-    def __init__(self, kind: str, speed: float, heading: float, rng: np.random.Generator) -> None:
+    def __init__(self, kind: str, speed: float, heading: float, rng: np.random.Generator,
+                 amplitude: float | None = None, period: float = 5.0) -> None:  # fmt: skip
         self.kind, self.speed = kind, speed
+        #: A sinusoidal wind's amplitude [m/s] (default half the mean speed) and period [s].
+        self.amplitude = 0.5 * speed if amplitude is None else float(amplitude)
+        self.period = float(period)
         self.direction = np.array([math.cos(heading), math.sin(heading), 0.0])
         self.phase = float(rng.uniform(0.0, 2.0 * math.pi))
         self.rng = rng
@@ -205,6 +211,7 @@ class WindModel:
         row[R.R_PHASE] = self.phase
         row[R.R_SIGU : R.R_SIGW + 1] = self.sigma
         row[R.R_TAUU : R.R_TAUW + 1] = self.tau
+        row[R.R_AMP], row[R.R_OMEGA] = self.amplitude, 2.0 * math.pi / self.period
 
     def draw(self, t: float) -> np.ndarray:
         """The normals the wind at time t consumes (three for a Dryden update, else none)."""
@@ -219,21 +226,30 @@ class WindModel:
 
 @dataclass(repr=True)
 class Wind(Scenario):
-    """Horizontal wind of ``kind`` "constant", "sinusoidal" or "dryden" at ``speed`` [m/s]."""
+    """Horizontal wind of ``kind`` "constant", "sinusoidal" or "dryden" at mean ``speed`` [m/s];
+    a sinusoidal one varies as speed + amplitude sin(2 pi t / period + phase) (``amplitude`` [m/s],
+    default half the speed; ``period`` [s]; the phase and the heading are drawn per episode)."""
 
     kind: str = "constant"
     speed: float = 8.5
     name: str = "wind"
+    amplitude: float | None = None
+    period: float = 5.0
 
     def __post_init__(self) -> None:
         if self.kind not in ("constant", "sinusoidal", "dryden"):
             raise ValueError(f"wind kind must be constant, sinusoidal or dryden, got {self.kind!r}")
         if not (math.isfinite(self.speed) and self.speed >= 0.0):
             raise ValueError(f"wind speed must be finite and >= 0, got {self.speed!r}")
+        if self.amplitude is not None and not (math.isfinite(self.amplitude) and self.amplitude >= 0.0):
+            raise ValueError(f"wind amplitude must be None or finite and >= 0, got {self.amplitude!r}")
+        _positive("wind period", self.period)
+        if self.kind != "sinusoidal" and (self.amplitude is not None or self.period != 5.0):
+            raise ValueError("amplitude and period are a sinusoidal wind's")
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         heading = float(rng.uniform(0.0, 2.0 * math.pi))
-        fx.winds.append(WindModel(self.kind, self.speed, heading, rng))
+        fx.winds.append(WindModel(self.kind, self.speed, heading, rng, self.amplitude, self.period))
 
 
 @dataclass(repr=True)
@@ -410,6 +426,9 @@ SCENARIOS: dict[str, object] = {
 for _kind in ("constant", "sinusoidal", "dryden"):
     for _speed in (4.2, 8.5, 12.1):
         SCENARIOS[f"wind_{_kind}_{_speed}"] = lambda k=_kind, s=_speed: Wind(k, s, name=f"wind_{k}_{s}")
+#: Neural-Fly's time-varying tunnel setting: 8.5 + 2.4 sin(t) m/s.
+SCENARIOS["wind_sinusoidal_8.5_2.4"] = lambda: Wind("sinusoidal", 8.5, name="wind_sinusoidal_8.5_2.4", amplitude=2.4,
+                                                    period=2.0 * math.pi)  # fmt: skip
 #: Outside the training range of ``randomized`` (0-12.1 m/s): the generalisation check's wind.
 SCENARIOS["wind_constant_15.0"] = lambda: Wind("constant", 15.0, name="wind_constant_15.0")
 
@@ -420,6 +439,9 @@ SCENARIOS["wind_constant_15.0"] = lambda: Wind("constant", 15.0, name="wind_cons
 SUITES: dict[str, tuple[str, ...]] = {
     "quick": ("nominal", "payload", "motor_lag", "wind_constant_8.5", "wind_dryden_8.5", "hard"),
     "headline": ("nominal", "payload", "wind_constant_8.5", "wind_constant_12.1", "wind_dryden_8.5", "hard"),
+    # Neural-Fly's wind-tunnel conditions on its figure-8 (the default reference)
+    "neural_fly": ("nominal", "wind_constant_4.2", "wind_constant_8.5", "wind_constant_12.1",
+                   "wind_sinusoidal_8.5_2.4"),
     "full": (
         "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
         "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",

@@ -87,6 +87,22 @@ def test_constant_wind_magnitude_and_quadratic_drag():
     np.testing.assert_allclose(u.physics.force[0:3], expected, rtol=1e-12)
 
 
+def test_sinusoidal_wind_has_its_amplitude_and_period():
+    """speed + A sin(2 pi t / P + phase) along the heading: Neural-Fly's 8.5 + 2.4 sin t as a named
+    scenario, and by default A = speed / 2, P = 5 s; the arguments belong to the sinusoidal kind."""
+    t = np.linspace(0.0, 12.0, 61)
+    for scenario, amp, period in (("wind_sinusoidal_8.5_2.4", 2.4, 2 * np.pi), ("wind_sinusoidal_8.5", 4.25, 5.0)):
+        env = hover(scenario)
+        wm = env.unwrapped.fx.winds[0]
+        speed = np.array([wm.velocity(tt) @ wm.direction for tt in t])
+        np.testing.assert_allclose(speed, 8.5 + amp * np.sin(2 * np.pi * t / period + wm.phase), atol=1e-12)
+        assert np.allclose([np.cross(wm.velocity(tt), wm.direction) for tt in t], 0.0)
+    for bad in (lambda: Wind("constant", 8.5, amplitude=1.0), lambda: Wind("sinusoidal", 8.5, period=0.0),
+                lambda: Wind("sinusoidal", 8.5, amplitude=-1.0)):  # fmt: skip
+        with pytest.raises(ValueError):
+            bad()
+
+
 def test_dryden_gusts_have_the_documented_statistics():
     rng = np.random.default_rng(0)
     wm = WindModel("dryden", 8.5, 0.0, rng)
@@ -213,6 +229,8 @@ def test_suites_are_named_scenarios_and_expand():
     for members in SUITES.values():
         assert all(make_scenario(s).name == s for s in members)
     assert expand_scenarios(["suite"]) == list(SUITES["full"]) and len(SUITES["full"]) == 14
+    assert expand_scenarios(["neural_fly"]) == ["nominal", "wind_constant_4.2", "wind_constant_8.5",
+                                                "wind_constant_12.1", "wind_sinusoidal_8.5_2.4"]  # fmt: skip
     assert expand_scenarios(["headline", "delay"]) == [*SUITES["headline"], "delay"]
 
 
