@@ -21,15 +21,32 @@
   noise);
 
 How each compares, with the commands that measure it: ``docs/benchmark.md``.
-* ``se3`` -- Lee et al.'s geometric controller on the wrench layer;
-* ``pid`` -- a PX4-style cascaded PID on the wrench layer.
+* ``linear_error_observer_tuned`` -- the wide design at the setting the tuning protocol found
+  (:mod:`baselines.tuning`: the time constants, the z gain and the law's poles);
+* ``kalman`` -- the paper's law on a steady-state Kalman filter of the linearised chains with bias
+  and Dryden gust states, built from the env's noise and disturbance models alone
+  (:mod:`baselines.kalman`); ``kalman_adaptive`` -- a bank of such filters over noise scales,
+  weighted by their innovations (fast where the observation is clean), built from the models
+  alone as ``kalman_adaptive_hand``, at its tuned poles, forgetting and model wind as
+  ``kalman_adaptive``;
+* ``indi_hand`` -- incremental nonlinear dynamic inversion of the acceleration on SE(3)'s attitude
+  law, ``l1_hand`` -- SE(3) with L1 adaptive augmentation of the translational loop, both at hand
+  settings (:mod:`baselines.adaptive`); ``indi`` and ``l1`` the same at their tuned settings;
+* ``se3_rotorpy`` -- Lee et al.'s geometric controller on the wrench layer at RotorPy's gains;
+  ``se3`` the same at its tuned gains;
+* ``pid_px4`` -- a PX4-style cascaded PID on the wrench layer at PX4's gains; ``pid`` the same at
+  its tuned gains.
+
+A tuned id reads its setting from ``baselines/tuned/<id>.json`` (``quad-env tune`` writes it).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from baselines.adaptive import INDIController, L1Controller
 from baselines.base import Controller
+from baselines.kalman import AdaptiveKalmanDesign, KalmanDesign
 from baselines.linear_error import (
     FastObserver,
     GuardedObserver,
@@ -43,6 +60,10 @@ from baselines.linear_error import (
 )
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
+from baselines.tuning import SPACES, tuned, tuned_file
+
+if TYPE_CHECKING:
+    from quad_env.jobs import PolicySpec
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error": LinearErrorController,
@@ -54,9 +75,38 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error_observer_guarded": GuardedObserver,
     "linear_error_observer_split_guarded": GuardedSplitObserver,
     "linear_error_observer_wide": WideSplitObserver,
-    "se3": SE3Controller,
-    "pid": CascadedPID,
+    "linear_error_observer_tuned": tuned(
+        WideSplitObserver,
+        "linear_error_observer_tuned",
+        "The wide observer design at its tuned setting (baselines/tuned/).",
+    ),
+    "kalman": KalmanDesign,
+    "kalman_adaptive": tuned(
+        AdaptiveKalmanDesign,
+        "kalman_adaptive",
+        "The adaptive Kalman bank at its tuned setting (baselines/tuned/kalman_adaptive.json).",
+    ),
+    "kalman_adaptive_hand": AdaptiveKalmanDesign,
+    "indi": tuned(INDIController, "indi", "INDI at its tuned setting (baselines/tuned/indi.json)."),
+    "indi_hand": INDIController,
+    "l1": tuned(L1Controller, "l1", "SE(3) with L1 augmentation at its tuned setting (baselines/tuned/l1.json)."),
+    "l1_hand": L1Controller,
+    "se3": tuned(SE3Controller, "se3", "SE(3) at its tuned gains (baselines/tuned/se3.json)."),
+    "se3_rotorpy": SE3Controller,
+    "pid": tuned(CascadedPID, "pid", "The cascaded PID at its tuned gains (baselines/tuned/pid.json)."),
+    "pid_px4": CascadedPID,
 }
+
+
+def controller_spec(name: str) -> PolicySpec:
+    """The picklable recipe of baseline ``name`` for :mod:`quad_env.jobs`; a tuned id depends on its
+    setting's file, so a re-tuned design is evaluated anew rather than taken from a job cache."""
+    from quad_env.jobs import PolicySpec
+
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}")
+    depends = (str(tuned_file(name)),) if name in SPACES else ()
+    return PolicySpec(name, "baselines:make_controller", (("name", name),), depends)
 
 
 def make_controller(name: str, **kwargs: Any) -> Controller:
@@ -69,17 +119,22 @@ def make_controller(name: str, **kwargs: Any) -> Controller:
 
 __all__ = [
     "CONTROLLERS",
+    "AdaptiveKalmanDesign",
     "CascadedPID",
     "Controller",
     "FastObserver",
     "GuardedObserver",
     "GuardedSplitObserver",
+    "INDIController",
     "InLoopLinearError",
+    "KalmanDesign",
+    "L1Controller",
     "LinearErrorController",
     "LinearErrorIntegral",
     "LinearErrorObserver",
     "SE3Controller",
     "SplitObserver",
     "WideSplitObserver",
+    "controller_spec",
     "make_controller",
 ]

@@ -35,7 +35,7 @@ class CascadedPID(Controller):
 
     action_layer = "wrench"
     observation = "full"
-    name = "pid"
+    name = "pid_px4"
 
     def __init__(
         self,

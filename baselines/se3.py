@@ -69,7 +69,7 @@ class SE3Controller(Controller):
 
     action_layer = "wrench"
     observation = "full"
-    name = "se3"
+    name = "se3_rotorpy"
 
     def __init__(
         self,
@@ -88,13 +88,24 @@ class SE3Controller(Controller):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if obs.shape[1] < FULL_OBS_DIM:
-            raise ValueError(f"SE3Controller needs observation='full' ({FULL_OBS_DIM} entries)")
+            raise ValueError(f"{type(self).__name__} needs observation='full' ({FULL_OBS_DIM} entries)")
+        return self.wrench(obs, self.force(obs))
+
+    def force(self, obs: np.ndarray) -> np.ndarray:
+        """The force demand F_d (n, 3) [N, world]: PD on the position error with the reference's
+        acceleration and gravity as feedforward."""
         m, g = self.params.mass, self.params.gravity
-        e_p, e_v, e_yaw = obs[:, OBS.e_p], obs[:, OBS.e_v], obs[:, OBS.e_yaw]
-        ref_acc, ref_jerk = obs[:, OBS.ref_acc], obs[:, OBS.ref_jerk]
+        return m * (
+            obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v] + np.array([0.0, 0.0, g])
+        )
+
+    def wrench(self, obs: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """(S, M) (n, 4) that realise the force demand ``F`` (n, 3): the thrust along the current
+        thrust axis and the attitude law that turns the axis toward ``F`` (module docstring)."""
+        m = self.params.mass
+        e_yaw, ref_jerk = obs[:, OBS.e_yaw], obs[:, OBS.ref_jerk]
         R = quat_to_rot(obs[:, OBS.quat])
         w = obs[:, OBS.rates]
-        F = m * (ref_acc - self.kp * e_p - self.kd * e_v + np.array([0.0, 0.0, g]))
         b3 = R[:, :, 2]
         u1 = np.einsum("ij,ij->i", F, b3)
         Rd = desired_attitude(F, R, e_yaw)

@@ -343,17 +343,34 @@ class _HeldThrusts(ActionLayer):
         diag[K.D_VALID] = 1.0
 
 
+def wrench_box(p: QuadParams) -> tuple[np.ndarray, np.ndarray]:
+    """The wrench layer's action bounds (low, high) for (S, M_x, M_y, M_z)."""
+    fmax = p.rotor_thrust_max
+    high = np.array([4 * fmax, p.arm_length * fmax, p.arm_length * fmax, 2 * p.yaw_moment_ratio * fmax])
+    return np.array([4 * p.rotor_thrust_min, -high[1], -high[2], -high[3]]), high
+
+
+def wrench_mixer(p: QuadParams) -> np.ndarray:
+    """Rotor thrusts (4,) = this (4, 4) matrix @ (S, M) in body FLU (the rotors' mixer in FRD)."""
+    return p.mixer_inverse @ np.diag([1.0, 1.0, -1.0, -1.0])
+
+
+def applied_thrust(p: QuadParams, wrench: np.ndarray) -> np.ndarray:
+    """The total thrust S (n,) the wrench layer applies for actions ``wrench`` (n, 4): the Box clip,
+    the mixer, the rotors' limits (what a controller on this layer gets, not what it asked)."""
+    low, high = wrench_box(p)
+    rotors = np.clip(wrench, low, high) @ wrench_mixer(p).T
+    return np.clip(rotors, p.rotor_thrust_min, p.rotor_thrust_max).sum(axis=1)
+
+
 class Wrench(_HeldThrusts):
     """Action (S [N], M_x, M_y, M_z [N m]): total thrust and body torques in body FLU."""
 
     name = "wrench"
 
     def _make_space(self, ctx: LayerContext) -> spaces.Box:
-        p = ctx.params
-        fmax = p.rotor_thrust_max
-        high = np.array([4 * fmax, p.arm_length * fmax, p.arm_length * fmax, 2 * p.yaw_moment_ratio * fmax])
-        low = np.array([4 * p.rotor_thrust_min, -high[1], -high[2], -high[3]])
-        self._mix = p.mixer_inverse @ np.diag([1.0, 1.0, -1.0, -1.0])  # FLU torques -> FRD
+        low, high = wrench_box(ctx.params)
+        self._mix = wrench_mixer(ctx.params)  # FLU torques -> FRD
         return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
     def begin(self, action: np.ndarray, t: float) -> None:

@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("evaluate", "evaluate baselines and saved agents on scenarios over the fixed seeds"),
     "benchmark": ("benchmark", "the benchmark: train the default agents, evaluate them with the baselines"),
     "record": ("record", "record videos (and a frame strip) of controllers and saved agents, headless"),
+    "tune": ("tune", "tune hand designs by one protocol (Optuna TPE on the training distribution)"),
     "envelope": ("envelope", "sweep each disturbance to where each controller breaks"),
     "experiments": ("experiments", "train and evaluate a recorded configuration over several seeds"),
     "generalization": ("generalization", "saved agents on references and a wind they never trained on"),

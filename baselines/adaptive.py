@@ -1,0 +1,175 @@
+r"""The field's adaptive position loops on SE(3)'s attitude law (wrench layer): INDI and L1.
+
+Both replace only the force demand F_d of :class:`~baselines.se3.SE3Controller`; thrust, attitude
+law and the jerk's rate feedforward are SE(3)'s. World frame, z up; the vehicle's translational
+model is x'' = (S / m) b_3 - g e_3 - (D / m) x' + d, d what the model does not know.
+
+**INDI** (incremental nonlinear dynamic inversion of the acceleration; Smeur, Chu & de Croon,
+"Adaptive incremental nonlinear dynamic inversion for attitude control of micro air vehicles",
+JGCD 2016, and its outer loop in Smeur, de Croon & Chu, "Cascaded incremental nonlinear dynamic
+inversion for MAV disturbance rejection", CEP 2018; for tracking with the reference's derivatives,
+Tal & Karaman, "Accurate tracking of aggressive quadrotor trajectories using incremental nonlinear
+dynamic inversion and differential flatness", IEEE TCST 2021). The measured acceleration a (the
+velocity's difference over the last step) and the specific thrust f = (S / m) b_3 that produced it
+(the S the wrench layer applied -- the command after its Box and the rotors' limits, so a
+saturated command does not wind the increment up -- along the thrust axis averaged over the step)
+pass the same second-order low-pass
+H(s) = w_f^2 / (s + w_f)^2; the new specific thrust is the old one plus the increment the
+acceleration command asks for:
+
+    a_c = p_r'' - k_p e_p - k_d e_v,      f_c = f_f + (a_c - a_f),      F_d = m f_c.
+
+Everything the model would have to know about -- drag, wind, payload, thrust-coefficient error --
+sits in a_f - f_f and is cancelled to the filter's bandwidth (the known equivalence of INDI and a
+disturbance observer with the filter H). No rotor-speed measurement: the rotor lag is not in f.
+
+**L1 adaptive** augmentation (Hovakimyan & Cao, "L1 Adaptive Control Theory", SIAM 2010; for
+quadrotors Wu et al., "L1Quad: L1 adaptive augmentation of geometric control for agile quadrotors
+with performance guarantees", arXiv:2302.07208, 2023): a state predictor of the velocity with the
+model and the estimate sigma,
+
+    v_hat' = (S / m) b_3 - g e_3 - (D / m) v + sigma + A_s (v_hat - v),   A_s = -a_s I,
+
+propagated over each agent step T exactly with the held model input and the velocity taken linear
+between its samples; the piecewise-constant adaptation law sigma = -Phi^-1 e^{A_s T} (v_hat - v),
+Phi = A_s^-1 (e^{A_s T} - I), which makes the prediction error dead-beat (after one step
+v_hat - v = -Phi d for a constant d). The cancelling input takes that error's estimate of d,
+sigma / e^{-a_s T} = -(v_hat - v) / Phi: the law's own sigma is e^{-a_s T} d (10 % low at
+a_s = 5 rad/s and T = 20 ms), a factor that vanishes only as T -> 0. Through the low-pass
+C(s) = w_c / (s + w_c): F_d = F_SE3 + m u_ad, u_ad = -C(s) d_hat. The baseline F_SE3 is SE(3)'s
+PD with feedforward.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from baselines.se3 import SE3Controller, quat_to_rot
+from quad_env.layers import applied_thrust
+from quad_env.tasks import OBS
+
+
+class _MeasuredLoop(SE3Controller):
+    """SE(3) whose force law reads the thrust the wrench layer applied for the last action
+    (:func:`quad_env.layers.applied_thrust`), per unit mass: ``self.applied`` (None at the start)."""
+
+    def reset(self) -> None:
+        self.applied: np.ndarray | None = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        wrench = super().act(obs)
+        self.applied = applied_thrust(self.params, wrench) / self.params.mass
+        return wrench
+
+
+class INDIController(_MeasuredLoop):
+    """INDI on the acceleration with SE(3)'s attitude law (module docstring).
+
+    Args:
+        filter_bandwidth: w_f of the second-order low-pass on acceleration and thrust [rad/s].
+        hold_dt: The agent step T [s].
+        **kwargs: :class:`~baselines.se3.SE3Controller` arguments (kp, kd: the acceleration
+            command's gains; kR, kw: the attitude law).
+    """
+
+    name = "indi_hand"
+
+    def __init__(self, filter_bandwidth: float = 20.0, hold_dt: float = 0.02, **kwargs: Any) -> None:
+        for key, value in (("filter_bandwidth", filter_bandwidth), ("hold_dt", hold_dt)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{key} must be finite and > 0, got {value!r}")
+        super().__init__(**kwargs)
+        self.T, self.w_f = float(hold_dt), float(filter_bandwidth)
+        from scipy.linalg import expm
+
+        w = self.w_f  # (y, y') of y'' = w^2 (u - y) - 2 w y', u held over T: exact discretisation
+        E = expm(np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * w, w * w], [0.0, 0.0, 0.0]]) * self.T)
+        self._A, self._b = E[:2, :2], E[:2, 2]
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None  # velocity, b_3 at the last step
+        self._state: np.ndarray | None = None  # (3, n, 2, 3): filter (y, y') of (a, f, D v / m)
+        #: What the increment cancels, a_f - f_f + g e_3 + H(D v / m) (n, 3) [m/s^2]: the filtered
+        #: unmodelled acceleration (None before the second observation).
+        self.d_hat: np.ndarray | None = None
+
+    def force(self, obs: np.ndarray) -> np.ndarray:
+        m, g = self.params.mass, self.params.gravity
+        drag = np.asarray(self.params.drag) / m
+        vel = obs[:, OBS.e_v] + obs[:, OBS.ref_vel]
+        b3 = quat_to_rot(obs[:, OBS.quat])[:, :, 2]
+        a_c = obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v]
+        if self._prev is None or self.applied is None or len(self._prev[0]) != len(obs):
+            self._state = None
+            f_c = a_c + np.array([0.0, 0.0, g]) + drag * vel  # no measurement yet: the model's inversion
+        else:
+            vel0, b30 = self._prev
+            raw = np.stack([(vel - vel0) / self.T, self.applied[:, None] * 0.5 * (b30 + b3), drag * 0.5 * (vel0 + vel)])
+            if self._state is None:
+                self._state = np.stack([raw, np.zeros_like(raw)], axis=2)  # start at the first measurement
+            else:
+                y, yd = self._state[:, :, 0], self._state[:, :, 1]
+                A, b = self._A, self._b
+                self._state = np.stack([A[0, 0] * y + A[0, 1] * yd + b[0] * raw,
+                                        A[1, 0] * y + A[1, 1] * yd + b[1] * raw], axis=2)  # fmt: skip
+            a_f, f_f, drag_f = self._state[0, :, 0], self._state[1, :, 0], self._state[2, :, 0]
+            f_c = f_f + (a_c - a_f)
+            self.d_hat = a_f - f_f + np.array([0.0, 0.0, g]) + drag_f
+        self._prev = (vel, b3)
+        return m * f_c
+
+
+class L1Controller(_MeasuredLoop):
+    """SE(3) with L1 adaptive augmentation of the translational loop (module docstring).
+
+    Args:
+        a_s: The predictor's pole a_s [rad/s] (A_s = -a_s I).
+        cutoff: w_c of the low-pass C(s) [rad/s].
+        hold_dt: The agent step T [s] (the adaptation law's sampling time).
+        **kwargs: :class:`~baselines.se3.SE3Controller` arguments (the baseline).
+    """
+
+    name = "l1_hand"
+
+    def __init__(self, a_s: float = 5.0, cutoff: float = 10.0, hold_dt: float = 0.02, **kwargs: Any) -> None:
+        for key, value in (("a_s", a_s), ("cutoff", cutoff), ("hold_dt", hold_dt)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{key} must be finite and > 0, got {value!r}")
+        super().__init__(**kwargs)
+        self.T, self.a_s, self.cutoff = float(hold_dt), float(a_s), float(cutoff)
+        mu = math.exp(-self.a_s * self.T)
+        self._mu, self._phi = mu, (1.0 - mu) / self.a_s  # e^{A_s T}, Phi (scalars: A_s = -a_s I)
+        self._gain = mu / self._phi  # sigma = -Phi^-1 e^{A_s T} (v_hat - v)
+        self._alpha = 1.0 - math.exp(-self.cutoff * self.T)
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self._prev: tuple[np.ndarray, ...] | None = None  # v, b_3, sigma, v_hat at the last step
+        self._u_ad: np.ndarray | None = None
+        #: The last step's estimate of the unmodelled acceleration, -(v_hat - v) / Phi (n, 3) [m/s^2].
+        self.sigma: np.ndarray | None = None
+
+    def force(self, obs: np.ndarray) -> np.ndarray:
+        m, g = self.params.mass, self.params.gravity
+        drag = np.asarray(self.params.drag) / m
+        vel = obs[:, OBS.e_v] + obs[:, OBS.ref_vel]
+        b3 = quat_to_rot(obs[:, OBS.quat])[:, :, 2]
+        if self._prev is None or self.applied is None or len(self._prev[0]) != len(obs):
+            v_hat, self._u_ad = vel.copy(), np.zeros_like(vel)
+        else:
+            v0, b30, sigma0, v_hat0 = self._prev
+            a = self.applied[:, None] * 0.5 * (b30 + b3) - np.array([0.0, 0.0, g]) - drag * 0.5 * (v0 + vel)
+            mu, phi = self._mu, self._phi
+            v_hat = mu * v_hat0 + phi * (a + sigma0) + (1.0 - mu) * v0 + (self.T - phi) / self.T * (vel - v0)
+        sigma = -self._gain * (v_hat - vel)  # the adaptation law (the predictor's input)
+        self.sigma = sigma / self._mu
+        self._u_ad += self._alpha * (-self.sigma - self._u_ad)
+        F = super().force(obs) + m * self._u_ad
+        self._prev = (vel, b3, sigma, v_hat)
+        return F

@@ -1,0 +1,305 @@
+r"""Kalman-filter designs on the exactly linearised plant: the optimal linear estimator, and a bank
+of them that adapts to the noise it measures.
+
+Because the layer is exact, each axis of the plant *is* a linear system between agent steps, and
+the unmodelled effects enter it as an acceleration d. With the errors e = actual - reference of the
+observation and delta = D/m the model's linear drag per unit mass, each axis obeys (the layer
+computes jerk and snap from the *model* acceleration, so d also reaches the observed a and j;
+``baselines.linear_error.disturbance_gains`` derives the same couplings)
+
+    x, y:  e_p' = e_v,  e_v' = e_a + d,  e_a' = e_j - delta d,  e_j' = v - s_ref + delta^2 d
+    z:     e_p' = e_v,  e_v' = e_a + d,  e_a' = e_j,
+           e_j' = w^2 (v_z - e_a - a_ref) - 2 w (e_j + j_ref) - s_ref       (the layer's v_z filter)
+
+(in z the thrust takes the drag of the true climb rate, so d does not reach the filter states). One
+coupling is left out, as in ``disturbance_gains``: the law's thrust rate S' uses the model's z'' (the
+applied S carries the true climb rate's drag), so a vertical d reaches the horizontal e_a' and e_j'
+in proportion to tan(tilt) delta_z d_z -- nothing level, small unless tilt and vertical
+disturbance are both large.
+The disturbance is a bias b (payload, steady wind: a random walk) plus a first-order Gauss-Markov
+gust g (Dryden), d = b + g:
+
+    b' = w_b,  E[w_b w_b] = q_b = d_0^2 / T_ep      (drifts by its scale d_0 over an episode)
+    g' = -g / tau_g + w_g,  E[g^2] = sigma_g^2       (tau_g = L / W, sigma_g = delta sigma_gust)
+
+from the env's own disturbance models (``quad_env.scenarios``) at the suite's wind W = 8.5 m/s:
+MIL-F-8785C low altitude, L_u = 11.9 m and sigma_u = 0.2 W horizontally, L_w = 1.5 m and sigma_w =
+0.1 W vertically; d_0 = delta W horizontally (that wind's steady push) and 0.3 g vertically (the
+scale of the +30 % payload, whose push at hover is 0.23 g). The measurement is the observation's
+(e_p, e_v, e_a, e_j) per axis with the env's noise model (``quad_env.scenarios.NOISE_STD``: 5 mm, 2
+cm/s, 0.05 m/s^2, 0.2 m/s^3) as R; white process noise on e_a' and e_j' with the per-step variance
+of the measurement (q_a = sigma_a^2 / T, q_j = sigma_j^2 / T) stands for what the chain model does
+not know (rotor lag, delay), the one modelling choice not taken from the env.
+
+Each axis is discretised exactly over the agent step T with the held v and the reference's
+derivatives as known inputs (the reference's snap taken linear over the step): one matrix
+exponential of the plant and its input states at construction; Q by Van Loan's method; the
+steady-state gain from the discrete algebraic Riccati equation (scipy). Per step the filter is
+three batched 6-state updates; on the nominal model with a clean observation its innovations are
+zero to rounding, so the design flies as the paper's law.
+
+Control (certainty equivalence): the paper's law (30), (32), (33) on the filtered errors, minus
+G d_hat with the cancelling gains of ``disturbance_gains`` (x/y b_2 - b_3 delta + delta^2, z the
+v_z filter inversion's 1 + 2 a_1 / w + a_0 / w^2 = 2.29: the exact cancellation, where the wide
+design's hand setting takes 1 in z), on the wide design's layer and guards
+(``baselines.linear_error.WideSplitObserver``: poles, Box, setpoint limits, tilt guard and thrust
+floor, twist gains).
+
+The adaptive variant (multiple-model adaptive estimation, Magill 1965; Maybeck, "Stochastic
+Models, Estimation and Control" vol. 2, ch. 10): a bank of such filters at noise scales
+s_i (R_i = s_i^2 R), each weighted by the likelihood of its own innovations,
+L_i <- lambda L_i - (nu^T S_i^-1 nu + log det S_i) / 2, lambda = exp(-T / window), and the
+estimate the posterior-weighted mean. A clean observation makes the low-noise filters' innovations
+likely and the estimate fast; a noisy one moves the weight to the filters that average more.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from baselines.base import Controller
+from baselines.linear_error import WideSplitObserver, disturbance_gains
+from quad_env.params import QuadParams
+from quad_env.tasks import OBS
+
+#: The suite's wind speed the disturbance model is built for [m/s] (Neural-Fly's middle speed).
+MODEL_WIND = 8.5
+#: The episode length over which the bias drifts by its scale [s].
+EPISODE = 10.0
+#: Dryden (MIL-F-8785C, low altitude, h = 1.5 m) length scales [m] and intensities per wind speed,
+#: horizontal and vertical (as ``quad_env.scenarios.WindModel``).
+DRYDEN_L, DRYDEN_SIGMA = (11.9, 1.5), (0.2, 0.1)
+#: The measured columns per axis and their noise std (``quad_env.scenarios.NOISE_BY_BLOCK``).
+BLOCKS = ("e_p", "e_v", "e_a", "e_j")
+N_STATE, N_INPUT = 6, 5  # (e_p, e_v, e_a, e_j, b, g); (v, a_ref, j_ref, s_ref, ds_ref)
+
+
+def noise_std() -> np.ndarray:
+    """The env's noise std of (e_p, e_v, e_a, e_j), one axis."""
+    from quad_env.scenarios import NOISE_BY_BLOCK
+
+    return np.array([NOISE_BY_BLOCK[b] for b in BLOCKS])
+
+
+@dataclass(frozen=True)
+class AxisModel:
+    """One axis' discrete model: s' = Phi s + Gamma u, y = H s + n; Q the process noise per step."""
+
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    Q: np.ndarray
+    H: np.ndarray
+
+
+def axis_model(T: float, vertical: bool, delta: float, bandwidth: float, tau_g: float, sigma_g: float, q_b: float,
+               q_a: float, q_j: float) -> AxisModel:  # fmt: skip
+    """The exact discretisation of one axis (module docstring) over the agent step ``T``."""
+    from scipy.linalg import expm
+
+    n, m = N_STATE, N_INPUT
+    A = np.zeros((n + m, n + m))  # the plant and its known inputs: v held, a_ref' = j_ref, ..., ds' = 0
+    A[0, 1] = A[1, 2] = A[2, 3] = 1.0
+    A[1, 4] = A[1, 5] = 1.0
+    A[5, 5] = -1.0 / tau_g
+    v, a_r, j_r, s_r, ds = range(n, n + m)
+    A[a_r, j_r] = A[j_r, s_r] = A[s_r, ds] = 1.0
+    if vertical:
+        w = bandwidth
+        A[3, 2], A[3, 3] = -w * w, -2.0 * w
+        A[3, v], A[3, a_r], A[3, j_r], A[3, s_r] = w * w, -w * w, -2.0 * w, -1.0
+    else:
+        A[2, 4] = A[2, 5] = -delta
+        A[3, 4] = A[3, 5] = delta * delta
+        A[3, v], A[3, s_r] = 1.0, -1.0
+    E = expm(A * T)
+    Ac = A[:n, :n]
+    Qc = np.diag([0.0, 0.0, q_a, q_j, q_b, 2.0 * sigma_g**2 / tau_g])
+    F = expm(np.block([[-Ac, Qc], [np.zeros((n, n)), Ac.T]]) * T)  # Van Loan
+    Phi = E[:n, :n]
+    Q = Phi @ F[:n, n:]
+    H = np.zeros((4, n))
+    H[:, :4] = np.eye(4)
+    return AxisModel(Phi, E[:n, n:], 0.5 * (Q + Q.T), H)
+
+
+def steady_state(model: AxisModel, R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K, P_prior, S): the steady-state gain, a-priori covariance and innovation covariance."""
+    from scipy.linalg import solve_discrete_are
+
+    P = solve_discrete_are(model.Phi.T, model.H.T, model.Q, R)
+    S = model.H @ P @ model.H.T + R
+    K = P @ model.H.T @ np.linalg.inv(S)
+    return K, P, S
+
+
+def actual_covariance(model: AxisModel, K: np.ndarray, Q_true: np.ndarray, R_true: np.ndarray) -> np.ndarray:
+    """The a-posteriori error covariance the fixed gain ``K`` reaches when the true process noise is
+    ``Q_true`` and the true measurement noise ``R_true`` (a mismatched filter's real accuracy):
+    P = (I - K H)(Phi P Phi^T + Q)(I - K H)^T + K R K^T, a discrete Lyapunov equation."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    IKH = np.eye(N_STATE) - K @ model.H
+    A = IKH @ model.Phi
+    return solve_discrete_lyapunov(A, IKH @ Q_true @ IKH.T + K @ R_true @ K.T)
+
+
+class KalmanBank:
+    """Batched steady-state Kalman filters per axis over a batch of envs, one per noise scale,
+    blended by their innovations' likelihood (one scale: the plain filter).
+
+    Args:
+        ctrl_dt: Agent step T [s].
+        vz_bandwidth: The layer's v_z filter bandwidth [rad/s] (> 0).
+        noise_scales: The noise scales s_i of the bank (R_i = s_i^2 R).
+        window: Time constant of the likelihoods' forgetting [s].
+        params: The model's parameters (mass, drag).
+        wind: The wind speed W the gust model is built for [m/s].
+        payload: The vertical bias scale, a fraction of g.
+        v_max: The env's action half-widths (the filter's input is the clipped v).
+    """
+
+    def __init__(self, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0, noise_scales: Sequence[float] = (1.0,),
+                 window: float = 1.0, params: QuadParams | None = None, wind: float = MODEL_WIND,
+                 payload: float = 0.3, v_max: Sequence[float] = (1e9, 1e9, 1e9)) -> None:  # fmt: skip
+        scales = np.asarray(noise_scales, dtype=float)
+        for name, value in (("ctrl_dt", ctrl_dt), ("vz_bandwidth", vz_bandwidth), ("window", window),
+                            ("wind", wind), ("payload", payload), *(("noise scale", s) for s in scales)):  # fmt: skip
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        p = params or QuadParams()
+        self.T, self.scales = float(ctrl_dt), scales
+        self.lam = math.exp(-self.T / window)
+        self.v_max = np.asarray(v_max, dtype=float)
+        sigma = noise_std()
+        delta = np.asarray(p.drag) / p.mass
+        self.models: list[AxisModel] = []
+        for axis in range(3):
+            vertical = axis == 2
+            L, s = DRYDEN_L[vertical], DRYDEN_SIGMA[vertical]
+            d0 = payload * p.gravity if vertical else delta[axis] * wind
+            gust = (L / wind, delta[axis] * s * wind)  # tau_g, sigma_g
+            q = (d0 * d0 / EPISODE, sigma[2] ** 2 / self.T, sigma[3] ** 2 / self.T)  # q_b, q_a, q_j
+            self.models.append(axis_model(self.T, vertical, delta[axis], vz_bandwidth, *gust, *q))
+        self.R = np.diag(sigma**2)
+        K, S_inv, logdet = [], [], []
+        for s in scales:
+            per_axis = [steady_state(m, s * s * self.R) for m in self.models]
+            K.append([k for k, _, _ in per_axis])
+            S_inv.append([np.linalg.inv(S) for _, _, S in per_axis])
+            logdet.append([np.linalg.slogdet(S)[1] for _, _, S in per_axis])
+        self.K = np.array(K)  # (M, 3, 6, 4)
+        self.S_inv, self.logdet = np.array(S_inv), np.array(logdet)  # (M, 3, 4, 4), (M, 3)
+        self.Phi = np.array([m.Phi for m in self.models])  # (3, 6, 6)
+        self.Gamma = np.array([m.Gamma for m in self.models])  # (3, 6, 5)
+        #: Observation columns of (e_p, e_v, e_a, e_j) per axis (3, 4).
+        self.cols = np.array([[getattr(OBS, b).start + i for b in BLOCKS] for i in range(3)])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every estimate (the next observation starts a new episode in every row)."""
+        self.x: np.ndarray | None = None  # (M, n, 3, 6) a-posteriori estimates per filter
+        self.loglik: np.ndarray | None = None  # (M, n)
+        self._prev: np.ndarray | None = None
+        self._v: np.ndarray | None = None
+
+    @property
+    def weights(self) -> np.ndarray | None:
+        """Each filter's posterior weight per row (M, n), or None before the first observation."""
+        if self.loglik is None:
+            return None
+        w = np.exp(self.loglik - self.loglik.max(axis=0))
+        return w / w.sum(axis=0)
+
+    def applied(self, v: np.ndarray) -> None:
+        """Record the virtual input commanded after the last observation (clipped like the env)."""
+        self._v = np.clip(np.asarray(v, dtype=np.float64)[:, :3], -self.v_max, self.v_max)
+
+    def update(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fold in an observation batch (n, >= OBS_DIM); returns the filtered (e_p, e_v, e_a, e_j)
+        per axis (n, 3, 4) and the disturbance estimate d_hat = b + g (n, 3) [m/s^2]."""
+        obs = np.array(obs, dtype=np.float64)  # a copy: kept as the next step's previous observation
+        y = obs[:, self.cols]  # (n, 3, 4)
+        M, n = len(self.scales), len(obs)
+        if self.x is None or self.x.shape[1] != n or self._prev is None or self._v is None:
+            self.x = np.zeros((M, n, 3, N_STATE))
+            self.x[..., :4] = y
+            self.loglik = np.zeros((M, n))
+        else:
+            o0 = self._prev
+            u = np.empty((n, 3, N_INPUT))
+            u[:, :, 0] = self._v
+            u[:, :, 1], u[:, :, 2], u[:, :, 3] = o0[:, OBS.ref_acc], o0[:, OBS.ref_jerk], o0[:, OBS.ref_snap]
+            u[:, :, 4] = (obs[:, OBS.ref_snap] - o0[:, OBS.ref_snap]) / self.T
+            prior = np.einsum("aij,mnaj->mnai", self.Phi, self.x) + np.einsum("aij,naj->nai", self.Gamma, u)
+            nu = y - prior[..., :4]  # (M, n, 3, 4)
+            self.x = prior + np.einsum("maij,mnaj->mnai", self.K, nu)
+            if M > 1:
+                nis = np.einsum("mnai,maij,mnaj->mn", nu, self.S_inv, nu)
+                self.loglik = self.lam * self.loglik - 0.5 * (nis + self.logdet.sum(axis=1)[:, None])
+        self._prev, self._v = obs, None
+        x = self.x[0] if M == 1 else np.einsum("mn,mnai->nai", self.weights, self.x)
+        return x[..., :4], x[..., 4] + x[..., 5]
+
+
+class KalmanDesign(Controller):
+    """The paper's law on a steady-state Kalman filter's estimates, minus the cancelled disturbance
+    estimate, on the wide design's layer and guards (module docstring).
+
+    Args:
+        noise_scales: The bank's noise scales (one: the plain filter at the env's noise model).
+        window: The bank's likelihood forgetting time [s].
+        wind: The wind speed the gust model is built for [m/s].
+        payload: The vertical bias scale, a fraction of g.
+        params: The model's parameters.
+        **kwargs: :class:`~baselines.linear_error.WideSplitObserver` arguments (the law's poles,
+            guards, Box; its estimate's arguments are not used).
+    """
+
+    name = "kalman"
+    observation = "full"
+
+    def __init__(self, noise_scales: Sequence[float] = (1.0,), window: float = 1.0, wind: float = MODEL_WIND,
+                 payload: float = 0.3, params: QuadParams | None = None, **kwargs: Any) -> None:  # fmt: skip
+        self.design = WideSplitObserver(params=params, **kwargs)
+        self.law = self.design.law
+        self.gains = disturbance_gains(self.law, params)
+        self.filter = KalmanBank(self.law.hold_dt or 0.02, self.law.vz_bandwidth, noise_scales, window, params, wind,
+                                 payload, self.design.v_max)  # fmt: skip
+        self._cols = self.filter.cols.ravel()
+        #: The last step's disturbance estimate d_hat (n, 3) [m/s^2] (None before the first).
+        self.d_hat: np.ndarray | None = None
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return self.design.env_kwargs()
+
+    def reset(self) -> None:
+        self.filter.reset()
+        self.d_hat = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        est, d_hat = self.filter.update(obs)
+        self.d_hat = d_hat
+        filtered = np.array(obs, dtype=np.float64)
+        filtered[:, self._cols] = est.reshape(len(obs), -1)
+        v = self.design.guard(self.law.act(filtered) - self.gains * d_hat, filtered)
+        self.filter.applied(v)
+        return v
+
+
+#: The adaptive bank's noise scales: from a twentieth of the env's noise model to 32 times it.
+ADAPTIVE_SCALES = (0.05, 0.25, 1.0, 4.0, 16.0, 32.0)
+
+
+class AdaptiveKalmanDesign(KalmanDesign):
+    """:class:`KalmanDesign` on a multiple-model bank over :data:`ADAPTIVE_SCALES`: fast where the
+    observation is clean, averaging where it is noisy (module docstring)."""
+
+    name = "kalman_adaptive_hand"
+
+    def __init__(self, noise_scales: Sequence[float] = ADAPTIVE_SCALES, **kwargs: Any) -> None:
+        super().__init__(noise_scales=noise_scales, **kwargs)

@@ -1,0 +1,366 @@
+"""One tuning protocol for every hand design with free parameters, and the tuned settings it found.
+
+A design's free parameters are a :class:`Space` (:data:`SPACES`, keyed by the controller id of its
+tuned setting); ``quad-env tune`` (``scripts/tune.py``) searches it with Optuna's TPE sampler and
+writes the best trial to ``baselines/tuned/<id>.json``, which that controller id loads as its
+defaults (:func:`tuned`). The protocol, the same for every design:
+
+* **Distribution**: the agents' training distribution (``randomized_sparse``: every effect alone, in
+  combination or none) on ``Track-v2``, episodes from the tuning seeds :data:`TUNE_SEED_BASE` + i,
+  disjoint from the evaluation seeds (``quad_env.evaluation.EVAL_SEED_BASE`` + i) and the same
+  for every trial (common random numbers: two trials differ by their parameters, not their draws).
+* **Objective**: the benchmark's own statistic, the mean over those episodes of the position RMSE
+  after the 3 s warm-up with a failed episode's rest charged at the divergence bound
+  (:func:`quad_env.evaluation.run_episodes`, the very function the benchmark's records come from),
+  plus :data:`STRESS_PENALTY` for each failed episode of the robustness screen.
+* **Robustness screen**: one episode at each envelope axis' :data:`STRESS` magnitude (the farther
+  of the hand PID's and SE(3)'s breaking points), so that tuning cannot buy the table with the
+  envelope: a setting that breaks where the classic controllers still fly pays more than any
+  setting's RMSE. CVaR does not enter; the full envelope is measured after tuning, in the benchmark.
+* **Budget**: ``trials x (episodes + 7)`` episodes of 500 env steps; the default, 148 trials of
+  20 + 7 episodes, is 1,998,000 env steps, within the residual agents' training budget
+  (``agents.registry.AGENTS``): a design gets no more env steps than an agent's training.
+* **Start**: the first trial is the design's hand setting (:attr:`Space.start`), so the tuned
+  setting is never worse than it on the tuning episodes.
+
+The paper's law keeps the paper's gains (``linear_error``): it is the mission's reference point,
+not a design to tune. Optuna is imported only by :func:`study` (the ``[bench]`` extra).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+#: Where the tuned settings live (one JSON file per controller id), inside the installed package.
+TUNED_DIR = Path(__file__).with_name("tuned")
+#: Tuning episode i uses env seed TUNE_SEED_BASE + i: below the evaluation seeds (1,000,000 + i),
+#: above the training runs' seeds.
+TUNE_SEED_BASE = 500_000
+#: The tuning distribution (the agents' training scenario).
+TUNE_SCENARIO = "randomized_sparse"
+#: The default study size: trials, and tuning episodes per trial (with the screen's 7 episodes,
+#: their product times 500 steps is the budget in env steps).
+TRIALS, EPISODES = 148, 20
+#: The robustness screen: per envelope axis (``quad_env.envelope.AXES``) the farther of the hand
+#: PID's (``pid_px4``) and SE(3)'s (``se3_rotorpy``) breaking points, as the full benchmark's envelope
+#: measures them (``docs/envelope.md``). Each trial flies one episode at each.
+STRESS = {"speed": 1.75, "rotor_lag": 0.0675, "wind": 36.2, "payload": 1.0, "offset": 6.62, "noise": 18.0,
+          "delay": 2.0}  # fmt: skip
+#: What a failed screen episode adds to the objective [m] (more than any design's whole RMSE).
+STRESS_PENALTY = 1.0
+#: Screen episode of axis k uses env seed STRESS_SEED_BASE + k.
+STRESS_SEED_BASE = TUNE_SEED_BASE + 10_000
+
+
+@dataclass(frozen=True)
+class Param:
+    """One free parameter: its range, searched on a log scale where ``log``."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = False
+
+
+@dataclass(frozen=True)
+class Space:
+    """A design's free parameters.
+
+    Attributes:
+        base: Controller id of the design at its hand setting (what each trial builds).
+        params: The searched parameters.
+        start: The hand setting in the search's parameters (the first trial).
+        to_kwargs: Parameters -> the base controller's keyword arguments.
+        summary: What is tuned, for ``--help`` and docs.
+    """
+
+    base: str
+    params: tuple[Param, ...]
+    start: Mapping[str, float]
+    to_kwargs: Callable[[Mapping[str, float]], dict[str, Any]]
+    summary: str
+
+    def kwargs(self, params: Mapping[str, float]) -> dict[str, Any]:
+        """The base controller's keyword arguments for ``params`` (every parameter required)."""
+        missing = {p.name for p in self.params} - set(params)
+        if missing:
+            raise ValueError(f"missing parameters {sorted(missing)} for {self.base}")
+        return self.to_kwargs(params)
+
+
+def _observer(p: Mapping[str, float]) -> dict[str, Any]:
+    return {"tau_xy": p["tau_xy"], "tau_z": p["tau_z"], "gain_z": p["gain_z"],
+            "poles_xy": (p["pole_xy"],) * 4, "poles_z": (p["pole_z"],) * 2}  # fmt: skip
+
+
+def _se3(p: Mapping[str, float]) -> dict[str, Any]:
+    return {"kp": (p["kp_xy"], p["kp_xy"], p["kp_z"]), "kd": (p["kd_xy"], p["kd_xy"], p["kd_z"]), "kR": p["kR"],
+            "kw": p["kw"]}  # fmt: skip
+
+
+def _kalman(p: Mapping[str, float]) -> dict[str, Any]:
+    return {"poles_xy": (p["pole_xy"],) * 4, "poles_z": (p["pole_z"],) * 2, "window": p["window"], "wind": p["wind"]}
+
+
+def _indi(p: Mapping[str, float]) -> dict[str, Any]:
+    return {**_se3(p), "filter_bandwidth": p["filter_bandwidth"]}
+
+
+def _l1(p: Mapping[str, float]) -> dict[str, Any]:
+    return {**_se3(p), "a_s": p["a_s"], "cutoff": p["cutoff"]}
+
+
+def _pid(p: Mapping[str, float]) -> dict[str, Any]:
+    def xyz(key: str) -> tuple[float, float, float]:
+        return p[f"{key}_xy"], p[f"{key}_xy"], p[f"{key}_z"]
+
+    return {"k_pos": xyz("k_pos"), "k_vel": xyz("k_vel"), "k_vel_i": xyz("k_vel_i"),
+            "k_att": (p["k_att_xy"], p["k_att_xy"], 2.8), "k_rate": p["k_rate"]}  # fmt: skip
+
+
+#: SE(3)'s gains (shared by the designs on its attitude law) and RotorPy's values of them.
+_SE3 = (
+    Param("kp_xy", 1.0, 60.0, log=True),
+    Param("kp_z", 2.0, 80.0, log=True),
+    Param("kd_xy", 1.0, 20.0, log=True),
+    Param("kd_z", 1.0, 25.0, log=True),
+    Param("kR", 20.0, 3000.0, log=True),
+    Param("kw", 5.0, 150.0, log=True),
+)
+_SE3_START = {"kp_xy": 6.5, "kp_z": 15.0, "kd_xy": 4.0, "kd_z": 9.0, "kR": 544.0, "kw": 46.64}
+
+#: The tuned designs: controller id of the tuned setting -> its search space.
+SPACES: dict[str, Space] = {
+    "linear_error_observer_tuned": Space(
+        "linear_error_observer_wide",
+        (Param("tau_xy", 0.005, 2.0, log=True), Param("tau_z", 0.02, 3.0, log=True), Param("gain_z", 0.5, 3.0),
+         Param("pole_xy", -10.0, -2.0), Param("pole_z", -15.0, -3.0)),
+        {"tau_xy": 0.5, "tau_z": 1.5, "gain_z": 1.0, "pole_xy": -4.0, "pole_z": -6.0},
+        _observer,
+        "the wide observer design: both estimates' time constants, the z gain, the law's poles (x/y four "
+        "repeated, z two repeated); guards and Box as designed",
+    ),
+    "kalman_adaptive": Space(
+        "kalman_adaptive_hand",
+        (Param("pole_xy", -10.0, -2.0), Param("pole_z", -15.0, -3.0), Param("window", 0.1, 5.0, log=True),
+         Param("wind", 2.0, 20.0, log=True)),
+        {"pole_xy": -4.0, "pole_z": -6.0, "window": 1.0, "wind": 8.5},
+        _kalman,
+        "the adaptive Kalman bank: the law's poles, the likelihoods' forgetting time, the wind speed its gust "
+        "and bias model is built for",
+    ),
+    "se3": Space("se3_rotorpy", _SE3, _SE3_START, _se3, "SE(3): position and velocity gains (x/y shared, z), attitude "
+                 "and rate gains"),
+    "indi": Space("indi_hand", (*_SE3, Param("filter_bandwidth", 3.0, 150.0, log=True)),
+                  {**_SE3_START, "filter_bandwidth": 20.0}, _indi,
+                  "INDI: the acceleration command's gains, the attitude law's, the low-pass bandwidth"),
+    "l1": Space("l1_hand", (*_SE3, Param("a_s", 1.0, 40.0, log=True), Param("cutoff", 1.0, 50.0, log=True)),
+                {**_SE3_START, "a_s": 5.0, "cutoff": 10.0}, _l1,
+                "L1 on SE(3): the baseline's gains, the predictor's pole, the low-pass bandwidth"),
+    "pid": Space(
+        "pid_px4",
+        (Param("k_pos_xy", 0.3, 6.0, log=True), Param("k_pos_z", 0.3, 6.0, log=True),
+         Param("k_vel_xy", 0.5, 12.0, log=True), Param("k_vel_z", 0.5, 15.0, log=True),
+         Param("k_vel_i_xy", 0.0, 4.0), Param("k_vel_i_z", 0.0, 6.0), Param("k_att_xy", 2.0, 25.0, log=True),
+         Param("k_rate", 5.0, 60.0, log=True)),
+        {"k_pos_xy": 0.95, "k_pos_z": 1.0, "k_vel_xy": 1.8, "k_vel_z": 4.0, "k_vel_i_xy": 0.4, "k_vel_i_z": 2.0,
+         "k_att_xy": 6.5, "k_rate": 20.0},
+        _pid,
+        "cascaded PID: position P, velocity P and I (x/y shared, z), roll/pitch attitude P, rate P",
+    ),
+}  # fmt: skip
+
+
+def space(name: str) -> Space:
+    """The search space of the tuned controller id ``name``."""
+    if name not in SPACES:
+        raise ValueError(f"no tuning space for {name!r}; tunable: {sorted(SPACES)}")
+    return SPACES[name]
+
+
+def tuned_file(name: str, directory: str | Path | None = None) -> Path:
+    """The tuned-setting file of controller id ``name``."""
+    return Path(directory if directory is not None else TUNED_DIR) / f"{name}.json"
+
+
+def load(name: str, directory: str | Path | None = None) -> dict[str, Any]:
+    """The tuned-setting record of ``name`` (parameters, objective, budget, command)."""
+    path = tuned_file(name, directory)
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: `quad-env tune --controllers {name}` writes it")
+    return json.loads(path.read_text())
+
+
+def tuned_kwargs(name: str) -> dict[str, Any]:
+    """The base controller's keyword arguments at the tuned setting of ``name`` (from :data:`TUNED_DIR`)."""
+    return space(name).kwargs(load(name)["params"])
+
+
+def tuned(cls: type, name: str, doc: str) -> type:
+    """A subclass of ``cls`` named ``name`` whose defaults are the tuned setting of ``name``
+    (read at construction; keyword arguments given override them)."""
+
+    def init(self: Any, **kwargs: Any) -> None:
+        cls.__init__(self, **{**tuned_kwargs(name), **kwargs})
+
+    return type(f"Tuned{cls.__name__}", (cls,), {"__init__": init, "name": name, "__doc__": doc,
+                                                 "__module__": __name__})  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial's evaluation (a picklable pool task)."""
+
+    base: str
+    kwargs: tuple[tuple[str, Any], ...]
+    seeds: tuple[int, ...]
+    stress: tuple[tuple[str, float], ...] = tuple(STRESS.items())
+    scenario: str = TUNE_SCENARIO
+    env_id: str = "quad_env/Track-v2"
+
+
+@dataclass
+class TrialResult:
+    """A trial's objective [m] (the tuning episodes' mean RMSE ``rmse`` plus the screen's
+    penalties), its env steps, its failed tuning episodes and the screen's failed axes."""
+
+    objective: float
+    rmse: float
+    env_steps: int
+    failures: int
+    stress_failed: tuple[str, ...] = ()
+    wall_s: float = 0.0
+
+
+def run_trial(trial: Trial) -> TrialResult:
+    """Evaluate one trial: the base controller at the trial's arguments on the tuning episodes (all
+    seeds in one batch of the vector env), then one episode per screen axis."""
+    from baselines import make_controller
+    from quad_env.envelope import AXES
+    from quad_env.evaluation import run_episodes
+
+    t0 = time.perf_counter()
+    ctrl = make_controller(trial.base, **dict(trial.kwargs))
+    records = run_episodes(ctrl, trial.scenario, trial.seeds, trial.env_id, name=trial.base)
+    rmse = float(sum(r.rmse for r in records) / len(records))
+    steps, failed = sum(r.steps for r in records), []
+    for k, (axis, x) in enumerate(trial.stress):
+        scenario, kwargs = AXES[axis].build(x)
+        (rec,) = run_episodes(ctrl, scenario, (STRESS_SEED_BASE + k,), trial.env_id, kwargs, name=trial.base)
+        steps += rec.steps
+        if rec.failed:
+            failed.append(axis)
+    return TrialResult(rmse + STRESS_PENALTY * len(failed), rmse, steps, sum(r.failed for r in records),
+                       tuple(failed), time.perf_counter() - t0)  # fmt: skip
+
+
+@dataclass
+class StudyResult:
+    """What a study found: the best parameters, its objective, the start's objective, the budget."""
+
+    name: str
+    params: dict[str, float]
+    objective: float
+    start_objective: float
+    best: TrialResult | None = None
+    trials: list[dict[str, Any]] = field(default_factory=list)
+    env_steps: int = 0
+    wall_s: float = 0.0
+
+    def record(self, command: str, episodes: int, workers: int, backend: str, sampler_seed: int) -> dict[str, Any]:
+        """The tuned-setting file's content."""
+        sp = space(self.name)
+        return {
+            "controller": self.name,
+            "base": sp.base,
+            "params": self.params,
+            "objective_cm": round(100 * self.objective, 4),
+            "rmse_cm": round(100 * self.best.rmse, 4),
+            "stress_failed": list(self.best.stress_failed),
+            "start_objective_cm": round(100 * self.start_objective, 4),
+            "statistic": "mean over the tuning episodes of the position RMSE after 3 s, a failed episode's rest "
+                         f"charged at 3 m, plus {STRESS_PENALTY:g} m per failed screen episode",
+            "scenario": TUNE_SCENARIO,
+            "seeds": [TUNE_SEED_BASE, TUNE_SEED_BASE + episodes],
+            "stress": dict(STRESS),
+            "budget": {"trials": len(self.trials), "episodes_per_trial": episodes + len(STRESS),
+                       "tuning_episodes": episodes, "screen_episodes": len(STRESS), "env_steps": self.env_steps,
+                       "wall_s": round(self.wall_s, 1), "workers": workers, "backend": backend},
+            "sampler": f"optuna TPESampler(seed={sampler_seed})",
+            "command": command,
+        }  # fmt: skip
+
+
+def study(
+    name: str,
+    trials: int = TRIALS,
+    episodes: int = EPISODES,
+    workers: int = 2,
+    backend: str = "process",
+    sampler_seed: int = 0,
+    on_trial: Callable[[int, dict, TrialResult], None] | None = None,
+) -> StudyResult:
+    """Tune the design ``name`` (:data:`SPACES`) with TPE: ``trials`` trials of ``episodes``
+    tuning episodes, ``workers`` trials at a time on ``backend`` (:class:`quad_env.jobs.TaskPool`);
+    a new trial is asked for as soon as one finishes. ``on_trial(number, params, result)`` is
+    called as each finishes."""
+    import optuna
+
+    from quad_env.jobs import TaskPool
+
+    if trials < 1 or episodes < 1:
+        raise ValueError(f"trials and episodes must be >= 1, got {trials}, {episodes}")
+    sp = space(name)
+    seeds = tuple(TUNE_SEED_BASE + i for i in range(episodes))
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    opt = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
+    opt.enqueue_trial(dict(sp.start))
+    dists = {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in sp.params}
+    t0 = time.perf_counter()
+    out = StudyResult(name, {}, math.inf, math.nan)
+    with TaskPool(backend, workers) as pool:
+        asked = 0
+
+        def ask() -> None:
+            nonlocal asked
+            t = opt.ask(dists)
+            pool.submit(run_trial, Trial(sp.base, tuple(sp.kwargs(t.params).items()), seeds), (t, dict(t.params)))
+            asked += 1
+
+        while asked < min(workers, trials):
+            ask()
+        while len(pool):
+            (t, params), res = pool.next_done()
+            opt.tell(t, res.objective if math.isfinite(res.objective) else 1e9)
+            out.env_steps += res.env_steps
+            out.trials.append({"number": t.number, **params, "objective": res.objective, "rmse": res.rmse,
+                               "failures": res.failures, "stress_failed": " ".join(res.stress_failed),
+                               "env_steps": res.env_steps, "wall_s": round(res.wall_s, 2)})  # fmt: skip
+            if t.number == 0:
+                out.start_objective = res.objective
+            if res.objective < out.objective:
+                out.objective, out.params, out.best = res.objective, params, res
+            if on_trial is not None:
+                on_trial(t.number, params, res)
+            if asked < trials:
+                ask()
+    out.trials.sort(key=lambda x: x["number"])
+    out.wall_s = time.perf_counter() - t0
+    return out
+
+
+def write(result: StudyResult, record: Mapping[str, Any], directory: str | Path | None = None) -> Path:
+    """Write the tuned-setting file of ``result`` (atomically); returns its path."""
+    from quad_env.reports import atomic_open
+
+    path = tuned_file(result.name, directory)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_open(path) as f:
+        f.write(json.dumps(record, indent=1) + "\n")
+    return path

@@ -1,0 +1,190 @@
+"""The Kalman designs: the exact discretisation, the filter's accuracy against its own prediction,
+the settling of a constant disturbance, the adaptive bank's noise identification; INDI and L1's
+disturbance estimates."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quad_env  # noqa: F401
+from baselines import make_controller
+from baselines.kalman import KalmanBank, KalmanDesign, actual_covariance, axis_model
+from baselines.linear_error import WideSplitObserver
+from quad_env.chain import chain_matrices, z_filter_matrices
+from quad_env.params import QuadParams
+from quad_env.scenarios import ObservationNoise
+from quad_env.tasks import OBS
+
+T = 0.02
+
+
+def _run(ctrl, scenario, seed, steps, each=None):
+    env = gym.make("quad_env/Track-v2", scenario=scenario, **ctrl.env_kwargs())
+    obs, info = env.reset(seed=seed)
+    ctrl.reset()
+    for k in range(steps):
+        action = ctrl.predict(obs)[0]
+        if each is not None:
+            each(k, obs, info)
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not terminated
+    return env
+
+
+def _wind_disturbance(env) -> np.ndarray:
+    """The constant wind's unmodelled acceleration D w / m."""
+    p = QuadParams()
+    return np.asarray(p.drag) * env.unwrapped.plant._wind.velocity(0.0) / p.mass
+
+
+def test_discretisation_is_the_chains_without_disturbance():
+    """Without drag coupling, the chain part of Phi and the v column of Gamma are the exact chains
+    of quad_env.chain (x/y: quartic, z: the v_z filter); the reference inputs enter with the
+    opposite sign of their effect on the actual state."""
+    xy = axis_model(T, False, 0.0, 20.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    A4, b4 = chain_matrices(4, T)
+    np.testing.assert_allclose(xy.Phi[:4, :4], A4, atol=1e-12)
+    np.testing.assert_allclose(xy.Gamma[:4, 0], b4, atol=1e-12)
+    np.testing.assert_allclose(xy.Gamma[:4, 3], -b4, atol=1e-12)  # reference snap
+    z = axis_model(T, True, 0.0, 20.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    Az, bz = z_filter_matrices(20.0, T)
+    np.testing.assert_allclose(z.Phi[:4, :4], Az, atol=1e-12)
+    np.testing.assert_allclose(z.Gamma[:4, 0], bz, atol=1e-12)
+    # the disturbance enters the velocity: one step of a unit d moves e_v by T (to first order)
+    assert z.Phi[1, 4] == pytest.approx(T, rel=1e-3) and xy.Phi[1, 4] == pytest.approx(T, rel=1e-3)
+
+
+def test_nominal_flies_as_the_paper_law():
+    """On the nominal model the filter's innovations are rounding: the command is the wide design's
+    law (no estimate) to float32 rounding of the observation, step for step."""
+    ctrl, guard = KalmanDesign(), WideSplitObserver()
+    worst = []
+    env = gym.make("quad_env/Track-v2", **ctrl.env_kwargs())
+    obs, _ = env.reset(seed=3)
+    ctrl.reset()
+    for _ in range(300):
+        action = ctrl.predict(obs)[0]
+        o = obs[None].astype(np.float64)
+        worst.append(np.abs(action - guard.guard(ctrl.law.act(o), o)[0]).max())
+        obs, *_ = env.step(action)
+    assert max(worst) < 1e-4  # m/s^4 (8e-6 measured; the snap commands are tens of m/s^4)
+
+
+def test_noise_error_matches_the_filters_predicted_covariance():
+    """On `noise` (nominal plant: the model's chains are the truth, there is no disturbance) the
+    estimate's error has the covariance the fixed gain predicts for that truth: process noise zero,
+    measurement noise the env's (a discrete Lyapunov equation). Measured over 4 episodes after a
+    1 s transient, per axis, for position and velocity: within 15 % (3-11 % measured)."""
+    ctrl = KalmanDesign()
+    bank = ctrl.filter
+    errs: dict[str, list] = {"p": [], "v": []}
+    env = gym.make("quad_env/Track-v2", scenario="noise", **ctrl.env_kwargs())
+    for seed in range(4):
+        obs, info = env.reset(seed=100 + seed)
+        ctrl.reset()
+        for k in range(400):
+            action = ctrl.predict(obs)[0]  # the posterior at this observation's time
+            if k >= 50:
+                est = bank.x[0, 0]
+                errs["p"].append(est[:, 0] - (info["position"] - info["reference_position"]))
+                errs["v"].append(est[:, 1] - (info["velocity"] - obs[OBS.ref_vel]))
+            obs, _, terminated, _, info = env.step(action)
+            assert not terminated
+    for key, i in (("p", 0), ("v", 1)):
+        measured = np.array(errs[key]).std(axis=0)
+        predicted = [np.sqrt(actual_covariance(bank.models[a], bank.K[0, a], np.zeros((6, 6)), bank.R)[i, i])
+                     for a in range(3)]  # fmt: skip
+        np.testing.assert_allclose(measured, predicted, rtol=0.15, err_msg=key)
+        # and well below the raw observation's noise (5 mm, 2 cm/s)
+        assert (measured < 0.7 * np.array([0.005, 0.02])[i]).all()
+
+
+def test_constant_wind_is_estimated_within_the_predicted_settling_time():
+    """A constant wind is a constant d = D w / m: the estimator's error obeys e' = (I - K H) Phi e
+    whatever the control (separation), so from d's step the time until |d_hat - d| < 2 % of |d|
+    is predicted; in the env the estimate is there by then (0.02 % measured) and stays."""
+    ctrl = KalmanDesign()
+    bank = ctrl.filter
+    steps = []
+    for a in (0, 2):
+        A = (np.eye(6) - bank.K[0, a] @ bank.models[a].H) @ bank.models[a].Phi
+        e = np.zeros(6)
+        e[4] = 1.0
+        k = 0
+        while abs(e[4] + e[5]) > 0.02 or k < 5:
+            e, k = A @ e, k + 1
+        steps.append(k)
+    settle = max(steps)
+    assert 5 <= settle < 250
+    hist = []
+    env = _run(
+        ctrl,
+        "wind_constant_8.5",
+        5,
+        400,
+        lambda k, o, i: hist.append(None if ctrl.d_hat is None else ctrl.d_hat[0].copy()),
+    )
+    d = _wind_disturbance(env)
+    after = np.array(hist[settle + 1 :])
+    assert np.abs(after - d).max() < 0.02 * np.linalg.norm(d)
+
+
+def test_adaptive_bank_identifies_the_noise_level():
+    """After 4 s the bank's weight sits on the filter of the true noise scale: a clean observation on
+    the lowest scale, the env's noise on 1, four times it on 4, a quarter on 0.25."""
+    for scenario, scale in (("wind_constant_8.5", 0.05), ("noise", 1.0), (ObservationNoise(scale=4.0), 4.0),
+                            (ObservationNoise(scale=0.25), 0.25)):  # fmt: skip
+        ctrl = make_controller("kalman_adaptive_hand")
+        _run(ctrl, scenario, 5, 200)
+        w = ctrl.filter.weights[:, 0]
+        assert ctrl.filter.scales[np.argmax(w)] == scale and w.max() > 0.9, (scenario, w)
+
+
+def test_bank_validates_its_arguments():
+    for bad in ({"noise_scales": (0.0,)}, {"window": -1.0}, {"wind": float("nan")}, {"vz_bandwidth": 0.0}):
+        with pytest.raises(ValueError):
+            KalmanBank(**bad)
+
+
+@pytest.mark.parametrize(("name", "attr"), [("indi_hand", "d_hat"), ("l1_hand", "sigma")])
+def test_adaptive_loops_estimate_a_constant_wind(name, attr):
+    """INDI's cancelled acceleration (a_f - f_f + g e_3 + H(D v / m)) and L1's estimate
+    -(v_hat - v) / Phi converge to the wind's D w / m (mean of the last 5 s within 1 %; 0.01 %
+    measured for both)."""
+    ctrl = make_controller(name)
+    hist = []
+    env = _run(ctrl, "wind_constant_8.5", 5, 500, lambda k, o, i: hist.append(getattr(ctrl, attr)))
+    d = _wind_disturbance(env)
+    mean = np.mean([h[0] for h in hist[250:]], axis=0)
+    assert np.linalg.norm(mean - d) < 0.01 * np.linalg.norm(d)
+    # and the loop holds the reference where SE(3) at the same gains is blown off it
+    se3 = make_controller("se3_rotorpy")
+    errors = {}
+    for label, c in ((name, make_controller(name)), ("se3_rotorpy", se3)):
+        e = []
+        _run(
+            c,
+            "wind_constant_8.5",
+            5,
+            500,
+            lambda k, o, i, e=e: e.append(np.linalg.norm(o[OBS.e_p])) if k > 150 else None,
+        )
+        errors[label] = np.sqrt(np.mean(np.square(e)))
+    assert errors[name] < 0.25 * errors["se3_rotorpy"]
+
+
+def test_applied_thrust_is_what_the_wrench_layer_applies():
+    """The thrust INDI and L1 feed back is the layer's: the Box clip, the mixer and the rotors'
+    limits (a saturating command included)."""
+    from quad_env.layers import applied_thrust
+
+    env = gym.make("quad_env/Track-v2", action_layer="wrench", observation="full")
+    env.reset(seed=0)
+    p = QuadParams()
+    for wrench in ([p.hover_thrust, 0.0, 0.0, 0.0], [50.0, 0.0, 0.0, 0.0], [p.hover_thrust, 0.05, -0.02, 0.001],
+                   [0.5 * p.hover_thrust, 1.0, 0.0, 0.0]):  # fmt: skip
+        env.step(np.asarray(wrench, np.float32))
+        rotors = env.unwrapped.physics.ctrl
+        assert applied_thrust(p, np.asarray([wrench], np.float32))[0] == pytest.approx(rotors.sum(), rel=1e-6)

@@ -1,0 +1,139 @@
+"""The tuning protocol: spaces, the shipped tuned settings, the task pool, and `quad-env tune`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import quad_env_command
+
+import baselines.tuning as tuning
+from agents.registry import AGENTS
+from baselines import CONTROLLERS, make_controller
+from quad_env.evaluation import EVAL_SEED_BASE, run_episodes
+from quad_env.jobs import TaskPool, run_parallel
+from quad_env.tasks import FULL_OBS_DIM
+
+
+def _actions(ctrl, steps: int = 3) -> np.ndarray:
+    """The controller's actions on a fixed sequence of random full observations (a behaviour print)."""
+    rng = np.random.default_rng(0)
+    ctrl.reset()
+    out = []
+    for _ in range(steps):
+        obs = 0.05 * rng.standard_normal((4, FULL_OBS_DIM))
+        obs[:, -10:-6] = (1.0, 0.0, 0.0, 0.0)  # a level attitude in the "full" block
+        out.append(ctrl.predict(obs)[0])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", list(tuning.SPACES))
+def test_space_start_is_the_hand_setting(name):
+    """Each space's start, mapped to keyword arguments, is its base controller at its own defaults
+    (the first trial is the hand design), and lies inside the searched ranges."""
+    sp = tuning.space(name)
+    assert sp.base in CONTROLLERS and name in CONTROLLERS
+    for p in sp.params:
+        assert p.low <= sp.start[p.name] <= p.high, p.name
+    np.testing.assert_array_equal(_actions(make_controller(sp.base, **sp.kwargs(sp.start))),
+                                  _actions(make_controller(sp.base)))  # fmt: skip
+    with pytest.raises(ValueError, match="missing"):
+        sp.kwargs({})
+
+
+@pytest.mark.parametrize("name", list(tuning.SPACES))
+def test_tuned_id_loads_its_shipped_setting(name):
+    """The shipped file's parameters are the tuned id's defaults; a keyword argument still overrides
+    them; the study stayed within the protocol's budget (an agent's training) and beat its start."""
+    record = tuning.load(name)
+    sp = tuning.space(name)
+    assert record["controller"] == name and record["base"] == sp.base
+    assert set(record["params"]) == {p.name for p in sp.params}
+    np.testing.assert_array_equal(_actions(make_controller(name)),
+                                  _actions(make_controller(sp.base, **sp.kwargs(record["params"]))))  # fmt: skip
+    budget = record["budget"]
+    assert budget["trials"] * budget["episodes_per_trial"] * 500 <= AGENTS["residual"].timesteps
+    assert budget["env_steps"] <= budget["trials"] * budget["episodes_per_trial"] * 500
+    assert record["objective_cm"] <= record["start_objective_cm"]
+    assert record["command"].startswith("quad-env tune")
+    assert record["seeds"][1] <= EVAL_SEED_BASE  # tuning episodes never use an evaluation seed
+
+
+def test_missing_tuned_file_names_the_command(tmp_path, monkeypatch):
+    monkeypatch.setattr(tuning, "TUNED_DIR", tmp_path)
+    with pytest.raises(FileNotFoundError, match="quad-env tune --controllers pid"):
+        make_controller("pid")
+    with pytest.raises(ValueError, match="no tuning space"):
+        tuning.space("linear_error")
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_task_pool_returns_every_tag(backend):
+    with TaskPool(backend, 2) as pool:
+        for i in range(5):
+            pool.submit(_square, i, ("tag", i))
+        got = dict(pool.next_done() for _ in range(5))
+        assert len(pool) == 0
+        with pytest.raises(RuntimeError):
+            pool.next_done()
+    assert got == {("tag", i): i * i for i in range(5)}
+    assert run_parallel(_square, range(4), backend, 2) == [0, 1, 4, 9]
+    with pytest.raises(ValueError, match="backend"):
+        TaskPool("threads")
+
+
+def test_trial_objective_is_the_benchmark_statistic_plus_the_screen():
+    """A trial's RMSE is the mean of run_episodes' per-episode RMSE (failures charged) on the
+    tuning seeds; each screen axis it fails adds the penalty (the hand PID fails SE(3)'s wind and
+    payload points, the observer design none)."""
+    seeds = (tuning.TUNE_SEED_BASE, tuning.TUNE_SEED_BASE + 1)
+    res = tuning.run_trial(tuning.Trial("pid_px4", (), seeds))
+    records = run_episodes(make_controller("pid_px4"), tuning.TUNE_SCENARIO, seeds)
+    assert res.rmse == pytest.approx(np.mean([r.rmse for r in records]), rel=1e-12)
+    assert res.stress_failed == ("wind", "payload")
+    assert res.objective == pytest.approx(res.rmse + 2 * tuning.STRESS_PENALTY)
+    assert res.env_steps >= sum(r.steps for r in records) + 500
+    screened = tuning.run_trial(tuning.Trial("linear_error_observer_wide", (), seeds[:1]))
+    assert screened.stress_failed == () and screened.objective == screened.rmse
+
+
+@pytest.mark.slow
+def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
+    """`quad-env tune` with a tiny budget writes <tuned-dir>/<id>.json; with that directory as the
+    package's, the controller id is built at those parameters; its start trial is the hand setting."""
+    quad_env_command("tune", "--controllers", "pid", "--trials", "3", "--tune-seeds", "1", "--jobs", "1",
+                     "--tuned-dir", str(tmp_path / "tuned"), "--out", str(tmp_path / "out"))  # fmt: skip
+    record = json.loads((tmp_path / "tuned" / "pid.json").read_text())
+    assert record["budget"]["trials"] == 3 and record["budget"]["episodes_per_trial"] == 1 + len(tuning.STRESS)
+    assert record["command"].startswith("quad-env tune --controllers pid")
+    start = tuning.run_trial(tuning.Trial("pid_px4", (), (tuning.TUNE_SEED_BASE,)))
+    assert record["start_objective_cm"] == pytest.approx(100 * start.objective, abs=1e-4)
+    monkeypatch.setattr(tuning, "TUNED_DIR", tmp_path / "tuned")
+    ctrl = make_controller("pid")
+    assert ctrl.k_rate == pytest.approx(record["params"]["k_rate"])
+    assert ctrl.k_pos[0] == pytest.approx(record["params"]["k_pos_xy"])
+    lines = (tmp_path / "out" / "pid" / "trials.csv").read_text().splitlines()
+    assert len(lines) == 4 and lines[0].startswith("number,")
+
+
+def test_a_tuned_ids_cache_key_follows_its_setting_file(tmp_path):
+    """A tuned id's job recipe depends on its file: a re-tuned design is evaluated anew, never taken
+    from a benchmark's job cache; a hand id depends on nothing."""
+    from baselines import controller_spec
+    from quad_env.jobs import Job, PolicySpec, job_key
+
+    assert controller_spec("pid").depends == (str(tuning.tuned_file("pid")),)
+    assert controller_spec("pid_px4").depends == ()
+    f = tmp_path / "pid.json"
+    f.write_text("{}")
+    job = Job(PolicySpec("pid", "baselines:make_controller", (("name", "pid"),), (str(f),)), "nominal", (1,))
+    before = job_key(job)
+    f.write_text('{"params": {}}')
+    assert job_key(job) != before
+    with pytest.raises(ValueError, match="unknown controller"):
+        controller_spec("lqr")
