@@ -159,8 +159,21 @@ COMMON: dict[str, Any] = {"vec_env": "quad", "env_threads": 2, "actor_init": "ze
                           "base": "linear_error", "residual_scale": (576.0, 576.0, 8.0),
                           "residual_penalty": 0.1}  # fmt: skip
 
+#: The residual kinds' base: the tuned observer design (baselines/tuned/). Their observer gives the
+#: estimates the design reads (its tuned x/y and z time constants, read from its file) and a slow
+#: 1.5 s one.
+RESIDUAL_BASE = "linear_error_observer_tuned"
+
+
+def _base_taus() -> tuple[float, ...]:
+    from baselines.tuning import tuned_kwargs
+
+    kw = tuned_kwargs(RESIDUAL_BASE)
+    return tuple(dict.fromkeys((float(kw["tau_xy"]), float(kw["tau_z"]), 1.5)))
+
+
 _RESIDUAL: dict[str, Any] = {"mode": "residual", "scenario": "randomized_sparse", "n_envs": 256, "integral": True,
-                             "observer_taus": (0.5, 1.5), "base": "linear_error_observer_wide",
+                             "observer_taus": _base_taus(), "base": RESIDUAL_BASE,
                              "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0}  # fmt: skip
 _DIRECT: dict[str, Any] = {"mode": "direct", "actor": "odd_isotropic", "n_envs": 512, "integral": False,
                            "log_std_init": -1.5, "guard": False}  # fmt: skip
@@ -169,10 +182,10 @@ _DIRECT: dict[str, Any] = {"mode": "direct", "actor": "odd_isotropic", "n_envs":
 AGENTS: dict[str, AgentKind] = {
     k.name: k
     for k in (
-        AgentKind("residual", "residual PPO on the wide hand design: isotropic linear actor on a fast and a slow "
-                  "estimate, gSDE", {**_RESIDUAL, "actor": "isotropic", "log_std_init": -2.0, "guard": True},
+        AgentKind("residual", "residual PPO on the tuned observer design: isotropic linear actor on its estimates "
+                  "and a slow one, gSDE", {**_RESIDUAL, "actor": "isotropic", "log_std_init": -2.0, "guard": True},
                   2_000_000),
-        AgentKind("residual_mlp", "residual PPO on the wide hand design: SB3's MLP actor (64 x 64) on the whole "
+        AgentKind("residual_mlp", "residual PPO on the tuned observer design: SB3's MLP actor (64 x 64) on the whole "
                   "observation, the estimates and a 4-step history, gSDE",
                   {**_RESIDUAL, "actor": "all", "actor_net": (64, 64), "history": 4, "log_std_init": -2.0,
                    "residual_penalty": 3.0, "guard": True, "ppo": {"use_sde": True, "learning_rate": 3e-4}},

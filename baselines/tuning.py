@@ -273,7 +273,8 @@ class StudyResult:
     env_steps: int = 0
     wall_s: float = 0.0
 
-    def record(self, command: str, episodes: int, workers: int, backend: str, sampler_seed: int) -> dict[str, Any]:
+    def record(self, command: str, episodes: int, workers: int, backend: str, sampler_seed: int,
+               screen: bool = True) -> dict[str, Any]:  # fmt: skip
         """The tuned-setting file's content."""
         sp = space(self.name)
         return {
@@ -288,10 +289,11 @@ class StudyResult:
                          f"charged at 3 m, plus {STRESS_PENALTY:g} m per failed screen episode",
             "scenario": TUNE_SCENARIO,
             "seeds": [TUNE_SEED_BASE, TUNE_SEED_BASE + episodes],
-            "stress": dict(STRESS),
-            "budget": {"trials": len(self.trials), "episodes_per_trial": episodes + len(STRESS),
-                       "tuning_episodes": episodes, "screen_episodes": len(STRESS), "env_steps": self.env_steps,
-                       "wall_s": round(self.wall_s, 1), "workers": workers, "backend": backend},
+            "stress": dict(STRESS) if screen else {},
+            "budget": {"trials": len(self.trials), "episodes_per_trial": episodes + len(STRESS) * screen,
+                       "tuning_episodes": episodes, "screen_episodes": len(STRESS) * screen,
+                       "env_steps": self.env_steps, "wall_s": round(self.wall_s, 1), "workers": workers,
+                       "backend": backend},
             "sampler": f"optuna TPESampler(seed={sampler_seed})",
             "command": command,
         }  # fmt: skip
@@ -305,11 +307,13 @@ def study(
     backend: str = "process",
     sampler_seed: int = 0,
     on_trial: Callable[[int, dict, TrialResult], None] | None = None,
+    screen: bool = True,
 ) -> StudyResult:
     """Tune the design ``name`` (:data:`SPACES`) with TPE: ``trials`` trials of ``episodes``
-    tuning episodes, ``workers`` trials at a time on ``backend`` (:class:`quad_env.jobs.TaskPool`);
-    a new trial is asked for as soon as one finishes. ``on_trial(number, params, result)`` is
-    called as each finishes."""
+    tuning episodes (and, with ``screen``, the robustness screen), ``workers`` trials at a time on
+    ``backend`` (:class:`quad_env.jobs.TaskPool`); a new trial is asked for as soon as one
+    finishes. ``on_trial(number, params, result)`` is called as each finishes. Without the screen
+    the study shows what the table alone would pick (the trade ``docs/tuning.md`` describes)."""
     import optuna
 
     from quad_env.jobs import TaskPool
@@ -318,6 +322,7 @@ def study(
         raise ValueError(f"trials and episodes must be >= 1, got {trials}, {episodes}")
     sp = space(name)
     seeds = tuple(TUNE_SEED_BASE + i for i in range(episodes))
+    stress = tuple(STRESS.items())
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     opt = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
     opt.enqueue_trial(dict(sp.start))
@@ -330,7 +335,8 @@ def study(
         def ask() -> None:
             nonlocal asked
             t = opt.ask(dists)
-            pool.submit(run_trial, Trial(sp.base, tuple(sp.kwargs(t.params).items()), seeds), (t, dict(t.params)))
+            trial = Trial(sp.base, tuple(sp.kwargs(t.params).items()), seeds, stress if screen else ())
+            pool.submit(run_trial, trial, (t, dict(t.params)))
             asked += 1
 
         while asked < min(workers, trials):

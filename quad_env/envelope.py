@@ -40,6 +40,8 @@ class Axis:
         build: magnitude -> (scenario, extra env keyword arguments).
         grid: The magnitudes evaluated first (ascending).
         marks: Magnitudes at which the table reports each controller's RMSE.
+        scale: The reference magnitude of the aggregate score (:func:`score`): the default grid's end.
+        zero: The magnitude that scores 0 (the undisturbed one).
         integer: Magnitudes are whole numbers (bisection stops at neighbours).
     """
 
@@ -48,6 +50,8 @@ class Axis:
     build: Callable[[float], tuple[Any, dict[str, Any]]]
     grid: tuple[float, ...]
     marks: tuple[float, ...]
+    scale: float
+    zero: float = 0.0
     integer: bool = False
 
     def job(self, spec: PolicySpec, x: float, seeds: tuple[int, ...], env_id: str) -> Job:
@@ -88,17 +92,18 @@ AXES: dict[str, Axis] = {
     a.name: a
     for a in (
         Axis("speed", "figure-8 time scale (1 = the default: 1.25 m at 1 rad/s)", _speed,
-             (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0), (1.5, 2.0)),
+             (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0), (1.5, 2.0), 4.0, zero=1.0),
         Axis("rotor_lag", "rotor lag rise time constant [s] (fall 2x)", _lag,
-             (0.0, 0.02, 0.04, 0.06, 0.08, 0.12, 0.16), (0.03, 0.05)),
-        Axis("wind", "constant wind [m/s]", _wind, (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0), (8.5, 15.0)),
+             (0.0, 0.02, 0.04, 0.06, 0.08, 0.12, 0.16), (0.03, 0.05), 0.16),
+        Axis("wind", "constant wind [m/s]", _wind, (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0), (8.5, 15.0),
+             40.0),
         Axis("payload", "payload [fraction of the nominal mass]", _payload,
-             (0.0, 0.25, 0.5, 0.75, 1.0, 1.5), (0.3, 0.6)),
+             (0.0, 0.25, 0.5, 0.75, 1.0, 1.5), (0.3, 0.6), 1.5),
         Axis("offset", "start perturbation (reset_noise_scale: x 0.3 m, 0.3 m/s, 0.15 rad, ...)", _offset,
-             (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0), (1.0, 3.0)),
+             (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0), (1.0, 3.0), 7.0),
         Axis("noise", "observation noise (x the motion-capture level)", _noise,
-             (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0), (1.0, 4.0)),
-        Axis("delay", "action delay [agent steps of 20 ms]", _delay, (0.0, 1.0, 2.0, 3.0, 4.0, 6.0), (1.0, 2.0),
+             (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0), (1.0, 4.0), 32.0),
+        Axis("delay", "action delay [agent steps of 20 ms]", _delay, (0.0, 1.0, 2.0, 3.0, 4.0, 6.0), (1.0, 2.0), 6.0,
              integer=True),
     )
 }  # fmt: skip
@@ -215,16 +220,39 @@ def sweep(
     return sorted(done.values(), key=lambda p: (p.controller, p.axis, p.magnitude))
 
 
+def axis_score(b: Breaking) -> float:
+    """One axis' share of the aggregate score: the breaking point from the axis' ``zero`` to its
+    reference ``scale``, capped to [0, 1] (nothing flown: 0; flown to the scale or beyond: 1)."""
+    a = AXES[b.axis]
+    if b.flown is None:
+        return 0.0
+    return float(min(1.0, max(0.0, (b.flown - a.zero) / (a.scale - a.zero))))
+
+
+def score(points: Sequence[Point], controller: str, axes: Sequence[str]) -> float:
+    """The aggregate envelope score of ``controller``: the mean of :func:`axis_score` over ``axes``
+    (1: every breaking point at or past its axis' reference scale); nan where an axis is missing."""
+    shares = []
+    for a in axes:
+        pts = [p for p in points if p.controller == controller and p.axis == a]
+        if not pts:
+            return math.nan
+        shares.append(axis_score(breaking_point(pts)))
+    return float(np.mean(shares))
+
+
 def breaking_table(points: Sequence[Point], axes: Sequence[str]) -> str:
-    """Markdown: a row per controller, a column per axis, the breaking point."""
+    """Markdown: a row per controller, a column per axis, the breaking point, and the aggregate
+    :func:`score` (with every axis)."""
     controllers = list(dict.fromkeys(p.controller for p in points))
-    lines = ["| controller | " + " | ".join(AXES[a].name for a in axes) + " |", "|---|" + "---:|" * len(axes)]
+    lines = ["| controller | " + " | ".join(AXES[a].name for a in axes) + " | score |",
+             "|---|" + "---:|" * (len(axes) + 1)]  # fmt: skip
     for c in controllers:
         cells = []
         for a in axes:
             pts = [p for p in points if p.controller == c and p.axis == a]
             cells.append(breaking_point(pts).text() if pts else "–")
-        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        lines.append(f"| {c} | " + " | ".join(cells) + f" | {score(points, c, axes):.2f} |")
     return "\n".join(lines)
 
 
@@ -251,31 +279,32 @@ def plot_axes(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from quad_env.reports import save_figure
+    from quad_env.reports import save_figure, series_groups, series_style
 
     out, files = Path(out_dir), []
     controllers = list(dict.fromkeys(p.controller for p in points))
     for a in axes:
-        fig, ax = plt.subplots(figsize=(7.5, 4.2))
-        for c in controllers:
-            pts = sorted((p for p in points if p.controller == c and p.axis == a), key=lambda p: p.magnitude)
-            if not pts:
-                continue
-            x = [p.magnitude for p in pts]
-            y = [max(100 * p.rmse, 1e-3) for p in pts]
-            (line,) = ax.plot(x, y, "-o", ms=3, lw=1.2, label=c)
-            bad = [(p.magnitude, max(100 * p.rmse, 1e-3)) for p in pts if not p.flies]
-            if bad:
-                ax.plot(*zip(*bad, strict=True), "x", ms=8, mew=2, color=line.get_color())
-        ax.set(xlabel=AXES[a].label, ylabel="RMSE after 3 s [cm] (x: a seed failed)", yscale="log",
-               title=f"envelope: {a}")  # fmt: skip
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        path = out / f"envelope_{a}.png"
-        save_figure(fig, path)
-        plt.close(fig)
-        files.append(path)
+        for group, path in series_groups(controllers, out / f"envelope_{a}.png"):
+            fig, ax = plt.subplots(figsize=(9.0, 4.2))
+            for j, c in enumerate(group):
+                pts = sorted((p for p in points if p.controller == c and p.axis == a), key=lambda p: p.magnitude)
+                if not pts:
+                    continue
+                x = [p.magnitude for p in pts]
+                y = [max(100 * p.rmse, 1e-3) for p in pts]
+                style = series_style(j)
+                ax.plot(x, y, "-", ms=4, lw=1.2, label=c, **style)
+                bad = [(p.magnitude, max(100 * p.rmse, 1e-3)) for p in pts if not p.flies]
+                if bad:
+                    ax.plot(*zip(*bad, strict=True), "x", ms=9, mew=2, color=style["color"])
+            ax.set(xlabel=AXES[a].label, ylabel="RMSE after 3 s [cm] (x: a seed failed)", yscale="log",
+                   title=f"envelope: {a}")  # fmt: skip
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+            fig.tight_layout()
+            save_figure(fig, path)
+            plt.close(fig)
+            files.append(path)
     return files
 
 

@@ -18,11 +18,14 @@ from quad_env.reports import atomic_open
 
 @dataclass(frozen=True)
 class PolicySpec:
-    """A picklable recipe for a policy: ``factory`` is "module:function", called with kwargs."""
+    """A picklable recipe for a policy: ``factory`` is "module:function", called with kwargs;
+    ``depends`` names files the policy reads besides its arguments (a tuned setting), whose
+    checksums enter the cache key."""
 
     name: str
     factory: str
     kwargs: tuple[tuple[str, Any], ...] = ()
+    depends: tuple[str, ...] = ()
 
     def build(self) -> Any:
         module, _, func = self.factory.partition(":")
@@ -160,14 +163,15 @@ def run_parallel(
 
 
 def job_key(job: Job) -> str:
-    """Cache key of a job: its policy recipe (with the checksum of any model file it loads),
-    scenario, seeds, env and warm-up, and the package version."""
+    """Cache key of a job: its policy recipe (with the checksum of any model file it loads and of
+    every file it depends on), scenario, seeds, env and warm-up, and the package version."""
     import hashlib
 
     from quad_env import __version__
 
     kwargs = dict(job.policy.kwargs)
     files = {k: _file_digest(v) for k, v in kwargs.items() if isinstance(v, str) and os.path.isfile(v)}
+    files.update({f: _file_digest(f) for f in job.policy.depends if os.path.isfile(f)})
     text = repr((__version__, job.policy.name, job.policy.factory, sorted(kwargs.items()), sorted(files.items()),
                  job.scenario, job.seeds, job.env_id, job.env_kwargs, job.warmup))  # fmt: skip
     return hashlib.sha256(text.encode()).hexdigest()[:24]

@@ -136,28 +136,56 @@ def plot_all(records: Sequence[EpisodeRecord], rows: Sequence[SummaryRow], out: 
     plot_rmse_bars(bars, scenarios, out / "rmse_by_scenario.png")
 
 
+#: The most series one plot shows; more are split over several files (:func:`series_groups`).
+SERIES_PER_PLOT = 8
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def series_style(i: int) -> dict[str, Any]:
+    """Colour and marker of the ``i``-th series of a plot (distinct within :data:`SERIES_PER_PLOT`)."""
+    import matplotlib
+
+    return {"color": matplotlib.colormaps["tab10"](i % 10), "marker": _MARKERS[i % len(_MARKERS)]}
+
+
+def series_groups(names: Sequence[str], path: Path) -> list[tuple[list[str], Path]]:
+    """``names`` in groups of at most :data:`SERIES_PER_PLOT`, each with its file: ``path`` for the
+    first, ``<stem>_2<suffix>``, ``<stem>_3<suffix>``, ... for the others."""
+    names = list(names)
+    groups = [names[i : i + SERIES_PER_PLOT] for i in range(0, max(1, len(names)), SERIES_PER_PLOT)]
+    return [(g, path if k == 0 else path.with_name(f"{path.stem}_{k + 1}{path.suffix}")) for k, g in enumerate(groups)]
+
+
 def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: Sequence[str], path: Path,
-                   title: str = "position RMSE after warm-up") -> None:  # fmt: skip
-    """Grouped bars, log scale: ``bars[controller][scenario] = (rmse [m], ci95 half-width [m])``."""
+                   title: str = "position RMSE after warm-up") -> list[Path]:  # fmt: skip
+    """Grouped bars, log scale: ``bars[controller][scenario] = (rmse [m], ci95 half-width [m])``; at
+    most :data:`SERIES_PER_PLOT` controllers a file (:func:`series_groups`), the legend beside the
+    axes. Returns the files written."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    n = max(1, len(bars))
-    fig, ax = plt.subplots(figsize=(min(18.0, max(6.0, 0.3 * len(scenarios) * n)), 4.5))
-    width = 0.8 / n
-    for j, (c, by_scen) in enumerate(bars.items()):
-        means = [by_scen[s][0] * 100 if s in by_scen else np.nan for s in scenarios]
-        cis = [0.0 if s not in by_scen or math.isnan(by_scen[s][1]) else by_scen[s][1] * 100 for s in scenarios]
-        ax.bar(np.arange(len(scenarios)) + j * width, means, width, yerr=cis, capsize=2, label=c)
-    ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
-    ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title=title)
-    ax.grid(alpha=0.3, axis="y", which="both")
-    ax.legend(fontsize=7, ncol=max(1, n // 8))
-    fig.tight_layout()
-    save_figure(fig, Path(path))
-    plt.close(fig)
+    files = []
+    for names, file in series_groups(list(bars), Path(path)):
+        n = max(1, len(names))
+        fig, ax = plt.subplots(figsize=(min(18.0, max(7.0, 0.3 * len(scenarios) * n + 2.5)), 4.5))
+        width = 0.8 / n
+        for j, c in enumerate(names):
+            by_scen = bars[c]
+            means = [by_scen[s][0] * 100 if s in by_scen else np.nan for s in scenarios]
+            cis = [0.0 if s not in by_scen or math.isnan(by_scen[s][1]) else by_scen[s][1] * 100 for s in scenarios]
+            ax.bar(np.arange(len(scenarios)) + j * width, means, width, yerr=cis, capsize=2, label=c,
+                   color=series_style(j)["color"])  # fmt: skip
+        ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
+        ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title=title)
+        ax.grid(alpha=0.3, axis="y", which="both")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        fig.tight_layout()
+        save_figure(fig, file)
+        plt.close(fig)
+        files.append(file)
+    return files
 
 
 def save_figure(fig: Any, path: Path) -> None:

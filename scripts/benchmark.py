@@ -24,6 +24,7 @@ import os
 import shlex
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from agents.registry import AGENTS
+from baselines import controller_spec
 from quad_env.cli import parser
 from quad_env.evaluation import EpisodeRecord, eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs, run_parallel
@@ -38,9 +40,21 @@ from quad_env.reports import atomic_open, plot_rmse_bars, read_records, to_markd
 from quad_env.scenarios import SUITES, expand_scenarios
 from quad_env.stats import mean_ci95, summarize
 
-BASELINES = ("linear_error", "linear_error_in_loop", "linear_error_observer", "linear_error_observer_fast",
-             "linear_error_observer_split", "linear_error_observer_guarded", "linear_error_observer_split_guarded",
-             "linear_error_observer_wide", "linear_error_integral", "se3", "pid")  # fmt: skip
+#: One row per design family at its tuned setting (the main table): the paper's law at the paper's
+#: gains (the mission's reference point), the tuned observer design, the Kalman design from the
+#: models alone, the adaptive Kalman bank, INDI, L1, SE(3), PID, and the in-loop law (the exactness
+#: bound).
+FAMILIES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "l1", "se3", "pid",
+            "linear_error_in_loop")  # fmt: skip
+#: The variants and hand settings behind the families (the ablation table).
+ABLATION = ("linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
+            "linear_error_observer_guarded", "linear_error_observer_split_guarded", "linear_error_observer_wide",
+            "linear_error_integral", "kalman_adaptive_hand", "indi_hand", "l1_hand", "se3_rotorpy",
+            "pid_px4")  # fmt: skip
+BASELINES = FAMILIES + ABLATION
+#: The hand settings whose breaking points are the tuning's robustness screen (baselines.tuning.STRESS):
+#: the full envelope sweeps them beside the families.
+SCREEN_REFERENCES = ("pid_px4", "se3_rotorpy")
 
 
 @dataclass(frozen=True)
@@ -49,6 +63,7 @@ class Preset:
     timesteps: dict[str, int]  # per agent kind (the kinds trained by default)
     scenarios: tuple[str, ...]
     episodes: int
+    baselines: tuple[str, ...]
     crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
     envelope: tuple[int, int, tuple[str, ...] | None, dict | None] = (0, 0, None, None)
     # the envelope sweep (quad_env.envelope) of the baselines and each agent kind's first training
@@ -65,10 +80,12 @@ COARSE_GRIDS = {"speed": (1.0, 1.5, 2.0), "rotor_lag": (0.0, 0.05, 0.1), "wind":
 KINDS = tuple(AGENTS)
 PRESETS = {
     "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000, "direct": 3_000_000},
-                    scenarios=SUITES["quick"], episodes=3,
-                    envelope=(1, 1, ("linear_error", "linear_error_observer_wide", "se3", "pid"), COARSE_GRIDS)),
-    "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS}, scenarios=SUITES["full"],
-                   episodes=10, crash_seeds=100, envelope=(5, 3, None, None)),
+                    scenarios=SUITES["quick"], episodes=3, baselines=FAMILIES,
+                    envelope=(1, 1, ("linear_error", "kalman_adaptive", "se3", "pid"), COARSE_GRIDS)),
+    # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)
+    "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS},
+                   scenarios=tuple(dict.fromkeys(SUITES["full"] + SUITES["neural_fly"])), episodes=10,
+                   baselines=BASELINES, crash_seeds=100, envelope=(5, 3, (*FAMILIES, *SCREEN_REFERENCES), None)),
 }  # fmt: skip
 
 
@@ -198,40 +215,27 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
     plot_rmse_bars(bars, scenarios, path, "position RMSE after 3 s (agents: mean and 95 % CI over training seeds)")
 
 
-#: Rows of the combined table: (label, controller name in the records).
-TABLE_ROWS = (
-    ("analytic (paper, agent rate)", "linear_error"), ("analytic + hand observer", "linear_error_observer"),
-    ("analytic + fast hand observer", "linear_error_observer_fast"),
-    ("analytic + split hand observer", "linear_error_observer_split"),
-    ("analytic + hand observer + guards", "linear_error_observer_guarded"),
-    ("analytic + split hand observer + guards", "linear_error_observer_split_guarded"),
-    ("the same with a wide action Box", "linear_error_observer_wide"), ("SE(3)", "se3"),
-    ("PID", "pid"), *((AGENTS[k].summary, f"ppo_{k}") for k in KINDS),
-)  # fmt: skip
+#: The main table's rows: the design families at their tuned settings, then the agent kinds.
+TABLE_ROWS = (*FAMILIES, *(f"ppo_{k}" for k in KINDS))
+#: The README's rows: the paper's law, the tuned designs, the classic controllers, the agent kinds.
+README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman_adaptive", "indi", "l1", "se3", "pid",
+               *(f"ppo_{k}" for k in KINDS))  # fmt: skip
 
 
-#: The README's rows: the paper's law, the hand observer, the best hand design, the two classic
-#: controllers, the four agent kinds (short labels).
-README_ROWS = (
-    ("analytic (the paper's law)", "linear_error"), ("+ hand observer", "linear_error_observer"),
-    ("+ wide hand design", "linear_error_observer_wide"), ("SE(3)", "se3"), ("PID", "pid"),
-    ("residual PPO on the wide design", "ppo_residual"), ("the same, MLP actor", "ppo_residual_mlp"),
-    ("direct PPO", "ppo_direct"), ("direct PPO, randomised", "ppo_direct_randomized"),
-)  # fmt: skip
-
-
-def combined_table(records: list[EpisodeRecord], scenarios: list[str], rows: tuple = TABLE_ROWS) -> str:
-    """Markdown: a row per controller, a column per scenario, RMSE [cm] mean ± 95 % CI (agents:
-    over training seeds; controllers: over evaluation seeds) and the failure rate where not 0."""
+def combined_table(records: list[EpisodeRecord], scenarios: list[str], rows: Sequence[str] = TABLE_ROWS) -> str:
+    """Markdown: a row per controller id (agents: ``ppo_<kind>``, its training seeds beside it), a
+    column per scenario, RMSE [cm] mean ± 95 % CI (agents: over training seeds; controllers: over
+    evaluation seeds) and the failure rate where not 0; ids without records are left out."""
     base = {(r.controller, r.scenario): r for r in summarize([r for r in records if "/" not in r.controller])}
     lines = ["| controller | " + " | ".join(scenarios) + " |", "|---|" + "---:|" * len(scenarios)]
-    for label, name in rows:
+    for name in rows:
+        label = f"`{name}`"
         if name.startswith("ppo_"):
-            rows = {x["scenario"]: x for x in agent_rows(records, name, scenarios)}
-            if not rows:
+            agent = {x["scenario"]: x for x in agent_rows(records, name, scenarios)}
+            if not agent:
                 continue
-            seeds = max(x["seeds"] for x in rows.values())
-            cells = [(rows[s]["rmse"], rows[s]["rmse_ci"], rows[s]["failure_rate"]) if s in rows else None
+            seeds = max(x["seeds"] for x in agent.values())
+            cells = [(agent[s]["rmse"], agent[s]["rmse_ci"], agent[s]["failure_rate"]) if s in agent else None
                      for s in scenarios]  # fmt: skip
             label = f"{label} ({seeds} seeds)"
         else:
@@ -241,6 +245,58 @@ def combined_table(records: list[EpisodeRecord], scenarios: list[str], rows: tup
                 continue
         lines.append(f"| {label} | " + " | ".join(_cell(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+#: Neural-Fly's real-flight numbers with this benchmark's statistic (``scripts/neural_fly_flight.csv``).
+FLIGHT_FILE = Path(__file__).with_name("neural_fly_flight.csv")
+#: The flight log's condition names -> this benchmark's scenarios.
+FLIGHT_CONDITIONS = {"wind 8.5 + 2.4 sin(t)": "wind_sinusoidal_8.5_2.4"}
+
+
+def flight_rows() -> dict[str, dict[str, float]]:
+    """Neural-Fly's flights: method -> scenario -> position RMSE after 3 s [m]."""
+    out: dict[str, dict[str, float]] = {}
+    with open(FLIGHT_FILE) as f:
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
+            scen = FLIGHT_CONDITIONS.get(row["condition"], row["condition"])
+            out.setdefault(row["method"], {})[scen] = float(row["rmse_cm"]) / 100
+    return out
+
+
+def neural_fly_table(records: list[EpisodeRecord], rows: Sequence[str] = TABLE_ROWS) -> list[str]:
+    """Markdown lines: the ``neural_fly`` suite's table (every evaluated design and agent), then
+    Neural-Fly's own flights on the same figure-8 and tunnel winds as a scale reference."""
+    scenarios = [s for s in SUITES["neural_fly"] if any(r.scenario == s for r in records)]
+    if not scenarios:
+        return []
+    lines = [combined_table(records, scenarios, rows), "",
+             "Neural-Fly's real flights (O'Connell et al., Science Robotics 2022: their released logs on this "
+             "figure-8 in their wind tunnel, with this benchmark's statistic) -- **another vehicle in real air**, a "
+             "scale reference, not a like-for-like comparison:", "",
+             "| flight (Neural-Fly's logs) | " + " | ".join(scenarios) + " |",
+             "|---|" + "---:|" * len(scenarios)]  # fmt: skip
+    for method, by_scen in flight_rows().items():
+        lines.append(f"| {method} | " + " | ".join(f"{100 * by_scen[s]:.1f}" if s in by_scen else "–"
+                                                    for s in scenarios) + " |")  # fmt: skip
+    return lines
+
+
+def budget_table(trained: list, timesteps: dict[str, int], from_agents: bool) -> list[str]:
+    """Markdown lines: each tuned design's study budget (``baselines/tuned/``) beside each agent
+    kind's training budget, in env steps and wall time."""
+    from baselines.tuning import SPACES, load
+
+    lines = ["| design or agent | how | env steps | wall time [s] |", "|---|---|---:|---:|"]
+    for name in SPACES:
+        b = load(name)["budget"]
+        lines.append(f"| `{name}` | TPE, {b['trials']} trials x {b['episodes_per_trial']} episodes, {b['workers']} "
+                     f"workers | {b['env_steps']:,} | {b['wall_s']:.0f} |")  # fmt: skip
+    for kind in dict.fromkeys(k for k, *_ in trained):
+        walls = [w for k, _, _, w in trained if k == kind]
+        steps = f"{timesteps[kind]:,}" if from_agents else "–"
+        lines.append(f"| `ppo_{kind}` | PPO, {len(walls)} seed(s) | {steps} each | "
+                     f"{np.nanmean(walls):.0f} each |")  # fmt: skip
+    return lines
 
 
 def crash_table(records: list[EpisodeRecord], n: int) -> list[str]:
@@ -279,9 +335,16 @@ def _cell(c: tuple[float, float, float] | None) -> str:
 PHYSICS_RATE = ("linear_error_in_loop",)
 
 
+#: The smallest difference the verdict calls better or worse: a relative and an absolute floor
+#: [m] (the larger applies); below it two designs are "level" however narrow their CIs.
+MIN_DIFFERENCE = (0.02, 0.0005)
+
+
 def _against(rows: list[dict], ref: dict[str, Any]) -> tuple[list[str], list[str], list[str], list[str]]:
     """(cells, better, level, worse): each agent row against the baseline row ``ref[scenario]``,
-    better or worse where the 95 % CIs are apart."""
+    better or worse where the 95 % CIs are apart *and* the means differ by at least
+    :data:`MIN_DIFFERENCE` (2 % of the baseline's mean, at least 0.05 cm)."""
+    rel, floor = MIN_DIFFERENCE
     cells, better, level, worse = [], [], [], []
     for x in rows:
         b = ref[x["scenario"]]
@@ -290,19 +353,27 @@ def _against(rows: list[dict], ref: dict[str, Any]) -> tuple[list[str], list[str
         if np.isnan(x["rmse_ci"]):
             continue
         lo, hi = x["rmse"] - x["rmse_ci"], x["rmse"] + x["rmse_ci"]
-        (better if hi < b.rmse - b.rmse_ci else worse if lo > b.rmse + b.rmse_ci else level).append(x["scenario"])
+        meaningful = abs(x["rmse"] - b.rmse) >= max(rel * b.rmse, floor)
+        if meaningful and hi < b.rmse - b.rmse_ci:
+            better.append(x["scenario"])
+        elif meaningful and lo > b.rmse + b.rmse_ci:
+            worse.append(x["scenario"])
+        else:
+            level.append(x["scenario"])
     return cells, better, level, worse
 
 
 def verdict(base_rows: list, agents: dict[str, list[dict]], bases: dict[str, str] | None = None) -> list[str]:
-    """Each agent against the best agent-rate hand design of each scenario (the lowest mean RMSE
-    after 3 s among the baselines but :data:`PHYSICS_RATE`, failures counted in it) and, where
+    """Each agent against the best tuned hand design of each scenario (the lowest mean RMSE after 3 s
+    among :data:`FAMILIES` but :data:`PHYSICS_RATE`, failures counted in it) and, where
     ``bases`` names one for its kind, against the hand design it rides on: better or worse where the
-    95 % CIs are apart, level where they overlap. With one training seed an agent's CI is undefined,
+    95 % CIs are apart and the difference reaches :data:`MIN_DIFFERENCE`, level otherwise. With one
+    training seed an agent's CI is undefined,
     and the lines say so instead of counting scenarios."""
     best: dict[str, Any] = {}
     for r in base_rows:
-        if r.controller not in PHYSICS_RATE and (r.scenario not in best or r.rmse < best[r.scenario].rmse):
+        eligible = r.controller in FAMILIES and r.controller not in PHYSICS_RATE
+        if eligible and (r.scenario not in best or r.rmse < best[r.scenario].rmse):
             best[r.scenario] = r
     lines = []
     for kind, rows in agents.items():
@@ -311,7 +382,7 @@ def verdict(base_rows: list, agents: dict[str, list[dict]], bases: dict[str, str
             continue
         failing = [x["scenario"] for x in rows if x["failure_rate"] > 0]
         fail_text = f"; failed episodes in {', '.join(failing)}" if failing else "; no failed episode"
-        refs = [("the best agent-rate hand design of each scenario", best)]
+        refs = [("the best tuned hand design of each scenario", best)]
         base = (bases or {}).get(kind)
         if base is not None and base != "linear_error":
             own = {r.scenario: r for r in base_rows if r.controller == base}
@@ -395,7 +466,7 @@ def main(argv: list[str] | None = None) -> None:
         for mode, path, seed, wall in trained:
             w.writerow([mode, seed, path, timesteps[mode] if args.agents is None else "", f"{wall:.1f}"])
 
-    specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
+    specs = [controller_spec(name) for name in preset.baselines]
     specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for mode, path, seed, _ in trained]  # fmt: skip
     jobs = [Job(spec, s, tuple(eval_seeds(episodes))) for spec in specs for s in scenarios]
@@ -406,9 +477,12 @@ def main(argv: list[str] | None = None) -> None:
     crash_seeds = preset.crash_seeds if args.crash_seeds is None else args.crash_seeds
     crash_md: list[str] = []
     if "hard" in scenarios and crash_seeds > episodes:
-        more = [Job(spec, "hard", tuple(eval_seeds(crash_seeds)[episodes:])) for spec in specs]
+        # the families and the agents (the ablation rows keep the table's seeds)
+        wanted = [s.name for s in specs if s.name in FAMILIES or "/" in s.name]
+        more = [Job(spec, "hard", tuple(eval_seeds(crash_seeds)[episodes:])) for spec in specs if spec.name in wanted]
         extra = run_jobs(more, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
-        crash_md = crash_table([r for r in records if r.scenario == "hard"] + extra, crash_seeds)
+        crash_md = crash_table([r for r in records if r.scenario == "hard" and r.controller in wanted] + extra,
+                               crash_seeds)  # fmt: skip
 
     base_rows = summarize(baseline_records)
     agents = {kind: agent_rows(records, f"ppo_{kind}", scenarios) for kind in kinds}
@@ -420,7 +494,7 @@ def main(argv: list[str] | None = None) -> None:
         from quad_env.envelope import AXES, report, sweep
 
         # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
-        wanted = set(BASELINES if env_baselines is None else env_baselines)
+        wanted = set(preset.baselines if env_baselines is None else env_baselines)
         env_specs = [x for x in specs if x.name.endswith("/s0") or x.name in wanted]
         points = sweep(env_specs, tuple(AXES), env_seeds, env_refine, backend=args.backend, workers=args.jobs,
                        cache_dir=out / "cache", grids=env_grids)  # fmt: skip
@@ -444,7 +518,21 @@ def main(argv: list[str] | None = None) -> None:
     )
     md += [""]
     bases = {kind: AGENTS[kind].settings.get("base") for kind in kinds if kind in AGENTS}
-    md += ["## Verdict", "", *verdict(base_rows, agents, bases), ""]
+    md += ["## Verdict", "", f"Better or worse: 95 % CIs apart and a difference of at least {MIN_DIFFERENCE[0]:.0%} "
+           f"of the design's RMSE and {100 * MIN_DIFFERENCE[1]:.2f} cm; otherwise level.", "",
+           *verdict(base_rows, agents, bases), ""]  # fmt: skip
+    md += ["## Results: one row per design family at its tuned setting, then the agents", "",
+           "Position RMSE after 3 s [cm], mean ± 95 % CI (designs: over evaluation seeds; agents: over training "
+           "seeds).", "", combined_table(records, scenarios, TABLE_ROWS), ""]  # fmt: skip
+    ablation = combined_table(records, scenarios, ABLATION)
+    if ablation.count("\n") > 1:
+        md += ["## Ablation: the observer variants and the hand settings of the tuned designs", "", ablation, ""]
+    nf = neural_fly_table(records)
+    if nf:
+        md += ["## Neural-Fly's conditions (their figure-8, their tunnel winds)", "", *nf, ""]
+    md += ["## Budgets: tuning studies and training runs", "",
+           "A tuned design's study (baselines/tuned/) gets no more env steps than an agent's training.", "",
+           *budget_table(trained, timesteps, args.agents is None), ""]  # fmt: skip
     if crash_md:
         md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
                f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "
@@ -460,7 +548,7 @@ def main(argv: list[str] | None = None) -> None:
                       f"{r['failure_rate']:.0%} |")  # fmt: skip
     md += ["", "## Baselines (95 % CI over evaluation episodes)", "", to_markdown(base_rows)]
     md += ["## Every evaluated policy (agents per training seed)", "", to_markdown(rows)]
-    md += ["## Training", "", "| mode | seed | wall time [s] |", "|---|---:|---:|"]
+    md += ["## Training runs", "", "| kind | seed | wall time [s] |", "|---|---:|---:|"]
     md += [f"| {m} | {s} | {w:.0f} |" for m, _, s, w in trained]
     with atomic_open(out / "benchmark.md") as f:
         f.write("\n".join(md) + "\n")

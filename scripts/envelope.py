@@ -16,7 +16,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from baselines import CONTROLLERS
+from baselines import CONTROLLERS, controller_spec
 from quad_env.cli import parser
 from quad_env.envelope import AXES, report, sweep
 from quad_env.jobs import PolicySpec
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="where the jobs run (default process)")  # fmt: skip
     ap.add_argument("--out", default="results/envelope", help="output directory (default results/envelope)")
     args = ap.parse_args(argv)
-    specs = [PolicySpec(n, "baselines:make_controller", (("name", n),)) for n in args.controllers]
+    specs = [controller_spec(n) for n in args.controllers]
     specs += agent_specs(args.agents)
     if not specs:
         raise SystemExit("nothing to sweep: give --controllers or --agents")

@@ -15,6 +15,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from baselines import controller_spec
 from quad_env.cli import parser
 from quad_env.evaluation import eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     for s in scenarios:
         if s not in SCENARIOS and "+" not in s:
             raise SystemExit(f"unknown scenario {s!r}")
-    specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in args.controllers]
+    specs = [controller_spec(name) for name in args.controllers]
     for path in args.agents:
         label = Path(path).parent.name or Path(path).stem
         specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))

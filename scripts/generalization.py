@@ -20,6 +20,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from baselines import controller_spec
 from quad_env.cli import parser
 from quad_env.evaluation import eval_seeds
 from quad_env.jobs import Job, PolicySpec, run_jobs
@@ -31,8 +32,8 @@ CELLS = (
     ("figure8", "wind_constant_15.0"),
     *((ref, sc) for ref in ("lemniscate", "circle", "random") for sc in ("nominal", "wind_constant_8.5", "hard")),
 )
-BASELINES = ("linear_error", "linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
-             "linear_error_observer_split_guarded", "linear_error_observer_wide")  # fmt: skip
+#: The designs of the linearised layer's family (the ones a residual agent composes with).
+BASELINES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "linear_error_observer_wide")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> None:
         with open(Path(source) / "training.csv") as f:
             by_kind_seed.update({(row["mode"], row["seed"]): row["model"] for row in csv.DictReader(f)})
     trained = [(kind, path, seed) for (kind, seed), path in by_kind_seed.items()]
-    specs = [PolicySpec(name, "baselines:make_controller", (("name", name),)) for name in BASELINES]
+    specs = [controller_spec(name) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for kind, path, seed in trained]  # fmt: skip
     seeds = tuple(eval_seeds(args.eval_seeds))
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     labelled = [dataclasses.replace(r, scenario=cell) for r, cell in zip(records, cell_of, strict=True)]
     write_results(labelled, out, plots=False)
     cells = [f"{ref}: {sc}" for ref, sc in cells_run]
-    table = combined_table(labelled, cells)
+    table = combined_table(labelled, cells, (*BASELINES, *dict.fromkeys(f"ppo_{kind}" for kind, _, _ in trained)))
     with atomic_open(out / "generalization.md") as f:
         f.write(f"# Generalisation (agents from {', '.join(args.sources)})\n\nHeld out: every reference but the "
                 f"figure-8; wind above 12.1 m/s. Position RMSE [cm] after 3 s.\n\n{table}\n")  # fmt: skip

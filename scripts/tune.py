@@ -38,6 +38,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the trials run")
     ap.add_argument("--tuned-dir", default=str(TUNED_DIR), help="where the tuned-setting files go")
     ap.add_argument("--out", default="results/tune", help="directory of the per-trial tables")
+    ap.add_argument("--no-screen", action="store_true",
+                    help="leave the robustness screen out (what the table alone picks: docs/tuning.md)")  # fmt: skip
     ap.add_argument("--summary", action="store_true", help="only print the stored studies of --tuned-dir as a table")
     args = ap.parse_args(argv)
     if args.summary:
@@ -54,8 +56,9 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"{name}: trial {number + 1}/{args.trials} {100 * res.rmse:.2f} cm ({res.failures} failed; "
                       f"screen failed: {' '.join(res.stress_failed) or 'none'})", flush=True)  # fmt: skip
 
-        result = study(name, args.trials, args.tune_seeds, args.jobs, args.backend, args.sampler_seed, progress)
-        record = result.record(command, args.tune_seeds, args.jobs, args.backend, args.sampler_seed)
+        result = study(name, args.trials, args.tune_seeds, args.jobs, args.backend, args.sampler_seed, progress,
+                       not args.no_screen)  # fmt: skip
+        record = result.record(command, args.tune_seeds, args.jobs, args.backend, args.sampler_seed, not args.no_screen)
         path = write(result, record, args.tuned_dir)
         out = Path(args.out) / name
         out.mkdir(parents=True, exist_ok=True)

@@ -77,24 +77,25 @@ class _GuardedAnalytic(LinearErrorController):
 
 @pytest.mark.parametrize("actor", ["isotropic", "all"])
 def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, actor):
-    """base="linear_error_observer_wide": the untrained agent (the design's command from the
-    agent's own estimates, its guards on the final v, its env arguments) flies as the design itself,
-    bit for bit, on the scenarios where its guards, Box and twist law act (hard) and where its
-    observer does (wind); a saved run's metadata rebuilds the same I/O."""
+    """base = the residual kinds' base (the tuned observer design): the untrained agent (the
+    design's command from the agent's own estimates, its guards on the final v, its env arguments)
+    flies as the design itself, bit for bit, on the scenarios where its guards, Box and twist law
+    act (hard) and where its observer does (wind); a saved run's metadata rebuilds the same I/O."""
+    from agents.registry import RESIDUAL_BASE
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
-    from baselines import WideSplitObserver
+    from baselines import make_controller
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base="linear_error_observer_wide",
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base=RESIDUAL_BASE,
                               history=4 if actor == "all" else None))  # fmt: skip
     io, meta = make_io(cfg)
-    assert meta["env_kwargs"] == {**WideSplitObserver().env_kwargs()} and meta["base"] == cfg.base
+    assert meta["env_kwargs"] == make_controller(RESIDUAL_BASE).env_kwargs() and meta["base"] == cfg.base
     assert AgentIO.from_meta(meta).design is not None
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     scenarios = ["hard", "wind_constant_8.5"]
     a = [r.scalars() for r in evaluate(agent, "x", scenarios, 2)]
-    b = [r.scalars() for r in evaluate(WideSplitObserver(), "x", scenarios, 2)]
+    b = [r.scalars() for r in evaluate(make_controller(RESIDUAL_BASE), "x", scenarios, 2)]
     assert a == b
 
 

@@ -74,11 +74,12 @@ def test_agent_rate_figure8_rmse_below_1mm_after_warmup():
 
 
 def test_se3_tracks_nominal_figure8_and_pid_flies():
-    recs = evaluate(make_controller("se3"), "se3", ["nominal"], n_episodes=2)
-    recs += evaluate(make_controller("pid"), "pid", ["nominal"], n_episodes=2)
+    """At their published gains (RotorPy's SE(3), PX4's PID): 6.96 and 15.7 cm measured."""
+    recs = evaluate(make_controller("se3_rotorpy"), "se3", ["nominal"], n_episodes=2)
+    recs += evaluate(make_controller("pid_px4"), "pid", ["nominal"], n_episodes=2)
     rows = {r.controller: r for r in summarize(recs)}
-    assert rows["se3"].failure_rate == 0 and rows["se3"].rmse < 0.10  # 7.0 cm measured
-    assert rows["pid"].failure_rate == 0 and rows["pid"].rmse < 0.30  # 19.7 cm measured
+    assert rows["se3"].failure_rate == 0 and rows["se3"].rmse < 0.075
+    assert rows["pid"].failure_rate == 0 and rows["pid"].rmse < 0.17
 
 
 SINGLE = ["payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_8.5", "wind_sinusoidal_8.5",

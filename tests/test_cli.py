@@ -43,7 +43,8 @@ def test_benchmark_cli_tiny(tmp_path):
     text = (out / "benchmark.md").read_text()
     assert "## Verdict" in text and "| ppo_residual | hard |" in text
     assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
-    assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_split | " in text
+    assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_tuned | " in text
+    assert "| `linear_error_observer_tuned` |" in text and "## Budgets" in text
     kind_of_run = script("benchmark").kind_of_run
     with open(out / "training.csv") as f:  # a saved run's kind is found from its config
         kinds = [row["mode"] for row in csv.DictReader(f) if kind_of_run(Path(row["model"]).parent) == row["mode"]]
@@ -60,12 +61,10 @@ def test_benchmark_cli_tiny(tmp_path):
     gen = run("scripts/generalization.py", "--results", str(out), "--out", str(tmp_path / "gen"), "--eval-seeds", "1",
               "--jobs", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen
-    assert "direct PPO: isotropic linear actor, trained on the nominal model (1 seeds)" in gen
+    assert "| `ppo_direct` (1 seeds) |" in gen and "| `kalman_adaptive` |" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    agents = script("benchmark").AGENTS
-    assert f"| {agents['residual'].summary} (1 seeds) |" in table
-    assert f"| {agents['residual_mlp'].summary} (1 seeds) |" in table
+    assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_residual_mlp` (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
@@ -116,7 +115,7 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
     third = run(*args[1:])
     assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
-    n_jobs = len(script("benchmark").BASELINES) + 3  # baselines and agents (one per kind), one scenario
+    n_jobs = len(script("benchmark").PRESETS["quick"].baselines) + 3  # baselines, agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1
 
@@ -273,6 +272,7 @@ TINY = {
     "benchmark.py": ["--timesteps", "1024", "--seeds", "1", "--eval-seeds", "1", "--scenarios", "nominal",
                      "--crash-seeds", "0", "--no-envelope", "--kinds", "direct"],
     "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8"],
+    "tune.py": ["--trials", "2", "--tune-seeds", "1", "--jobs", "1"],
 }  # fmt: skip
 
 
@@ -311,8 +311,10 @@ def test_every_readme_command_runs_with_a_tiny_budget(tmp_path):
             cmd = [a.replace("runs/<run>", str(run_dir)) for a in cmd]
         assert not any("<" in a for a in cmd), cmd
         extra = ["--runs-dir", str(runs)] if name in ("train.py", "benchmark.py", "experiments.py") else []
-        if name in ("evaluate.py", "record.py", "envelope.py", "benchmark.py"):
+        if name in ("evaluate.py", "record.py", "envelope.py", "benchmark.py", "tune.py"):
             extra += ["--out", str(tmp_path / f"out{k}")]
+        if name == "tune.py":  # never the package's own tuned settings
+            extra += ["--tuned-dir", str(tmp_path / f"tuned{k}")]
         (run if cmd[0].startswith("scripts/") else quad_env_command)(*cmd, *TINY[name], *extra)
         if name == "train.py" and run_dir is None:
             run_dir = next(runs.iterdir())
@@ -360,4 +362,4 @@ def test_the_readme_python_example_runs_and_prints_what_it_says():
                           timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     error, reason = proc.stdout.split()
-    assert 0.05 < float(error) < 0.2 and reason == "None"  # the README: about 0.12 m, no failure
+    assert 0.01 < float(error) < 0.04 and reason == "None"  # the README: about 0.02 m (0.024), no failure

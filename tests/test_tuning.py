@@ -137,3 +137,13 @@ def test_a_tuned_ids_cache_key_follows_its_setting_file(tmp_path):
     assert job_key(job) != before
     with pytest.raises(ValueError, match="unknown controller"):
         controller_spec("lqr")
+
+
+def test_a_study_without_the_screen_flies_only_the_tuning_episodes():
+    """--no-screen: every trial is the tuning episodes alone (what the table alone would pick)."""
+    result = tuning.study("linear_error_observer_tuned", trials=2, episodes=1, workers=1, backend="serial",
+                          screen=False)  # fmt: skip
+    assert [t["env_steps"] for t in result.trials] == [500, 500]
+    assert all(t["stress_failed"] == "" and t["objective"] == t["rmse"] for t in result.trials)
+    record = result.record("quad-env tune --no-screen", 1, 1, "serial", 0, screen=False)
+    assert record["budget"]["episodes_per_trial"] == 1 and record["stress"] == {}

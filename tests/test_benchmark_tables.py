@@ -1,0 +1,96 @@
+"""The benchmark's report pieces: the verdict's minimum difference, the family and Neural-Fly tables,
+the budgets, the envelope score and the plots' series limit (no training, no subprocess)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import script
+
+from quad_env.envelope import AXES, Breaking, Point, axis_score, breaking_table, score
+from quad_env.evaluation import EpisodeRecord
+from quad_env.reports import SERIES_PER_PLOT, plot_rmse_bars, series_groups
+from quad_env.stats import SummaryRow
+
+bench = script("benchmark")
+
+
+def _row(controller: str, scenario: str, rmse: float, ci: float) -> SummaryRow:
+    return SummaryRow(controller, scenario, 10, rmse, ci, rmse, ci, rmse, 0.0, "-", 0.0, 0.0)
+
+
+def _agent(scenario: str, rmse: float, ci: float) -> dict:
+    return {"controller": "ppo_x", "scenario": scenario, "seeds": 5, "rmse": rmse, "rmse_ci": ci, "failure_rate": 0.0}
+
+
+def test_verdict_calls_differences_below_the_minimum_level():
+    """CIs apart but 0.01 cm apart is level; 10 % apart with CIs apart is better or worse; the
+    reference is the best *family* design (an ablation row never is)."""
+    tuned = "linear_error_observer_tuned"
+    base = [_row(tuned, "a", 0.0100, 1e-6), _row(tuned, "b", 0.10, 1e-4), _row(tuned, "c", 0.10, 1e-4),
+            _row("linear_error_observer_wide", "b", 0.01, 1e-4),
+            _row("linear_error_in_loop", "c", 0.001, 1e-6)]  # fmt: skip
+    agents = {"x": [_agent("a", 0.0099, 1e-6), _agent("b", 0.09, 1e-4), _agent("c", 0.11, 1e-4)]}
+    (line,) = bench.verdict(base, agents)
+    assert "better (CIs apart) in b," in line and "level in a," in line and "worse in c of 3" in line
+    assert "linear_error_observer_wide" not in line and "linear_error_in_loop" not in line
+    # within the absolute floor (0.05 cm) even a 50 % difference is level
+    (line,) = bench.verdict([_row("pid", "a", 0.0004, 1e-7)], {"x": [_agent("a", 0.0002, 1e-7)]})
+    assert "level in a" in line
+
+
+def _record(controller: str, scenario: str, rmse: float, seed: int = 0) -> EpisodeRecord:
+    return EpisodeRecord(controller, scenario, seed, rmse, rmse, False, None, 500, 0.0, 0.0, 0.0)
+
+
+def test_tables_are_labelled_by_controller_id_and_carry_the_flight_column():
+    records = [_record(name, s, 0.01 * (i + 1), seed) for i, name in enumerate(bench.FAMILIES)
+               for s in ("nominal", "wind_sinusoidal_8.5_2.4") for seed in range(3)]  # fmt: skip
+    records += [_record("ppo_residual/s0", "nominal", 0.02), _record("ppo_residual/s1", "nominal", 0.03)]
+    table = bench.combined_table(records, ["nominal"])
+    for name in bench.FAMILIES:
+        assert f"| `{name}` |" in table
+    assert "| `ppo_residual` (2 seeds) | 2.50 ± " in table
+    lines = bench.neural_fly_table(records)
+    text = "\n".join(lines)
+    assert "another vehicle in real air" in text
+    assert "| INDI | 7.7 | 11.1 |" in text  # the released logs' numbers, nominal and 8.5 + 2.4 sin t
+    assert set(bench.flight_rows()) >= {"INDI", "L1 adaptive", "Neural-Fly", "nonlinear baseline"}
+
+
+def test_budget_table_lists_every_tuned_design_beside_the_agents():
+    from baselines.tuning import SPACES
+
+    lines = bench.budget_table([("residual", "x.zip", 0, 190.0), ("residual", "y.zip", 1, 210.0)],
+                               {"residual": 2_000_000}, True)  # fmt: skip
+    text = "\n".join(lines)
+    for name in SPACES:
+        assert f"| `{name}` | TPE, " in text
+    assert "| `ppo_residual` | PPO, 2 seed(s) | 2,000,000 each | 200 each |" in text
+
+
+def test_envelope_score_is_the_capped_mean_of_the_axes():
+    def pts(controller, axis, flown, fails):
+        out = [Point(controller, axis, x, 0.01, 0, 1) for x in flown]
+        return out + [Point(controller, axis, x, 3.0, 1, 1) for x in fails]
+
+    a = AXES["wind"]
+    assert axis_score(Breaking("c", "wind", 20.0, 25.0)) == pytest.approx(20.0 / a.scale)
+    assert axis_score(Breaking("c", "wind", 80.0, None)) == 1.0  # capped
+    assert axis_score(Breaking("c", "speed", None, 1.0)) == 0.0
+    assert axis_score(Breaking("c", "speed", 2.5, 3.0)) == pytest.approx((2.5 - 1.0) / (4.0 - 1.0))
+    points = pts("c", "wind", (0.0, 20.0), (25.0,)) + pts("c", "delay", (0.0, 1.0, 2.0, 3.0), (4.0,))
+    assert score(points, "c", ("wind", "delay")) == pytest.approx(0.5 * (20.0 / 40.0 + 3.0 / 6.0))
+    assert np.isnan(score(points, "c", ("wind", "noise")))
+    assert breaking_table(points, ("wind", "delay")).splitlines()[-1].endswith("| 0.50 |")
+
+
+def test_plots_hold_at_most_eight_series(tmp_path: Path):
+    names = [f"c{i}" for i in range(11)]
+    groups = series_groups(names, tmp_path / "p.png")
+    assert [len(g) for g, _ in groups] == [SERIES_PER_PLOT, 3]
+    assert [f.name for _, f in groups] == ["p.png", "p_2.png"]
+    files = plot_rmse_bars({n: {"nominal": (0.01, 0.001)} for n in names}, ["nominal"], tmp_path / "bars.png")
+    assert [f.name for f in files] == ["bars.png", "bars_2.png"] and all(f.exists() for f in files)
