@@ -24,7 +24,7 @@ defaults (:func:`tuned`). The protocol, the same for every design:
   setting is never worse than it on the tuning episodes.
 
 The paper's law keeps the paper's gains (``linear_error``): it is the mission's reference point,
-not a design to tune. Optuna is imported only by :func:`study` (the ``[bench]`` extra).
+not a design to tune. Optuna is imported only by :func:`study` (the ``[train]`` extra).
 """
 
 from __future__ import annotations

@@ -218,7 +218,7 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
 #: The main table's rows: the design families at their tuned settings, then the agent kinds.
 TABLE_ROWS = (*FAMILIES, *(f"ppo_{k}" for k in KINDS))
 #: The README's rows: the paper's law, the tuned designs, the classic controllers, the agent kinds.
-README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman_adaptive", "indi", "l1", "se3", "pid",
+README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "l1", "se3", "pid",
                *(f"ppo_{k}" for k in KINDS))  # fmt: skip
 
 
