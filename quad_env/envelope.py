@@ -279,7 +279,7 @@ def plot_axes(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from quad_env.reports import save_figure, series_groups, series_style
+    from quad_env.reports import finish_plot, series_groups, series_style
 
     out, files = Path(out_dir), []
     controllers = list(dict.fromkeys(p.controller for p in points))
@@ -300,11 +300,7 @@ def plot_axes(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path)
             ax.set(xlabel=AXES[a].label, ylabel="RMSE after 3 s [cm] (x: a seed failed)", yscale="log",
                    title=f"envelope: {a}")  # fmt: skip
             ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-            fig.tight_layout()
-            save_figure(fig, path)
-            plt.close(fig)
-            files.append(path)
+            files.append(finish_plot(fig, ax, path))
     return files
 
 

@@ -180,12 +180,20 @@ def plot_rmse_bars(bars: dict[str, dict[str, tuple[float, float]]], scenarios: S
         ax.set_xticks(np.arange(len(scenarios)) + 0.4 - width / 2, scenarios, rotation=30, ha="right")
         ax.set(ylabel="RMSE [cm] (95 % CI)", yscale="log", title=title)
         ax.grid(alpha=0.3, axis="y", which="both")
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        fig.tight_layout()
-        save_figure(fig, file)
-        plt.close(fig)
-        files.append(file)
+        files.append(finish_plot(fig, ax, file))
     return files
+
+
+def finish_plot(fig: Any, ax: Any, path: Path) -> Path:
+    """The legend beside the axes (off the data), a tight layout, the figure saved
+    (:func:`save_figure`) and closed; returns ``path``."""
+    import matplotlib.pyplot as plt
+
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
 
 
 def save_figure(fig: Any, path: Path) -> None:

@@ -218,8 +218,8 @@ def summary_plot(records: list[EpisodeRecord], scenarios: list[str], path: Path)
 #: The main table's rows: the design families at their tuned settings, then the agent kinds.
 TABLE_ROWS = (*FAMILIES, *(f"ppo_{k}" for k in KINDS))
 #: The README's rows: the paper's law, the tuned designs, the classic controllers, the agent kinds.
-README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "l1", "se3", "pid",
-               *(f"ppo_{k}" for k in KINDS))  # fmt: skip
+README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "se3", "pid",
+               *(f"ppo_{k}" for k in KINDS if k != "direct"))  # fmt: skip
 
 
 def combined_table(records: list[EpisodeRecord], scenarios: list[str], rows: Sequence[str] = TABLE_ROWS) -> str:
@@ -412,7 +412,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.envelope)")
     ap.add_argument("--train-scenario", default=None,
-                    help="training scenario (default per mode: residual randomized, direct nominal)")  # fmt: skip
+                    help="training scenario (default: each kind's, agents.registry.AGENTS)")  # fmt: skip
     ap.add_argument("--kinds", nargs="+", default=None, choices=KINDS,
                     help="agent kinds to train (agents.registry.AGENTS; default: the preset's)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=None,
