@@ -31,19 +31,19 @@ lint: setup
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
 
 benchmark: setup-train
-	$(PY) scripts/benchmark.py
+	$(VENV)/bin/quad-env benchmark
 
 benchmark-full: setup-train
-	$(PY) scripts/benchmark.py --full
+	$(VENV)/bin/quad-env benchmark --full
 
 envelope: setup-train
-	$(PY) scripts/envelope.py
+	$(VENV)/bin/quad-env envelope
 
 bench-speed: setup-train
-	$(PY) scripts/bench_speed.py
+	$(VENV)/bin/quad-env bench-speed
 
 exactness: setup-train
-	$(PY) scripts/measure_exactness.py
+	$(VENV)/bin/quad-env exactness
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

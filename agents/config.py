@@ -47,7 +47,7 @@ class TrainConfig:
         actor: The actor architecture (:data:`agents.registry.ACTORS`).
         scenario: Training scenario.
         total_timesteps: PPO timesteps (None: the kind's budget).
-        seed: Training seed (< quad_env.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
+        seed: Training seed (< quad_env.bench.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
         n_envs: Envs per learner.
         vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
             QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
@@ -127,7 +127,7 @@ class TrainConfig:
     progress_bar: bool = True
 
     def __post_init__(self) -> None:
-        from quad_env.evaluation import EVAL_SEED_BASE
+        from quad_env.bench.evaluation import EVAL_SEED_BASE
 
         if self.mode is not None and self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")

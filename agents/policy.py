@@ -2,7 +2,7 @@
 
 :func:`load_policy` restores a run's model, its observation-normalisation statistics and its
 :class:`~agents.wrappers.AgentIO` (mode, residual scale, integral), so that
-``quad_env.evaluation`` runs it on the raw env exactly like the baselines.
+``quad_env.bench.evaluation`` runs it on the raw env exactly like the baselines.
 """
 
 from __future__ import annotations

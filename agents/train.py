@@ -24,8 +24,8 @@ from agents.config import TrainConfig, resolve
 from agents.policy import AgentPolicy
 from agents.registry import actor
 from agents.runs import make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
-from quad_env.evaluation import evaluate
-from quad_env.stats import summarize
+from quad_env.bench.evaluation import evaluate
+from quad_env.bench.stats import summarize
 
 # Diagnostics logged per rollout; each works on one env's info and on the batch's info arrays.
 _INFO_TAGS = {
@@ -128,7 +128,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             self.report(time.perf_counter())
 
     class PeriodicEval(BaseCallback):
-        """Evaluate the current policy through quad_env.evaluation on fixed evaluation seeds."""
+        """Evaluate the current policy through quad_env.bench.evaluation on fixed evaluation seeds."""
 
         def __init__(self) -> None:
             super().__init__()

@@ -42,7 +42,7 @@ A tuned id reads its setting from ``baselines/tuned/<id>.json`` (``quad-env tune
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from baselines.adaptive import INDIController, L1Controller
 from baselines.base import Controller
@@ -60,10 +60,7 @@ from baselines.linear_error import (
 )
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
-from baselines.tuning import SPACES, tuned, tuned_file
-
-if TYPE_CHECKING:
-    from quad_env.jobs import PolicySpec
+from baselines.tuning import tuned
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error": LinearErrorController,
@@ -98,17 +95,6 @@ CONTROLLERS: dict[str, type[Controller]] = {
 }
 
 
-def controller_spec(name: str) -> PolicySpec:
-    """The picklable recipe of baseline ``name`` for :mod:`quad_env.jobs`; a tuned id depends on its
-    setting's file, so a re-tuned design is evaluated anew rather than taken from a job cache."""
-    from quad_env.jobs import PolicySpec
-
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}")
-    depends = (str(tuned_file(name)),) if name in SPACES else ()
-    return PolicySpec(name, "baselines:make_controller", (("name", name),), depends)
-
-
 def make_controller(name: str, **kwargs: Any) -> Controller:
     """A baseline controller by name."""
     try:
@@ -135,6 +121,5 @@ __all__ = [
     "SE3Controller",
     "SplitObserver",
     "WideSplitObserver",
-    "controller_spec",
     "make_controller",
 ]

@@ -2,7 +2,7 @@
 
 ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, None)`` is
 stable-baselines3's ``predict`` signature, so SB3 models, these controllers and
-``quad_env.evaluation.evaluate`` interoperate; ``reset()`` clears internal state (integrators,
+``quad_env.bench.evaluation.evaluate`` interoperate; ``reset()`` clears internal state (integrators,
 filters) at episode start. Observations may be one vector (obs_dim,) or a batch (n, obs_dim).
 """
 

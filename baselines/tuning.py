@@ -1,61 +1,25 @@
-"""One tuning protocol for every hand design with free parameters, and the tuned settings it found.
+"""The hand designs' tuning spaces and the tuned settings they load as their defaults.
 
 A design's free parameters are a :class:`Space` (:data:`SPACES`, keyed by the controller id of its
-tuned setting); ``quad-env tune`` (``scripts/tune.py``) searches it with Optuna's TPE sampler and
-writes the best trial to ``baselines/tuned/<id>.json``, which that controller id loads as its
-defaults (:func:`tuned`). The protocol, the same for every design:
-
-* **Distribution**: the agents' training distribution (``randomized_sparse``: every effect alone, in
-  combination or none) on ``Track-v2``, episodes from the tuning seeds :data:`TUNE_SEED_BASE` + i,
-  disjoint from the evaluation seeds (``quad_env.evaluation.EVAL_SEED_BASE`` + i) and the same
-  for every trial (common random numbers: two trials differ by their parameters, not their draws).
-* **Objective**: the benchmark's own statistic, the mean over those episodes of the position RMSE
-  after the 3 s warm-up with a failed episode's rest charged at the divergence bound
-  (:func:`quad_env.evaluation.run_episodes`, the very function the benchmark's records come from),
-  plus :data:`STRESS_PENALTY` for each failed episode of the robustness screen.
-* **Robustness screen**: one episode at each envelope axis' :data:`STRESS` magnitude (the farther
-  of the hand PID's and SE(3)'s breaking points), so that tuning cannot buy the table with the
-  envelope: a setting that breaks where the classic controllers still fly pays more than any
-  setting's RMSE. CVaR does not enter; the full envelope is measured after tuning, in the benchmark.
-* **Budget**: ``trials x (episodes + 7)`` episodes of 500 env steps; the default, 148 trials of
-  20 + 7 episodes, is 1,998,000 env steps, within the residual agents' training budget
-  (``agents.registry.AGENTS``): a design gets no more env steps than an agent's training.
-* **Start**: the first trial is the design's hand setting (:attr:`Space.start`), so the tuned
-  setting is never worse than it on the tuning episodes.
+tuned setting); ``quad-env tune`` searches it by the one protocol of :mod:`quad_env.bench.tuning`
+(distribution, seeds, objective, robustness screen, budget) and writes the best trial to
+``baselines/tuned/<id>.json``, which that controller id loads as its defaults (:func:`tuned`).
+Loading needs nothing but the standard library: the designs fly without the benchmark's extra.
 
 The paper's law keeps the paper's gains (``linear_error``): it is the mission's reference point,
-not a design to tune. Optuna is imported only by :func:`study` (the ``[train]`` extra).
+not a design to tune.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 #: Where the tuned settings live (one JSON file per controller id), inside the installed package.
 TUNED_DIR = Path(__file__).with_name("tuned")
-#: Tuning episode i uses env seed TUNE_SEED_BASE + i: below the evaluation seeds (1,000,000 + i),
-#: above the training runs' seeds.
-TUNE_SEED_BASE = 500_000
-#: The tuning distribution (the agents' training scenario).
-TUNE_SCENARIO = "randomized_sparse"
-#: The default study size: trials, and tuning episodes per trial (with the screen's 7 episodes,
-#: their product times 500 steps is the budget in env steps).
-TRIALS, EPISODES = 148, 20
-#: The robustness screen: per envelope axis (``quad_env.envelope.AXES``) the farther of the hand
-#: PID's (``pid_px4``) and SE(3)'s (``se3_rotorpy``) breaking points, as the full benchmark's envelope
-#: measures them (``docs/envelope.md``). Each trial flies one episode at each.
-STRESS = {"speed": 1.75, "rotor_lag": 0.0675, "wind": 36.2, "payload": 1.0, "offset": 6.62, "noise": 18.0,
-          "delay": 2.0}  # fmt: skip
-#: What a failed screen episode adds to the objective [m] (more than any design's whole RMSE).
-STRESS_PENALTY = 1.0
-#: Screen episode of axis k uses env seed STRESS_SEED_BASE + k.
-STRESS_SEED_BASE = TUNE_SEED_BASE + 10_000
 
 
 @dataclass(frozen=True)
@@ -211,162 +175,3 @@ def tuned(cls: type, name: str, doc: str) -> type:
 
     return type(f"Tuned{cls.__name__}", (cls,), {"__init__": init, "name": name, "__doc__": doc,
                                                  "__module__": __name__})  # fmt: skip
-
-
-@dataclass(frozen=True)
-class Trial:
-    """One trial's evaluation (a picklable pool task)."""
-
-    base: str
-    kwargs: tuple[tuple[str, Any], ...]
-    seeds: tuple[int, ...]
-    stress: tuple[tuple[str, float], ...] = tuple(STRESS.items())
-    scenario: str = TUNE_SCENARIO
-    env_id: str = "quad_env/Track-v2"
-
-
-@dataclass
-class TrialResult:
-    """A trial's objective [m] (the tuning episodes' mean RMSE ``rmse`` plus the screen's
-    penalties), its env steps, its failed tuning episodes and the screen's failed axes."""
-
-    objective: float
-    rmse: float
-    env_steps: int
-    failures: int
-    stress_failed: tuple[str, ...] = ()
-    wall_s: float = 0.0
-
-
-def run_trial(trial: Trial) -> TrialResult:
-    """Evaluate one trial: the base controller at the trial's arguments on the tuning episodes (all
-    seeds in one batch of the vector env), then one episode per screen axis."""
-    from baselines import make_controller
-    from quad_env.envelope import AXES
-    from quad_env.evaluation import run_episodes
-
-    t0 = time.perf_counter()
-    ctrl = make_controller(trial.base, **dict(trial.kwargs))
-    records = run_episodes(ctrl, trial.scenario, trial.seeds, trial.env_id, name=trial.base)
-    rmse = float(sum(r.rmse for r in records) / len(records))
-    steps, failed = sum(r.steps for r in records), []
-    for k, (axis, x) in enumerate(trial.stress):
-        scenario, kwargs = AXES[axis].build(x)
-        (rec,) = run_episodes(ctrl, scenario, (STRESS_SEED_BASE + k,), trial.env_id, kwargs, name=trial.base)
-        steps += rec.steps
-        if rec.failed:
-            failed.append(axis)
-    return TrialResult(rmse + STRESS_PENALTY * len(failed), rmse, steps, sum(r.failed for r in records),
-                       tuple(failed), time.perf_counter() - t0)  # fmt: skip
-
-
-@dataclass
-class StudyResult:
-    """What a study found: the best parameters, its objective, the start's objective, the budget."""
-
-    name: str
-    params: dict[str, float]
-    objective: float
-    start_objective: float
-    best: TrialResult | None = None
-    trials: list[dict[str, Any]] = field(default_factory=list)
-    env_steps: int = 0
-    wall_s: float = 0.0
-
-    def record(self, command: str, episodes: int, workers: int, backend: str, sampler_seed: int,
-               screen: bool = True) -> dict[str, Any]:  # fmt: skip
-        """The tuned-setting file's content."""
-        sp = space(self.name)
-        return {
-            "controller": self.name,
-            "base": sp.base,
-            "params": self.params,
-            "objective_cm": round(100 * self.objective, 4),
-            "rmse_cm": round(100 * self.best.rmse, 4),
-            "stress_failed": list(self.best.stress_failed),
-            "start_objective_cm": round(100 * self.start_objective, 4),
-            "statistic": "mean over the tuning episodes of the position RMSE after 3 s, a failed episode's rest "
-                         f"charged at 3 m, plus {STRESS_PENALTY:g} m per failed screen episode",
-            "scenario": TUNE_SCENARIO,
-            "seeds": [TUNE_SEED_BASE, TUNE_SEED_BASE + episodes],
-            "stress": dict(STRESS) if screen else {},
-            "budget": {"trials": len(self.trials), "episodes_per_trial": episodes + len(STRESS) * screen,
-                       "tuning_episodes": episodes, "screen_episodes": len(STRESS) * screen,
-                       "env_steps": self.env_steps, "wall_s": round(self.wall_s, 1), "workers": workers,
-                       "backend": backend},
-            "sampler": f"optuna TPESampler(seed={sampler_seed})",
-            "command": command,
-        }  # fmt: skip
-
-
-def study(
-    name: str,
-    trials: int = TRIALS,
-    episodes: int = EPISODES,
-    workers: int = 2,
-    backend: str = "process",
-    sampler_seed: int = 0,
-    on_trial: Callable[[int, dict, TrialResult], None] | None = None,
-    screen: bool = True,
-) -> StudyResult:
-    """Tune the design ``name`` (:data:`SPACES`) with TPE: ``trials`` trials of ``episodes``
-    tuning episodes (and, with ``screen``, the robustness screen), ``workers`` trials at a time on
-    ``backend`` (:class:`quad_env.jobs.TaskPool`); a new trial is asked for as soon as one
-    finishes. ``on_trial(number, params, result)`` is called as each finishes. Without the screen
-    the study shows what the table alone would pick (the trade ``docs/tuning.md`` describes)."""
-    import optuna
-
-    from quad_env.jobs import TaskPool
-
-    if trials < 1 or episodes < 1:
-        raise ValueError(f"trials and episodes must be >= 1, got {trials}, {episodes}")
-    sp = space(name)
-    seeds = tuple(TUNE_SEED_BASE + i for i in range(episodes))
-    stress = tuple(STRESS.items())
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    opt = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
-    opt.enqueue_trial(dict(sp.start))
-    dists = {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in sp.params}
-    t0 = time.perf_counter()
-    out = StudyResult(name, {}, math.inf, math.nan)
-    with TaskPool(backend, workers) as pool:
-        asked = 0
-
-        def ask() -> None:
-            nonlocal asked
-            t = opt.ask(dists)
-            trial = Trial(sp.base, tuple(sp.kwargs(t.params).items()), seeds, stress if screen else ())
-            pool.submit(run_trial, trial, (t, dict(t.params)))
-            asked += 1
-
-        while asked < min(workers, trials):
-            ask()
-        while len(pool):
-            (t, params), res = pool.next_done()
-            opt.tell(t, res.objective if math.isfinite(res.objective) else 1e9)
-            out.env_steps += res.env_steps
-            out.trials.append({"number": t.number, **params, "objective": res.objective, "rmse": res.rmse,
-                               "failures": res.failures, "stress_failed": " ".join(res.stress_failed),
-                               "env_steps": res.env_steps, "wall_s": round(res.wall_s, 2)})  # fmt: skip
-            if t.number == 0:
-                out.start_objective = res.objective
-            if res.objective < out.objective:
-                out.objective, out.params, out.best = res.objective, params, res
-            if on_trial is not None:
-                on_trial(t.number, params, res)
-            if asked < trials:
-                ask()
-    out.trials.sort(key=lambda x: x["number"])
-    out.wall_s = time.perf_counter() - t0
-    return out
-
-
-def write(result: StudyResult, record: Mapping[str, Any], directory: str | Path | None = None) -> Path:
-    """Write the tuned-setting file of ``result`` (atomically); returns its path."""
-    from quad_env.reports import atomic_open
-
-    path = tuned_file(result.name, directory)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_open(path) as f:
-        f.write(json.dumps(record, indent=1) + "\n")
-    return path

@@ -84,7 +84,7 @@ def _call_vv(typingctx, fn, a, b):
 
 
 #: ``struct mjData`` layouts of the tested MuJoCo releases: byte offsets of the fields the callback
-#: reads and ``size`` = sizeof(mjData) (``python scripts/native_layout.py`` prints a release's entry).
+#: reads and ``size`` = sizeof(mjData) (``quad-env native-layout`` prints a release's entry).
 LAYOUTS: dict[str, dict[str, int]] = {
     "4.1.0": {"time": 160656, "qpos": 160696, "qvel": 160704, "ctrl": 160752, "userdata": 160816, "size": 162136},
 }

@@ -4,8 +4,8 @@ The peers are not dependencies of quad_env (crazyflow pulls in JAX; RotorPy pins
 and gymnasium); put them in a separate virtual environment and run this file with its Python::
 
     python3 -m venv /tmp/peers && /tmp/peers/bin/pip install rotorpy crazyflow torch torchdiffeq roma stable-baselines3
-    /tmp/peers/bin/python scripts/bench_peers.py            # prints a markdown table
-    python scripts/bench_speed.py --peers /tmp/peers/bin/python   # the same, beside quad_env's
+    /tmp/peers/bin/quad-env bench-peers            # prints a markdown table
+    quad-env bench-speed --peers /tmp/peers/bin/python   # the same, beside quad_env's
 
 (RotorPy 3.0's batched env imports torch, torchdiffeq, roma and stable-baselines3 without
 declaring them.) Each figure is the median over ``--repeats`` timed runs of env steps per second (steps of the
@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 
 os.environ.setdefault("SCIPY_ARRAY_API", "1")  # crazyflow refuses to load after scipy without it
 

@@ -1,7 +1,7 @@
 """Speed benchmark: env steps/s and the cost of env.step against bare mj_step of the same model.
 
-    python scripts/bench_speed.py            # quick (a few seconds per row)
-    python scripts/bench_speed.py --steps 20000 --repeats 7
+    quad-env bench-speed            # quick (a few seconds per row)
+    quad-env bench-speed --steps 20000 --repeats 7
 
 Every figure is the median over ``--repeats`` runs, measured in this process on this machine.
 Per physics step ratio = (seconds per env.step / physics steps per env step) / (seconds per bare
@@ -19,7 +19,7 @@ import numpy as np
 
 import quad_env
 from baselines import LinearErrorController
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 from quad_env.physics import installed_control
 
 PEERS = """Peers (RotorPy, crazyflow) are timed in the same run only with `--peers PYTHON`

@@ -1,8 +1,8 @@
 """The benchmark: train (or load) the default PPO agents, evaluate them with the baselines.
 
-    python scripts/benchmark.py                  # quick: three agents, one seed each, the quick suite
-    python scripts/benchmark.py --full           # every agent kind, 5 training seeds, the full suite
-    python scripts/benchmark.py --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
+    quad-env benchmark                  # quick: three agents, one seed each, the quick suite
+    quad-env benchmark --full           # every agent kind, 5 training seeds, the full suite
+    quad-env benchmark --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
 
 Writes ``results/<name>/``: ``benchmark.md`` (tables and the verdict), ``summary.csv``,
 ``episodes.csv``, ``episodes.npz``, plots, ``commands.txt`` and ``training.csv`` (wall time per run),
@@ -32,13 +32,12 @@ from typing import Any
 import numpy as np
 
 from agents.registry import AGENTS
-from baselines import controller_spec
-from quad_env.cli import parser
-from quad_env.evaluation import EpisodeRecord, eval_seeds
-from quad_env.jobs import Job, PolicySpec, run_jobs, run_parallel
-from quad_env.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
+from quad_env.bench.cli import parser
+from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
+from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs, run_parallel
+from quad_env.bench.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
+from quad_env.bench.stats import mean_ci95, summarize
 from quad_env.scenarios import SUITES, expand_scenarios
-from quad_env.stats import mean_ci95, summarize
 
 #: One row per design family at its tuned setting (the main table): the paper's law at the paper's
 #: gains (the mission's reference point), the tuned observer design, the Kalman design from the
@@ -52,7 +51,7 @@ ABLATION = ("linear_error_observer", "linear_error_observer_fast", "linear_error
             "linear_error_integral", "kalman_adaptive_hand", "indi_hand", "l1_hand", "se3_rotorpy",
             "pid_px4")  # fmt: skip
 BASELINES = FAMILIES + ABLATION
-#: The hand settings whose breaking points are the tuning's robustness screen (baselines.tuning.STRESS):
+#: The hand settings whose breaking points are the tuning's robustness screen (quad_env.bench.tuning.STRESS):
 #: the full envelope sweeps them beside the families.
 SCREEN_REFERENCES = ("pid_px4", "se3_rotorpy")
 
@@ -66,7 +65,7 @@ class Preset:
     baselines: tuple[str, ...]
     crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
     envelope: tuple[int, int, tuple[str, ...] | None, dict | None] = (0, 0, None, None)
-    # the envelope sweep (quad_env.envelope) of the baselines and each agent kind's first training
+    # the envelope sweep (quad_env.bench.envelope) of the baselines and each agent kind's first training
     # seed: (evaluation seeds, bisection rounds, baselines or None for all, coarse grids per axis or
     # None); seeds 0: no sweep
 
@@ -410,7 +409,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="also run `hard` over this many evaluation seeds and report its failure rates "
                          "(preset default: full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
-    ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.envelope)")
+    ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.bench.envelope)")
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default: each kind's, agents.registry.AGENTS)")  # fmt: skip
     ap.add_argument("--kinds", nargs="+", default=None, choices=KINDS,
@@ -491,7 +490,7 @@ def main(argv: list[str] | None = None) -> None:
     env_seeds, env_refine, env_baselines, env_grids = preset.envelope
     envelope_md = ""
     if env_seeds and not args.no_envelope:
-        from quad_env.envelope import AXES, report, sweep
+        from quad_env.bench.envelope import AXES, report, sweep
 
         # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
         wanted = set(preset.baselines if env_baselines is None else env_baselines)
@@ -500,7 +499,7 @@ def main(argv: list[str] | None = None) -> None:
                        cache_dir=out / "cache", grids=env_grids)  # fmt: skip
         report(points, tuple(AXES), out / "envelope", env_seeds, commands[0])
         envelope_md = "See [the envelope](envelope/envelope.md) for every plot and the RMSE at fixed magnitudes."
-        from quad_env.envelope import breaking_table
+        from quad_env.bench.envelope import breaking_table
 
         envelope_md = "\n".join(["## Envelope: breaking points", "", breaking_table(points, tuple(AXES)), "",
                                   envelope_md, ""])  # fmt: skip

@@ -1,11 +1,11 @@
 """``quad-env <command> [options]``: every command-line tool of quad_env behind one entry point.
 
     quad-env --help                  # the commands
-    quad-env train --help            # one command's options (the same as python scripts/train.py --help)
+    quad-env train --help            # one command's options
     quad-env benchmark               # the quick benchmark
 
 Each command is the ``main`` of a module of this folder (``scripts/<module>.py``, installed as
-``quad_env_scripts.<module>``), which a checkout can also run as ``python scripts/<module>.py``.
+``quad_env_scripts.<module>``).
 """
 
 from __future__ import annotations

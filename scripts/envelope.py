@@ -1,13 +1,13 @@
 """Sweep each disturbance to where each controller breaks: the robustness envelope.
 
-    python scripts/envelope.py                                   # every baseline, every axis
-    python scripts/envelope.py --controllers linear_error pid --axes speed rotor_lag --eval-seeds 3
-    python scripts/envelope.py --agents runs/<run>/final_model.zip --controllers se3
+    quad-env envelope                                   # every baseline, every axis
+    quad-env envelope --controllers linear_error pid --axes speed rotor_lag --eval-seeds 3
+    quad-env envelope --agents runs/<run>/final_model.zip --controllers se3
 
 Writes <out>/envelope.md (breaking points, RMSE at fixed magnitudes, the plots), envelope.csv (every
 evaluated point), envelope_<axis>.png and command.txt. Finished jobs are cached under <out>/cache:
 rerunning with the same --out after a kill evaluates only what is missing. The axes and how the
-breaking point is found: quad_env/envelope.py.
+breaking point is found: quad_env/bench/envelope.py.
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from baselines import CONTROLLERS, controller_spec
-from quad_env.cli import parser
-from quad_env.envelope import AXES, report, sweep
-from quad_env.jobs import PolicySpec
+from baselines import CONTROLLERS
+from quad_env.bench.cli import parser
+from quad_env.bench.envelope import AXES, report, sweep
+from quad_env.bench.jobs import PolicySpec, controller_spec
 
 
 def agent_specs(paths: list[str]) -> list[PolicySpec]:

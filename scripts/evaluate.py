@@ -1,8 +1,8 @@
 """Evaluate controllers on scenarios over the fixed evaluation seeds; write tables and plots.
 
-    python scripts/evaluate.py --controllers linear_error se3 --scenarios nominal payload hard
-    python scripts/evaluate.py --controllers linear_error --agents runs/<run>/final_model.zip
-    python scripts/evaluate.py --scenarios suite --eval-seeds 10 --jobs 2 --backend process
+    quad-env evaluate --controllers linear_error se3 --scenarios nominal payload hard
+    quad-env evaluate --controllers linear_error --agents runs/<run>/final_model.zip
+    quad-env evaluate --scenarios suite --eval-seeds 10 --jobs 2 --backend process
 
 Writes <out>/summary.md, summary.csv, episodes.csv, episodes.npz, trajectories_*.png,
 errors_*.png, rmse_by_scenario.png and command.txt.
@@ -15,11 +15,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from baselines import controller_spec
-from quad_env.cli import parser
-from quad_env.evaluation import eval_seeds
-from quad_env.jobs import Job, PolicySpec, run_jobs
-from quad_env.reports import to_markdown, write_results
+from quad_env.bench.cli import parser
+from quad_env.bench.evaluation import eval_seeds
+from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
+from quad_env.bench.reports import to_markdown, write_results
 from quad_env.scenarios import SCENARIOS, SUITES, expand_scenarios
 
 

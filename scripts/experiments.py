@@ -1,8 +1,8 @@
 """Train and evaluate a recorded configuration: several training seeds, one table row.
 
-    python scripts/experiments.py agents/configs/direct-odd.yaml --seeds 5 --jobs 2
-    python scripts/experiments.py agents/configs/residual-linear.yaml --timesteps 3000000 --set ppo.learning_rate=1e-3
-    python scripts/experiments.py --list
+    quad-env experiments agents/configs/direct-odd.yaml --seeds 5 --jobs 2
+    quad-env experiments agents/configs/residual-linear.yaml --timesteps 3000000 --set ppo.learning_rate=1e-3
+    quad-env experiments --list
 
 A configuration is a resolved :class:`agents.config.TrainConfig` in a YAML file
 (``agents/configs/``; ``train --config FILE`` trains the same). ``--set key=value`` changes one more
@@ -26,9 +26,9 @@ import agents
 from agents.config import TrainConfig, apply_override
 from agents.policy import load_policy
 from agents.train import train
-from quad_env.cli import parser
-from quad_env.evaluation import evaluate
-from quad_env.stats import mean_ci95
+from quad_env.bench.cli import parser
+from quad_env.bench.evaluation import evaluate
+from quad_env.bench.stats import mean_ci95
 
 CONFIGS = Path(agents.__file__).with_name("configs")  # package data of an installed agents package
 #: Evaluation scenarios per mode (``--scenarios`` overrides).

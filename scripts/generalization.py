@@ -1,6 +1,6 @@
 r"""Generalisation: trained agents on references and a wind speed they never trained on.
 
-    python scripts/generalization.py --results results/benchmark_full --out results/generalization
+    quad-env generalization --results results/benchmark_full --out results/generalization
 
 Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the
@@ -20,11 +20,10 @@ import shlex
 import sys
 from pathlib import Path
 
-from baselines import controller_spec
-from quad_env.cli import parser
-from quad_env.evaluation import eval_seeds
-from quad_env.jobs import Job, PolicySpec, run_jobs
-from quad_env.reports import atomic_open, write_results
+from quad_env.bench.cli import parser
+from quad_env.bench.evaluation import eval_seeds
+from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
+from quad_env.bench.reports import atomic_open, write_results
 from quad_env_scripts.benchmark import combined_table
 
 #: Held-out cells: (reference, scenario).

@@ -2,7 +2,7 @@
 survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agents.md``,
 "Guards").
 
-    python scripts/guard_grid.py --seeds 100
+    quad-env guard-grid --seeds 100
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 
 from baselines import FastObserver, LinearErrorObserver, SplitObserver
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS
-from quad_env.cli import parser
-from quad_env.evaluation import eval_seeds, run_episodes
+from quad_env.bench.cli import parser
+from quad_env.bench.evaluation import eval_seeds, run_episodes
 
 DESIGNS = {"hand observer": LinearErrorObserver, "split observer": SplitObserver, "fast hand observer": FastObserver}
 TILTS = (None, 0.9, 1.0, 1.05, 1.1)

@@ -1,6 +1,6 @@
 """Measure how exactly the env reproduces the linearised plant (the numbers in the README).
 
-    python scripts/measure_exactness.py
+    quad-env exactness
 
 Table 1: random piecewise-constant v (2 s, tilts > 30 deg) flown open loop, deviation from the
 exact integrator-chain prediction, for the exact law (v_z filtered or held) at several sim_dt and
@@ -15,8 +15,8 @@ import numpy as np
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
+from quad_env.bench.cli import parser
 from quad_env.chain import expm
-from quad_env.cli import parser
 from quad_env.verification import aggressive_snap_sequence, open_loop_deviation
 
 

@@ -1,7 +1,7 @@
 """Print the ``struct mjData`` layout entry of :data:`quad_env._native.LAYOUTS` for a MuJoCo release.
 
-    python scripts/native_layout.py                       # the installed release's headers
-    python scripts/native_layout.py --include DIR --version 4.0.1   # another release's headers
+    quad-env native-layout                       # the installed release's headers
+    quad-env native-layout --include DIR --version 4.0.1   # another release's headers
 
 The native law callback reads five fields of ``struct mjData`` at byte offsets; this tool takes
 them, and ``sizeof(mjData)``, from the release's own C headers (the ``mujoco`` wheel ships them
@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 
 FIELDS = ("time", "qpos", "qvel", "ctrl", "userdata")
 

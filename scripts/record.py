@@ -1,8 +1,8 @@
 """Record videos: one MP4 per controller and scenario, headless (MUJOCO_GL=egl).
 
-    python scripts/record.py --controllers linear_error --agents runs/<run>/final_model.zip \\
+    quad-env record --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios nominal wind_constant_8.5 --out videos/
-    python scripts/record.py --controllers linear_error --agents runs/<run>/final_model.zip \\
+    quad-env record --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios wind_constant_8.5 --strip docs/strip_wind.png --out videos/
 
 Each frame is the env's own ``rgb_array`` render (side camera by default: the figure-8 lies in
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -30,7 +30,7 @@ import gymnasium as gym
 from PIL import Image, ImageDraw
 
 import quad_env  # noqa: F401
-from quad_env.evaluation import eval_seeds
+from quad_env.bench.evaluation import eval_seeds
 
 
 def _policies(controllers: list[str], agents: list[str]) -> list[tuple[str, object]]:

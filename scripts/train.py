@@ -1,11 +1,11 @@
 """Train a PPO agent: a default agent kind, or a recorded configuration file.
 
-    python scripts/train.py --mode residual                    # the default residual agent (2M timesteps)
-    python scripts/train.py --mode direct                      # the default direct agent (3M timesteps)
-    python scripts/train.py --kind residual_mlp --seed 1       # another default kind (agents.registry.AGENTS)
-    python scripts/train.py --config agents/configs/direct-mlp.yaml   # a recorded configuration
-    python scripts/train.py --mode direct --set ppo.gamma=0.995 --set n_envs=256
-    python scripts/train.py --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
+    quad-env train --mode residual                    # the default residual agent (2M timesteps)
+    quad-env train --mode direct                      # the default direct agent (3M timesteps)
+    quad-env train --kind residual_mlp --seed 1       # another default kind (agents.registry.AGENTS)
+    quad-env train --config agents/configs/direct-mlp.yaml   # a recorded configuration
+    quad-env train --mode direct --set ppo.gamma=0.995 --set n_envs=256
+    quad-env train --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
 
 Options left unset take the agent kind's settings (or the config file's). Each run writes
 runs/{env}__{mode}__{seed}__{time}/ with its resolved config.yaml and command.txt (see
@@ -19,7 +19,7 @@ import sys
 from agents.config import TrainConfig, apply_override
 from agents.registry import ACTORS, AGENTS
 from agents.train import train
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 
 _KIND = "the agent kind's"
 

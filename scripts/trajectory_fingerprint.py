@@ -4,8 +4,8 @@
 A refactor that must not change behaviour is checked with it: record on the old code, compare on the
 new one (bit for bit: the maximum absolute difference is printed and must be 0).
 
-    python scripts/trajectory_fingerprint.py --write /tmp/before.npz
-    python scripts/trajectory_fingerprint.py --compare /tmp/before.npz
+    quad-env fingerprint --write /tmp/before.npz
+    quad-env fingerprint --compare /tmp/before.npz
 
 Actions are the analytic controller's plus a seeded random perturbation (so the law sees varied
 inputs, the clip bounds included); episodes that end are reset with the next seed.
@@ -20,7 +20,7 @@ import numpy as np
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
-from quad_env.cli import parser
+from quad_env.bench.cli import parser
 from quad_env.tasks import REWARD_TERMS
 from quad_env.vector import QuadVectorEnv
 

@@ -8,7 +8,7 @@
 Each design's study writes ``<tuned-dir>/<id>.json`` (the parameters, the objective, the budget in
 trials, env steps and wall time, and this command), which the controller id loads as its defaults
 (``baselines/tuned/`` by default: what ``make_controller`` reads), and ``<out>/<id>/trials.csv``
-(every trial). The protocol (distribution, seeds, objective, budget): ``baselines/tuning.py``.
+(every trial). The protocol (distribution, seeds, objective, budget): ``quad_env/bench/tuning.py``.
 """
 
 from __future__ import annotations
@@ -18,8 +18,9 @@ import shlex
 import sys
 from pathlib import Path
 
-from baselines.tuning import EPISODES, SPACES, TRIALS, TUNED_DIR, TrialResult, load, study, write
-from quad_env.cli import parser
+from baselines.tuning import SPACES, TUNED_DIR, load
+from quad_env.bench.cli import parser
+from quad_env.bench.tuning import EPISODES, TRIALS, TrialResult, study, write
 
 
 def main(argv: list[str] | None = None) -> None:

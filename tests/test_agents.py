@@ -13,7 +13,7 @@ from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
-from quad_env.evaluation import evaluate
+from quad_env.bench.evaluation import evaluate
 from quad_env.tasks import OBS
 
 
@@ -443,7 +443,7 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     batched matrix products (measured: identical here; bound 1e-6 relative)."""
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
-    from quad_env.evaluation import eval_seeds, make_env, run_episode, run_episodes
+    from quad_env.bench.evaluation import eval_seeds, make_env, run_episode, run_episodes
 
     cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",

@@ -9,9 +9,9 @@ import pytest
 import quad_env  # noqa: F401
 from baselines import CONTROLLERS, LinearErrorController, make_controller
 from baselines.linear_error import poly_from_poles, predict_closed_loop
-from quad_env.evaluation import evaluate
+from quad_env.bench.evaluation import evaluate
+from quad_env.bench.stats import summarize
 from quad_env.params import QuadParams
-from quad_env.stats import summarize
 
 
 def env_for(ctrl, **kwargs):

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from conftest import script
 
-from quad_env.envelope import AXES, Breaking, Point, axis_score, breaking_table, score
-from quad_env.evaluation import EpisodeRecord
-from quad_env.reports import SERIES_PER_PLOT, plot_rmse_bars, series_groups
-from quad_env.stats import SummaryRow
+from quad_env.bench.envelope import AXES, Breaking, Point, axis_score, breaking_table, score
+from quad_env.bench.evaluation import EpisodeRecord
+from quad_env.bench.reports import SERIES_PER_PLOT, plot_rmse_bars, series_groups
+from quad_env.bench.stats import SummaryRow
 
 bench = script("benchmark")
 

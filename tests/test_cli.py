@@ -228,7 +228,7 @@ def test_envelope_cli_tiny_and_resumed(tmp_path):
 
 
 def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch):
-    """Each script's parser (built by quad_env.cli.parser): every option has a help text, and the
+    """Each script's parser (built by quad_env.bench.cli.parser): every option has a help text, and the
     shared flags mean one thing (--eval-seeds and --jobs are numbers, --out a directory default)."""
     import argparse
 

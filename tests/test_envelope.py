@@ -8,9 +8,9 @@ import pytest
 
 import quad_env  # noqa: F401
 from baselines import make_controller
-from quad_env.envelope import AXES, Point, breaking_point, breaking_table, sweep
-from quad_env.evaluation import eval_seeds, run_episodes
-from quad_env.jobs import PolicySpec
+from quad_env.bench.envelope import AXES, Point, breaking_point, breaking_table, sweep
+from quad_env.bench.evaluation import eval_seeds, run_episodes
+from quad_env.bench.jobs import PolicySpec
 
 
 def _pts(flags: dict[float, bool]) -> list[Point]:

@@ -10,10 +10,10 @@ from conftest import require
 from scipy import stats
 
 from baselines import LinearErrorController, make_controller
-from quad_env.evaluation import EVAL_SEED_BASE, FAILURE_ERROR, eval_seeds, evaluate
-from quad_env.jobs import Job, PolicySpec, run_jobs
-from quad_env.reports import to_markdown, write_results
-from quad_env.stats import cvar, mean_ci95, summarize
+from quad_env.bench.evaluation import EVAL_SEED_BASE, FAILURE_ERROR, eval_seeds, evaluate
+from quad_env.bench.jobs import Job, PolicySpec, run_jobs
+from quad_env.bench.reports import to_markdown, write_results
+from quad_env.bench.stats import cvar, mean_ci95, summarize
 
 
 def test_mean_ci95_matches_student_t():
@@ -98,7 +98,7 @@ def test_controller_env_kwargs_are_applied():
 def test_batched_evaluation_equals_episode_by_episode(name, scenario):
     """run_episodes (all seeds on one QuadVectorEnv) gives run_episode's records, field by field."""
     from baselines import make_controller
-    from quad_env.evaluation import make_env, run_episode, run_episodes
+    from quad_env.bench.evaluation import make_env, run_episode, run_episodes
 
     seeds = eval_seeds(3)
     batch = run_episodes(make_controller(name), scenario, seeds, name=name)

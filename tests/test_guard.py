@@ -13,7 +13,7 @@ import pytest
 from agents.wrappers import AgentIO
 from baselines import GuardedObserver, GuardedSplitObserver, LinearErrorController, LinearErrorObserver, SplitObserver
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints, vz_floor
-from quad_env.evaluation import EVAL_SEED_BASE, evaluate, run_episodes
+from quad_env.bench.evaluation import EVAL_SEED_BASE, evaluate, run_episodes
 from quad_env.params import QuadParams
 from quad_env.tasks import OBS, OBS_DIM
 

@@ -9,8 +9,8 @@ import pytest
 import quad_env  # noqa: F401
 from baselines import LinearErrorController, LinearErrorObserver, make_controller
 from baselines.observer import DisturbanceObserver
-from quad_env.evaluation import evaluate
-from quad_env.stats import summarize
+from quad_env.bench.evaluation import evaluate
+from quad_env.bench.stats import summarize
 from quad_env.tasks import OBS
 
 

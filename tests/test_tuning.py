@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from conftest import quad_env_command
 
-import baselines.tuning as tuning
+import baselines.tuning as spaces
+import quad_env.bench.tuning as tuning
 from agents.registry import AGENTS
 from baselines import CONTROLLERS, make_controller
-from quad_env.evaluation import EVAL_SEED_BASE, run_episodes
-from quad_env.jobs import TaskPool, run_parallel
+from quad_env.bench.evaluation import EVAL_SEED_BASE, run_episodes
+from quad_env.bench.jobs import TaskPool, run_parallel
 from quad_env.tasks import FULL_OBS_DIM
 
 
@@ -28,11 +29,11 @@ def _actions(ctrl, steps: int = 3) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("name", list(tuning.SPACES))
+@pytest.mark.parametrize("name", list(spaces.SPACES))
 def test_space_start_is_the_hand_setting(name):
     """Each space's start, mapped to keyword arguments, is its base controller at its own defaults
     (the first trial is the hand design), and lies inside the searched ranges."""
-    sp = tuning.space(name)
+    sp = spaces.space(name)
     assert sp.base in CONTROLLERS and name in CONTROLLERS
     for p in sp.params:
         assert p.low <= sp.start[p.name] <= p.high, p.name
@@ -42,12 +43,12 @@ def test_space_start_is_the_hand_setting(name):
         sp.kwargs({})
 
 
-@pytest.mark.parametrize("name", list(tuning.SPACES))
+@pytest.mark.parametrize("name", list(spaces.SPACES))
 def test_tuned_id_loads_its_shipped_setting(name):
     """The shipped file's parameters are the tuned id's defaults; a keyword argument still overrides
     them; the study stayed within the protocol's budget (an agent's training) and beat its start."""
-    record = tuning.load(name)
-    sp = tuning.space(name)
+    record = spaces.load(name)
+    sp = spaces.space(name)
     assert record["controller"] == name and record["base"] == sp.base
     assert set(record["params"]) == {p.name for p in sp.params}
     np.testing.assert_array_equal(_actions(make_controller(name)),
@@ -61,11 +62,11 @@ def test_tuned_id_loads_its_shipped_setting(name):
 
 
 def test_missing_tuned_file_names_the_command(tmp_path, monkeypatch):
-    monkeypatch.setattr(tuning, "TUNED_DIR", tmp_path)
+    monkeypatch.setattr(spaces, "TUNED_DIR", tmp_path)
     with pytest.raises(FileNotFoundError, match="quad-env tune --controllers pid"):
         make_controller("pid")
     with pytest.raises(ValueError, match="no tuning space"):
-        tuning.space("linear_error")
+        spaces.space("linear_error")
 
 
 def _square(x: int) -> int:
@@ -113,7 +114,7 @@ def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
     assert record["command"].startswith("quad-env tune --controllers pid")
     start = tuning.run_trial(tuning.Trial("pid_px4", (), (tuning.TUNE_SEED_BASE,)))
     assert record["start_objective_cm"] == pytest.approx(100 * start.objective, abs=1e-4)
-    monkeypatch.setattr(tuning, "TUNED_DIR", tmp_path / "tuned")
+    monkeypatch.setattr(spaces, "TUNED_DIR", tmp_path / "tuned")
     ctrl = make_controller("pid")
     assert ctrl.k_rate == pytest.approx(record["params"]["k_rate"])
     assert ctrl.k_pos[0] == pytest.approx(record["params"]["k_pos_xy"])
@@ -124,10 +125,9 @@ def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
 def test_a_tuned_ids_cache_key_follows_its_setting_file(tmp_path):
     """A tuned id's job recipe depends on its file: a re-tuned design is evaluated anew, never taken
     from a benchmark's job cache; a hand id depends on nothing."""
-    from baselines import controller_spec
-    from quad_env.jobs import Job, PolicySpec, job_key
+    from quad_env.bench.jobs import Job, PolicySpec, controller_spec, job_key
 
-    assert controller_spec("pid").depends == (str(tuning.tuned_file("pid")),)
+    assert controller_spec("pid").depends == (str(spaces.tuned_file("pid")),)
     assert controller_spec("pid_px4").depends == ()
     f = tmp_path / "pid.json"
     f.write_text("{}")

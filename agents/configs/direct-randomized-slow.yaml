@@ -1,6 +1,6 @@
 # A recorded training configuration, resolved (every setting named).
-# Train: python scripts/train.py --config agents/configs/direct-randomized-slow.yaml
-# Train and evaluate as recorded in docs/: python scripts/experiments.py agents/configs/direct-randomized-slow.yaml --seeds 5
+# Train: quad-env train --config agents/configs/direct-randomized-slow.yaml
+# Train and evaluate as recorded in docs/: quad-env experiments agents/configs/direct-randomized-slow.yaml --seeds 5
 env_id: quad_env/Track-v2
 agent: direct_randomized
 mode: direct

@@ -1,6 +1,6 @@
 # A recorded training configuration, resolved (every setting named).
-# Train: python scripts/train.py --config agents/configs/residual-isotropic-two-mixture-tilt.yaml
-# Train and evaluate as recorded in docs/: python scripts/experiments.py agents/configs/residual-isotropic-two-mixture-tilt.yaml --seeds 5
+# Train: quad-env train --config agents/configs/residual-isotropic-two-mixture-tilt.yaml
+# Train and evaluate as recorded in docs/: quad-env experiments agents/configs/residual-isotropic-two-mixture-tilt.yaml --seeds 5
 env_id: quad_env/Track-v1
 agent: residual
 mode: residual

@@ -1,6 +1,6 @@
 # A recorded training configuration, resolved (every setting named).
-# Train: python scripts/train.py --config agents/configs/residual-wide-mlp-sparse-slow-1.yaml
-# Train and evaluate as recorded in docs/: python scripts/experiments.py agents/configs/residual-wide-mlp-sparse-slow-1.yaml --seeds 5
+# Train: quad-env train --config agents/configs/residual-wide-mlp-sparse-slow-1.yaml
+# Train and evaluate as recorded in docs/: quad-env experiments agents/configs/residual-wide-mlp-sparse-slow-1.yaml --seeds 5
 env_id: quad_env/Track-v2
 agent: residual_mlp
 mode: residual

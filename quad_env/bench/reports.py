@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from quad_env.evaluation import EpisodeRecord
-from quad_env.stats import SummaryRow, summarize
+from quad_env.bench.evaluation import EpisodeRecord
+from quad_env.bench.stats import SummaryRow, summarize
 
 
 def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:

@@ -1,6 +1,6 @@
 """Evaluation at scale: picklable (policy, scenario, seeds) jobs run in a local process pool or on
 Ray, with an on-disk cache so that a killed run loses only the jobs in flight. The records are the
-same as :func:`quad_env.evaluation.evaluate`'s, whichever backend runs them.
+same as :func:`quad_env.bench.evaluation.evaluate`'s, whichever backend runs them.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from quad_env.evaluation import EpisodeRecord, progress_bar, run_seeds
-from quad_env.reports import atomic_open
+from quad_env.bench.evaluation import EpisodeRecord, progress_bar, run_seeds
+from quad_env.bench.reports import atomic_open
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,18 @@ class PolicySpec:
     def build(self) -> Any:
         module, _, func = self.factory.partition(":")
         return getattr(importlib.import_module(module), func)(**dict(self.kwargs))
+
+
+def controller_spec(name: str) -> PolicySpec:
+    """The recipe of the baseline ``name`` (:data:`baselines.CONTROLLERS`); a tuned id depends on its
+    setting's file, so a re-tuned design is evaluated anew rather than taken from a job cache."""
+    from baselines import CONTROLLERS
+    from baselines.tuning import SPACES, tuned_file
+
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}")
+    depends = (str(tuned_file(name)),) if name in SPACES else ()
+    return PolicySpec(name, "baselines:make_controller", (("name", name),), depends)
 
 
 @dataclass(frozen=True)

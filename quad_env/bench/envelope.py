@@ -2,11 +2,11 @@
 
 An :class:`Axis` maps a magnitude to what the env is built with on top of the nominal model (a
 scenario, a reference or a start perturbation). :func:`sweep` evaluates controllers (any
-:class:`~quad_env.jobs.PolicySpec`: baselines, saved agents) on the axis's grid and then refines,
+:class:`~quad_env.bench.jobs.PolicySpec`: baselines, saved agents) on the axis's grid and then refines,
 by bisection, the interval between the largest magnitude that every evaluation seed flies whole
 and the first that one fails: the **breaking point** is the largest magnitude found at which every
 seed flies the whole episode (all smaller grid magnitudes flying too). Each (controller, axis,
-magnitude) is one job of :func:`quad_env.jobs.run_jobs`, so a sweep runs on a process pool or Ray
+magnitude) is one job of :func:`quad_env.bench.jobs.run_jobs`, so a sweep runs on a process pool or Ray
 and, with a cache directory, resumes after a kill.
 
 Every axis starts on the reference (``Track-v2``): what breaks is the disturbance, not a start
@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from quad_env.evaluation import EpisodeRecord, eval_seeds
-from quad_env.jobs import Job, PolicySpec, run_jobs
+from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
+from quad_env.bench.jobs import Job, PolicySpec, run_jobs
 from quad_env.references import Figure8
 from quad_env.scenarios import ActionDelay, MotorLag, Nominal, ObservationNoise, ScaleModel, Wind
 
@@ -182,7 +182,7 @@ def sweep(
         n_seeds: Evaluation seeds per magnitude (the fixed ones, ``eval_seeds``).
         refine: Bisection rounds.
         env_id: The env (its start: on the reference for ``Track-v2``).
-        backend, workers: Where the jobs run (:func:`quad_env.jobs.run_parallel`).
+        backend, workers: Where the jobs run (:func:`quad_env.bench.jobs.run_parallel`).
         cache_dir: Finished jobs are stored there and reused by a rerun.
         grids: Replacement grids per axis name (a coarse sweep).
     """
@@ -279,7 +279,7 @@ def plot_axes(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from quad_env.reports import finish_plot, series_groups, series_style
+    from quad_env.bench.reports import finish_plot, series_groups, series_style
 
     out, files = Path(out_dir), []
     controllers = list(dict.fromkeys(p.controller for p in points))
@@ -308,7 +308,7 @@ def write_csv(points: Sequence[Point], path: str | Path) -> None:
     """Every evaluated point, one row each."""
     import csv
 
-    from quad_env.reports import atomic_open
+    from quad_env.bench.reports import atomic_open
 
     with atomic_open(path, newline="") as f:
         w = csv.writer(f)
@@ -321,7 +321,7 @@ def report(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path, n_
            command: str | None = None) -> str:  # fmt: skip
     """Write ``envelope.md`` (the breaking points and the RMSE at the marks), ``envelope.csv`` and
     one plot per axis into ``out_dir``; returns the markdown."""
-    from quad_env.reports import atomic_open
+    from quad_env.bench.reports import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from quad_env.evaluation import EpisodeRecord
+    from quad_env.bench.evaluation import EpisodeRecord
 
 # Two-sided 95 % Student-t quantiles t_{0.975, df} for df = 1..30 (beyond: an expansion).
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,

@@ -12,9 +12,9 @@ env must be built with: action layer, observation) is evaluated the same way:
   relative to the Box half-width), return. A failed (terminated) episode is *not* dropped: the
   rest of its window counts at the divergence bound (3 m), so failures raise the RMSE, and the
   failure rate and termination reasons are reported beside it.
-* Statistics of the records: :mod:`quad_env.stats`; many (controller, scenario, seeds) jobs in a
-  process pool or on Ray, with a cache: :mod:`quad_env.jobs`; tables, files and plots:
-  :mod:`quad_env.reports`.
+* Statistics of the records: :mod:`quad_env.bench.stats`; many (controller, scenario, seeds) jobs in a
+  process pool or on Ray, with a cache: :mod:`quad_env.bench.jobs`; tables, files and plots:
+  :mod:`quad_env.bench.reports`.
 """
 
 from __future__ import annotations
