@@ -1,22 +1,25 @@
 """Training configuration as data: a dataclass, PPO hyperparameters from plain YAML per env id.
 
-``agents/hyperparams/ppo.yml`` is in rl-baselines3-zoo's format (one mapping per env id), so the
-same file serves ``python -m rl_zoo3.train --conf-file agents/hyperparams/ppo.yml``. Zoo-only keys
-(``n_timesteps``, ``policy``, ``n_envs``, ``normalize``) are read into :class:`TrainConfig`'s own
-fields; the rest are PPO's keyword arguments. No ``eval`` anywhere: ``policy_kwargs`` is a mapping.
+``agents/hyperparams/ppo.yml`` (residual agents) and ``ppo_direct.yml`` are in rl-baselines3-zoo's
+format (one mapping per env id), so the same files serve ``python -m rl_zoo3.train --conf-file``.
+They are the one home of PPO's hyperparameters: :func:`resolve` copies the PPO arguments of the
+mode's file into ``TrainConfig.ppo`` under those the config gives; the zoo's own keys
+(``n_timesteps``, ``policy``, ``n_envs``, ``normalize``) serve rl-zoo3 only (``quad-env train`` takes
+them from the agent kind). No ``eval`` anywhere: ``policy_kwargs`` is a mapping.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from agents.registry import COMMON, actor, agent_kind
+from agents.registry import AGENTS, KIND_FIELDS, actor, agent_kind
 
 HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 #: PPO hyperparameters of direct agents (same format; sized for the batched env).
@@ -26,7 +29,6 @@ ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize")
 #: zero (the analytic controller), "hand" (:class:`baselines.LinearErrorObserver`), "hand_split"
 #: (:class:`baselines.SplitObserver`: fast x/y, slow z).
 ACTOR_INITS: dict[str, tuple[float, ...]] = {"zero": (), "hand": (1.5,), "hand_split": (0.5, 1.5)}
-MODES = ("residual", "direct")
 VEC_ENVS = ("dummy", "subproc", "quad")
 
 
@@ -34,26 +36,27 @@ VEC_ENVS = ("dummy", "subproc", "quad")
 class TrainConfig:
     """Everything a training run needs; saved resolved as ``config.yaml`` in its run directory.
 
-    Fields left at None come from the agent kind (:data:`agents.registry.AGENTS`), then from
-    :data:`agents.registry.COMMON`; so ``TrainConfig(mode="direct")`` is the default direct agent.
-    A resolved config (every field set, ``ppo`` filled from the YAML) reproduces its run whatever
-    the defaults become: that is what ``agents/configs/*.yaml`` hold.
+    Fields left at None take the agent kind's value (:data:`agents.registry.AGENTS`, where every
+    kind writes each of them out), so ``TrainConfig(kind="direct")`` is the default direct agent and
+    a config file need only say what differs. A resolved config (every field set, ``ppo`` filled from
+    the YAML, :func:`resolve`) reproduces its run whatever the defaults become: that is what a run's
+    ``config.yaml`` and the recorded experiments (``experiments/agents/*.yaml``) hold.
 
     Attributes:
         env_id: Registered env id.
-        agent: The agent kind whose settings fill the fields left at None (None: the kind named
-            like ``mode``, else "residual").
-        mode: "residual" (v = v_analytic + scale a) or "direct" (v = v_max a).
+        kind: The agent kind (:data:`agents.registry.AGENTS`): its mode (:attr:`mode`) and the
+            settings of the fields left at None.
         actor: The actor architecture (:data:`agents.registry.ACTORS`).
         scenario: Training scenario.
-        total_timesteps: PPO timesteps (None: the kind's budget).
+        total_timesteps: PPO timesteps (None: the kind's budget); :func:`resolve` rounds it up to
+            whole rollouts (``n_steps`` x ``n_envs``), the number PPO trains.
         seed: Training seed (< quad_env.bench.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
         n_envs: Envs per learner.
         vec_env: "dummy" (one process), "subproc" (one process per env) or "quad" (the batched
             QuadVectorEnv in this process); ``scripts/bench_speed.py --ppo`` measures them.
         env_threads: Threads stepping the batched env (``vec_env="quad"``).
         residual_scale: Residual half-range (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2]. On the paper's
-            law (:data:`agents.registry.COMMON`: 576, 576, 8): to cancel a disturbance acceleration d
+            law (the direct kinds carry 576, 576, 8): to cancel a disturbance acceleration d
             the residual must supply -b_2 d in snap (the law's acceleration feedback b_2 = 96 1/s^2
             resists the tilt that d needs): 576 = 96 x 6 m/s^2 covers 12 m/s wind (4.7 m/s^2 on
             this airframe); 8 m/s^2 in z covers +30 % payload (2.9 m/s^2) times the 2.3 gain of
@@ -62,9 +65,8 @@ class TrainConfig:
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
             observation (empty: none); see :mod:`baselines.observer`.
-        actor_net: Hidden layer widths of the actor (``()``: a linear actor; None: the actor's
-            default, :attr:`agents.registry.Actor.net`).
-        history: Steps of raw measurements and applied inputs appended (None: the actor's default).
+        actor_net: Hidden layer widths of the actor (``()``: a linear actor).
+        history: Steps of raw measurements and applied inputs appended.
         actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
             analytic controller bit for bit), "hand" (the hand observer) or "hand_split" (the split
             hand observer, fast x/y and slow z estimate; needs observer_taus 0.5 and 1.5).
@@ -84,7 +86,8 @@ class TrainConfig:
             (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
             asymmetric actor-critic). No actor reads them; the evaluation never provides them.
         env_kwargs: Extra ``gym.make`` arguments.
-        ppo: PPO keyword arguments over the mode's YAML (``agents/hyperparams``).
+        ppo: PPO keyword arguments over the mode's YAML (``agents/hyperparams``); the policy's
+            ``log_std_init`` and actor widths are this config's own fields, never stored here.
         log_std_init: Initial log std of the Gaussian policy.
         eval_freq: Timesteps between periodic evaluations (0: none).
         eval_episodes: Evaluation seeds per scenario at each evaluation.
@@ -95,8 +98,7 @@ class TrainConfig:
     """
 
     env_id: str = "quad_env/Track-v2"
-    agent: str | None = None
-    mode: str | None = None
+    kind: str = "residual"
     actor: str | None = None
     scenario: str | None = None
     total_timesteps: int | None = None
@@ -127,17 +129,20 @@ class TrainConfig:
     progress_bar: bool = True
 
     def __post_init__(self) -> None:
+        import gymnasium as gym
+
+        import quad_env  # noqa: F401 - registers the ids
         from quad_env.bench.evaluation import EVAL_SEED_BASE
 
-        if self.mode is not None and self.mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
-        kind = agent_kind(self.agent or self.mode or "residual")
-        self.agent = kind.name
-        for key, value in {**COMMON, **kind.settings}.items():
+        if self.env_id not in gym.registry:
+            ids = sorted(k for k in gym.registry if k.startswith("quad_env/"))
+            raise ValueError(f"unknown env id {self.env_id!r}; registered: {ids}")
+        kind = agent_kind(self.kind)
+        for key in KIND_FIELDS:
             if key == "ppo":
-                self.ppo = {**value, **self.ppo}
+                self.ppo = {**kind.settings["ppo"], **self.ppo}
             elif getattr(self, key) is None:
-                setattr(self, key, value)
+                setattr(self, key, kind.settings[key])
         if self.total_timesteps is None:
             self.total_timesteps = kind.timesteps
         if not (0 <= self.seed < EVAL_SEED_BASE):
@@ -146,6 +151,8 @@ class TrainConfig:
             raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         if self.total_timesteps <= 0 or self.n_envs <= 0:
             raise ValueError("total_timesteps and n_envs must be positive")
+        if "log_std_init" in self.ppo.get("policy_kwargs", {}):
+            raise ValueError("log_std_init is a TrainConfig field of its own, not a ppo.policy_kwargs entry")
         self.residual_scale = tuple(float(x) for x in self.residual_scale)
         self.observer_taus = tuple(float(x) for x in self.observer_taus)
         spec = actor(self.actor)
@@ -153,11 +160,8 @@ class TrainConfig:
             raise ValueError(f"actor {self.actor!r} serves {spec.modes} agents, not mode={self.mode!r}")
         if spec.needs_observer and not self.observer_taus:
             raise ValueError(f"actor {self.actor!r} needs observer_taus")
-        if self.actor_net is None:
-            self.actor_net = spec.net
-        if self.actor_net is not None:
-            self.actor_net = tuple(int(x) for x in self.actor_net)
-        self.history = int(spec.history if self.history is None else self.history)
+        self.actor_net = tuple(int(x) for x in self.actor_net)
+        self.history = int(self.history)
         if self.privileged_critic and spec.reads == "everything":
             raise ValueError(f"privileged_critic needs an actor that does not read everything (not {self.actor!r})")
         if self.actor_init not in ACTOR_INITS:
@@ -181,6 +185,11 @@ class TrainConfig:
             design_columns(base_design(self.base), self.observer_taus)  # raises where an estimate is missing
         self.eval_scenarios = tuple(self.eval_scenarios)
 
+    @property
+    def mode(self) -> str:
+        """The kind's mode: "residual" (v = v_base + scale a) or "direct" (v = v_max a)."""
+        return agent_kind(self.kind).mode
+
     def all_env_kwargs(self) -> dict[str, Any]:
         """The ``gym.make`` arguments of this config's envs: the base design's, then ``env_kwargs``."""
         from agents.wrappers import base_env_kwargs
@@ -192,16 +201,18 @@ class TrainConfig:
         d = dataclasses.asdict(self)
         for key in ("residual_scale", "eval_scenarios", "observer_taus"):
             d[key] = list(d[key])
-        d["actor_net"] = None if self.actor_net is None else list(self.actor_net)
+        d["actor_net"] = list(self.actor_net)
         return d
 
     @classmethod
     def from_dict(cls, fields: dict[str, Any], **overrides: Any) -> TrainConfig:
-        """A config from :meth:`to_dict`'s mapping (a ``config.yaml`` or ``agents/configs`` file).
+        """A config from :meth:`to_dict`'s mapping (a ``config.yaml`` or an experiment file).
         Unknown keys raise, so a typo in a config file is an error, not a default."""
         unknown = set(fields) - set(cls.__dataclass_fields__)
         if unknown:
-            raise TypeError(f"unknown TrainConfig fields {sorted(unknown)}")
+            raise TypeError(f"unknown TrainConfig fields {sorted(unknown)}; the fields: {sorted(FIELDS)}")
+        if fields.get("kind", "residual") not in AGENTS:
+            raise ValueError(f"unknown agent kind {fields['kind']!r}; the registry has {tuple(AGENTS)}")
         fields = {**fields, **overrides}
         for key in ("residual_scale", "observer_taus", "eval_scenarios", "actor_net"):
             if fields.get(key) is not None:
@@ -239,15 +250,81 @@ def load_hyperparams(env_id: str, path: str | Path = HYPERPARAMS) -> dict[str, A
 
 
 def resolve(config: TrainConfig, hyperparams_path: str | Path | None = None) -> TrainConfig:
-    """Fill ``config.ppo`` from the mode's YAML (keeping explicitly given PPO arguments)."""
+    """Fill ``config.ppo`` from the mode's YAML (keeping explicitly given PPO arguments) and round
+    ``total_timesteps`` up to whole rollouts of ``n_steps`` x ``n_envs`` (what PPO trains)."""
     default = HYPERPARAMS_DIRECT if config.mode == "direct" else HYPERPARAMS
     hp = load_hyperparams(config.env_id, hyperparams_path or default)
     ppo = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
     ppo.update(config.ppo)
-    ppo.setdefault("policy_kwargs", {})
-    ppo["policy_kwargs"] = {**ppo["policy_kwargs"], "log_std_init": config.log_std_init}
-    if config.actor_net is not None:
-        arch = ppo["policy_kwargs"].get("net_arch", {})
-        vf = list(arch.get("vf", [64, 64])) if isinstance(arch, dict) else list(arch)
-        ppo["policy_kwargs"]["net_arch"] = {"pi": list(config.actor_net), "vf": vf}
-    return dataclasses.replace(config, ppo=ppo)
+    ppo["policy_kwargs"] = dict(ppo.get("policy_kwargs", {}))
+    arch = ppo["policy_kwargs"].get("net_arch")
+    if arch is not None:  # the actor's widths are config.actor_net: only the critic's stay here
+        ppo["policy_kwargs"]["net_arch"] = {"vf": list(arch.get("vf", [64, 64]) if isinstance(arch, dict) else arch)}
+    rollout = int(ppo["n_steps"]) * config.n_envs
+    return dataclasses.replace(config, ppo=ppo, total_timesteps=rollout * math.ceil(config.total_timesteps / rollout))
+
+
+def check(config: TrainConfig) -> None:
+    """Raise ValueError for anything of a resolved ``config`` that would fail only once training has
+    started: an unknown training or evaluation scenario, env arguments the
+    env does not take, PPO arguments PPO does not take. The CLIs call it before any folder exists."""
+    import inspect
+
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import quad_env  # noqa: F401 - registers the ids
+    from quad_env.scenarios import expand_scenarios, make_scenario
+
+    for name in (config.scenario, *expand_scenarios(config.eval_scenarios)):
+        make_scenario(name)
+    accepted = set(inspect.signature(PPO.__init__).parameters) - {"self", "policy", "env"}
+    unknown = sorted(set(config.ppo) - accepted)
+    if unknown:
+        raise ValueError(f"unknown PPO arguments {unknown} (ppo.<arg>); PPO takes {sorted(accepted)}")
+    try:
+        gym.make(config.env_id, **config.all_env_kwargs()).close()
+    except TypeError as e:
+        raise ValueError(f"env_kwargs: {e}") from None
+
+
+def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
+    """A config mapping written by an older version in today's fields: ``actor_inputs`` is the
+    actor's old key; a run saved before the guards existed had them off and flew on the paper's law;
+    ``agent`` (or, before kinds, ``mode``) named the kind; the policy's ``log_std_init`` and actor
+    widths were copied into ``ppo.policy_kwargs`` (the fields are the truth); retired keys dropped."""
+    fields = {k: v for k, v in fields.items() if k not in ("normalize_reward", "torch_threads")}
+    if "actor_inputs" in fields:
+        fields["actor"] = fields.pop("actor_inputs")
+    if "kind" not in fields and ("agent" in fields or "mode" in fields):
+        fields.setdefault("guard", False)
+        fields.setdefault("base", "linear_error")
+        fields["kind"] = fields.pop("agent", None) or fields["mode"]
+    fields.pop("agent", None)
+    fields.pop("mode", None)
+    ppo = dict(fields.get("ppo") or {})
+    kw = dict(ppo.get("policy_kwargs") or {})
+    kw.pop("log_std_init", None)
+    arch = kw.get("net_arch")
+    if isinstance(arch, dict) and "pi" in arch:
+        if fields.get("actor_net") is None:
+            fields["actor_net"] = list(arch["pi"])
+        kw["net_arch"] = {k: v for k, v in arch.items() if k != "pi"}
+    if kw or "policy_kwargs" in ppo:
+        ppo["policy_kwargs"] = kw
+    if "ppo" in fields:
+        fields["ppo"] = ppo
+    return fields
+
+
+def policy_kwargs(config: TrainConfig) -> dict[str, Any]:
+    """SB3's ``policy_kwargs`` of a resolved config: the YAML's, the config's ``log_std_init`` and
+    its actor widths (the critic's from the YAML's ``net_arch``)."""
+    kw = dict(config.ppo.get("policy_kwargs", {}))
+    arch = kw.get("net_arch", {})
+    vf = list(arch.get("vf", [64, 64])) if isinstance(arch, dict) else list(arch)
+    return {**kw, "log_std_init": config.log_std_init, "net_arch": {"pi": list(config.actor_net), "vf": vf}}
+
+
+#: The fields of TrainConfig (what a config file may set).
+FIELDS = tuple(TrainConfig.__dataclass_fields__)

@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from agents.registry import actor_of
-from agents.runs import config_from_run, make_vec_env, matching_vecnormalize, run_dir_of
+from agents.runs import config_from_run, embedded, make_vec_env, matching_vecnormalize, run_dir_of
 from agents.wrappers import AgentIO
 
 
@@ -70,22 +70,50 @@ class AgentPolicy:
 
 
 def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
-    """Load ``final_model.zip`` (or a checkpoint) of a run directory made by :mod:`agents.train`."""
+    """Load a saved agent: ``final_model.zip`` or ``best_model.zip`` on its own (they carry their
+    agent I/O and observation statistics, :func:`agents.runs.embed`), or a checkpoint (or a zip of
+    an older version) from its run directory (``agent.yaml``, the matching VecNormalize file).
+    ``name``: the controller's name in records (default: the run folder's name)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no saved agent at {path}")
+    run_dir = run_dir_of(path)
+    inside = embedded(path)
+    if inside is not None:
+        meta, pickled = inside
+        vn = None if pickled is None else pickle.loads(pickled)
+    else:
+        if not (run_dir / "agent.yaml").exists():
+            raise FileNotFoundError(f"{path} carries no agent.yaml and its folder has none: not a quad_env run's model")
+        meta = yaml.safe_load((run_dir / "agent.yaml").read_text())
+        stats = matching_vecnormalize(path, run_dir)
+        vn = None
+        if stats is not None:
+            with open(stats, "rb") as f:
+                vn = pickle.load(f)
     import torch
     from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
-    path = Path(path)
-    run_dir = run_dir_of(path)
-    meta = yaml.safe_load((run_dir / "agent.yaml").read_text())
     model = PPO.load(path, device="cpu")
-    stats = matching_vecnormalize(path, run_dir)
-    obs_rms, clip_obs = None, 10.0
-    if stats is not None:
-        with open(stats, "rb") as f:
-            vn = pickle.load(f)
-        obs_rms, clip_obs = vn.obs_rms, vn.clip_obs
-    return AgentPolicy(model, meta, obs_rms, clip_obs, name or run_dir.name)
+    obs_rms, clip_obs = (None, 10.0) if vn is None else (vn.obs_rms, vn.clip_obs)
+    default = run_dir.name if (run_dir / "config.yaml").exists() else path.stem
+    return AgentPolicy(model, meta, obs_rms, clip_obs, name or default)
+
+
+def kind_of(path: str | Path) -> str:
+    """The agent kind of a saved model (what the benchmark labels it with): from the zip
+    (:func:`agents.runs.embedded`), else from its run's ``config.yaml``."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no saved agent at {path}")
+    inside = embedded(path)
+    if inside is not None and "kind" in inside[0]:
+        return str(inside[0]["kind"])
+    run_dir = run_dir_of(path)
+    if not (run_dir / "config.yaml").exists():
+        raise FileNotFoundError(f"{path} carries no agent kind and its folder has no config.yaml")
+    return config_from_run(run_dir).kind
 
 
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:

@@ -7,11 +7,11 @@ Two tables, looked up by name by :mod:`agents.config` (validation, defaults), :m
   normalised. An :class:`Actor` names its SB3 policy class, the columns it reads, the scale of
   those columns and the keyword arguments its policy class needs. Nothing outside this module
   branches on an actor's name.
-* :data:`AGENTS` -- the default agents the benchmark trains, each an :class:`AgentKind`: the
-  :class:`~agents.config.TrainConfig` settings that differ from the global defaults and the
-  default training budget. ``train --mode residual`` and ``train --mode direct`` train the kinds
-  of those names. Any other configuration is a resolved config file (``agents/configs/*.yaml``)
-  that ``train --config FILE`` runs.
+* :data:`AGENTS` -- the default agents the benchmark trains, each an :class:`AgentKind`: its mode,
+  every :class:`~agents.config.TrainConfig` setting that is not a run's own, written out, and its
+  default training budget; ``train --kind NAME`` trains one. Any other configuration is a config
+  file (the recorded ones: ``experiments/agents/*.yaml`` in the repository) that ``train --config
+  FILE`` runs.
 
 Observation layout the column rules refer to (:class:`agents.wrappers.AgentIO`): the env
 observation, the position-error integral (3, if on), the observer's estimates (3 per time
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 #: Fixed scale of the disturbance-estimate columns in the normalised observation [m/s^2].
@@ -53,8 +53,6 @@ class Actor:
             observation (:class:`agents.residual_policy.BlockIsotropicHead`); the x and y
             columns of a block share one RMS, so the shared gain is shared in physical units too.
         modes: The agent modes it can serve ("residual", "direct").
-        net: Default hidden widths of the actor (``()``: linear; None: the YAML's ``net_arch.pi``).
-        history: Default steps of raw measurements and applied inputs appended.
         schedules: The policy takes ``gain_columns`` (the estimate columns its scheduled gains
             multiply; the history after them reaches it only through its MLP).
         hand_start: A linear map on the estimates reaches the output layer unchanged, so the
@@ -67,8 +65,6 @@ class Actor:
     reads: str
     isotropic_blocks: bool = False
     modes: tuple[str, ...] = ("residual", "direct")
-    net: tuple[int, ...] | None = ()
-    history: int = 0
     schedules: bool = False
     hand_start: bool = False
     needs_observer: bool = False
@@ -115,20 +111,32 @@ class Actor:
 
 @dataclass(frozen=True)
 class AgentKind:
-    """A default agent: the settings that differ from :class:`~agents.config.TrainConfig`'s
-    global defaults, and its training budget.
+    """A default agent: its mode, every setting of :class:`~agents.config.TrainConfig` that is not a
+    run's own (seed, budget, logging), and its training budget.
 
     Attributes:
-        name: Registry key (the benchmark's agent label is ``ppo_<name>``).
+        name: Registry key; ``train --kind NAME``, the benchmark's label ``ppo_<name>``, the run
+            folder's ``{env}__{kind}__{seed}__{time}``, the ``kind`` column of ``training.csv``.
+        mode: "residual" (v = v_base + scale a) or "direct" (v = v_max a).
         summary: One line for tables and ``--help``.
-        settings: TrainConfig fields (``ppo``: PPO arguments over the mode's YAML).
+        settings: The kind's value of every field in :data:`KIND_FIELDS` (``ppo``: PPO arguments
+            over the mode's YAML in ``agents/hyperparams``, the one home of PPO's defaults).
         timesteps: Default PPO timesteps (what ``train`` and the full benchmark run).
     """
 
     name: str
+    mode: str
     summary: str
-    settings: Mapping[str, Any] = field(default_factory=dict)
-    timesteps: int = 2_000_000
+    settings: Mapping[str, Any]
+    timesteps: int
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if set(self.settings) != set(KIND_FIELDS):
+            raise ValueError(f"kind {self.name!r} must set exactly {sorted(KIND_FIELDS)}; "
+                             f"missing {sorted(set(KIND_FIELDS) - set(self.settings))}, "
+                             f"unknown {sorted(set(self.settings) - set(KIND_FIELDS))}")  # fmt: skip
 
 
 def _actors(*actors: Actor) -> dict[str, Actor]:
@@ -145,19 +153,21 @@ ACTORS: dict[str, Actor] = _actors(
           hand_start=True, needs_observer=True),
     # gains on the estimates scheduled by a tanh MLP of the whole observation and a 4-step history
     Actor("scheduled", "agents.residual_policy:ScheduledResidualPolicy", "estimates", modes=("residual",),
-          net=(64, 64), history=4, schedules=True, hand_start=True, needs_observer=True),
+          schedules=True, hand_start=True, needs_observer=True),
     # the default direct actor: bias-free, one x/y gain and one z gain per observation block
     Actor("odd_isotropic", "agents.residual_policy:IsotropicDirectPolicy", "observation", isotropic_blocks=True),
     # bias-free linear map of the RMS-scaled observation
     Actor("odd", "agents.residual_policy:DisturbanceResidualPolicy", "observation"),
-    # SB3's MlpPolicy on the whole normalised observation (widths from the YAML unless given)
-    Actor("all", "MlpPolicy", "everything", net=None),
+    # SB3's MlpPolicy on the whole normalised observation
+    Actor("all", "MlpPolicy", "everything"),
 )  # fmt: skip
 
-#: Settings every kind shares unless it says otherwise: the batched env on both cores.
-COMMON: dict[str, Any] = {"vec_env": "quad", "env_threads": 2, "actor_init": "zero", "privileged_critic": False,
-                          "base": "linear_error", "residual_scale": (576.0, 576.0, 8.0),
-                          "residual_penalty": 0.1}  # fmt: skip
+#: Agent modes: a residual on a base design, or the whole command.
+MODES = ("residual", "direct")
+#: The TrainConfig fields a kind sets (all of them; the rest say how one run is made).
+KIND_FIELDS = ("scenario", "n_envs", "vec_env", "env_threads", "actor", "actor_net", "history", "observer_taus",
+               "integral", "residual_scale", "residual_penalty", "actor_init", "base", "guard", "privileged_critic",
+               "log_std_init", "ppo")  # fmt: skip
 
 #: The residual kinds' base: the tuned observer design (baselines/tuned/). Their observer gives the
 #: estimates the design reads (its tuned x/y and z time constants, read from its file) and a slow
@@ -172,29 +182,44 @@ def _base_taus() -> tuple[float, ...]:
     return tuple(dict.fromkeys((float(kw["tau_xy"]), float(kw["tau_z"]), 1.5)))
 
 
-_RESIDUAL: dict[str, Any] = {"mode": "residual", "scenario": "randomized_sparse", "n_envs": 256, "integral": True,
-                             "observer_taus": _base_taus(), "base": RESIDUAL_BASE,
-                             "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0}  # fmt: skip
-_DIRECT: dict[str, Any] = {"mode": "direct", "actor": "odd_isotropic", "n_envs": 512, "integral": False,
-                           "log_std_init": -1.5, "guard": False}  # fmt: skip
-
-#: The default agents (the benchmark's kinds). ``docs/agents.md`` says why each setting won.
+#: The default agents (the benchmark's kinds), each setting written out. ``docs/agents.md`` says
+#: why each won.
 AGENTS: dict[str, AgentKind] = {
     k.name: k
     for k in (
-        AgentKind("residual", "residual PPO on the tuned observer design: isotropic linear actor on its estimates "
-                  "and a slow one, gSDE", {**_RESIDUAL, "actor": "isotropic", "log_std_init": -2.0, "guard": True},
+        AgentKind("residual", "residual",
+                  "residual PPO on the tuned observer design: isotropic linear actor on its estimates and a slow "
+                  "one, gSDE",
+                  {"scenario": "randomized_sparse", "n_envs": 256, "vec_env": "quad", "env_threads": 2,
+                   "actor": "isotropic", "actor_net": (), "history": 0, "observer_taus": _base_taus(),
+                   "integral": True, "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0,
+                   "actor_init": "zero", "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False,
+                   "log_std_init": -2.0, "ppo": {}},
                   2_000_000),
-        AgentKind("residual_mlp", "residual PPO on the tuned observer design: SB3's MLP actor (64 x 64) on the whole "
-                  "observation, the estimates and a 4-step history, gSDE",
-                  {**_RESIDUAL, "actor": "all", "actor_net": (64, 64), "history": 4, "log_std_init": -2.0,
-                   "residual_penalty": 3.0, "guard": True, "ppo": {"use_sde": True, "learning_rate": 3e-4}},
+        AgentKind("residual_mlp", "residual",
+                  "residual PPO on the tuned observer design: SB3's MLP actor (64 x 64) on the whole observation, "
+                  "the estimates and a 4-step history, gSDE",
+                  {"scenario": "randomized_sparse", "n_envs": 256, "vec_env": "quad", "env_threads": 2,
+                   "actor": "all", "actor_net": (64, 64), "history": 4, "observer_taus": _base_taus(),
+                   "integral": True, "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 3.0,
+                   "actor_init": "zero", "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False,
+                   "log_std_init": -2.0, "ppo": {"use_sde": True, "learning_rate": 3e-4}},
                   2_000_000),
-        AgentKind("direct", "direct PPO: isotropic linear actor, trained on the nominal model",
-                  {**_DIRECT, "scenario": "nominal", "observer_taus": ()}, 3_000_000),
-        AgentKind("direct_randomized", "direct PPO: isotropic linear actor with the 1.5 s estimate, "
-                  "trained on domain randomisation",
-                  {**_DIRECT, "scenario": "randomized", "observer_taus": (1.5,)}, 3_000_000),
+        AgentKind("direct", "direct", "direct PPO: isotropic linear actor, trained on the nominal model",
+                  {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
+                   "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (),
+                   "integral": False, "residual_scale": (576.0, 576.0, 8.0), "residual_penalty": 0.1,
+                   "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
+                   "log_std_init": -1.5, "ppo": {}},
+                  3_000_000),
+        AgentKind("direct_randomized", "direct",
+                  "direct PPO: isotropic linear actor with the 1.5 s estimate, trained on domain randomisation",
+                  {"scenario": "randomized", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
+                   "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (1.5,),
+                   "integral": False, "residual_scale": (576.0, 576.0, 8.0), "residual_penalty": 0.1,
+                   "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
+                   "log_std_init": -1.5, "ppo": {}},
+                  3_000_000),
     )
 }  # fmt: skip
 

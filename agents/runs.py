@@ -1,6 +1,6 @@
 """Run directories and the env side of training, shared by :mod:`agents.train` and :mod:`agents.policy`.
 
-A run lives in ``runs/{env}__{mode}__{seed}__{time}/`` (layout in :mod:`agents.train`). This module
+A run lives in ``runs/{env}__{kind}__{seed}__{time}/`` (layout in :mod:`agents.train`). This module
 holds what both training and loading need -- the agent I/O and training VecEnv a config defines,
 the run directory of a saved model, its VecNormalize statistics and its resolved config -- so that
 neither imports the other.
@@ -16,7 +16,7 @@ import gymnasium as gym
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig
+from agents.config import TrainConfig, upgrade
 from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 
@@ -32,7 +32,7 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
                  privileged=config.privileged_critic, guard=config.guard, base=config.base)  # fmt: skip
-    meta = {**io.meta(), "env_id": config.env_id, "env_kwargs": env_kwargs,
+    meta = {**io.meta(), "kind": config.kind, "env_id": config.env_id, "env_kwargs": env_kwargs,
             "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)),
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
@@ -77,7 +77,36 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
 def run_dir_for(config: TrainConfig) -> Path:
     slug = config.env_id.replace("/", "_")
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path(config.runs_dir) / f"{slug}__{config.mode}__{config.seed}__{stamp}"
+    return Path(config.runs_dir) / f"{slug}__{config.kind}__{config.seed}__{stamp}"
+
+
+#: Members a saved model's zip carries besides SB3's own (which SB3's loader ignores), so that the
+#: zip loads on its own, copied anywhere: the agent I/O (``agent.yaml``) and the observation
+#: statistics (the pickled VecNormalize, if any).
+ZIP_META, ZIP_VECNORMALIZE = "quad_env/agent.yaml", "quad_env/vecnormalize.pkl"
+
+
+def embed(zip_path: str | Path, meta: dict[str, Any], vecnormalize: str | Path | None) -> None:
+    """Add the agent I/O and the VecNormalize statistics to a saved model's zip."""
+    import zipfile
+
+    with zipfile.ZipFile(zip_path, "a") as z:
+        z.writestr(ZIP_META, yaml.safe_dump(meta, sort_keys=False))
+        if vecnormalize is not None:
+            z.write(vecnormalize, ZIP_VECNORMALIZE)
+
+
+def embedded(zip_path: str | Path) -> tuple[dict[str, Any], bytes | None] | None:
+    """The agent I/O and pickled VecNormalize a zip carries (:func:`embed`), or None (a checkpoint,
+    or a run saved by an older version: those load from their run directory)."""
+    import zipfile
+
+    with zipfile.ZipFile(zip_path) as z:
+        names = set(z.namelist())
+        if ZIP_META not in names:
+            return None
+        stats = z.read(ZIP_VECNORMALIZE) if ZIP_VECNORMALIZE in names else None
+        return yaml.safe_load(z.read(ZIP_META)), stats
 
 
 def run_dir_of(path: str | Path) -> Path:
@@ -96,22 +125,8 @@ def matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
     return cand if cand.exists() else None
 
 
-#: Keys of older runs' ``config.yaml`` that are no TrainConfig field any more (their runs used
-#: the value the code now always uses).
-_RETIRED = ("normalize_reward", "torch_threads")
-
-
 def config_from_run(run_dir: str | Path, **overrides: Any) -> TrainConfig:
-    """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied.
-
-    Runs saved by older versions load too: ``actor_inputs`` is the actor's old key, a run saved
-    before the guards existed had them off, and before agent kinds its kind is its mode's.
-    """
+    """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied; runs
+    saved by older versions load too (:func:`agents.config.upgrade`)."""
     saved = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())
-    fields = {k: v for k, v in saved.items() if k not in _RETIRED}
-    if "actor_inputs" in fields:
-        fields["actor"] = fields.pop("actor_inputs")
-    fields.setdefault("guard", False)
-    fields.setdefault("base", "linear_error")
-    fields.setdefault("agent", fields.get("mode"))
-    return TrainConfig.from_dict(fields, **overrides)
+    return TrainConfig.from_dict(upgrade(saved), **overrides)

@@ -1,16 +1,19 @@
 """PPO training (stable-baselines3, torch on CPU) of direct and residual agents.
 
-A run lives in ``runs/{env}__{mode}__{seed}__{time}/``: ``config.yaml`` (the resolved
+A run lives in ``runs/{env}__{kind}__{seed}__{time}/``: ``config.yaml`` (the resolved
 :class:`~agents.config.TrainConfig`), ``command.txt``, ``agent.yaml`` (what
 :func:`agents.policy.load_policy` needs), ``tb/`` (TensorBoard: ``eval/``, ``reward/``,
 ``track/``, ``diag/`` tags), ``checkpoints/`` (model + VecNormalize), ``final_model.zip``,
-``vecnormalize.pkl``, ``best_model.zip`` (best periodic evaluation) and ``train_time.txt``.
+``vecnormalize.pkl``, ``best_model.zip`` (best periodic evaluation) and ``train_time.txt``. The two
+model zips carry ``agent.yaml`` and their VecNormalize statistics inside
+(:func:`agents.runs.embed`), so each loads on its own; a checkpoint loads from its run directory.
+``command.txt`` holds a command that reruns the run (into a new folder): the ``quad-env train``
+command line that started it, or ``quad-env train --config <run>/config.yaml``.
 """
 
 from __future__ import annotations
 
 import shlex
-import sys
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -20,10 +23,10 @@ import numpy as np
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig, resolve
+from agents.config import TrainConfig, policy_kwargs, resolve
 from agents.policy import AgentPolicy
 from agents.registry import actor
-from agents.runs import make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
+from agents.runs import embed, make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import summarize
 
@@ -155,8 +158,11 @@ def _callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> 
             if mean < self.best:
                 self.best = mean
                 self.model.save(run_dir / "best_model.zip")
+                stats = None
                 if vecnorm is not None:
                     vecnorm.save(str(run_dir / "best_vecnormalize.pkl"))
+                    stats = run_dir / "best_vecnormalize.pkl"
+                embed(run_dir / "best_model.zip", meta, stats)
 
     class EntropySchedule(BaseCallback):
         """``ent_coef: lin_<value>``: the entropy bonus decays linearly to 0 over the run (SB3
@@ -222,7 +228,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
     else:
         venv = PartialVecNormalize(venv, cols, spec.raw_scale(), spec.raw_pool(meta), norm_obs=True, norm_reward=True)
-    ppo["policy_kwargs"] = {**ppo["policy_kwargs"], **spec.policy_kwargs(meta, 3 * len(config.observer_taus))}
+    ppo["policy_kwargs"] = {**policy_kwargs(config), **spec.policy_kwargs(meta, 3 * len(config.observer_taus))}
     for key in ("learning_rate", "clip_range"):
         ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
     if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it
@@ -264,7 +270,8 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
             except FileExistsError:
                 run_dir = base.with_name(f"{base.name}-{k}")
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    cmd = shlex.join(command if command is not None else [sys.executable, *sys.argv])
+    rerun = ["quad-env", "train", "--config", str(run_dir / "config.yaml")]
+    cmd = shlex.join(command if command is not None else rerun)
     with open(run_dir / "command.txt", "a") as f:
         f.write(cmd + "\n")
     io, meta = make_io(config)
@@ -288,6 +295,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     wall = time.perf_counter() - t0
     model.save(run_dir / "final_model.zip")
     venv.save(str(run_dir / "vecnormalize.pkl"))
+    embed(run_dir / "final_model.zip", meta, run_dir / "vecnormalize.pkl")
     with open(run_dir / "train_time.txt", "a") as f:
         f.write(f"{model.num_timesteps} timesteps {wall:.1f} s {model.num_timesteps / wall:.0f} steps/s\n")
     venv.close()

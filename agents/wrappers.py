@@ -55,13 +55,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from agents.registry import MODES
 from baselines import CONTROLLERS, LinearErrorController, LinearErrorObserver
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
 from quad_env.scenarios import PRIVILEGED
 from quad_env.tasks import OBS
 
-MODES = ("direct", "residual")
 #: The base of the paper's law (the other bases are observer designs of :data:`baselines.CONTROLLERS`).
 LAW = "linear_error"
 

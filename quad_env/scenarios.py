@@ -114,6 +114,9 @@ class Scenario:
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
+    def __str__(self) -> str:
+        return self.name
+
 
 class Nominal(Scenario):
     """The nominal model: the plant is exactly what the law assumes."""
@@ -130,12 +133,14 @@ class ScaleModel(Scenario):
 
     quantity: str = "mass"
     factor: float = 1.3
-    name: str = "scale"
+    name: str | None = None  # None: "<quantity>_<factor>", e.g. "mass_1.3"
 
     def __post_init__(self) -> None:
         if self.quantity not in SCALABLE:
             raise ValueError(f"quantity must be one of {sorted(SCALABLE)}, got {self.quantity!r}")
         _positive(f"{self.quantity} factor", self.factor)
+        if self.name is None:
+            self.name = f"{self.quantity}_{self.factor}"
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         field_name = SCALABLE[self.quantity]
@@ -144,17 +149,18 @@ class ScaleModel(Scenario):
 
 def Payload(mass_scale: float = 1.3) -> ScaleModel:  # noqa: N802 - a named scenario
     """Extra mass at the centre of mass (inertia unchanged): +30 % by default."""
-    return ScaleModel("mass", mass_scale, name="payload")
+    return ScaleModel("mass", mass_scale, name="payload" if mass_scale == 1.3 else f"payload_{mass_scale}")
 
 
 def InertiaError(inertia_scale: float = 1.2) -> ScaleModel:  # noqa: N802
     """Inertia differs from the model by a factor (+20 % by default)."""
-    return ScaleModel("inertia", inertia_scale, name="inertia")
+    return ScaleModel("inertia", inertia_scale, name="inertia" if inertia_scale == 1.2 else f"inertia_{inertia_scale}")
 
 
 def ThrustCoefficientError(thrust_scale: float = 0.9) -> ScaleModel:  # noqa: N802
     """Rotor thrust and reaction torque per command differ from the model (-10 % by default)."""
-    return ScaleModel("thrust", thrust_scale, name="thrust_coeff")
+    name = "thrust_coeff" if thrust_scale == 0.9 else f"thrust_coeff_{thrust_scale}"
+    return ScaleModel("thrust", thrust_scale, name=name)
 
 
 @dataclass(repr=True)
@@ -232,7 +238,7 @@ class Wind(Scenario):
 
     kind: str = "constant"
     speed: float = 8.5
-    name: str = "wind"
+    name: str | None = None  # None: "wind_<kind>_<speed>" (and "_<amplitude>" if given), as in SCENARIOS
     amplitude: float | None = None
     period: float = 5.0
 
@@ -246,6 +252,10 @@ class Wind(Scenario):
         _positive("wind period", self.period)
         if self.kind != "sinusoidal" and (self.amplitude is not None or self.period != 5.0):
             raise ValueError("amplitude and period are a sinusoidal wind's")
+        if self.name is None:
+            self.name = f"wind_{self.kind}_{float(self.speed)}" + (
+                "" if self.amplitude is None else f"_{self.amplitude}"
+            )
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         heading = float(rng.uniform(0.0, 2.0 * math.pi))

@@ -34,10 +34,16 @@ x and y; z, z' for z, plus z'' and z''' which carry the state of the v_z blend).
 
 Reward, per agent step, the sum of the named terms (each also in ``info`` as ``reward_<name>``):
 
-* ``alive``    = +w_alive                         while not terminated
-* ``position`` = -w_position * ||e_p||            [m]
-* ``velocity`` = -w_velocity * ||e_v||            [m/s]
-* ``effort``   = -w_effort * ||action / half-width of the Box||^2
+* ``alive``        = +w_alive while not terminated
+* ``position``     = -w_position ||e_p|| + w_position_bonus exp(-||e_p|| / position_scale)   [e_p in m]
+* ``velocity``     = -w_velocity ||e_v|| + w_velocity_bonus exp(-||e_v|| / velocity_scale)   [m/s]
+* ``acceleration`` = the same on ||e_a|| [m/s^2]
+* ``jerk``         = the same on ||e_j|| [m/s^3]
+* ``effort``       = -w_effort ||action / half-width of the Box||^2
+* ``termination``  = -w_termination once, at the step that terminates the episode
+
+The weights: :class:`RewardWeights` (``"v0"``: alive, position, velocity and effort only; ``"v1"``:
+:data:`REWARD_PRESETS`).
 """
 
 from __future__ import annotations

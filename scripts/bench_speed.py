@@ -220,7 +220,7 @@ def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None, 
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
     for kind, n, n_steps, batch, epochs, env_threads, torch_threads in configs or PPO_CONFIGS:
         torch.set_num_threads(torch_threads)
-        cfg = resolve(TrainConfig(mode=mode, n_envs=n, vec_env=kind, scenario=scenario, env_threads=env_threads,
+        cfg = resolve(TrainConfig(kind=mode, n_envs=n, vec_env=kind, scenario=scenario, env_threads=env_threads,
                                   ppo={"n_steps": n_steps, "batch_size": batch, "n_epochs": epochs}))  # fmt: skip
         _, meta = make_io(cfg)
         model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -378,7 +378,8 @@ def physics_share(n: int, threads: int, steps: int = 40) -> tuple[str, float]:
     """(physics path, fraction of QuadVectorEnv.step's time in its physics section) by cProfile.
 
     The physics section is ``_step_native`` on the native path (the compiled per-thread loops,
-    which also hold the passes before and after the physics) or the ``mujoco.rollout`` call.
+    which also hold the passes before and after the physics) or ``_physics_threads`` on the thread
+    path (the pool's ``mj_step`` calls).
     """
     import cProfile
     import pstats
@@ -398,7 +399,7 @@ def physics_share(n: int, threads: int, steps: int = 40) -> tuple[str, float]:
     path = venv.physics_path
     venv.close()
     stats = pstats.Stats(prof).stats  # {(file, line, name): (cc, nc, tottime, cumtime, callers)}
-    key = "_step_native" if path == "native" else "mujoco._rollout.rollout"
+    key = "_step_native" if path == "native" else "_physics_threads"
     inside = sum(v[3] for k, v in stats.items() if key in k[2])
     total = sum(v[3] for k, v in stats.items() if k[2] == "step" and k[0].endswith("vector.py"))
     return path, inside / total

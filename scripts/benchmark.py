@@ -1,8 +1,8 @@
 """The benchmark: train (or load) the default PPO agents, evaluate them with the baselines.
 
-    quad-env benchmark                  # quick: three agents, one seed each, the quick suite
+    quad-env benchmark                  # quick: the residual kinds, one seed each, the quick suite
     quad-env benchmark --full           # every agent kind, 5 training seeds, the full suite
-    quad-env benchmark --agents runs/a/final_model.zip runs/b/final_model.zip   # no training
+    quad-env benchmark --agents runs/<run>/final_model.zip runs/<other>/final_model.zip   # no training
 
 Writes ``results/<name>/``: ``benchmark.md`` (tables and the verdict), ``summary.csv``,
 ``episodes.csv``, ``episodes.npz``, plots, ``commands.txt`` and ``training.csv`` (wall time per run),
@@ -21,8 +21,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import shlex
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -32,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from agents.registry import AGENTS
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import check_agents, check_scenarios, command_line, parser
 from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs, run_parallel
 from quad_env.bench.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
@@ -77,8 +75,11 @@ COARSE_GRIDS = {"speed": (1.0, 1.5, 2.0), "rotor_lag": (0.0, 0.05, 0.1), "wind":
                 "delay": (0.0, 2.0, 4.0)}  # fmt: skip
 #: The agents trained by default: every kind of the registry (agents.registry.AGENTS).
 KINDS = tuple(AGENTS)
+#: The quick preset trains the residual kinds (500k timesteps, about 80 s each); the direct kinds
+#: need their 3M timesteps (about 5 min alone on 2 cores, 45 cm on the nominal figure-8 at 1M),
+#: more than the quick job's whole 5 min, so only the full preset trains them.
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000, "direct": 3_000_000},
+    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000},
                     scenarios=SUITES["quick"], episodes=3, baselines=FAMILIES,
                     envelope=(1, 1, ("linear_error", "kalman_adaptive", "se3", "pid"), COARSE_GRIDS)),
     # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)
@@ -95,7 +96,7 @@ def kind_config(kind: str, seed: int, timesteps: int, scenario: str | None, **kw
     fields = {}
     if scenario is not None:
         fields["scenario"] = scenario
-    return TrainConfig(agent=kind, seed=seed, total_timesteps=timesteps, **fields, **kwargs)
+    return TrainConfig(kind=kind, seed=seed, total_timesteps=timesteps, **fields, **kwargs)
 
 
 def _train_one(args: tuple) -> tuple[str, str, int, float]:
@@ -107,7 +108,24 @@ def _train_one(args: tuple) -> tuple[str, str, int, float]:
     cfg = kind_config(kind, seed, timesteps, scenario, runs_dir=runs_dir, progress_bar=True, eval_freq=0,
                   checkpoint_freq=0)  # fmt: skip
     t0 = time.perf_counter()
-    run_dir = train(cfg, command=["scripts/benchmark.py", f"(train {kind} seed {seed})"])
+    rerun = [
+        "quad-env",
+        "train",
+        "--kind",
+        kind,
+        "--seed",
+        str(seed),
+        "--timesteps",
+        str(timesteps),
+        "--runs-dir",
+        runs_dir,
+        "--eval-freq",
+        "0",
+        "--checkpoint-freq",
+        "0",
+        *(["--train-scenario", scenario] if scenario else []),
+    ]
+    run_dir = train(cfg, command=rerun)
     return kind, str(run_dir / "final_model.zip"), seed, time.perf_counter() - t0
 
 
@@ -133,13 +151,12 @@ def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenar
                 if Path(cached[1]).exists():
                     out[i] = tuple(cached)
                     print(f"reused training run {cached[0]} seed {cached[2]}: {cached[1]}", flush=True)
-    # the longest runs first: the short ones fill the other workers meanwhile (the quick preset's
-    # direct agent trains for about as long as the two residual agents together)
+    # the longest runs first: the short ones fill the other workers meanwhile
     todo = sorted((i for i, r in enumerate(out) if r is None), key=lambda i: -tasks[i][2])
 
     def done(k: int, result: tuple) -> None:
-        mode, path, seed, wall = result
-        print(f"trained {mode} seed {seed} in {wall:.0f} s -> {path}", flush=True)
+        kind, path, seed, wall = result
+        print(f"trained {kind} seed {seed} in {wall:.0f} s -> {path}", flush=True)
         out[todo[k]] = result
         if cache_dir is not None:
             with atomic_open(cache_dir / f"train_{keys[todo[k]]}.json") as f:
@@ -148,26 +165,6 @@ def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenar
     if todo:
         run_parallel(_train_one, [tasks[i] for i in todo], backend, min(workers, len(todo)), on_done=done)
     return sorted(out, key=lambda x: (x[0], x[2]))
-
-
-def kind_of_run(run_dir: Path) -> str:
-    """The label of a saved run in the tables: the agent kind (:data:`agents.registry.AGENTS`) whose
-    every setting its resolved ``config.yaml`` has (PPO settings included), or, for a run of any
-    other configuration, its directory name."""
-    from agents.config import TrainConfig, resolve
-    from agents.runs import config_from_run
-
-    have = config_from_run(run_dir).to_dict()
-    for kind in KINDS:
-        want = resolve(TrainConfig(agent=kind)).to_dict()
-        if all(have[k] == want[k] for k in want if k not in _RUN_FIELDS):
-            return kind
-    return run_dir.name
-
-
-#: TrainConfig fields that say how a run was made, not which agent it is.
-_RUN_FIELDS = ("agent", "seed", "total_timesteps", "eval_freq", "eval_episodes", "eval_scenarios", "checkpoint_freq",
-               "runs_dir", "progress_bar", "env_threads", "vec_env")  # fmt: skip
 
 
 def _train_key(task: tuple) -> str:
@@ -427,6 +424,12 @@ def main(argv: list[str] | None = None) -> None:
                          "DIR's record replaces the same controller, scenario and seed)")  # fmt: skip
     ap.add_argument("--short", action="store_true", help="with --table: only the README's rows, short labels")
     args = ap.parse_args(argv)
+    # every name and path checked before any training or evaluation starts
+    if args.scenarios:
+        check_scenarios(ap, args.scenarios)
+    if args.train_scenario:
+        check_scenarios(ap, [args.train_scenario])
+    check_agents(ap, args.agents or [])
     if args.table:
         merged: dict[tuple, EpisodeRecord] = {}
         for d in args.table:
@@ -446,28 +449,38 @@ def main(argv: list[str] | None = None) -> None:
     seeds = args.seeds or preset.seeds
     kinds = args.kinds or list(preset.timesteps)
     timesteps = {k: args.timesteps or preset.timesteps.get(k, AGENTS[k].timesteps) for k in KINDS}
+    if args.agents is None:  # PPO trains whole rollouts: the budgets as trained, each rounding stated
+        from agents.config import TrainConfig, resolve
+
+        asked, timesteps = timesteps, {k: resolve(TrainConfig(kind=k, total_timesteps=v)).total_timesteps
+                                       for k, v in timesteps.items()}  # fmt: skip
+        for k in kinds:
+            if timesteps[k] != asked[k]:
+                print(f"{k}: {asked[k]:,} timesteps asked, {timesteps[k]:,} trained (whole PPO rollouts)", flush=True)
     episodes = args.eval_seeds or preset.episodes
     scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")
     out.mkdir(parents=True, exist_ok=True)
-    commands = [shlex.join([sys.executable, *(argv if argv is not None else sys.argv)])]
+    commands = [command_line("benchmark", argv)]
     t_start = time.perf_counter()
 
     if args.agents is None:
         trained = train_agents(kinds, seeds, timesteps, args.train_scenario, args.runs_dir, args.jobs, args.backend,
                                out / "cache")  # fmt: skip
     else:
-        trained = [(kind_of_run(Path(path).parent), path, k, float("nan")) for k, path in enumerate(args.agents)]
+        from agents.policy import kind_of
+
+        trained = [(kind_of(path), path, k, float("nan")) for k, path in enumerate(args.agents)]
         kinds = list(dict.fromkeys(kind for kind, *_ in trained))  # the header names these, not a preset's
     with atomic_open(out / "training.csv", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["mode", "seed", "model", "timesteps", "wall_s"])
-        for mode, path, seed, wall in trained:
-            w.writerow([mode, seed, path, timesteps[mode] if args.agents is None else "", f"{wall:.1f}"])
+        w.writerow(["kind", "seed", "model", "timesteps", "wall_s"])
+        for kind, path, seed, wall in trained:
+            w.writerow([kind, seed, path, timesteps[kind] if args.agents is None else "", f"{wall:.1f}"])
 
     specs = [controller_spec(name) for name in preset.baselines]
-    specs += [PolicySpec(f"ppo_{mode}/s{seed}", "agents.policy:load_policy", (("path", path),))
-              for mode, path, seed, _ in trained]  # fmt: skip
+    specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
+              for kind, path, seed, _ in trained]  # fmt: skip
     jobs = [Job(spec, s, tuple(eval_seeds(episodes))) for spec in specs for s in scenarios]
     records = run_jobs(jobs, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
     baseline_records = [r for r in records if "/" not in r.controller]

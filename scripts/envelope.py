@@ -12,35 +12,38 @@ breaking point is found: quad_env/bench/envelope.py.
 
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 
 from baselines import CONTROLLERS
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import agent_labels, check_agents, check_controllers, command_line, parser
 from quad_env.bench.envelope import AXES, report, sweep
 from quad_env.bench.jobs import PolicySpec, controller_spec
 
 
 def agent_specs(paths: list[str]) -> list[PolicySpec]:
-    """Recipes of saved agents, named after their run directories."""
-    return [PolicySpec(Path(p).parent.name, "agents.policy:load_policy", (("path", str(p)),)) for p in paths]
+    """Recipes of saved agents, named after their runs (:func:`quad_env.bench.cli.agent_labels`)."""
+    return [PolicySpec(label, "agents.policy:load_policy", (("path", str(p)),))
+            for label, p in zip(agent_labels(paths), paths, strict=True)]  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
-    ap.add_argument("--controllers", nargs="*", default=list(CONTROLLERS), choices=list(CONTROLLERS),
-                    metavar="NAME", help="baselines (default: all of baselines.CONTROLLERS)")  # fmt: skip
+    ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
+                    help="baselines (baselines.CONTROLLERS; default: all of them without --agents, none with "
+                         "them)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
-    ap.add_argument("--axes", nargs="+", default=list(AXES), choices=list(AXES), help="axes (default: all)")
-    ap.add_argument("--eval-seeds", type=int, default=5, help="evaluation seeds per magnitude (default 5)")
-    ap.add_argument("--refine", type=int, default=3, help="bisection rounds after the grid (default 3)")
-    ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id (default quad_env/Track-v2)")
+    ap.add_argument("--axes", nargs="+", default=list(AXES), choices=list(AXES), help="axes")
+    ap.add_argument("--eval-seeds", type=int, default=5, help="evaluation seeds per magnitude")
+    ap.add_argument("--refine", type=int, default=3, help="bisection rounds after the grid")
+    ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
     ap.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: the machine's cores)")
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process",
-                    help="where the jobs run (default process)")  # fmt: skip
-    ap.add_argument("--out", default="results/envelope", help="output directory (default results/envelope)")
+    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the jobs run")
+    ap.add_argument("--out", default="results/envelope", help="output directory")
     args = ap.parse_args(argv)
+    if args.controllers is None:
+        args.controllers = [] if args.agents else list(CONTROLLERS)
+    check_controllers(ap, args.controllers)
+    check_agents(ap, args.agents)
     specs = [controller_spec(n) for n in args.controllers]
     specs += agent_specs(args.agents)
     if not specs:
@@ -48,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
     out = Path(args.out)
     points = sweep(specs, args.axes, args.eval_seeds, args.refine, args.env_id, args.backend, args.jobs,
                    out / "cache")  # fmt: skip
-    command = shlex.join([sys.executable, *(argv if argv is not None else sys.argv)])
+    command = command_line("envelope", argv)
     print(report(points, args.axes, out, args.eval_seeds, command))
     (out / "command.txt").write_text(command + "\n")
     print(f"wrote {out}/")

@@ -4,28 +4,32 @@
     quad-env evaluate --controllers linear_error --agents runs/<run>/final_model.zip
     quad-env evaluate --scenarios suite --eval-seeds 10 --jobs 2 --backend process
 
-Writes <out>/summary.md, summary.csv, episodes.csv, episodes.npz, trajectories_*.png,
+Without ``--controllers`` the default baselines run, unless ``--agents`` is given: then only the
+agents (``--controllers`` names the baselines to add). Every name and path is checked before any
+job starts. Writes <out>/summary.md, summary.csv, episodes.csv, episodes.npz, trajectories_*.png,
 errors_*.png, rmse_by_scenario.png and command.txt.
 """
 
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_scenarios, command_line, parser
 from quad_env.bench.evaluation import eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
 from quad_env.bench.reports import to_markdown, write_results
-from quad_env.scenarios import SCENARIOS, SUITES, expand_scenarios
+from quad_env.scenarios import SCENARIOS, SUITES
+
+#: The baselines evaluated when neither --controllers nor --agents is given.
+DEFAULT_CONTROLLERS = ("linear_error", "linear_error_in_loop", "kalman_adaptive", "se3", "pid")
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = parser(__doc__)
-    ap.add_argument("--controllers", nargs="*", default=["linear_error", "linear_error_in_loop", "se3", "pid"],
-                    help="baseline names (baselines.CONTROLLERS)")  # fmt: skip
+    ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
+                    help=f"baselines (baselines.CONTROLLERS; default: {' '.join(DEFAULT_CONTROLLERS)} without "
+                         "--agents, none with them)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
     names = ", ".join(sorted(SCENARIOS))
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
@@ -37,24 +41,29 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: the machine's cores)")
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.controllers is None:
+        args.controllers = [] if args.agents else list(DEFAULT_CONTROLLERS)
+    args.scenarios = check_scenarios(ap, args.scenarios)
+    check_controllers(ap, args.controllers)
+    check_agents(ap, args.agents)
+    if not args.controllers and not args.agents:
+        ap.error("nothing to evaluate: give --controllers or --agents")
+    return args
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
-    scenarios = expand_scenarios(args.scenarios)
-    for s in scenarios:
-        if s not in SCENARIOS and "+" not in s:
-            raise SystemExit(f"unknown scenario {s!r}")
+    scenarios = args.scenarios
+    print(f"evaluating {' '.join(args.controllers + args.agents)} on {' '.join(scenarios)}", flush=True)
     specs = [controller_spec(name) for name in args.controllers]
-    for path in args.agents:
-        label = Path(path).parent.name or Path(path).stem
+    for label, path in zip(agent_labels(args.agents), args.agents, strict=True):
         specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
     seeds = tuple(eval_seeds(args.eval_seeds))
     jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in specs for s in scenarios]
     records = run_jobs(jobs, backend=args.backend, workers=args.jobs)
     rows = write_results(records, args.out, plots=not args.no_plots)
-    Path(args.out, "command.txt").write_text(shlex.join([sys.executable, *sys.argv]) + "\n")
+    Path(args.out, "command.txt").write_text(command_line("evaluate", argv) + "\n")
     print(to_markdown(rows))
     print(f"wrote {args.out}/")
 

@@ -1,11 +1,12 @@
 """Train and evaluate a recorded configuration: several training seeds, one table row.
 
-    quad-env experiments agents/configs/direct-odd.yaml --seeds 5 --jobs 2
-    quad-env experiments agents/configs/residual-linear.yaml --timesteps 3000000 --set ppo.learning_rate=1e-3
+    quad-env experiments experiments/agents/direct-odd.yaml --seeds 5 --jobs 2
+    quad-env experiments experiments/agents/residual-linear.yaml --timesteps 3000000 --set ppo.learning_rate=1e-3
     quad-env experiments --list
 
 A configuration is a resolved :class:`agents.config.TrainConfig` in a YAML file
-(``agents/configs/``; ``train --config FILE`` trains the same). ``--set key=value`` changes one more
+(the recorded ones: ``experiments/agents/`` of the repository; ``train --config FILE`` trains
+the same). ``--set key=value`` changes one more
 thing (YAML value; ``ppo.`` and ``env_kwargs.`` reach into those mappings). Each training seed is
 evaluated on the fixed evaluation seeds -- direct agents on the nominal figure-8, residual ones on
 the headline suite, unless ``--scenarios`` says otherwise -- and appended to
@@ -16,21 +17,20 @@ from __future__ import annotations
 
 import contextlib
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-import agents
-from agents.config import TrainConfig, apply_override
+from agents.config import TrainConfig, apply_override, check, resolve
 from agents.policy import load_policy
 from agents.train import train
 from quad_env.bench.cli import parser
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import mean_ci95
 
-CONFIGS = Path(agents.__file__).with_name("configs")  # package data of an installed agents package
+#: The recorded configurations: a folder of the repository (not installed), from its root.
+EXPERIMENTS = Path("experiments") / "agents"
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 
@@ -40,7 +40,7 @@ def _train_and_evaluate(cfg: dict, seed: int, out: str, name: str, scenarios: li
     """One training seed of an experiment and its evaluation (a process-pool job)."""
     config = TrainConfig.from_dict(cfg, seed=seed, runs_dir=out)
     t0 = time.perf_counter()
-    run_dir = train(config, command=argv)
+    run_dir = train(config, command=[*argv, "--seed", str(seed), "--runs-dir", out])
     wall = time.perf_counter() - t0
     policy = load_policy(run_dir / "final_model.zip")
     recs = evaluate(policy, name, scenarios, episodes, config.env_id, config.env_kwargs)
@@ -61,7 +61,7 @@ def run(path: str | Path, seeds: int = 1, timesteps: int | None = None, sets: tu
     evaluate each (``jobs`` at a time, in worker processes when > 1); returns the summary row."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from quad_env.scenarios import expand_scenarios
+    from quad_env.scenarios import expand_scenarios, make_scenario
 
     name = Path(path).stem
     cfg = TrainConfig.from_file(path).to_dict()
@@ -69,10 +69,22 @@ def run(path: str | Path, seeds: int = 1, timesteps: int | None = None, sets: tu
         cfg["total_timesteps"] = timesteps
     for s in sets:
         apply_override(cfg, s)
-    scenarios = expand_scenarios(scenarios or EVAL_SCENARIOS[cfg["mode"]])
+    config = resolve(TrainConfig.from_dict(cfg))  # every setting checked before any run starts
+    check(config)
+    cfg = config.to_dict()
+    scenarios = expand_scenarios(scenarios or EVAL_SCENARIOS[config.mode])
+    for sc in scenarios:
+        make_scenario(sc)
     out = Path(runs_dir) / "experiments"
     out.mkdir(parents=True, exist_ok=True)
-    argv = [sys.executable, *sys.argv]
+    argv = [
+        "quad-env",
+        "train",
+        "--config",
+        str(path),
+        *(["--timesteps", str(timesteps)] if timesteps else []),
+        *(x for s in sets for x in ("--set", s)),
+    ]
     seed_list = list(range(first_seed, first_seed + seeds))
     rows = []
     with ProcessPoolExecutor(jobs) if jobs > 1 else contextlib.nullcontext() as pool:
@@ -100,26 +112,34 @@ def run(path: str | Path, seeds: int = 1, timesteps: int | None = None, sets: tu
 
 def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
-    ap.add_argument("config", nargs="?", help="a configuration file (agents/configs/*.yaml)")
+    ap.add_argument("config", nargs="?", help=f"a configuration file ({EXPERIMENTS}/*.yaml)")
     ap.add_argument("--list", action="store_true", help="list the recorded configurations and exit")
-    ap.add_argument("--seeds", type=int, default=1, help="training seeds (default 1)")
-    ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run (default 0)")
+    ap.add_argument("--seeds", type=int, default=1, help="training seeds")
+    ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run")
     ap.add_argument("--timesteps", type=int, default=None, help="PPO timesteps (default: the file's)")
-    ap.add_argument("--eval-seeds", type=int, default=10, help="evaluation seeds per scenario (default 10)")
+    ap.add_argument("--eval-seeds", type=int, default=10, help="evaluation seeds per scenario")
     ap.add_argument(
         "--scenarios",
         nargs="+",
         default=None,
         help="evaluation scenarios or suites (default: nominal for direct, headline for residual)",
     )
-    ap.add_argument("--jobs", type=int, default=1, help="training seeds at a time, in worker processes (default 1)")
+    ap.add_argument("--jobs", type=int, default=1, help="training seeds at a time, in worker processes")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="one more override (YAML value)")
-    ap.add_argument("--runs-dir", default="runs", help="parent of the run directories (default runs)")
+    ap.add_argument("--runs-dir", default="runs", help="parent of the run directories")
     args = ap.parse_args(argv)
     if args.list or not args.config:
-        for p in sorted(CONFIGS.glob("*.yaml")):
-            print(p.relative_to(CONFIGS.parents[1]))
+        if not EXPERIMENTS.is_dir():
+            ap.error(f"no {EXPERIMENTS}/ here: the recorded configurations are a folder of the repository's root")
+        for p in sorted(EXPERIMENTS.glob("*.yaml")):
+            print(p)
         return
+    if not Path(args.config).is_file():
+        ap.error(f"no configuration file {args.config}")
+    try:
+        TrainConfig.from_file(args.config)
+    except (TypeError, ValueError, KeyError) as e:
+        ap.error(f"{args.config}: {e}")
     run(args.config, args.seeds, args.timesteps, tuple(args.set), args.eval_seeds, args.runs_dir, args.first_seed,
         args.scenarios, args.jobs)  # fmt: skip
 

@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
     by_kind_seed: dict[tuple[str, str], str] = {}  # a later source's agent replaces an earlier one's
     for source in args.sources:
         with open(Path(source) / "training.csv") as f:
-            by_kind_seed.update({(row["mode"], row["seed"]): row["model"] for row in csv.DictReader(f)})
+            by_kind_seed.update({(row["kind"], row["seed"]): row["model"] for row in csv.DictReader(f)})
     trained = [(kind, path, seed) for (kind, seed), path in by_kind_seed.items()]
     specs = [controller_spec(name) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))

@@ -2,7 +2,7 @@
 survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agents.md``,
 "Guards").
 
-    quad-env guard-grid --seeds 100
+    quad-env guard-grid --eval-seeds 100
 """
 
 from __future__ import annotations

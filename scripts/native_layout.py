@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
     ap.add_argument("--include", default=None, help="the release's include directory (default: the installed wheel's)")
     ap.add_argument("--version", default=None, help="the release the headers belong to (default: the installed one)")
-    ap.add_argument("--cc", default=os.environ.get("CC", "cc"), help="C compiler (default $CC or cc)")
+    ap.add_argument("--cc", default=os.environ.get("CC", "cc"), help="C compiler ($CC if set)")
     args = ap.parse_args(argv)
     if args.include is None:
         import mujoco

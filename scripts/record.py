@@ -2,6 +2,7 @@
 
     quad-env record --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios nominal wind_constant_8.5 --out videos/
+    quad-env record --agents runs/<run>/final_model.zip        # the agent alone, on the nominal figure-8
     quad-env record --controllers linear_error --agents runs/<run>/final_model.zip \\
         --scenarios wind_constant_8.5 --strip docs/strip_wind.png --out videos/
 
@@ -10,19 +11,17 @@ the x-z plane) with the reference drawn in -- the target now (red sphere), the r
 4 s back and ahead (red dots) and the vehicle's trail (blue dots) -- and the time and tracking
 error written over it. The episode is the first fixed evaluation seed, so a video shows an
 episode the benchmark scored. ``--strip`` also writes one PNG with a row per controller and a
-column per time in ``--strip-times``.
+column per time in ``--strip-times``. Videos are named ``<controller or run>_<scenario>.mp4``.
 """
 
 from __future__ import annotations
 
 import os
-import shlex
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_scenarios, command_line, parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -34,15 +33,15 @@ from quad_env.bench.evaluation import eval_seeds
 
 
 def _policies(controllers: list[str], agents: list[str]) -> list[tuple[str, object]]:
+    """(name, policy) per baseline and saved agent; an agent is named after its run
+    (:func:`quad_env.bench.cli.agent_labels`), so two agents never share a video."""
     from baselines import make_controller
 
     out = [(name, make_controller(name)) for name in controllers]
     if agents:
         from agents.policy import load_policy
 
-        for path in agents:
-            policy = load_policy(path)
-            out.append((f"{policy.io.mode}_agent", policy))
+        out += [(label, load_policy(path)) for label, path in zip(agent_labels(agents), agents, strict=True)]
     return out
 
 
@@ -87,7 +86,8 @@ def write_mp4(frames: list[np.ndarray], path: Path, fps: int) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
-    ap.add_argument("--controllers", nargs="*", default=["linear_error"], help="baselines by name")
+    ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
+                    help="baselines by name (default: linear_error without --agents, none with them)")  # fmt: skip
     ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
     ap.add_argument("--scenarios", nargs="+", default=["nominal"], help="scenarios")
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
@@ -106,6 +106,11 @@ def main(argv: list[str] | None = None) -> None:
         help="times [s] of the strip's columns",
     )
     args = ap.parse_args(argv)
+    if args.controllers is None:
+        args.controllers = [] if args.agents else ["linear_error"]
+    args.scenarios = check_scenarios(ap, args.scenarios)
+    check_controllers(ap, args.controllers)
+    check_agents(ap, args.agents)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -122,7 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.strip:
         Image.fromarray(np.concatenate(rows, axis=0)).save(args.strip)
         print(f"wrote {args.strip}")
-    (out / "command.txt").write_text(shlex.join([sys.executable, *(argv if argv is not None else sys.argv)]) + "\n")
+    (out / "command.txt").write_text(command_line("record", argv) + "\n")
 
 
 if __name__ == "__main__":

@@ -1,22 +1,28 @@
-"""Train a PPO agent: a default agent kind, or a recorded configuration file.
+"""Train a PPO agent: a default agent kind, or a configuration file.
 
-    quad-env train --mode residual                    # the default residual agent (2M timesteps)
-    quad-env train --mode direct                      # the default direct agent (3M timesteps)
-    quad-env train --kind residual_mlp --seed 1       # another default kind (agents.registry.AGENTS)
-    quad-env train --config agents/configs/direct-mlp.yaml   # a recorded configuration
-    quad-env train --mode direct --set ppo.gamma=0.995 --set n_envs=256
+    quad-env train --kind residual                       # the default residual agent (2M timesteps)
+    quad-env train --kind direct                         # the default direct agent (3M timesteps)
+    quad-env train --kind residual_mlp --seed 1          # another default kind (agents.registry.AGENTS)
+    quad-env train --config experiments/agents/direct-mlp.yaml   # a recorded configuration
+    quad-env train --kind direct --set ppo.gamma=0.995 --set n_envs=256
+    quad-env train --kind residual --print-config        # the resolved setting as a config file
     quad-env train --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
 
-Options left unset take the agent kind's settings (or the config file's). Each run writes
-runs/{env}__{mode}__{seed}__{time}/ with its resolved config.yaml and command.txt (see
-agents/train.py); TensorBoard: ``tensorboard --logdir runs``.
+Options left unset take the agent kind's settings (or the config file's). Every argument is checked
+before anything is built: a wrong kind, field, ``--set`` key or scenario fails at once and leaves
+no run folder. PPO trains whole rollouts of n_steps x n_envs timesteps: ``--timesteps`` is rounded
+up to them, and the run says so. Each run writes runs/{env}__{kind}__{seed}__{time}/ with its
+resolved config.yaml and command.txt (a command that reruns it; see agents/train.py);
+TensorBoard: ``tensorboard --logdir runs``.
 """
 
 from __future__ import annotations
 
 import sys
 
-from agents.config import TrainConfig, apply_override
+import yaml
+
+from agents.config import TrainConfig, apply_override, check, resolve
 from agents.registry import ACTORS, AGENTS
 from agents.train import train
 from quad_env.bench.cli import parser
@@ -28,9 +34,8 @@ def main(argv: list[str] | None = None) -> None:
     d = TrainConfig.__dataclass_fields__
     ap = parser(__doc__)
     src = ap.add_mutually_exclusive_group()
-    src.add_argument("--mode", choices=["residual", "direct"], default=None,
-                     help="train the default agent of this mode (the kind of the same name)")  # fmt: skip
-    src.add_argument("--kind", choices=list(AGENTS), default=None, help="train this default agent kind")
+    src.add_argument("--kind", choices=list(AGENTS), default=None,
+                     help=f"train this default agent kind (default: {d['kind'].default})")  # fmt: skip
     src.add_argument("--config", default=None, metavar="FILE", help="train the resolved configuration in FILE")
     ap.add_argument("--env-id", default=None, help=f"registered env id (default {d['env_id'].default})")
     ap.add_argument("--timesteps", type=int, default=None, help=f"PPO timesteps (default: {_KIND} budget)")
@@ -55,12 +60,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--runs-dir", default=None, help=f"parent of the run directories (default {d['runs_dir'].default})")
     ap.add_argument("--resume", default=None, metavar="ZIP", help="checkpoint to continue from (same run directory)")
     ap.add_argument("--no-progress", action="store_true", help="no progress lines")
+    ap.add_argument("--print-config", action="store_true", help="print the resolved configuration (YAML) and exit")
     args = ap.parse_args(argv)
     fields: dict = {}
     if args.config is not None:
         fields = TrainConfig.from_file(args.config).to_dict()
-    elif args.kind or args.mode:
-        fields["agent"] = args.kind or args.mode
+    elif args.kind:
+        fields["kind"] = args.kind
     given = {"env_id": args.env_id, "total_timesteps": args.timesteps, "seed": args.seed,
              "scenario": args.train_scenario, "actor": args.actor, "n_envs": args.n_envs, "eval_freq": args.eval_freq,
              "checkpoint_freq": args.checkpoint_freq, "runs_dir": args.runs_dir,
@@ -70,8 +76,23 @@ def main(argv: list[str] | None = None) -> None:
         fields["progress_bar"] = False
     for assignment in args.set:
         apply_override(fields, assignment)
-    config = TrainConfig.from_dict(fields)
-    run_dir = train(config, resume=args.resume, command=[sys.executable, *(argv if argv is not None else sys.argv)])
+    try:
+        config = resolve(TrainConfig.from_dict(fields))
+        check(config)
+    except (TypeError, ValueError, KeyError) as e:
+        ap.error(str(e))
+    if args.print_config:
+        print(yaml.safe_dump(config.to_dict(), sort_keys=False), end="")
+        return
+    asked = fields.get("total_timesteps")
+    if asked is not None and asked != config.total_timesteps:
+        print(
+            f"--timesteps {asked:,}: PPO trains whole rollouts of {config.ppo['n_steps']} steps x {config.n_envs} "
+            f"envs, so this run trains {config.total_timesteps:,} timesteps (config.yaml says so)",
+            flush=True,
+        )
+    command = ["quad-env", "train", *(sys.argv[1:] if argv is None else argv)]
+    run_dir = train(config, resume=args.resume, command=command)
     print(run_dir)
 
 

@@ -103,7 +103,7 @@ def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
     with pytest.raises(ValueError, match="observer_taus to include"):
         TrainConfig(base="linear_error_observer_wide", observer_taus=(1.5,))
     with pytest.raises(ValueError, match="needs a residual agent"):
-        TrainConfig(mode="direct", base="linear_error_observer_wide")
+        TrainConfig(kind="direct", base="linear_error_observer_wide")
     with pytest.raises(ValueError, match="disturbance-observer design"):
         TrainConfig(base="pid")
     with pytest.raises(ValueError, match="unknown controller"):
@@ -236,26 +236,26 @@ def test_config_validation_and_yaml():
     with pytest.raises(ValueError):
         TrainConfig(seed=2_000_000)  # evaluation seeds are reserved
     with pytest.raises(ValueError):
-        TrainConfig(mode="hybrid")
+        TrainConfig(kind="hybrid")
     with pytest.raises(ValueError):
         TrainConfig(actor="disturbance", observer_taus=())
     with pytest.raises(ValueError, match="unknown actor"):
         TrainConfig(actor="feedback_isotropic")  # an actor no longer in the registry: a clear error
     with pytest.raises(ValueError, match="unknown agent kind"):
-        TrainConfig(agent="residual_guarded")
+        TrainConfig(kind="residual_guarded")
     with pytest.raises(ValueError, match="serves"):
-        TrainConfig(mode="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
+        TrainConfig(kind="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
     assert TrainConfig().actor == "isotropic" and TrainConfig().actor_net == ()  # linear actor
     with pytest.raises(ValueError, match="actor_init"):
         TrainConfig(actor="isotropic", actor_init="hand", observer_taus=(0.5,))  # hand gains are on 1.5 s
-    direct = TrainConfig(mode="direct")
+    direct = TrainConfig(kind="direct")
     assert direct.actor == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
     with pytest.raises(ValueError, match="privileged"):
-        TrainConfig(mode="direct", actor="all", privileged_critic=True)  # that actor would read it
+        TrainConfig(kind="direct", actor="all", privileged_critic=True)  # that actor would read it
     assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized_sparse"  # per-kind defaults
-    assert (direct.agent, direct.total_timesteps, TrainConfig().total_timesteps) == ("direct", 3_000_000, 2_000_000)
+    assert (direct.kind, direct.total_timesteps, TrainConfig().total_timesteps) == ("direct", 3_000_000, 2_000_000)
     with pytest.raises(TypeError, match="unknown TrainConfig fields"):
-        TrainConfig.from_dict({"mode": "direct", "n_env": 4})  # a typo in a config file is an error
+        TrainConfig.from_dict({"kind": "direct", "n_env": 4})  # a typo in a config file is an error
 
 
 @pytest.mark.slow
@@ -308,6 +308,23 @@ def test_rl_zoo_trains_by_id(tmp_path):
     assert list(tmp_path.rglob("quad_env-Track-v0.zip"))
 
 
+def test_batched_adapter_answers_sb3s_vecenv_queries():
+    """QuadSB3VecEnv's get_attr / set_attr / env_method reach the batch's own envs (SB3's callbacks
+    and rl-zoo3 call them), all or by index."""
+    from agents.vec import QuadSB3VecEnv
+    from agents.wrappers import TrainingTerms
+    from quad_env.vector import QuadVectorEnv
+
+    vec = QuadSB3VecEnv(QuadVectorEnv(3), AgentIO("direct", np.array([100.0, 100.0, 8.0]), 0.02),
+                        TrainingTerms(0.1, 0.0, 0.8))  # fmt: skip
+    assert vec.get_attr("ctrl_dt") == [0.02] * 3 and vec.get_attr("ctrl_dt", 1) == [0.02]
+    vec.set_attr("marker", 7, [0, 2])
+    assert vec.get_attr("marker", [0, 2]) == [7, 7] and not hasattr(vec.venv.envs[1], "marker")
+    assert vec.env_method("get_wrapper_attr", "ctrl_dt", indices=[1, 2]) == [0.02, 0.02]
+    assert vec.env_is_wrapped(gym.Wrapper) == [False] * 3
+    vec.close()
+
+
 def test_batched_adapter_equals_single_agent_envs():
     """QuadSB3VecEnv's one batched AgentIO gives what N AgentEnv-wrapped envs give, resets included."""
     from agents.vec import QuadSB3VecEnv
@@ -355,7 +372,7 @@ def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor):
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor=actor))
+    cfg = resolve(TrainConfig(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor=actor))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -385,7 +402,7 @@ def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_p
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(mode="direct", n_envs=4, runs_dir=str(tmp_path), actor="odd_isotropic"))
+    cfg = resolve(TrainConfig(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor="odd_isotropic"))
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -416,7 +433,7 @@ def test_entropy_bonus_schedule(tmp_path):
     """ppo.ent_coef = "lin_<value>": the bonus starts at value and decays linearly to 0."""
     from agents.train import train
 
-    cfg = TrainConfig(mode="direct", n_envs=8, total_timesteps=1024, runs_dir=str(tmp_path), eval_freq=0,
+    cfg = TrainConfig(kind="direct", n_envs=8, total_timesteps=1024, runs_dir=str(tmp_path), eval_freq=0,
                       checkpoint_freq=0, progress_bar=False, ppo={"ent_coef": "lin_0.01", "n_steps": 32,
                                                                   "batch_size": 128})  # fmt: skip
     run = train(cfg)

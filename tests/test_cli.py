@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -45,11 +46,14 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
     assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_tuned | " in text
     assert "| `linear_error_observer_tuned` |" in text and "## Budgets" in text
-    kind_of_run = script("benchmark").kind_of_run
-    with open(out / "training.csv") as f:  # a saved run's kind is found from its config
-        kinds = [row["mode"] for row in csv.DictReader(f) if kind_of_run(Path(row["model"]).parent) == row["mode"]]
-    assert sorted(kinds) == ["direct", "residual", "residual_mlp"]  # the quick preset's kinds
-    assert "| ppo_direct | nominal |" in text
+    from agents.policy import kind_of
+
+    with open(out / "training.csv") as f:  # each saved agent carries its kind; the folder is named by it
+        rows = list(csv.DictReader(f))
+    assert sorted(row["kind"] for row in rows) == ["residual", "residual_mlp"]  # the quick preset's kinds
+    for row in rows:
+        assert kind_of(row["model"]) == row["kind"] and f"__{row['kind']}__0__" in row["model"]
+        assert int(row["timesteps"]) == 8192  # 2048 asked: one rollout of 32 steps x 256 envs, as stated
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip
         assert (out / name).exists(), name
@@ -61,7 +65,7 @@ def test_benchmark_cli_tiny(tmp_path):
     gen = run("scripts/generalization.py", "--results", str(out), "--out", str(tmp_path / "gen"), "--eval-seeds", "1",
               "--jobs", "1", "--cells", "figure8:wind_constant_15.0", "circle:hard").stdout  # fmt: skip
     assert "| controller | figure8: wind_constant_15.0 | circle: hard |" in gen
-    assert "| `ppo_direct` (1 seeds) |" in gen and "| `kalman_adaptive` |" in gen
+    assert "| `ppo_residual` (1 seeds) |" in gen and "| `kalman_adaptive` |" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
     assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_residual_mlp` (1 seeds) |" in table
@@ -127,28 +131,13 @@ def test_guard_grid_cli_tiny():
     assert "(2.0, 6.0, 60.0)" in out and "without the tilt guard: hand observer 0 (" in out
 
 
-def test_every_recorded_config_is_a_valid_train_config():
-    """Every file of agents/configs loads as a TrainConfig and writes back unchanged (resolved: the
-    file names every setting), so a documented configuration cannot rot silently."""
-    import yaml
-
-    from agents.config import TrainConfig, resolve
-
-    files = sorted((ROOT / "agents" / "configs").glob("*.yaml"))
-    assert len(files) >= 30
-    for path in files:
-        saved = yaml.safe_load(path.read_text())
-        cfg = TrainConfig.from_file(path)
-        assert resolve(cfg).to_dict() == saved, path.name
-
-
 def test_experiments_cli_tiny(tmp_path):
     """One tiny experiment end to end from a config file: train, evaluate, the summary row, the
     jsonl record (one evaluation seed of the nominal figure-8, 1024 timesteps: it flies or fails,
     and the record says which)."""
     import json
 
-    proc = run("scripts/experiments.py", "agents/configs/direct-isotropic.yaml", "--timesteps", "1024",
+    proc = quad_env_command("experiments", "experiments/agents/direct-isotropic.yaml", "--timesteps", "1024",
                "--eval-seeds", "1", "--set", "n_envs=8", "--set", "ppo.batch_size=256",
                "--runs-dir", str(tmp_path))  # fmt: skip
     assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
@@ -156,8 +145,10 @@ def test_experiments_cli_tiny(tmp_path):
     cfg = yaml_load(Path(row["run_dir"]) / "config.yaml")
     assert (row["seed"], row["timesteps"], cfg["n_envs"], cfg["ppo"]["batch_size"]) == (0, 1024, 8, 256)
     assert len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] == int(row["failed"][0])
-    listed = run("scripts/experiments.py", "--list").stdout.split()
-    assert "agents/configs/direct-isotropic.yaml" in listed
+    listed = quad_env_command("experiments", "--list").stdout.split()
+    assert "experiments/agents/direct-isotropic.yaml" in listed and len(listed) >= 50
+    rerun = shlex.split((Path(row["run_dir"]) / "command.txt").read_text())
+    assert rerun[:4] == ["quad-env", "train", "--config", "experiments/agents/direct-isotropic.yaml"]
 
 
 def yaml_load(path: Path) -> dict:
@@ -166,49 +157,77 @@ def yaml_load(path: Path) -> dict:
     return yaml.safe_load(path.read_text())
 
 
-def test_every_agent_kind_is_found_from_its_resolved_config(tmp_path):
-    """benchmark.kind_of_run (what --agents labels a saved run with): every kind's own resolved
-    config maps back to that kind; a run saved before agent kinds and guards existed (actor_inputs,
-    no guard key) to the kind it was; a run of another configuration to its directory name."""
+@pytest.mark.parametrize("kind", ["direct", "residual_mlp"])
+def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, kind):
+    """``train --kind <k>`` with a tiny budget trains the registry kind, setting for setting, in a
+    folder named by the kind; the budget is rounded up to whole rollouts and the output says so;
+    ``command.txt`` is a command that, run as it stands, trains the same configuration again."""
     import yaml
 
     from agents.config import TrainConfig, resolve
 
-    benchmark = script("benchmark")
-    for kind in benchmark.KINDS:
-        run_dir = tmp_path / kind
-        run_dir.mkdir()
-        cfg = resolve(benchmark.kind_config(kind, 3, 1000, None))
-        (run_dir / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
-        assert benchmark.kind_of_run(run_dir) == kind
-    old = resolve(TrainConfig(agent="direct")).to_dict()
-    old["actor_inputs"] = old.pop("actor")
-    del old["agent"], old["guard"]
-    old.update(normalize_reward=True, torch_threads=1)
-    (tmp_path / "old").mkdir()
-    (tmp_path / "old" / "config.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
-    assert benchmark.kind_of_run(tmp_path / "old") == "direct"
-    other = TrainConfig.from_file(ROOT / "agents" / "configs" / "direct-odd.yaml").to_dict()
-    (tmp_path / "odd").mkdir()
-    (tmp_path / "odd" / "config.yaml").write_text(yaml.safe_dump(other, sort_keys=False))
-    assert benchmark.kind_of_run(tmp_path / "odd") == "odd"
-
-
-@pytest.mark.parametrize("mode", ["direct", "residual"])
-def test_train_cli_trains_the_default_agent_of_its_mode(tmp_path, mode):
-    """``train --mode <m>`` with no other option but a tiny budget trains the benchmark's default
-    agent of that mode: its saved, resolved config is the registry kind's, setting for setting."""
-    import yaml
-
-    from agents.config import TrainConfig, resolve
-
-    run("scripts/train.py", "--mode", mode, "--timesteps", "1024", "--runs-dir", str(tmp_path), "--no-progress")
-    (run_dir,) = tmp_path.iterdir()
+    runs = tmp_path / "runs"
+    proc = quad_env_command("train", "--kind", kind, "--timesteps", "1000", "--runs-dir", str(runs), "--no-progress",
+                            "--checkpoint-freq", "0", "--eval-freq", "0")  # fmt: skip
+    (run_dir,) = runs.iterdir()
+    assert f"__{kind}__0__" in run_dir.name
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
-    want = resolve(TrainConfig(agent=mode)).to_dict()
+    want = resolve(TrainConfig(kind=kind)).to_dict()
     differ = {k for k in want if saved[k] != want[k]}
-    assert differ == {"total_timesteps", "runs_dir", "progress_bar"}, differ
-    assert want["total_timesteps"] == script("benchmark").PRESETS["full"].timesteps[mode]
+    assert differ == {"total_timesteps", "runs_dir", "progress_bar", "eval_freq", "checkpoint_freq"}, differ
+    rollout = saved["ppo"]["n_steps"] * saved["n_envs"]
+    assert saved["total_timesteps"] == rollout  # 1000 asked: one whole rollout
+    assert "--timesteps 1,000: PPO trains whole rollouts" in proc.stdout and f"{rollout:,} timesteps" in proc.stdout
+    assert want["total_timesteps"] >= script("benchmark").PRESETS["full"].timesteps[kind]
+    command = shlex.split((run_dir / "command.txt").read_text())
+    assert command[:2] == ["quad-env", "train"]
+    quad_env_command(*command[1:])
+    second = next(d for d in runs.iterdir() if d != run_dir)
+    assert yaml.safe_load((second / "config.yaml").read_text()) == saved
+
+
+def test_a_saved_zip_loads_on_its_own_and_outputs_are_named_by_run(tmp_path):
+    """A ``final_model.zip`` copied out of its run folder loads and flies the same; two agents of one
+    kind get a video each, named by their runs, and no baseline nobody asked for."""
+    import numpy as np
+
+    from agents.policy import kind_of, load_policy
+
+    runs = tmp_path / "runs"
+    for seed in ("0", "1"):
+        quad_env_command("train", "--kind", "direct", "--timesteps", "1", "--seed", seed, "--runs-dir", str(runs),
+                         "--no-progress", "--checkpoint-freq", "0", "--eval-freq", "0",
+                         "--set", "n_envs=8")  # fmt: skip
+    a, b = sorted(runs.iterdir())
+    alone = tmp_path / "elsewhere" / "mine.zip"
+    alone.parent.mkdir()
+    alone.write_bytes((a / "final_model.zip").read_bytes())
+    original, copied = load_policy(a / "final_model.zip"), load_policy(alone)
+    obs = np.random.default_rng(0).normal(size=(4, 23)).astype(np.float32)
+    assert np.array_equal(original.predict(obs)[0], copied.predict(obs)[0]) and kind_of(alone) == "direct"
+    assert copied.name == "mine" and original.name == a.name
+    videos = tmp_path / "videos"
+    quad_env_command("record", "--agents", str(a / "final_model.zip"), str(b / "final_model.zip"), "--seconds", "0.1",
+                     "--width", "64", "--height", "48", "--out", str(videos))  # fmt: skip
+    assert sorted(p.name for p in videos.glob("*.mp4")) == sorted(f"{d.name}_nominal.mp4" for d in (a, b))
+    out = tmp_path / "eval"
+    quad_env_command("evaluate", "--agents", str(alone), "--scenarios", "nominal", "--eval-seeds", "1", "--no-plots",
+                     "--out", str(out))  # fmt: skip
+    assert [line.split(" | ")[0] for line in (out / "summary.md").read_text().splitlines()[2:]] == ["| mine"]
+
+
+def test_a_missing_model_fails_at_once_naming_its_path(tmp_path):
+    """``evaluate --agents`` of a path that is not there: exit 2 within 2 s, the path in the message,
+    no output folder and no baseline run first."""
+    import time
+
+    exe = Path(sys.executable).with_name("quad-env")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(exe), "evaluate", "--agents", "runs/nope/final_model.zip", "--out", str(tmp_path / "e")],
+                          capture_output=True, text=True, cwd=ROOT, env=env)  # fmt: skip
+    assert time.perf_counter() - t0 < 2.0
+    assert proc.returncode == 2 and "runs/nope/final_model.zip" in proc.stderr and not (tmp_path / "e").exists()
 
 
 def test_envelope_cli_tiny_and_resumed(tmp_path):
@@ -227,41 +246,6 @@ def test_envelope_cli_tiny_and_resumed(tmp_path):
     assert "reused" in again.stdout and (out / "envelope.md").read_text() == text
 
 
-def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch):
-    """Each script's parser (built by quad_env.bench.cli.parser): every option has a help text, and the
-    shared flags mean one thing (--eval-seeds and --jobs are numbers, --out a directory default)."""
-    import argparse
-
-    seen: dict[str, argparse.ArgumentParser] = {}
-
-    def capture(self, args=None, namespace=None):
-        raise _ParsedError(self)
-
-    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
-    names = sorted(p.stem for p in (ROOT / "scripts").glob("*.py") if p.stem not in ("__init__", "cli"))  # cli: below
-    for name in names:
-        mod = script(name)
-        try:
-            mod.main([])
-        except _ParsedError as parsed:
-            seen[name] = parsed.parser
-    assert set(seen) == set(names)
-    for name, p in seen.items():
-        assert p.formatter_class.__name__ == "HelpFormatter", name
-        for action in p._actions:
-            if action.option_strings and action.dest != "help":
-                assert action.help, (name, action.option_strings)
-            if "--eval-seeds" in action.option_strings or "--jobs" in action.option_strings:
-                assert action.type is int, (name, action.option_strings)
-            assert not {"--episodes", "--workers", "--agent", "--from"} & set(action.option_strings), name
-
-
-class _ParsedError(Exception):
-    def __init__(self, parser) -> None:
-        super().__init__("parsed")
-        self.parser = parser
-
-
 #: What each README command gets appended in the test (argparse: a later flag wins), so that
 #: it runs with a tiny budget; a script the README shows that is missing here fails the test.
 TINY = {
@@ -273,12 +257,15 @@ TINY = {
                      "--crash-seeds", "0", "--no-envelope", "--kinds", "direct"],
     "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8"],
     "tune.py": ["--trials", "2", "--tune-seeds", "1", "--jobs", "1"],
+    "rl_zoo3.ppo": ["-n", "512", "--eval-freq", "-1", "--hyperparams", "n_envs:2", "n_steps:256", "batch_size:256"],
+    "rl_zoo3.sac": ["-n", "300", "--eval-freq", "-1", "--hyperparams", "learning_starts:100"],
 }  # fmt: skip
 
 
 def readme_commands() -> list[list[str]]:
-    """The ``quad-env ...`` and ``python scripts/...`` commands of the README's bash blocks, split
-    into arguments, each as (module file, arguments): ``quad-env train X`` is ("train.py", ["train", "X"])."""
+    """The ``quad-env ...`` and ``python -m rl_zoo3.train ...`` commands of the README's bash blocks,
+    split into arguments, each as (key, arguments): ``quad-env train X`` is ("train.py", ["train",
+    "X"]), ``python -m rl_zoo3.train --algo sac ...`` ("rl_zoo3.sac", ["-m", "rl_zoo3.train", ...])."""
     import re
     import shlex
 
@@ -289,9 +276,9 @@ def readme_commands() -> list[list[str]]:
     for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
         for line in block.splitlines():
             line = line.split("  #")[0].strip()
-            if line.startswith("python scripts/"):
+            if line.startswith("python -m rl_zoo3.train"):
                 args = shlex.split(line)[1:]
-                out.append((Path(args[0]).name, args))
+                out.append((f"rl_zoo3.{args[args.index('--algo') + 1]}", args))
             elif line.startswith("quad-env "):
                 args = shlex.split(line)[1:]
                 out.append((COMMANDS[args[0]][0] + ".py", args))
@@ -315,7 +302,10 @@ def test_every_readme_command_runs_with_a_tiny_budget(tmp_path):
             extra += ["--out", str(tmp_path / f"out{k}")]
         if name == "tune.py":  # never the package's own tuned settings
             extra += ["--tuned-dir", str(tmp_path / f"tuned{k}")]
-        (run if cmd[0].startswith("scripts/") else quad_env_command)(*cmd, *TINY[name], *extra)
+        if name.startswith("rl_zoo3."):
+            require("rl_zoo3")
+            extra += ["--log-folder", str(tmp_path / f"zoo{k}")]
+        (run if cmd[0] == "-m" else quad_env_command)(*cmd, *TINY[name], *extra)
         if name == "train.py" and run_dir is None:
             run_dir = next(runs.iterdir())
 
@@ -335,9 +325,10 @@ def test_the_console_script_dispatches_every_command():
     assert proc.returncode == 2 and "unknown command" in proc.stderr
 
 
-def test_a_wheel_carries_the_console_script_the_commands_and_the_configs(tmp_path):
+def test_a_wheel_carries_the_console_script_the_commands_and_no_experiments(tmp_path):
     """A non-editable install gets the CLI: the wheel holds the ``quad-env`` entry point, every
-    command module (as quad_env_scripts) and the recorded configurations and hyperparameters."""
+    command module (as quad_env_scripts), the hyperparameters and the tuned settings; the recorded
+    experiments stay in the repository."""
     import zipfile
 
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
@@ -348,9 +339,8 @@ def test_a_wheel_carries_the_console_script_the_commands_and_the_configs(tmp_pat
     assert "quad-env = quad_env_scripts.cli:main" in zipfile.ZipFile(wheel).read(entry).decode()
     for module in ("cli", "train", "benchmark", "evaluate", "record", "envelope"):
         assert f"quad_env_scripts/{module}.py" in names
-    configs = {Path(n).name for n in names if n.startswith("agents/configs/")}
-    assert configs == {p.name for p in (ROOT / "agents" / "configs").glob("*.yaml")}
-    assert "agents/hyperparams/ppo.yml" in names
+    assert not [n for n in names if n.startswith(("experiments/", "agents/configs/"))]  # the archive stays out
+    assert "agents/hyperparams/ppo.yml" in names and "baselines/tuned/kalman_adaptive.json" in names
 
 
 def test_the_readme_python_example_runs_and_prints_what_it_says():

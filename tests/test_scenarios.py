@@ -141,7 +141,7 @@ def test_hard_is_the_documented_composition():
     hard = make_scenario("hard")
     assert isinstance(hard, Compose) and hard.needs_motor_lag
     names = [p.name for p in hard.parts]
-    assert names == ["payload", "motor_lag", "wind", "quadratic_drag", "noise", "delay"]
+    assert names == ["payload", "motor_lag", "wind_dryden_8.5", "quadratic_drag", "noise", "delay"]
     assert (hard.parts[0].quantity, hard.parts[0].factor) == ("mass", 1.3)
     u = hover("hard").unwrapped
     assert u.fx.mass_scale == pytest.approx(1.3) and u.fx.action_delay == 1 and u.fx.motor_lag == (0.03, 0.06)

@@ -2,7 +2,7 @@
 # the batched env: N = 512 envs x 32 steps = 16384 samples per rollout, 8 minibatches x 5 epochs =
 # 40 Adam steps per rollout at lr 1e-3 (fewer, smaller steps leave the linear actor's gains short
 # of what tracking needs). An entropy bonus keeps the exploration noise from collapsing before the
-# agent flies whole episodes. The runs behind these numbers: docs/agent-experiments.md.
+# agent flies whole episodes. The runs behind these numbers: docs/agents.md.
 # The actor is linear (TrainConfig.actor_net); the critic 128 x 128.
 quad_env/Track-v1: &direct
   n_timesteps: !!float 3e6

@@ -11,6 +11,10 @@ seeds (a count of the fixed ones), ``--scenarios`` evaluation scenarios or suite
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -27,3 +31,58 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 def parser(doc: str | None) -> argparse.ArgumentParser:
     """An argument parser with :class:`HelpFormatter` and ``doc`` as its description."""
     return argparse.ArgumentParser(description=doc, formatter_class=HelpFormatter)
+
+
+def command_line(name: str, argv: Sequence[str] | None) -> str:
+    """The ``quad-env <name> ...`` command that reruns this invocation (``argv``: the arguments after
+    the command name; None: ``sys.argv[1:]``), for a run's ``command.txt``."""
+    return shlex.join(["quad-env", name, *(sys.argv[1:] if argv is None else argv)])
+
+
+def check_scenarios(ap: argparse.ArgumentParser, names: Sequence[str]) -> list[str]:
+    """The scenarios of ``names`` (suites expanded); an unknown one is a usage error (exit 2) with
+    the choices listed, before any work starts."""
+    from quad_env.scenarios import expand_scenarios, make_scenario
+
+    out = expand_scenarios(names)
+    for name in out:
+        try:
+            make_scenario(name)
+        except ValueError as e:
+            ap.error(str(e))
+    return out
+
+
+def check_controllers(ap: argparse.ArgumentParser, names: Sequence[str]) -> list[str]:
+    """``names`` if each is a baseline (:data:`baselines.CONTROLLERS`), else a usage error listing them."""
+    from baselines import CONTROLLERS
+
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown:
+        ap.error(f"unknown controllers {unknown}; choose from {sorted(CONTROLLERS)}")
+    return list(names)
+
+
+def check_agents(ap: argparse.ArgumentParser, paths: Sequence[str]) -> list[str]:
+    """``paths`` if each is a file (a saved agent's zip), else a usage error naming the missing one."""
+    missing = [p for p in paths if not Path(p).is_file()]
+    if missing:
+        ap.error(f"no saved agent at {', '.join(missing)}")
+    return list(paths)
+
+
+def agent_labels(paths: Sequence[str]) -> list[str]:
+    """One distinct label per saved agent: its run folder's name (a zip named like the files a run
+    saves, ``final_model.zip``, ``best_model.zip`` or a checkpoint), else the zip's own name; labels
+    that would repeat get ``-2``, ``-3``, ... so no two agents share an output file."""
+    run_files = ("final_model", "best_model")
+    out: list[str] = []
+    for p in map(Path, paths):
+        in_run = p.stem in run_files or p.parent.name == "checkpoints"
+        label = (p.parent.parent if p.parent.name == "checkpoints" else p.parent).name if in_run else p.stem
+        base, k = label or p.stem, 2
+        label = base
+        while label in out:
+            label, k = f"{base}-{k}", k + 1
+        out.append(label)
+    return out

@@ -177,7 +177,7 @@ def _record(name: str, scenario: str, seed: int, times: list, pos: list, ref: li
     rmse = float(np.sqrt(np.mean(window**2))) if len(window) else math.nan
     return EpisodeRecord(
         controller=name,
-        scenario=scenario,
+        scenario=str(scenario),  # a Scenario object is recorded by its name
         seed=seed,
         rmse=rmse,
         max_error=float(window.max()) if len(window) else math.nan,
@@ -204,7 +204,7 @@ def evaluate(
     progress: bool = False,
 ) -> list[EpisodeRecord]:
     """Evaluate one policy on each scenario over the fixed evaluation seeds (in this process; the
-    seeds of a scenario as one batch where the policy takes batches, :func:`_episodes`)."""
+    seeds of a scenario as one batch where the policy takes batches, :func:`run_episodes`)."""
     scenarios, records = list(scenarios), []
     bar = progress_bar(len(scenarios) * n_episodes, f"eval {name}", progress)
     for scenario in scenarios:

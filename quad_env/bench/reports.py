@@ -14,30 +14,7 @@ from typing import Any
 import numpy as np
 
 from quad_env.bench.evaluation import EpisodeRecord
-from quad_env.bench.stats import SummaryRow, summarize
-
-
-def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:
-    if math.isnan(ci):
-        return f"{mean * scale:.{digits}f}"
-    return f"{mean * scale:.{digits}f} ± {ci * scale:.{digits}f}"
-
-
-def to_markdown(rows: Sequence[SummaryRow]) -> str:
-    """Markdown table: RMSE and max error in cm (mean ± 95 % CI), CVaR, failures, saturation."""
-    lines = [
-        "| controller | scenario | episodes | RMSE [cm] | max error [cm] | CVaR20 RMSE [cm] | failed | "
-        "saturation | effort |",
-        "|---|---|---:|---:|---:|---:|---|---:|---:|",
-    ]
-    for r in rows:
-        failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
-        lines.append(
-            f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
-            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
-            f"{r.saturation:.3f} | {r.effort:.3g} |"
-        )
-    return "\n".join(lines) + "\n"
+from quad_env.bench.stats import SummaryRow, summarize, to_markdown
 
 
 @contextlib.contextmanager

@@ -63,12 +63,48 @@ class SummaryRow:
     effort: float
 
 
-def summarize(records: Sequence[EpisodeRecord]) -> list[SummaryRow]:
-    """One row per (controller, scenario), in first-seen order."""
+def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:
+    if math.isnan(ci):
+        return f"{mean * scale:.{digits}f}"
+    return f"{mean * scale:.{digits}f} ± {ci * scale:.{digits}f}"
+
+
+def to_markdown(rows: Sequence[SummaryRow]) -> str:
+    """Markdown table: RMSE and max error in cm (mean ± 95 % CI), CVaR, failures, saturation."""
+    lines = [
+        "| controller | scenario | episodes | RMSE [cm] | max error [cm] | CVaR20 RMSE [cm] | failed | "
+        "saturation | effort |",
+        "|---|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
+    for r in rows:
+        failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
+        lines.append(
+            f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
+            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
+            f"{r.saturation:.3f} | {r.effort:.3g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+class Summary(list):
+    """The rows of :func:`summarize` (a list of :class:`SummaryRow`, in metres and fractions), which
+    prints as the CLI's table in cm (:func:`to_markdown`)."""
+
+    def to_markdown(self) -> str:
+        """The markdown table (RMSE and max error in cm, mean ± 95 % CI, CVaR, failures)."""
+        return to_markdown(self)
+
+    def __str__(self) -> str:
+        return to_markdown(self)
+
+
+def summarize(records: Sequence[EpisodeRecord]) -> Summary:
+    """One row per (controller, scenario), in first-seen order; ``print`` shows them as a table in cm,
+    the rows keep SI units (``row.rmse`` [m])."""
     groups: dict[tuple[str, str], list[EpisodeRecord]] = {}
     for r in records:
         groups.setdefault((r.controller, r.scenario), []).append(r)
-    rows = []
+    rows = Summary()
     for (ctrl, scen), rs in groups.items():
         rm, rci = mean_ci95([r.rmse for r in rs])
         mm, mci = mean_ci95([r.max_error for r in rs])

@@ -1,0 +1,237 @@
+"""The command-line tools without a subprocess (fast tier): options, validation before any work,
+the recorded experiments, the defaults a kind prints."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT, script
+
+EXPERIMENTS = sorted((ROOT / "experiments" / "agents").glob("*.yaml"))
+
+
+class _ParsedError(Exception):
+    def __init__(self, parser) -> None:
+        super().__init__("parsed")
+        self.parser = parser
+
+
+def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch):
+    """Each script's parser (built by quad_env.bench.cli.parser): every option has a help text, and the
+    shared flags mean one thing (--eval-seeds and --jobs are numbers, --out a directory default)."""
+    seen: dict[str, argparse.ArgumentParser] = {}
+
+    def capture(self, args=None, namespace=None):
+        raise _ParsedError(self)
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
+    names = sorted(p.stem for p in (ROOT / "scripts").glob("*.py") if p.stem not in ("__init__", "cli"))  # cli: below
+    for name in names:
+        mod = script(name)
+        try:
+            mod.main([])
+        except _ParsedError as parsed:
+            seen[name] = parsed.parser
+    assert set(seen) == set(names)
+    for name, p in seen.items():
+        assert p.formatter_class.__name__ == "HelpFormatter", name
+        for action in p._actions:
+            if action.option_strings and action.dest != "help":
+                assert action.help, (name, action.option_strings)
+            if action.help and action.default not in (None, False, argparse.SUPPRESS) and action.option_strings:
+                assert "(default" not in action.help, (name, action.option_strings)  # the formatter adds it once
+            if "--eval-seeds" in action.option_strings or "--jobs" in action.option_strings:
+                assert action.type is int, (name, action.option_strings)
+            assert not {"--episodes", "--workers", "--agent", "--from"} & set(action.option_strings), name
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_every_recorded_experiment_loads_and_validates(path):
+    """Each file under experiments/agents is a config ``train --config`` runs: it loads, resolves
+    and passes every check a run makes before it starts."""
+    from agents.config import TrainConfig, check, resolve
+
+    config = resolve(TrainConfig.from_file(path))
+    check(config)
+    assert config.kind in ("residual", "residual_mlp", "direct", "direct_randomized")
+
+
+def test_the_archive_is_outside_the_packages():
+    assert len(EXPERIMENTS) >= 50
+    assert len(list((ROOT / "agents").glob("configs/*.yaml"))) <= 10
+
+
+@pytest.mark.parametrize("kind", ["residual", "residual_mlp", "direct", "direct_randomized"])
+def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, tmp_path):
+    """``train --kind K --print-config`` prints the kind's resolved setting; that file, given to
+    ``train --config``, is the same configuration (every value stated once: no copy of the policy's
+    log std or actor widths inside ``ppo``)."""
+    from agents.config import TrainConfig, resolve
+
+    train = script("train")
+    train.main(["--kind", kind, "--print-config"])
+    printed = yaml.safe_load(capsys.readouterr().out)
+    assert printed == resolve(TrainConfig(kind=kind)).to_dict()
+    assert "log_std_init" not in printed["ppo"]["policy_kwargs"] and "pi" not in printed["ppo"]["policy_kwargs"].get(
+        "net_arch", {}
+    )
+    path = tmp_path / "mine.yaml"
+    path.write_text(yaml.safe_dump(printed))
+    train.main(["--config", str(path), "--print-config"])
+    assert yaml.safe_load(capsys.readouterr().out) == printed
+
+
+def test_timesteps_are_whole_rollouts():
+    from agents.config import TrainConfig, resolve
+
+    assert resolve(TrainConfig(kind="direct", total_timesteps=8192)).total_timesteps == 16_384  # 32 x 512
+    assert resolve(TrainConfig(kind="residual", total_timesteps=8192)).total_timesteps == 8192  # 32 x 256
+    assert resolve(TrainConfig(kind="residual")).total_timesteps == 2_007_040  # what PPO always trained
+
+
+#: (command, arguments) that must fail before any work: argparse's exit 2, no folder left behind.
+BAD = [
+    ("train", ["--set", "ppo.gama=0.9"]),
+    ("train", ["--set", "n_env=4"]),
+    ("train", ["--train-scenario", "windy"]),
+    ("train", ["--set", "env_kwargs.foo=1"]),
+    ("train", ["--set", "kind=residual_guarded"]),
+    ("train", ["--env-id", "quad_env/Nope-v0"]),
+    ("evaluate", ["--controllers", "lqr"]),
+    ("evaluate", ["--agents", "runs/nope/final_model.zip"]),
+    ("evaluate", ["--scenarios", "windy"]),
+    ("benchmark", ["--scenarios", "windy"]),
+    ("benchmark", ["--train-scenario", "windy"]),
+    ("benchmark", ["--agents", "runs/nope/final_model.zip"]),
+    ("record", ["--controllers", "lqr"]),
+    ("record", ["--scenarios", "payload+windy"]),
+    ("envelope", ["--agents", "runs/nope/final_model.zip"]),
+    ("envelope", ["--controllers", "lqr"]),
+    ("experiments", ["experiments/agents/nope.yaml"]),
+    ("tune", ["--controllers", "lqr"]),
+]
+
+
+@pytest.mark.parametrize(("command", "args"), BAD, ids=[f"{c} {' '.join(a)}" for c, a in BAD])
+def test_a_bad_argument_fails_before_any_work(command, args, tmp_path, capsys, monkeypatch):
+    from quad_env_scripts.cli import COMMANDS
+
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "out"
+    where = {
+        "train": ["--runs-dir", str(out)],
+        "benchmark": ["--out", str(out), "--runs-dir", str(out)],
+        "experiments": ["--runs-dir", str(out)],
+        "tune": ["--out", str(out), "--tuned-dir", str(out)],
+    }
+    mod = script(COMMANDS[command][0])
+    with pytest.raises(SystemExit) as e:
+        mod.main([*args, *where.get(command, ["--out", str(out)])])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and not out.exists()
+    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded"):
+        if any(word in a for a in args):
+            assert word in err  # the message names what was wrong
+
+
+def test_agent_labels_are_distinct_and_name_the_run():
+    from quad_env.bench.cli import agent_labels
+
+    paths = ["runs/a/final_model.zip", "runs/b/final_model.zip", "runs/a/checkpoints/rl_model_8_steps.zip",
+             "x/mine.zip", "y/mine.zip", "runs/a/final_model.zip"]  # fmt: skip
+    assert agent_labels(paths) == ["a", "b", "a-2", "mine", "mine-2", "a-3"]
+
+
+def test_an_older_runs_config_upgrades_to_its_kind():
+    """A config.yaml written before kinds had one name (``agent`` and ``mode``), with the policy's
+    log std and actor widths copied into ``ppo``: it loads as today's fields, the same agent."""
+    from agents.config import TrainConfig, policy_kwargs, resolve, upgrade
+
+    today = resolve(TrainConfig(kind="direct"))
+    old = today.to_dict()
+    del old["kind"]
+    old.update(agent="direct", mode="direct", normalize_reward=True)
+    old["ppo"]["policy_kwargs"] = {**old["ppo"]["policy_kwargs"], "log_std_init": -1.5,
+                                   "net_arch": {"pi": [], "vf": [128, 128]}}  # fmt: skip
+    back = TrainConfig.from_dict(upgrade(old))
+    assert back.to_dict() == today.to_dict() and policy_kwargs(back) == policy_kwargs(today)
+    older = {k: v for k, v in old.items() if k not in ("agent", "guard", "base")}  # before kinds and guards
+    assert TrainConfig.from_dict(upgrade(older)).kind == "direct"
+
+
+def documented_commands() -> list[tuple[str, list[str]]]:
+    """Every ``quad-env ...`` command the README, docs/ and the commands' ``--help`` examples show:
+    (where, arguments after ``quad-env``), placeholders left in (``runs/<run>``, ``FILE``, ...)."""
+    import shlex
+
+    found: list[tuple[str, str]] = []
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = path.read_text()
+        for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
+            found += [(path.name, line) for line in block.replace("\\\n", " ").splitlines()]
+        found += [(path.name, m) for m in re.findall(r"`(quad-env [^`]+)`", text.replace("\n", " "))]
+    for path in sorted((ROOT / "scripts").glob("*.py")):
+        doc = path.read_text().split('"""')[1].replace("\\\\\n", " ")  # a continued line, as written in source
+        found += [(path.name, line) for line in doc.replace("\\\n", " ").splitlines()]
+    out = []
+    for where, line in found:
+        line = line.split("  #")[0].split(" # ")[0].strip()
+        if line.startswith("quad-env"):
+            out.append((where, shlex.split(line)[1:]))
+    return out
+
+
+#: Names in documented paths that stand for the reader's own (``runs/<run>/...``, ``FILE``).
+PLACEHOLDER = re.compile(r"<[a-z]+>|^(FILE|DIR|NAME|ZIP)(\.yaml)?$")
+
+
+def test_every_documented_command_parses_and_names_what_exists(monkeypatch):
+    """Each documented command is valid for its command's parser (no flag that does not exist, no
+    bad choice or type), and every scenario, controller, kind and file it names exists (paths with
+    placeholders aside); the README's commands also run, tiny, in tests/test_cli.py."""
+    from baselines import CONTROLLERS
+    from quad_env.scenarios import expand_scenarios, make_scenario
+    from quad_env_scripts.cli import COMMANDS
+
+    commands = documented_commands()
+    assert len(commands) >= 60
+
+    def capture(self, args=None, namespace=None):
+        ns, rest = original(self, args, namespace)
+        if rest:
+            self.error(f"unrecognized arguments: {' '.join(rest)}")
+        raise _ParsedError(ns)
+
+    original = argparse.ArgumentParser.parse_known_args
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", capture)
+    for where, args in commands:
+        if not args or args[0].startswith("-"):
+            continue  # quad-env --help
+        assert args[0] in COMMANDS, (where, args)
+        if "--help" in args:
+            continue
+        mod = script(COMMANDS[args[0]][0])
+        try:
+            mod.main(args[1:])
+        except _ParsedError as done:
+            ns = vars(done.parser)
+        except SystemExit as e:
+            raise AssertionError(f"{where}: quad-env {' '.join(args)} does not parse") from e
+        else:
+            raise AssertionError(f"{where}: quad-env {' '.join(args)} ran instead of stopping at its parser")
+        for sc in ns.get("scenarios") or []:
+            for name in expand_scenarios([sc]):
+                make_scenario(name)
+        if args[0] != "tune":
+            for c in ns.get("controllers") or []:
+                assert c in CONTROLLERS, (where, args, c)
+        for key in ("config", "agents", "resume"):
+            value = ns.get(key)
+            for p in [value] if isinstance(value, str) else value or []:
+                if not PLACEHOLDER.search(Path(p).name) and "<" not in p:
+                    assert (ROOT / p).exists(), (where, args, p)
