@@ -130,10 +130,10 @@ class AgentIO:
         self.guard = bool(guard)
         self.vz_bandwidth = float(vz_bandwidth)
         limits = SETPOINT_LIMITS if self.guard else None
-        self.base_name = str(base)
-        self.design = base_design(self.base_name, ctrl_dt, vz_bandwidth) if mode == "residual" else None
-        self.base = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
-                     if mode == "residual" and self.design is None else None)  # fmt: skip
+        self.base = str(base)  # the name (TrainConfig.base); the objects it stands for: design / law
+        self.design = base_design(self.base, ctrl_dt, vz_bandwidth) if mode == "residual" else None
+        self.law = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
+                    if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
         if self.design is not None:
             self._design_cols = design_columns(self.design, self.observer_taus)
@@ -180,7 +180,7 @@ class AgentIO:
             "history": self.history,
             "privileged": self.privileged,
             "guard": self.guard,
-            "base": self.base_name,
+            "base": self.base,
         }
 
     def obs_dim(self, env_dim: int) -> int:
@@ -267,7 +267,7 @@ class AgentIO:
             v = self.design.command(raw, self.observer.d_hat[:, self._design_cols]) + self.scale * a
             self.design.guard(v, raw)
         else:
-            base, _ = self.base.predict(self._raw)
+            base, _ = self.law.predict(self._raw)
             v = base + self.scale * a
         if self.guard and self.design is None:
             guard_tilt(v, self._raw, GUARD_TILT)

@@ -456,7 +456,7 @@ def main(argv: list[str] | None = None) -> None:
                                        for k, v in timesteps.items()}  # fmt: skip
         for k in kinds:
             if timesteps[k] != asked[k]:
-                print(f"{k}: {asked[k]:,} timesteps asked, {timesteps[k]:,} trained (whole PPO rollouts)", flush=True)
+                print(f"{k}: {asked[k]:,} timesteps asked, {timesteps[k]:,} run (whole PPO rollouts)", flush=True)
     episodes = args.eval_seeds or preset.episodes
     scenarios = expand_scenarios(args.scenarios) if args.scenarios else list(preset.scenarios)
     out = Path(args.out or f"results/benchmark_{'full' if args.full else 'quick'}")

@@ -77,11 +77,11 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     out = tmp_path / "bench"
     proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
                "--scenarios", "nominal", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--jobs", "2", "--backend", "ray")  # fmt: skip
-    assert proc.stdout.count("trained ") == 3  # the quick preset's agent kinds, as their Ray tasks finished
+               "--jobs", "2", "--backend", "ray", "--no-envelope")  # fmt: skip
+    assert proc.stdout.count("trained ") == 2  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual | nominal |" in text and "| ppo_direct | nominal |" in text
+    assert "| ppo_residual | nominal |" in text and "| ppo_residual_mlp | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
@@ -104,7 +104,8 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
 
     out, runs = tmp_path / "bench", tmp_path / "runs"
     args = [sys.executable, "scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
-            "--scenarios", "nominal", "--runs-dir", str(runs), "--out", str(out), "--jobs", "1"]  # fmt: skip
+            "--scenarios", "nominal", "--runs-dir", str(runs), "--out", str(out), "--jobs", "1",
+            "--no-envelope"]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)  # fmt: skip
@@ -116,12 +117,12 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     assert len(list((out / "cache").glob("train_*.json"))) == 1, "killed after exactly one finished run"
     assert not (out / "benchmark.md").exists() and not list(out.glob(".*.tmp"))  # nothing half-written
     second = run(*args[1:])
-    assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 2
+    assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 1
     third = run(*args[1:])
-    assert third.stdout.count("reused training run") == 3 and "trained " not in third.stdout
-    n_jobs = len(script("benchmark").PRESETS["quick"].baselines) + 3  # baselines, agents (one per kind), one scenario
+    assert third.stdout.count("reused training run") == 2 and "trained " not in third.stdout
+    n_jobs = len(script("benchmark").PRESETS["quick"].baselines) + 2  # baselines, agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
-    assert (out / "benchmark.md").read_text().count("| ppo_direct | nominal |") == 1
+    assert (out / "benchmark.md").read_text().count("| ppo_residual | nominal |") == 1
 
 
 def test_guard_grid_cli_tiny():
@@ -157,8 +158,7 @@ def yaml_load(path: Path) -> dict:
     return yaml.safe_load(path.read_text())
 
 
-@pytest.mark.parametrize("kind", ["direct", "residual_mlp"])
-def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, kind):
+def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, kind="residual_mlp"):
     """``train --kind <k>`` with a tiny budget trains the registry kind, setting for setting, in a
     folder named by the kind; the budget is rounded up to whole rollouts and the output says so;
     ``command.txt`` is a command that, run as it stands, trains the same configuration again."""
@@ -189,16 +189,17 @@ def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, k
 def test_a_saved_zip_loads_on_its_own_and_outputs_are_named_by_run(tmp_path):
     """A ``final_model.zip`` copied out of its run folder loads and flies the same; two agents of one
     kind get a video each, named by their runs, and no baseline nobody asked for."""
+    import shutil
+
     import numpy as np
 
     from agents.policy import kind_of, load_policy
 
     runs = tmp_path / "runs"
-    for seed in ("0", "1"):
-        quad_env_command("train", "--kind", "direct", "--timesteps", "1", "--seed", seed, "--runs-dir", str(runs),
-                         "--no-progress", "--checkpoint-freq", "0", "--eval-freq", "0",
-                         "--set", "n_envs=8")  # fmt: skip
-    a, b = sorted(runs.iterdir())
+    quad_env_command("train", "--kind", "direct", "--timesteps", "1", "--runs-dir", str(runs), "--no-progress",
+                     "--checkpoint-freq", "0", "--eval-freq", "0", "--set", "n_envs=8")  # fmt: skip
+    (a,) = runs.iterdir()
+    b = shutil.copytree(a, runs / f"{a.name}-2")  # a second run of the same kind
     alone = tmp_path / "elsewhere" / "mine.zip"
     alone.parent.mkdir()
     alone.write_bytes((a / "final_model.zip").read_bytes())

@@ -235,3 +235,22 @@ def test_every_documented_command_parses_and_names_what_exists(monkeypatch):
             for p in [value] if isinstance(value, str) else value or []:
                 if not PLACEHOLDER.search(Path(p).name) and "<" not in p:
                     assert (ROOT / p).exists(), (where, args, p)
+
+
+def test_the_readme_lists_every_scenario_and_the_vz_filter():
+    """The README's scenario bullet names every scenario of quad_env.scenarios.SCENARIOS (with its
+    brace and bracket shorthands expanded), and says that z'' follows v_z through the 20 rad/s filter."""
+    import itertools
+
+    from quad_env.scenarios import SCENARIOS
+
+    text = (ROOT / "README.md").read_text()
+    bullet = text[text.index("* **scenarios**") :].split("\n* ")[0]
+    names = set()
+    for token in re.findall(r"`([a-z0-9_.{},\[\]]+)`", bullet):
+        token = re.sub(r"\[(_\w+)\]", r"{,\1}", token)
+        parts = re.split(r"(\{[^}]*\})", token)
+        options = [p[1:-1].split(",") if p.startswith("{") else [p] for p in parts]
+        names |= {"".join(c) for c in itertools.product(*options)}
+    assert set(SCENARIOS) <= names, sorted(set(SCENARIOS) - names)
+    assert "20 rad/s filter" in text.replace("\n", " ")

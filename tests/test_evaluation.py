@@ -108,3 +108,27 @@ def test_batched_evaluation_equals_episode_by_episode(name, scenario):
         one = run_episode(policy, env, seed, 3.0, name, scenario)
         assert rec.scalars() == one.scalars()
         np.testing.assert_array_equal(rec.position, one.position)
+
+
+def test_summarize_prints_the_cli_table_in_cm_and_keeps_si_rows():
+    """``print(summarize(records))`` is the CLI's table (cm, mean ± CI); the rows stay in metres."""
+    from baselines import make_controller
+    from quad_env.bench import evaluate, summarize
+
+    rows = summarize(evaluate(make_controller("pid"), "pid", ["payload"], n_episodes=2))
+    text = str(rows)
+    assert text == rows.to_markdown() == to_markdown(rows)
+    assert text.splitlines()[0].startswith("| controller | scenario | episodes | RMSE [cm] |")
+    (row,) = rows
+    assert f"| pid | payload | 2 | {100 * row.rmse:.2f} ± " in text and 0.05 < row.rmse < 0.3  # metres in the row
+
+
+def test_a_scenario_object_is_recorded_and_summarised_by_its_name():
+    from baselines import make_controller
+    from quad_env.bench import evaluate, summarize
+    from quad_env.scenarios import Compose, Payload, Wind
+
+    scenario = Compose(Payload(), Wind("dryden", 6.0))
+    records = evaluate(make_controller("linear_error_observer_tuned"), "obs", [scenario], n_episodes=1)
+    assert records[0].scenario == "payload+wind_dryden_6.0"
+    assert "| obs | payload+wind_dryden_6.0 | 1 |" in str(summarize(records))

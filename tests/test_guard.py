@@ -99,7 +99,7 @@ def test_observer_is_told_the_guarded_input():
     v = io.action(np.array([[0.0, 0.0, -1.0]]))
     assert v[0, 2] == pytest.approx(vz_floor(obs, GUARD_TILT)[0], rel=1e-6)
     assert io.observer.last_input[0, 2] == v[0, 2]
-    assert io.base.limits == SETPOINT_LIMITS and AgentIO.from_meta(io.meta()).guard
+    assert io.law.limits == SETPOINT_LIMITS and AgentIO.from_meta(io.meta()).guard
 
 
 @pytest.mark.parametrize("plain, guarded", [(LinearErrorObserver, GuardedObserver),

@@ -273,3 +273,14 @@ def test_mixture_draws_one_part_per_episode_with_its_weights():
             Mixture(("payload", "hard"), weights=bad)
     with pytest.raises(ValueError, match="unknown scenario"):
         Mixture(("payload", "storm"))
+
+
+def test_composed_and_parametrised_scenarios_have_readable_names():
+    from quad_env.scenarios import Compose, InertiaError, Payload, ScaleModel, Wind
+
+    assert make_scenario("payload+wind_dryden_8.5").name == "payload+wind_dryden_8.5"
+    assert Compose(Payload(), Wind("dryden", 6.0)).name == "payload+wind_dryden_6.0"
+    assert str(Compose(Payload(1.5), InertiaError())) == "payload_1.5+inertia"
+    assert Wind("sinusoidal", 8.5, amplitude=2.4).name == "wind_sinusoidal_8.5_2.4"
+    assert ScaleModel("thrust", 0.8).name == "thrust_0.8"
+    assert Wind("constant", 4.2, name="mine").name == "mine"
