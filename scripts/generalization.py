@@ -16,14 +16,13 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
-import shlex
-import sys
 from pathlib import Path
 
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import check_scenarios, command_line, parser
 from quad_env.bench.evaluation import eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
 from quad_env.bench.reports import atomic_open, write_results
+from quad_env.references import make_reference
 from quad_env_scripts.benchmark import combined_table
 
 #: Held-out cells: (reference, scenario).
@@ -47,6 +46,17 @@ def main(argv: list[str] | None = None) -> None:
                     help="only these cells (default: the held-out cells above)")  # fmt: skip
     args = ap.parse_args(argv)
     cells_run = [tuple(c.split(":", 1)) for c in args.cells] if args.cells else list(CELLS)
+    for cell in cells_run:  # every name and file checked before any job
+        if len(cell) != 2:
+            ap.error(f"a cell is REFERENCE:SCENARIO, got {':'.join(cell)!r}")
+        try:
+            make_reference(cell[0])
+        except ValueError as e:
+            ap.error(str(e))
+        check_scenarios(ap, [cell[1]])
+    for source in args.sources:
+        if not (Path(source) / "training.csv").is_file():
+            ap.error(f"{source} has no training.csv (a benchmark's results directory has one)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     by_kind_seed: dict[tuple[str, str], str] = {}  # a later source's agent replaces an earlier one's
@@ -70,7 +80,7 @@ def main(argv: list[str] | None = None) -> None:
         f.write(f"# Generalisation (agents from {', '.join(args.sources)})\n\nHeld out: every reference but the "
                 f"figure-8; wind above 12.1 m/s. Position RMSE [cm] after 3 s.\n\n{table}\n")  # fmt: skip
     with atomic_open(out / "command.txt") as f:
-        f.write(shlex.join([sys.executable, *(argv if argv is not None else sys.argv)]) + "\n")
+        f.write(command_line("generalization", argv) + "\n")
     print(table)
 
 

@@ -113,6 +113,9 @@ BAD = [
     ("envelope", ["--controllers", "lqr"]),
     ("experiments", ["experiments/agents/nope.yaml"]),
     ("tune", ["--controllers", "lqr"]),
+    ("generalization", ["--results", "results/nope"]),
+    ("generalization", ["--results", "results/missing", "--cells", "moon:nominal"]),
+    ("generalization", ["--results", "results/missing", "--cells", "circle:windy"]),
 ]
 
 
@@ -134,7 +137,7 @@ def test_a_bad_argument_fails_before_any_work(command, args, tmp_path, capsys, m
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "error:" in err and not out.exists()
-    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded"):
+    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded", "moon"):
         if any(word in a for a in args):
             assert word in err  # the message names what was wrong
 
