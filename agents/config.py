@@ -145,6 +145,8 @@ class TrainConfig:
                 setattr(self, key, kind.settings[key])
         if self.total_timesteps is None:
             self.total_timesteps = kind.timesteps
+        for name, typ in _FIELD_TYPES.items():
+            setattr(self, name, _typed(name, getattr(self, name), typ))
         if not (0 <= self.seed < EVAL_SEED_BASE):
             raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
         if self.vec_env not in VEC_ENVS:
@@ -256,12 +258,56 @@ def resolve(config: TrainConfig, hyperparams_path: str | Path | None = None) -> 
     hp = load_hyperparams(config.env_id, hyperparams_path or default)
     ppo = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
     ppo.update(config.ppo)
+    _check_ppo(ppo)
     ppo["policy_kwargs"] = dict(ppo.get("policy_kwargs", {}))
     arch = ppo["policy_kwargs"].get("net_arch")
     if arch is not None:  # the actor's widths are config.actor_net: only the critic's stay here
         ppo["policy_kwargs"]["net_arch"] = {"vf": list(arch.get("vf", [64, 64]) if isinstance(arch, dict) else arch)}
     rollout = int(ppo["n_steps"]) * config.n_envs
     return dataclasses.replace(config, ppo=ppo, total_timesteps=rollout * math.ceil(config.total_timesteps / rollout))
+
+
+#: Scalar fields and their types: a config file's or ``--set``'s value of another type is an error
+#: that names the field (an integer-valued float is taken as that integer).
+_FIELD_TYPES = {"seed": int, "total_timesteps": int, "n_envs": int, "env_threads": int, "history": int,
+                "eval_freq": int, "eval_episodes": int, "checkpoint_freq": int, "residual_penalty": float,
+                "tilt_penalty": float, "tilt_margin": float, "log_std_init": float, "integral": bool, "guard": bool,
+                "privileged_critic": bool, "progress_bar": bool}  # fmt: skip
+#: PPO arguments ``quad-env train`` sets itself (never in ``ppo``).
+_PPO_OWN = ("_init_setup_model", "seed", "device", "tensorboard_log", "verbose")
+
+
+def _typed(name: str, value: Any, typ: type) -> Any:
+    """``value`` as ``typ``, or a ValueError naming the field (no NaN, inf or bool for a number)."""
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if typ is int:
+        if value != int(value):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        return int(value)
+    return float(value)
+
+
+def _check_ppo(ppo: dict[str, Any]) -> None:
+    """Raise ValueError for a PPO hyperparameter of the wrong type or range (before any division)."""
+    for key in ("n_steps", "batch_size", "n_epochs"):
+        if key in ppo and (_typed(f"ppo.{key}", ppo[key], int) < 1):
+            raise ValueError(f"ppo.{key} must be >= 1, got {ppo[key]!r}")
+    for key in ("gamma", "gae_lambda"):
+        if key in ppo and not 0.0 < _typed(f"ppo.{key}", ppo[key], float) <= 1.0:
+            raise ValueError(f"ppo.{key} must lie in (0, 1], got {ppo[key]!r}")
+    for key in ("learning_rate", "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):
+        value = ppo.get(key)
+        if isinstance(value, str) and value.startswith("lin_"):  # rl-zoo3's linear schedule
+            value = value[4:]
+            with contextlib.suppress(ValueError):
+                value = float(value)
+        if value is not None and _typed(f"ppo.{key}", value, float) < 0.0:
+            raise ValueError(f"ppo.{key} must be >= 0, got {ppo[key]!r}")
 
 
 def check(config: TrainConfig) -> None:
@@ -278,7 +324,7 @@ def check(config: TrainConfig) -> None:
 
     for name in (config.scenario, *expand_scenarios(config.eval_scenarios)):
         make_scenario(name)
-    accepted = set(inspect.signature(PPO.__init__).parameters) - {"self", "policy", "env"}
+    accepted = set(inspect.signature(PPO.__init__).parameters) - {"self", "policy", "env", *_PPO_OWN}
     unknown = sorted(set(config.ppo) - accepted)
     if unknown:
         raise ValueError(f"unknown PPO arguments {unknown} (ppo.<arg>); PPO takes {sorted(accepted)}")

@@ -269,7 +269,8 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
                 break
             except FileExistsError:
                 run_dir = base.with_name(f"{base.name}-{k}")
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    if resume is None:  # a resumed run keeps the config it was started with
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     rerun = ["quad-env", "train", "--config", str(run_dir / "config.yaml")]
     cmd = shlex.join(command if command is not None else rerun)
     with open(run_dir / "command.txt", "a") as f:

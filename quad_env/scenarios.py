@@ -35,6 +35,7 @@ Magnitudes and their sources:
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -467,6 +468,28 @@ def expand_scenarios(names: Iterable[str]) -> list[str]:
     return out
 
 
+_NUMBER = r"(\d+(?:\.\d*)?)"
+#: Parametrised names, the ones the scenarios give themselves (so a recorded name makes its scenario).
+_PARAMETRISED = (
+    (re.compile(rf"wind_(constant|dryden)_{_NUMBER}"), lambda m: Wind(m[1], float(m[2]), name=m[0])),
+    (re.compile(rf"wind_sinusoidal_{_NUMBER}(?:_{_NUMBER})?"),
+     lambda m: Wind("sinusoidal", float(m[1]), name=m[0], amplitude=None if m[2] is None else float(m[2]))),
+    (re.compile(rf"payload_{_NUMBER}"), lambda m: ScaleModel("mass", float(m[1]), name=m[0])),
+    (re.compile(rf"inertia_{_NUMBER}"), lambda m: ScaleModel("inertia", float(m[1]), name=m[0])),
+    (re.compile(rf"thrust_coeff_{_NUMBER}"), lambda m: ScaleModel("thrust", float(m[1]), name=m[0])),
+    (re.compile(rf"(mass|inertia|thrust)_{_NUMBER}"), lambda m: ScaleModel(m[1], float(m[2]), name=m[0])),
+)  # fmt: skip
+
+
+def _parametrised(name: str):
+    """A factory for a parametrised scenario name (``wind_dryden_6.0``, ``payload_1.5``), or None."""
+    for pattern, build in _PARAMETRISED:
+        m = pattern.fullmatch(name)
+        if m is not None:
+            return lambda m=m, build=build: build(m)
+    return None
+
+
 def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) -> Scenario:
     """A scenario by name, an instance, or a list of either (composed). None means nominal."""
     if scenario is None:
@@ -476,10 +499,11 @@ def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) ->
     if isinstance(scenario, str):
         if "+" in scenario:
             return make_scenario(scenario.split("+"))
-        try:
-            factory = SCENARIOS[scenario]
-        except KeyError:
-            raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}") from None
+        factory = SCENARIOS.get(scenario) or _parametrised(scenario)
+        if factory is None:
+            raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)} or a parametrised "
+                             "name (wind_<kind>_<speed>[_<amplitude>], payload_<x>, inertia_<x>, thrust_coeff_<x>, "
+                             "mass_<x>, thrust_<x>)")  # fmt: skip
         made = factory()
         made.name = scenario
         return made

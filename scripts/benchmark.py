@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from agents.registry import AGENTS
-from quad_env.bench.cli import check_agents, check_scenarios, command_line, parser
+from quad_env.bench.cli import check_agents, check_positive, check_scenarios, command_line, parser
 from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs, run_parallel
 from quad_env.bench.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
@@ -424,6 +424,7 @@ def main(argv: list[str] | None = None) -> None:
                          "DIR's record replaces the same controller, scenario and seed)")  # fmt: skip
     ap.add_argument("--short", action="store_true", help="with --table: only the README's rows, short labels")
     args = ap.parse_args(argv)
+    check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
     # every name and path checked before any training or evaluation starts
     if args.scenarios:
         check_scenarios(ap, args.scenarios)

@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from baselines import CONTROLLERS
-from quad_env.bench.cli import agent_labels, check_agents, check_controllers, command_line, parser
+from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_positive, command_line, parser
 from quad_env.bench.envelope import AXES, report, sweep
 from quad_env.bench.jobs import PolicySpec, controller_spec
 
@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     if args.controllers is None:
         args.controllers = [] if args.agents else list(CONTROLLERS)
+    check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     check_controllers(ap, args.controllers)
     check_agents(ap, args.agents)
     specs = [controller_spec(n) for n in args.controllers]

@@ -15,7 +15,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_scenarios, command_line, parser
+from quad_env.bench.cli import (
+    agent_labels,
+    check_agents,
+    check_controllers,
+    check_positive,
+    check_scenarios,
+    command_line,
+    parser,
+)
 from quad_env.bench.evaluation import eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
 from quad_env.bench.reports import to_markdown, write_results
@@ -44,6 +52,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.controllers is None:
         args.controllers = [] if args.agents else list(DEFAULT_CONTROLLERS)
+    check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     args.scenarios = check_scenarios(ap, args.scenarios)
     check_controllers(ap, args.controllers)
     check_agents(ap, args.agents)

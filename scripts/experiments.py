@@ -25,7 +25,7 @@ import numpy as np
 from agents.config import TrainConfig, apply_override, check, resolve
 from agents.policy import load_policy
 from agents.train import train
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import check_positive, parser
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import mean_ci95
 
@@ -134,6 +134,7 @@ def main(argv: list[str] | None = None) -> None:
         for p in sorted(EXPERIMENTS.glob("*.yaml")):
             print(p)
         return
+    check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
     if not Path(args.config).is_file():
         ap.error(f"no configuration file {args.config}")
     try:

@@ -19,6 +19,7 @@ TensorBoard: ``tensorboard --logdir runs``.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -58,15 +59,30 @@ def main(argv: list[str] | None = None) -> None:
         help=f"timesteps between checkpoints, 0: none (default {d['checkpoint_freq'].default})",
     )
     ap.add_argument("--runs-dir", default=None, help=f"parent of the run directories (default {d['runs_dir'].default})")
-    ap.add_argument("--resume", default=None, metavar="ZIP", help="checkpoint to continue from (same run directory)")
+    ap.add_argument("--resume", default=None, metavar="ZIP",
+                    help="continue a run from this model or checkpoint with the run's own config.yaml (into the same "
+                         "run folder; --timesteps: how many more)")  # fmt: skip
     ap.add_argument("--no-progress", action="store_true", help="no progress lines")
     ap.add_argument("--print-config", action="store_true", help="print the resolved configuration (YAML) and exit")
     args = ap.parse_args(argv)
     fields: dict = {}
-    if args.config is not None:
-        fields = TrainConfig.from_file(args.config).to_dict()
-    elif args.kind:
-        fields["kind"] = args.kind
+    try:
+        if args.resume is not None:
+            from agents.runs import config_from_run, run_dir_of
+
+            if not Path(args.resume).is_file():
+                ap.error(f"no saved model at {args.resume}")
+            if args.kind or args.config:
+                ap.error("--resume continues the run's own configuration: no --kind or --config with it")
+            fields = config_from_run(run_dir_of(args.resume)).to_dict()
+        elif args.config is not None:
+            if not Path(args.config).is_file():
+                ap.error(f"no configuration file {args.config}")
+            fields = TrainConfig.from_file(args.config).to_dict()
+        elif args.kind:
+            fields["kind"] = args.kind
+    except (TypeError, ValueError, KeyError, FileNotFoundError) as e:
+        ap.error(str(e))
     given = {"env_id": args.env_id, "total_timesteps": args.timesteps, "seed": args.seed,
              "scenario": args.train_scenario, "actor": args.actor, "n_envs": args.n_envs, "eval_freq": args.eval_freq,
              "checkpoint_freq": args.checkpoint_freq, "runs_dir": args.runs_dir,

@@ -26,7 +26,7 @@ from quad_env.bench.tuning import EPISODES, TRIALS, TrialResult, study, write
 def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
     ap.add_argument("--controllers", nargs="+", default=list(SPACES), choices=list(SPACES), metavar="NAME",
-                    help=f"tuned controller ids ({', '.join(SPACES)})")  # fmt: skip
+                    help="tuned controller ids")  # fmt: skip
     ap.add_argument("--trials", type=int, default=TRIALS, help="trials per design")
     ap.add_argument(
         "--tune-seeds",
@@ -37,7 +37,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--sampler-seed", type=int, default=0, help="the TPE sampler's seed")
     ap.add_argument("--jobs", type=int, default=2, help="trials evaluated at a time")
     ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the trials run")
-    ap.add_argument("--tuned-dir", default=str(TUNED_DIR), help="where the tuned-setting files go")
+    ap.add_argument("--tuned-dir", default=str(TUNED_DIR),
+                    help="where the tuned-setting files go (the default is the package's own, which the tuned ids "
+                         "load: a study there changes their defaults)")  # fmt: skip
     ap.add_argument("--out", default="results/tune", help="directory of the per-trial tables")
     ap.add_argument("--no-screen", action="store_true",
                     help="leave the robustness screen out (what the table alone picks: docs/tuning.md)")  # fmt: skip

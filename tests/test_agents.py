@@ -270,12 +270,14 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
         assert (run_dir / name).exists(), name
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
     ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+    started_with = (run_dir / "config.yaml").read_text()
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",
         "--runs-dir", str(runs), "--set", f"vec_env={vec_env}", "--no-progress")  # fmt: skip
     lines = (run_dir / "train_time.txt").read_text().splitlines()
     ckpt_steps, resumed = int(ckpt.stem.split("_")[-2]), int(lines[1].split()[0])
     assert resumed >= ckpt_steps + 1024  # continued from the checkpoint's count, not from zero
     assert len((run_dir / "command.txt").read_text().splitlines()) == 2
+    assert (run_dir / "config.yaml").read_text() == started_with  # a resumed run keeps its configuration
     out = tmp_path / "eval"
     proc = run("scripts/evaluate.py", "--controllers", "linear_error", "--agents", str(run_dir / "final_model.zip"),
                "--scenarios", "nominal", "--eval-seeds", "1", "--out", str(out), "--no-plots")  # fmt: skip

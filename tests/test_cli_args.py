@@ -113,6 +113,14 @@ BAD = [
     ("envelope", ["--controllers", "lqr"]),
     ("experiments", ["experiments/agents/nope.yaml"]),
     ("tune", ["--controllers", "lqr"]),
+    ("train", ["--set", "ppo.gamma=abc"]),
+    ("train", ["--set", "ppo.n_steps=0"]),
+    ("train", ["--set", "n_envs=abc"]),
+    ("train", ["--config", "nofile.yaml"]),
+    ("train", ["--resume", "runs/nope/final_model.zip"]),
+    ("evaluate", ["--eval-seeds", "0"]),
+    ("benchmark", ["--seeds", "0"]),
+    ("envelope", ["--eval-seeds", "0"]),
     ("generalization", ["--results", "results/nope"]),
     ("generalization", ["--results", "results/missing", "--cells", "moon:nominal"]),
     ("generalization", ["--results", "results/missing", "--cells", "circle:windy"]),
@@ -137,7 +145,7 @@ def test_a_bad_argument_fails_before_any_work(command, args, tmp_path, capsys, m
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "error:" in err and not out.exists()
-    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded", "moon"):
+    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded", "moon", "abc", "nofile"):
         if any(word in a for a in args):
             assert word in err  # the message names what was wrong
 

@@ -284,3 +284,22 @@ def test_composed_and_parametrised_scenarios_have_readable_names():
     assert Wind("sinusoidal", 8.5, amplitude=2.4).name == "wind_sinusoidal_8.5_2.4"
     assert ScaleModel("thrust", 0.8).name == "thrust_0.8"
     assert Wind("constant", 4.2, name="mine").name == "mine"
+
+
+def test_a_recorded_name_makes_its_scenario_again():
+    """Names a scenario gives itself parse back into the same scenario (the same effects, seeded)."""
+    from quad_env.scenarios import Compose, Effects, InertiaError, Payload, Wind
+
+    for made in (Wind("dryden", 6.0), Wind("sinusoidal", 8.5, amplitude=2.4), Payload(1.5), InertiaError(1.1),
+                 Compose(Payload(1.5), Wind("constant", 15.0))):  # fmt: skip
+        again = make_scenario(made.name)
+        assert again.name == made.name
+        fx_a, fx_b = Effects(), Effects()
+        made.apply(np.random.default_rng(3), fx_a)
+        again.apply(np.random.default_rng(3), fx_b)
+        assert (fx_a.mass_scale, fx_a.inertia_scale, len(fx_a.winds)) == (fx_b.mass_scale, fx_b.inertia_scale,
+                                                                           len(fx_b.winds))  # fmt: skip
+        for wa, wb in zip(fx_a.winds, fx_b.winds, strict=True):
+            assert (wa.kind, wa.speed) == (wb.kind, wb.speed)
+    with pytest.raises(ValueError, match="parametrised name"):
+        make_scenario("wind_gale_6.0")

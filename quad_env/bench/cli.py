@@ -23,7 +23,7 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if "%(default)" in text or action.default in (None, argparse.SUPPRESS, False) or not action.option_strings:
+        if "%(default)" in text or action.default in (None, argparse.SUPPRESS, False, []) or not action.option_strings:
             return text
         return text + " (default: %(default)s)"
 
@@ -86,3 +86,10 @@ def agent_labels(paths: Sequence[str]) -> list[str]:
             label, k = f"{base}-{k}", k + 1
         out.append(label)
     return out
+
+
+def check_positive(ap: argparse.ArgumentParser, **counts: int | None) -> None:
+    """A usage error for any count (``eval_seeds=args.eval_seeds``, ...) given and below 1."""
+    for name, value in counts.items():
+        if value is not None and value < 1:
+            ap.error(f"--{name.replace('_', '-')} must be >= 1, got {value}")
