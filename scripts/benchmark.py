@@ -407,6 +407,8 @@ def main(argv: list[str] | None = None) -> None:
                          "(preset default: full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.bench.envelope)")
+    ap.add_argument("--envelope-axes", nargs="+", default=None, metavar="AXIS",
+                    help="sweep only these envelope axes (default: every axis of quad_env.bench.envelope)")  # fmt: skip
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default: each kind's, agents.registry.AGENTS)")  # fmt: skip
     ap.add_argument("--kinds", nargs="+", default=None, choices=KINDS,
@@ -431,6 +433,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.train_scenario:
         check_scenarios(ap, [args.train_scenario])
     check_agents(ap, args.agents or [])
+    if args.envelope_axes:
+        from quad_env.bench.envelope import AXES
+
+        unknown = [a for a in args.envelope_axes if a not in AXES]
+        if unknown:
+            ap.error(f"unknown envelope axes {unknown}; choose from {list(AXES)}")
     if args.table:
         merged: dict[tuple, EpisodeRecord] = {}
         for d in args.table:
@@ -509,13 +517,14 @@ def main(argv: list[str] | None = None) -> None:
         # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
         wanted = set(preset.baselines if env_baselines is None else env_baselines)
         env_specs = [x for x in specs if x.name.endswith("/s0") or x.name in wanted]
-        points = sweep(env_specs, tuple(AXES), env_seeds, env_refine, backend=args.backend, workers=args.jobs,
+        axes = tuple(args.envelope_axes or AXES)
+        points = sweep(env_specs, axes, env_seeds, env_refine, backend=args.backend, workers=args.jobs,
                        cache_dir=out / "cache", grids=env_grids)  # fmt: skip
-        report(points, tuple(AXES), out / "envelope", env_seeds, commands[0])
+        report(points, axes, out / "envelope", env_seeds, commands[0])
         envelope_md = "See [the envelope](envelope/envelope.md) for every plot and the RMSE at fixed magnitudes."
         from quad_env.bench.envelope import breaking_table
 
-        envelope_md = "\n".join(["## Envelope: breaking points", "", breaking_table(points, tuple(AXES)), "",
+        envelope_md = "\n".join(["## Envelope: breaking points", "", breaking_table(points, axes), "",
                                   envelope_md, ""])  # fmt: skip
 
     md = [f"# quad_env benchmark ({'full' if args.full else 'quick'})", ""]

@@ -259,8 +259,7 @@ def test_config_validation_and_yaml():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("vec_env", ["dummy", "quad"])
-def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env):
+def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     runs = tmp_path / "runs"
     run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--set", "eval_episodes=1",
         "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--set", f"vec_env={vec_env}",

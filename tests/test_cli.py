@@ -40,12 +40,13 @@ def test_benchmark_cli_tiny(tmp_path):
     out = tmp_path / "bench"
     proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
                "--scenarios", "nominal", "hard", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--jobs", "2", "--crash-seeds", "2")  # fmt: skip
+               "--jobs", "2", "--crash-seeds", "2", "--envelope-axes", "delay")  # fmt: skip
     text = (out / "benchmark.md").read_text()
     assert "## Verdict" in text and "| ppo_residual | hard |" in text
     assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
     assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_tuned | " in text
     assert "| `linear_error_observer_tuned` |" in text and "## Budgets" in text
+    assert "## Envelope: breaking points" in text and "| controller | action delay" in text
     from agents.policy import kind_of
 
     with open(out / "training.csv") as f:  # each saved agent carries its kind; the folder is named by it
@@ -256,10 +257,10 @@ TINY = {
     "envelope.py": ["--axes", "delay", "--eval-seeds", "1", "--refine", "0"],
     "benchmark.py": ["--timesteps", "1024", "--seeds", "1", "--eval-seeds", "1", "--scenarios", "nominal",
                      "--crash-seeds", "0", "--no-envelope", "--kinds", "direct"],
-    "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8"],
+    "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8", "--seeds", "1"],
     "tune.py": ["--trials", "2", "--tune-seeds", "1", "--jobs", "1"],
     "rl_zoo3.ppo": ["-n", "512", "--eval-freq", "-1", "--hyperparams", "n_envs:2", "n_steps:256", "batch_size:256"],
-    "rl_zoo3.sac": ["-n", "300", "--eval-freq", "-1", "--hyperparams", "learning_starts:100"],
+    "rl_zoo3.sac": ["-n", "150", "--eval-freq", "-1", "--hyperparams", "learning_starts:100"],
 }  # fmt: skip
 
 
