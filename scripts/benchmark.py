@@ -62,6 +62,7 @@ class Preset:
     episodes: int
     baselines: tuple[str, ...]
     crash_seeds: int = 0  # `hard` also over this many evaluation seeds, for its failure rates (0: not)
+    generalization: bool = False  # also the held-out cells (quad_env_scripts.generalization.CELLS)
     envelope: tuple[int, int, tuple[str, ...] | None, dict | None] = (0, 0, None, None)
     # the envelope sweep (quad_env.bench.envelope) of the baselines and each agent kind's first training
     # seed: (evaluation seeds, bisection rounds, baselines or None for all, coarse grids per axis or
@@ -85,7 +86,8 @@ PRESETS = {
     # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)
     "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS},
                    scenarios=tuple(dict.fromkeys(SUITES["full"] + SUITES["neural_fly"])), episodes=10,
-                   baselines=BASELINES, crash_seeds=100, envelope=(5, 3, (*FAMILIES, *SCREEN_REFERENCES), None)),
+                   baselines=BASELINES, crash_seeds=100, generalization=True,
+                   envelope=(5, 3, (*FAMILIES, *SCREEN_REFERENCES), None)),
 }  # fmt: skip
 
 
@@ -407,6 +409,8 @@ def main(argv: list[str] | None = None) -> None:
                          "(preset default: full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.bench.envelope)")
+    ap.add_argument("--no-generalization", action="store_true",
+                    help="skip the held-out references and wind (the full preset evaluates them)")  # fmt: skip
     ap.add_argument("--envelope-axes", nargs="+", default=None, metavar="AXIS",
                     help="sweep only these envelope axes (default: every axis of quad_env.bench.envelope)")  # fmt: skip
     ap.add_argument("--train-scenario", default=None,
@@ -510,6 +514,19 @@ def main(argv: list[str] | None = None) -> None:
 
     summary_plot(records, scenarios, out / "rmse_summary.png")
     env_seeds, env_refine, env_baselines, env_grids = preset.envelope
+    generalization_md: list[str] = []
+    if preset.generalization and not args.no_generalization:
+        from quad_env_scripts.generalization import BASELINES as CELL_BASELINES
+        from quad_env_scripts.generalization import CELLS, HELD_OUT, by_cell, cell_jobs
+
+        cell_specs = [x for x in specs if x.name in CELL_BASELINES or "/" in x.name]
+        cell_job_list = cell_jobs(cell_specs, list(CELLS), tuple(eval_seeds(episodes)))
+        cell_records = by_cell(run_jobs(cell_job_list, backend=args.backend, workers=args.jobs,
+                                        cache_dir=out / "cache"), cell_job_list)  # fmt: skip
+        write_results(cell_records, out / "generalization", plots=False)
+        rows_for = (*[n for n in CELL_BASELINES if n in preset.baselines], *(f"ppo_{k}" for k in kinds))
+        generalization_md = ["## Generalisation: references and a wind no agent trained on", "", HELD_OUT, "",
+                             combined_table(cell_records, [f"{r}: {sc}" for r, sc in CELLS], rows_for), ""]  # fmt: skip
     envelope_md = ""
     if env_seeds and not args.no_envelope:
         from quad_env.bench.envelope import AXES, report, sweep
@@ -559,6 +576,7 @@ def main(argv: list[str] | None = None) -> None:
         md += [f"## `hard` over {crash_seeds} evaluation seeds", "",
                f"The first {episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "
                "per cent (a 5 % design passes 'no failure in 10' with P = 0.6).", "", *crash_md, ""]  # fmt: skip
+    md += generalization_md
     if envelope_md:
         md += [envelope_md]
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "",

@@ -30,8 +30,23 @@ CELLS = (
     ("figure8", "wind_constant_15.0"),
     *((ref, sc) for ref in ("lemniscate", "circle", "random") for sc in ("nominal", "wind_constant_8.5", "hard")),
 )
+#: What the cells hold out, for the tables.
+HELD_OUT = ("Held out: every reference but the figure-8 (the random one on evaluation seeds), wind above 12.1 m/s. "
+            "Position RMSE [cm] after 3 s; agents: mean ± 95 % CI over training seeds.")  # fmt: skip
 #: The designs of the linearised layer's family (the ones a residual agent composes with).
 BASELINES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "linear_error_observer_wide")
+
+
+def cell_jobs(specs: list[PolicySpec], cells: list[tuple[str, str]], seeds: tuple[int, ...]) -> list[Job]:
+    """One job per (policy, cell): the cell's scenario on its reference (an env argument)."""
+    return [Job(spec, sc, seeds, env_kwargs=(("reference", ref),)) for spec in specs for ref, sc in cells]
+
+
+def by_cell(records: list, jobs: list[Job]) -> list:
+    """The records of ``run_jobs(jobs)`` (in job order, one per seed) with the cell
+    ``"<reference>: <scenario>"`` as their scenario, the column the tables group by."""
+    cell_of = [f"{dict(job.env_kwargs)['reference']}: {job.scenario}" for job in jobs for _ in job.seeds]
+    return [dataclasses.replace(r, scenario=cell) for r, cell in zip(records, cell_of, strict=True)]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -62,23 +77,21 @@ def main(argv: list[str] | None = None) -> None:
     by_kind_seed: dict[tuple[str, str], str] = {}  # a later source's agent replaces an earlier one's
     for source in args.sources:
         with open(Path(source) / "training.csv") as f:
-            by_kind_seed.update({(row["kind"], row["seed"]): row["model"] for row in csv.DictReader(f)})
+            # (a results folder written before the kind column was named holds the kinds under "mode")
+            rows = list(csv.DictReader(f))
+            by_kind_seed.update({(row.get("kind", row.get("mode")), row["seed"]): row["model"] for row in rows})
     trained = [(kind, path, seed) for (kind, seed), path in by_kind_seed.items()]
     specs = [controller_spec(name) for name in BASELINES]
     specs += [PolicySpec(f"ppo_{kind}/s{seed}", "agents.policy:load_policy", (("path", path),))
               for kind, path, seed in trained]  # fmt: skip
     seeds = tuple(eval_seeds(args.eval_seeds))
-    jobs = [Job(spec, sc, seeds, env_kwargs=(("reference", ref),)) for spec in specs for ref, sc in cells_run]
-    records = run_jobs(jobs, backend=args.backend, workers=args.jobs, cache_dir=out / "cache")
-    # run_jobs returns the records in job order, one per seed: label each with its cell
-    cell_of = [f"{dict(job.env_kwargs)['reference']}: {job.scenario}" for job in jobs for _ in job.seeds]
-    labelled = [dataclasses.replace(r, scenario=cell) for r, cell in zip(records, cell_of, strict=True)]
+    jobs = cell_jobs(specs, cells_run, seeds)
+    labelled = by_cell(run_jobs(jobs, backend=args.backend, workers=args.jobs, cache_dir=out / "cache"), jobs)
     write_results(labelled, out, plots=False)
     cells = [f"{ref}: {sc}" for ref, sc in cells_run]
     table = combined_table(labelled, cells, (*BASELINES, *dict.fromkeys(f"ppo_{kind}" for kind, _, _ in trained)))
     with atomic_open(out / "generalization.md") as f:
-        f.write(f"# Generalisation (agents from {', '.join(args.sources)})\n\nHeld out: every reference but the "
-                f"figure-8; wind above 12.1 m/s. Position RMSE [cm] after 3 s.\n\n{table}\n")  # fmt: skip
+        f.write(f"# Generalisation (agents from {', '.join(args.sources)})\n\n{HELD_OUT}\n\n{table}\n")
     with atomic_open(out / "command.txt") as f:
         f.write(command_line("generalization", argv) + "\n")
     print(table)
