@@ -46,7 +46,7 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "fewer than 2 training seeds, so its CI is undefined" in text  # one seed: no better/worse claims
     assert "## `hard` over 2 evaluation seeds" in text and "| linear_error_observer_tuned | " in text
     assert "| `linear_error_observer_tuned` |" in text and "## Budgets" in text
-    assert "## Envelope: breaking points" in text and "| controller | action delay" in text
+    assert "## Envelope: breaking points" in text and "| controller | delay | score |" in text
     from agents.policy import kind_of
 
     with open(out / "training.csv") as f:  # each saved agent carries its kind; the folder is named by it
