@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from agents.registry import AGENTS, KIND_FIELDS, actor, agent_kind
+from agents.registry import KIND_FIELDS, actor, agent_kind
 
 HYPERPARAMS = Path(__file__).with_name("hyperparams") / "ppo.yml"
 #: PPO hyperparameters of direct agents (same format; sized for the batched env).
@@ -213,8 +213,6 @@ class TrainConfig:
         unknown = set(fields) - set(cls.__dataclass_fields__)
         if unknown:
             raise TypeError(f"unknown TrainConfig fields {sorted(unknown)}; the fields: {sorted(FIELDS)}")
-        if fields.get("kind", "residual") not in AGENTS:
-            raise ValueError(f"unknown agent kind {fields['kind']!r}; the registry has {tuple(AGENTS)}")
         fields = {**fields, **overrides}
         for key in ("residual_scale", "observer_taus", "eval_scenarios", "actor_net"):
             if fields.get(key) is not None:
@@ -260,9 +258,8 @@ def resolve(config: TrainConfig, hyperparams_path: str | Path | None = None) -> 
     ppo.update(config.ppo)
     _check_ppo(ppo)
     ppo["policy_kwargs"] = dict(ppo.get("policy_kwargs", {}))
-    arch = ppo["policy_kwargs"].get("net_arch")
-    if arch is not None:  # the actor's widths are config.actor_net: only the critic's stay here
-        ppo["policy_kwargs"]["net_arch"] = {"vf": list(arch.get("vf", [64, 64]) if isinstance(arch, dict) else arch)}
+    if "net_arch" in ppo["policy_kwargs"]:  # the actor's widths are config.actor_net: only the critic's stay
+        ppo["policy_kwargs"]["net_arch"] = {"vf": _critic_widths(ppo["policy_kwargs"])}
     rollout = int(ppo["n_steps"]) * config.n_envs
     return dataclasses.replace(config, ppo=ppo, total_timesteps=rollout * math.ceil(config.total_timesteps / rollout))
 
@@ -367,9 +364,15 @@ def policy_kwargs(config: TrainConfig) -> dict[str, Any]:
     """SB3's ``policy_kwargs`` of a resolved config: the YAML's, the config's ``log_std_init`` and
     its actor widths (the critic's from the YAML's ``net_arch``)."""
     kw = dict(config.ppo.get("policy_kwargs", {}))
-    arch = kw.get("net_arch", {})
-    vf = list(arch.get("vf", [64, 64])) if isinstance(arch, dict) else list(arch)
-    return {**kw, "log_std_init": config.log_std_init, "net_arch": {"pi": list(config.actor_net), "vf": vf}}
+    return {**kw, "log_std_init": config.log_std_init,
+            "net_arch": {"pi": list(config.actor_net), "vf": _critic_widths(kw)}}  # fmt: skip
+
+
+def _critic_widths(policy_kw: dict[str, Any]) -> list[int]:
+    """The critic's hidden widths in SB3 ``policy_kwargs`` (``net_arch`` a dict or one list for both;
+    SB3's 64 x 64 if unset)."""
+    arch = policy_kw.get("net_arch", {})
+    return list(arch.get("vf", [64, 64]) if isinstance(arch, dict) else arch)
 
 
 #: The fields of TrainConfig (what a config file may set).

@@ -475,7 +475,6 @@ _PARAMETRISED = (
     (re.compile(rf"wind_sinusoidal_{_NUMBER}(?:_{_NUMBER})?"),
      lambda m: Wind("sinusoidal", float(m[1]), name=m[0], amplitude=None if m[2] is None else float(m[2]))),
     (re.compile(rf"payload_{_NUMBER}"), lambda m: ScaleModel("mass", float(m[1]), name=m[0])),
-    (re.compile(rf"inertia_{_NUMBER}"), lambda m: ScaleModel("inertia", float(m[1]), name=m[0])),
     (re.compile(rf"thrust_coeff_{_NUMBER}"), lambda m: ScaleModel("thrust", float(m[1]), name=m[0])),
     (re.compile(rf"(mass|inertia|thrust)_{_NUMBER}"), lambda m: ScaleModel(m[1], float(m[2]), name=m[0])),
 )  # fmt: skip

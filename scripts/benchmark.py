@@ -31,6 +31,7 @@ import numpy as np
 
 from agents.registry import AGENTS
 from quad_env.bench.cli import check_agents, check_positive, check_scenarios, command_line, parser
+from quad_env.bench.envelope import AXES
 from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs, run_parallel
 from quad_env.bench.reports import atomic_open, plot_rmse_bars, read_records, to_markdown, write_results
@@ -77,7 +78,7 @@ COARSE_GRIDS = {"speed": (1.0, 1.5, 2.0), "rotor_lag": (0.0, 0.05, 0.1), "wind":
 #: The agents trained by default: every kind of the registry (agents.registry.AGENTS).
 KINDS = tuple(AGENTS)
 #: The quick preset trains the residual kinds (500k timesteps, about 80 s each); the direct kinds
-#: need their 3M timesteps (about 5 min alone on 2 cores, 45 cm on the nominal figure-8 at 1M),
+#: need their 3M timesteps (315 s beside the residual runs on 2 cores; 45 cm on the nominal figure-8 at 1M),
 #: more than the quick job's whole 5 min, so only the full preset trains them.
 PRESETS = {
     "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000},
@@ -411,7 +412,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep (quad_env.bench.envelope)")
     ap.add_argument("--no-generalization", action="store_true",
                     help="skip the held-out references and wind (the full preset evaluates them)")  # fmt: skip
-    ap.add_argument("--envelope-axes", nargs="+", default=None, metavar="AXIS",
+    ap.add_argument("--envelope-axes", nargs="+", default=None, choices=list(AXES), metavar="AXIS",
                     help="sweep only these envelope axes (default: every axis of quad_env.bench.envelope)")  # fmt: skip
     ap.add_argument("--train-scenario", default=None,
                     help="training scenario (default: each kind's, agents.registry.AGENTS)")  # fmt: skip
@@ -428,7 +429,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--table", nargs="+", default=None, metavar="DIR",
                     help="only print the combined results table of DIR/episodes.csv (several DIRs: a later "
                          "DIR's record replaces the same controller, scenario and seed)")  # fmt: skip
-    ap.add_argument("--short", action="store_true", help="with --table: only the README's rows, short labels")
+    ap.add_argument("--short", action="store_true", help="with --table: only the README's rows")
     args = ap.parse_args(argv)
     check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
     # every name and path checked before any training or evaluation starts
@@ -437,12 +438,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.train_scenario:
         check_scenarios(ap, [args.train_scenario])
     check_agents(ap, args.agents or [])
-    if args.envelope_axes:
-        from quad_env.bench.envelope import AXES
-
-        unknown = [a for a in args.envelope_axes if a not in AXES]
-        if unknown:
-            ap.error(f"unknown envelope axes {unknown}; choose from {list(AXES)}")
     if args.table:
         merged: dict[tuple, EpisodeRecord] = {}
         for d in args.table:
@@ -529,7 +524,7 @@ def main(argv: list[str] | None = None) -> None:
                              combined_table(cell_records, [f"{r}: {sc}" for r, sc in CELLS], rows_for), ""]  # fmt: skip
     envelope_md = ""
     if env_seeds and not args.no_envelope:
-        from quad_env.bench.envelope import AXES, report, sweep
+        from quad_env.bench.envelope import report, sweep
 
         # each agent kind's first training seed (a sweep per seed would multiply the cost by five)
         wanted = set(preset.baselines if env_baselines is None else env_baselines)
