@@ -174,7 +174,7 @@ class TrainConfig:
             raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with an actor that can start "
                              f"at a hand design and {needs} among observer_taus")  # fmt: skip
         if self.base != "linear_error":
-            from agents.wrappers import base_design, design_columns
+            from agents.wrappers import base_design
 
             if self.mode != "residual":
                 raise ValueError(f"base={self.base!r} needs a residual agent (a direct agent has no base)")
@@ -184,7 +184,7 @@ class TrainConfig:
             if self.actor_init != "zero":
                 raise ValueError(f"actor_init={self.actor_init!r} starts the residual at a hand observer on the "
                                  f"paper's law; base {self.base!r} is one already (use actor_init='zero')")  # fmt: skip
-            design_columns(base_design(self.base), self.observer_taus)  # raises where an estimate is missing
+            base_design(self.base)  # raises for a controller a residual cannot ride on
         self.eval_scenarios = tuple(self.eval_scenarios)
 
     @property

@@ -24,12 +24,13 @@ trained.
   observer.
 
 * ``base`` names the hand design a residual agent rides on: ``"linear_error"`` (the paper's law,
-  above) or a disturbance-observer design of :data:`baselines.CONTROLLERS`
-  (:class:`baselines.linear_error.LinearErrorObserver` and its kin, e.g.
-  ``"linear_error_observer_wide"``). An observer design's command is computed from this I/O's own
-  estimates (``observer_taus`` must include the design's time constants), its guards act on the
-  final v, and its env arguments (action Box, observation, twist gains: :func:`base_env_kwargs`)
-  build the agent's envs; with a = 0 the agent *is* that design, bit for bit (tested).
+  above) or a design of :data:`baselines.CONTROLLERS` that is a
+  :class:`baselines.base.ResidualBase` (the observer designs, e.g.
+  ``"linear_error_observer_tuned"``, and the Kalman designs, e.g. ``"kalman_adaptive"``). The
+  design keeps its own estimator (it observes what this I/O observes and is told the final v),
+  its guards act on the final v, and its env arguments (action Box, observation, twist gains:
+  :func:`base_env_kwargs`) build the agent's envs; with a = 0 the agent *is* that design, bit for
+  bit (tested).
 
 * ``guard=True`` applies both guards of :mod:`baselines.guard` (on an observer design as base its
   own guards act instead, and :class:`agents.config.TrainConfig` requires ``guard=True``): the
@@ -56,7 +57,8 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.registry import MODES
-from baselines import CONTROLLERS, LinearErrorController, LinearErrorObserver
+from baselines import CONTROLLERS, LinearErrorController
+from baselines.base import ResidualBase
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
 from quad_env.scenarios import PRIVILEGED
@@ -66,31 +68,19 @@ from quad_env.tasks import OBS
 LAW = "linear_error"
 
 
-def base_design(base: str, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0) -> LinearErrorObserver | None:
-    """The observer design ``base`` names (None for :data:`LAW`); a clear error for any other
-    controller (a residual composes with a design of the linearised layer's law family only)."""
+def base_design(base: str, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0) -> ResidualBase | None:
+    """The design ``base`` names (None for :data:`LAW`); a clear error for any controller that is
+    not a :class:`baselines.base.ResidualBase` (a residual composes with the linearised layer's
+    designs whose step splits where the residual enters)."""
     if base == LAW:
         return None
     cls = CONTROLLERS.get(base)
     if cls is None:
         raise ValueError(f"unknown controller {base!r} for base; choose {LAW!r} or one of {sorted(CONTROLLERS)}")
-    if not issubclass(cls, LinearErrorObserver):
-        raise ValueError(f"base must be {LAW!r} or a disturbance-observer design, not {base!r}")
+    if not issubclass(cls, ResidualBase):
+        composable = sorted(k for k, c in CONTROLLERS.items() if issubclass(c, ResidualBase))
+        raise ValueError(f"base must be {LAW!r} or a design a residual can ride on ({composable}), not {base!r}")
     return cls(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth)
-
-
-def design_columns(design: LinearErrorObserver, observer_taus: Sequence[float]) -> slice | np.ndarray:
-    """The columns of an observer output with one (x, y, z) estimate per time constant of
-    ``observer_taus`` that ``design``'s estimate reads, in the design's order (a slice, so a view,
-    where they lead in that order); a clear error where a time constant is missing."""
-    taus = [float(t) for t in observer_taus]
-    missing = sorted({float(t) for t in design.observer.taus} - set(taus))
-    if missing:
-        raise ValueError(f"base {design.name!r} needs observer_taus to include {missing}")
-    idx = [taus.index(float(t)) for t in design.observer.taus]
-    if idx == list(range(len(idx))):
-        return slice(0, 3 * len(idx))
-    return np.concatenate([np.arange(3 * i, 3 * i + 3) for i in idx])
 
 
 def base_env_kwargs(base: str) -> dict:
@@ -136,8 +126,7 @@ class AgentIO:
                     if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
         if self.design is not None:
-            self._design_cols = design_columns(self.design, self.observer_taus)
-            if not np.array_equal(self.design.observer.v_max, self.action_high[:3]):
+            if not np.array_equal(self.design.input_box(), self.action_high[:3]):
                 raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.observer.v_max)}; "
                                  "build the env with base_env_kwargs(base)")  # fmt: skip
         self.observer = (
@@ -219,6 +208,9 @@ class AgentIO:
             if self.observer is not None:
                 self.observer.reset()
                 self.observer.update(raw_obs)
+            if self.design is not None:
+                self.design.reset()
+                self.design.observe(raw_obs)
             self._raw = raw_obs
             return self._augment(raw_obs, self._i, self.observer.d_hat if self.observer else None,
                                  self._hist_d, self._hist_v, self._priv)  # fmt: skip
@@ -228,6 +220,8 @@ class AgentIO:
         self._hist_v[rows] = 0.0
         if self.observer is not None:
             self.observer.restart(rows, raw_obs)
+        if self.design is not None:
+            self.design.restart(rows, raw_obs)
         self._raw[rows] = raw_obs
         return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None,
                              self._hist_d[rows], self._hist_v[rows], self._priv[rows])  # fmt: skip
@@ -240,6 +234,8 @@ class AgentIO:
         if self.integral:
             self._i = np.clip(self._i + raw_obs[:, OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
         d_hat = self.observer.update(raw_obs) if self.observer is not None else None
+        if self.design is not None:
+            self.design.observe(raw_obs)
         if self.history:
             self._hist_d = np.concatenate([self.observer.d_raw, self._hist_d[:, :-3]], axis=1)
         return self._augment(raw_obs, self._i, d_hat, self._hist_d, self._hist_v, self._priv)
@@ -262,10 +258,9 @@ class AgentIO:
         a = np.clip(np.atleast_2d(np.asarray(a, dtype=np.float32)), -1.0, 1.0)
         if self.mode == "direct":
             v = a * self.action_high
-        elif self.design is not None:  # the observer design on this I/O's estimates, its guard on the final v
+        elif self.design is not None:  # the design's command, its guards on the final v
             raw = np.asarray(self._raw, dtype=np.float64)
-            v = self.design.command(raw, self.observer.d_hat[:, self._design_cols]) + self.scale * a
-            self.design.guard(v, raw)
+            v = self.design.finish(self.design.command(raw) + self.scale * a, raw)
         else:
             base, _ = self.law.predict(self._raw)
             v = base + self.scale * a

@@ -53,3 +53,39 @@ class Controller(abc.ABC):
             self.reset()
         action = self.act(obs[None] if single else obs)
         return (action[0] if single else action).astype(np.float32), None
+
+
+class ResidualBase(Controller):
+    """A design a residual agent can ride on: its step split where the residual enters.
+
+    One step of the design is :meth:`observe` (fold the observation into its estimates), then
+    :meth:`command` (its virtual input before its guards), then :meth:`finish` (its guards on the
+    final v, which its estimator is told it applied). A residual agent adds its action between
+    :meth:`command` and :meth:`finish`, so the design's guards act on the final v and its estimates
+    follow the input the plant really got; with a zero residual it *is* the design, bit for bit.
+    :meth:`restart` starts new episodes in some rows of a batch (a vector env's autoreset).
+    """
+
+    @abc.abstractmethod
+    def observe(self, obs: np.ndarray) -> None:
+        """Fold an observation batch (n, obs_dim) into the estimates (every row continues)."""
+
+    @abc.abstractmethod
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
+        """Start new episodes in the batch rows ``rows``, whose first observations are ``obs``."""
+
+    @abc.abstractmethod
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        """The design's v (n, 3) before its guards, from the estimates after :meth:`observe` of ``obs``."""
+
+    @abc.abstractmethod
+    def finish(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Apply the design's guards to ``v`` in place and record it as applied; returns ``v``."""
+
+    @abc.abstractmethod
+    def input_box(self) -> np.ndarray:
+        """The action half-widths (3,) the design's estimator assumes the env clips v to."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        self.observe(obs)
+        return self.finish(self.command(obs), obs)

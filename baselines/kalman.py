@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.base import Controller
+from baselines.base import ResidualBase
 from baselines.linear_error import WideSplitObserver, disturbance_gains
 from quad_env.params import QuadParams
 from quad_env.tasks import OBS
@@ -207,6 +207,15 @@ class KalmanBank:
         self._prev: np.ndarray | None = None
         self._v: np.ndarray | None = None
 
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
+        """Start new episodes in the batch rows ``rows`` (first observations ``obs``): their filters
+        start at the measurement with zero disturbance and equal likelihoods, as at :meth:`reset`."""
+        obs = np.array(obs, dtype=np.float64)
+        self.x[:, rows] = 0.0
+        self.x[:, rows, :, :4] = obs[:, self.cols]
+        self.loglik[:, rows] = 0.0
+        self._prev[rows] = obs
+
     @property
     def weights(self) -> np.ndarray | None:
         """Each filter's posterior weight per row (M, n), or None before the first observation."""
@@ -246,7 +255,7 @@ class KalmanBank:
         return x[..., :4], x[..., 4] + x[..., 5]
 
 
-class KalmanDesign(Controller):
+class KalmanDesign(ResidualBase):
     """The paper's law on a steady-state Kalman filter's estimates, minus the cancelled disturbance
     estimate, on the wide design's layer and guards (module docstring).
 
@@ -280,15 +289,30 @@ class KalmanDesign(Controller):
     def reset(self) -> None:
         self.filter.reset()
         self.d_hat = None
+        self._filtered: np.ndarray | None = None
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        est, d_hat = self.filter.update(obs)
-        self.d_hat = d_hat
-        filtered = np.array(obs, dtype=np.float64)
-        filtered[:, self._cols] = est.reshape(len(obs), -1)
-        v = self.design.guard(self.law.act(filtered) - self.gains * d_hat, filtered)
+    def observe(self, obs: np.ndarray) -> None:
+        est, self.d_hat = self.filter.update(obs)
+        self._filtered = np.array(obs, dtype=np.float64)
+        self._filtered[:, self._cols] = est.reshape(len(obs), -1)
+
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
+        self.filter.restart(rows, obs)
+        self.d_hat[rows] = 0.0
+        self._filtered[rows] = obs
+
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        """The law on the filtered errors minus the cancelled estimate (``obs`` is the batch just
+        observed: the filter's estimates stand in for its measured columns)."""
+        return self.law.act(self._filtered) - self.gains * self.d_hat
+
+    def finish(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        self.design.guard(v, self._filtered)
         self.filter.applied(v)
         return v
+
+    def input_box(self) -> np.ndarray:
+        return np.asarray(self.filter.v_max, dtype=float)
 
 
 #: The adaptive bank's noise scales: from a twentieth of the env's noise model to 32 times it.

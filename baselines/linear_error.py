@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.base import Controller
+from baselines.base import Controller, ResidualBase
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints
 from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.layers import DEFAULT_V_MAX, ErrorLawInLoop
@@ -239,7 +239,7 @@ class LinearErrorIntegral(Controller):
         return v
 
 
-class LinearErrorObserver(Controller):
+class LinearErrorObserver(ResidualBase):
     """The agent-rate linear error law plus a disturbance-observer residual (hand-designed).
 
     Not one of the paper's controllers. :class:`~baselines.observer.DisturbanceObserver` estimates
@@ -293,16 +293,22 @@ class LinearErrorObserver(Controller):
     def reset(self) -> None:
         self.observer.reset()
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        v = self.guard(self.command(obs, self.observer.update(obs)), obs)
+    def observe(self, obs: np.ndarray) -> None:
+        self.observer.update(obs)
+
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
+        self.observer.restart(rows, obs)
+
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        return self.law.act(obs) - self.gains * self._estimate(self.observer.d_hat)
+
+    def finish(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        self.guard(v, obs)
         self.observer.applied(v)
         return v
 
-    def command(self, obs: np.ndarray, d_hat: np.ndarray) -> np.ndarray:
-        """The design's v (n, 3) before its guard, from the observer's columns ``d_hat`` (n, 3 k;
-        one (x, y, z) triple per time constant of ``self.observer.taus``, in that order). A
-        residual agent riding on this design calls it with its own observer's estimates."""
-        return self.law.act(obs) - self.gains * self._estimate(d_hat)
+    def input_box(self) -> np.ndarray:
+        return np.asarray(self.observer.v_max, dtype=float)
 
     def guard(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Apply the design's tilt guard (and thrust floor) to ``v`` in place; returns ``v``."""

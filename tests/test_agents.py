@@ -75,36 +75,65 @@ class _GuardedAnalytic(LinearErrorController):
         return guard_tilt(super().act(obs), obs, GUARD_TILT)
 
 
-@pytest.mark.parametrize("actor", ["isotropic", "all"])
-def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, actor):
-    """base = the residual kinds' base (the tuned observer design): the untrained agent (the
-    design's command from the agent's own estimates, its guards on the final v, its env arguments)
-    flies as the design itself, bit for bit, on the scenarios where its guards, Box and twist law
-    act (hard) and where its observer does (wind); a saved run's metadata rebuilds the same I/O."""
-    from agents.registry import RESIDUAL_BASE
+@pytest.mark.parametrize("base, actor", [("linear_error_observer_tuned", "isotropic"),
+                                         ("linear_error_observer_tuned", "all"), ("kalman_adaptive", "isotropic")])
+def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, base, actor):
+    """base = a tuned design (the observer design, the Kalman bank): the untrained agent (the
+    design's own estimator fed what the agent observes, its command, its guards on the final v, its
+    env arguments) flies as the design itself, bit for bit, on the scenarios where its guards, Box
+    and twist law act (hard) and where its estimator does (wind); a saved run's metadata rebuilds
+    the same I/O."""
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
     from baselines import make_controller
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base=RESIDUAL_BASE,
+    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base=base,
                               history=4 if actor == "all" else None))  # fmt: skip
     io, meta = make_io(cfg)
-    assert meta["env_kwargs"] == make_controller(RESIDUAL_BASE).env_kwargs() and meta["base"] == cfg.base
+    assert meta["env_kwargs"] == make_controller(base).env_kwargs() and meta["base"] == cfg.base
     assert AgentIO.from_meta(meta).design is not None
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
     scenarios = ["hard", "wind_constant_8.5"]
     a = [r.scalars() for r in evaluate(agent, "x", scenarios, 2)]
-    b = [r.scalars() for r in evaluate(make_controller(RESIDUAL_BASE), "x", scenarios, 2)]
+    b = [r.scalars() for r in evaluate(make_controller(base), "x", scenarios, 2)]
     assert a == b
 
 
-def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
-    with pytest.raises(ValueError, match="observer_taus to include"):
-        TrainConfig(base="linear_error_observer_wide", observer_taus=(1.5,))
+@pytest.mark.parametrize("base", ["linear_error_observer_tuned", "kalman_adaptive"])
+def test_a_base_restarted_in_some_rows_is_a_fresh_design_there(base):
+    """ResidualBase.restart (a vector env's autoreset): a row restarted mid-batch flies from there
+    as a fresh design started on that observation, the other rows as if nothing happened (to
+    rounding: a batch of another size may sum the filter's products in another order)."""
+    from baselines import make_controller
+
+    env = gym.make("quad_env/Track-v2", scenario="hard", **make_controller(base).env_kwargs())
+    obs = [env.reset(seed=s)[0] for s in range(3)]
+    batch, alone, other = make_controller(base), make_controller(base), make_controller(base)
+    o = np.array(obs[:2], dtype=np.float64)
+    batch.act(o)
+    other.act(o[:1])
+    rng = np.random.default_rng(0)
+    o = o + rng.normal(0.0, 0.01, o.shape)
+    batch.act(o)
+    other.act(o[:1])
+    o[1] = obs[2]  # row 1 starts a new episode
+    batch.restart(np.array([1]), o[1:2])
+    alone.observe(o[1:2])
+    for _ in range(4):
+        v = batch.finish(batch.command(o), o)
+        np.testing.assert_allclose(v[1:2], alone.finish(alone.command(o[1:2]), o[1:2]), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(v[:1], other.finish(other.command(o[:1]), o[:1]), rtol=1e-12, atol=1e-12)
+        o = o + rng.normal(0.0, 0.01, o.shape)
+        batch.observe(o)
+        alone.observe(o[1:2])
+        other.observe(o[:1])
+
+
+def test_a_base_needs_a_composable_design_its_box_and_a_residual_agent():
     with pytest.raises(ValueError, match="needs a residual agent"):
         TrainConfig(kind="direct", base="linear_error_observer_wide")
-    with pytest.raises(ValueError, match="disturbance-observer design"):
+    with pytest.raises(ValueError, match="a design a residual can ride on"):
         TrainConfig(base="pid")
     with pytest.raises(ValueError, match="unknown controller"):
         TrainConfig(base="no_such_design")
@@ -112,12 +141,6 @@ def test_a_base_needs_its_estimates_its_box_and_a_residual_agent():
         TrainConfig(base="linear_error_observer_wide", guard=False)
     with pytest.raises(ValueError, match="is one already"):
         TrainConfig(base="linear_error_observer_wide", actor_init="hand")
-    from agents.wrappers import design_columns
-    from baselines import WideSplitObserver
-
-    wide = WideSplitObserver()  # reads the 0.5 s, then the 1.5 s estimate
-    assert design_columns(wide, (0.5, 1.5, 3.0)) == slice(0, 6)
-    np.testing.assert_array_equal(design_columns(wide, (1.5, 0.5)), [3, 4, 5, 0, 1, 2])
     with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
         AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(0.5, 1.5),
                 base="linear_error_observer_wide")  # fmt: skip
