@@ -125,10 +125,9 @@ class AgentIO:
         self.law = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
                     if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
-        if self.design is not None:
-            if not np.array_equal(self.design.input_box(), self.action_high[:3]):
-                raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.observer.v_max)}; "
-                                 "build the env with base_env_kwargs(base)")  # fmt: skip
+        if self.design is not None and not np.array_equal(self.design.input_box(), self.action_high[:3]):
+            raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.input_box())}; "
+                             "build the env with base_env_kwargs(base)")  # fmt: skip
         self.observer = (
             DisturbanceObserver(ctrl_dt, vz_bandwidth, self.observer_taus, v_max=self.action_high[:3])
             if self.observer_taus
