@@ -75,8 +75,14 @@ class _GuardedAnalytic(LinearErrorController):
         return guard_tilt(super().act(obs), obs, GUARD_TILT)
 
 
-@pytest.mark.parametrize("base, actor", [("linear_error_observer_tuned", "isotropic"),
-                                         ("linear_error_observer_tuned", "all"), ("kalman_adaptive", "isotropic")])
+@pytest.mark.parametrize(
+    "base, actor",
+    [
+        ("linear_error_observer_tuned", "isotropic"),
+        ("linear_error_observer_tuned", "all"),
+        ("kalman_adaptive", "isotropic"),
+    ],
+)
 def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, base, actor):
     """base = a tuned design (the observer design, the Kalman bank): the untrained agent (the
     design's own estimator fed what the agent observes, its command, its guards on the final v, its
