@@ -48,6 +48,9 @@ class TrainConfig:
             settings of the fields left at None.
         actor: The actor architecture (:data:`agents.registry.ACTORS`).
         scenario: Training scenario.
+        reference: The training envs' reference (:data:`quad_env.references.REFERENCES`):
+            "figure8", or "training" (per episode the figure-8 at a drawn speed or a random smooth
+            one; the lemniscate and the circle held out).
         total_timesteps: PPO timesteps (None: the kind's budget); :func:`resolve` rounds it up to
             whole rollouts (``n_steps`` x ``n_envs``), the number PPO trains.
         seed: Training seed (< quad_env.bench.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
@@ -65,6 +68,11 @@ class TrainConfig:
         integral: Append the position-error integral to the observation.
         observer_taus: Time constants [s] of the disturbance-observer estimates appended to the
             observation (empty: none); see :mod:`baselines.observer`.
+        estimate_differences: The estimates enter the observation as differences from the slowest
+            one (d_tau_i - d_tau_slowest, i < k: 3 (k - 1) columns), not as levels: zero in any
+            steady state, so a residual on a base that cancels a steady disturbance itself (the
+            Kalman bank) cannot bias it there and reads only how the disturbance changes. The
+            history's measurements d_raw then enter minus the slowest estimate too.
         actor_net: Hidden layer widths of the actor (``()``: a linear actor).
         history: Steps of raw measurements and applied inputs appended.
         actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
@@ -101,6 +109,7 @@ class TrainConfig:
     kind: str = "residual"
     actor: str | None = None
     scenario: str | None = None
+    reference: str | None = None
     total_timesteps: int | None = None
     seed: int = 0
     n_envs: int | None = None
@@ -109,6 +118,7 @@ class TrainConfig:
     residual_scale: tuple[float, float, float] | None = None
     integral: bool | None = None
     observer_taus: tuple[float, ...] | None = None
+    estimate_differences: bool | None = None
     actor_net: tuple[int, ...] | None = None
     history: int | None = None
     actor_init: str | None = None
@@ -169,10 +179,13 @@ class TrainConfig:
         if self.actor_init not in ACTOR_INITS:
             raise ValueError(f"actor_init must be one of {tuple(ACTOR_INITS)}, got {self.actor_init!r}")
         needs = ACTOR_INITS[self.actor_init]
-        hand_ok = self.mode == "residual" and set(needs) <= set(self.observer_taus) and spec.hand_start
+        hand_ok = (self.mode == "residual" and set(needs) <= set(self.observer_taus) and spec.hand_start
+                   and not self.estimate_differences)  # fmt: skip
+        if self.estimate_differences and len(self.observer_taus) < 2:
+            raise ValueError("estimate_differences needs at least two observer_taus (the slowest is the reference)")
         if self.actor_init != "zero" and not hand_ok:
             raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with an actor that can start "
-                             f"at a hand design and {needs} among observer_taus")  # fmt: skip
+                             f"at a hand design, {needs} among observer_taus and the estimates as levels")  # fmt: skip
         if self.base != "linear_error":
             from agents.wrappers import base_design
 
@@ -185,6 +198,12 @@ class TrainConfig:
                 raise ValueError(f"actor_init={self.actor_init!r} starts the residual at a hand observer on the "
                                  f"paper's law; base {self.base!r} is one already (use actor_init='zero')")  # fmt: skip
             base_design(self.base)  # raises for a controller a residual cannot ride on
+        from quad_env.references import REFERENCES
+
+        if self.reference not in REFERENCES:
+            raise ValueError(f"unknown reference {self.reference!r}; choose one of {sorted(REFERENCES)}")
+        if "reference" in self.env_kwargs:
+            raise ValueError("the training reference is the reference field, not an env_kwargs entry")
         self.eval_scenarios = tuple(self.eval_scenarios)
 
     @property
@@ -192,11 +211,19 @@ class TrainConfig:
         """The kind's mode: "residual" (v = v_base + scale a) or "direct" (v = v_max a)."""
         return agent_kind(self.kind).mode
 
-    def all_env_kwargs(self) -> dict[str, Any]:
-        """The ``gym.make`` arguments of this config's envs: the base design's, then ``env_kwargs``."""
+    def flight_env_kwargs(self) -> dict[str, Any]:
+        """The env arguments the agent flies with wherever it is evaluated (its ``agent.yaml``): the
+        base design's, then ``env_kwargs``. The training reference is not one of them: an
+        evaluation chooses its own reference (the figure-8, or a held-out one)."""
         from agents.wrappers import base_env_kwargs
 
         return {**base_env_kwargs(self.base), **self.env_kwargs}
+
+    def all_env_kwargs(self) -> dict[str, Any]:
+        """The ``gym.make`` arguments of this config's training envs: :meth:`flight_env_kwargs` and
+        the training reference (where it is not the env's default figure-8)."""
+        reference = {} if self.reference == "figure8" else {"reference": self.reference}
+        return {**self.flight_env_kwargs(), **reference}
 
     def to_dict(self) -> dict[str, Any]:
         """Plain YAML types (tuples as lists)."""
@@ -269,6 +296,7 @@ def resolve(config: TrainConfig, hyperparams_path: str | Path | None = None) -> 
 _FIELD_TYPES = {"seed": int, "total_timesteps": int, "n_envs": int, "env_threads": int, "history": int,
                 "eval_freq": int, "eval_episodes": int, "checkpoint_freq": int, "residual_penalty": float,
                 "tilt_penalty": float, "tilt_margin": float, "log_std_init": float, "integral": bool, "guard": bool,
+                "estimate_differences": bool,
                 "privileged_critic": bool, "progress_bar": bool}  # fmt: skip
 #: PPO arguments ``quad-env train`` sets itself (never in ``ppo``).
 _PPO_OWN = ("_init_setup_model", "seed", "device", "tensorboard_log", "verbose")
@@ -335,7 +363,8 @@ def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
     """A config mapping written by an older version in today's fields: ``actor_inputs`` is the
     actor's old key; a run saved before the guards existed had them off and flew on the paper's law;
     ``agent`` (or, before kinds, ``mode``) named the kind; the policy's ``log_std_init`` and actor
-    widths were copied into ``ppo.policy_kwargs`` (the fields are the truth); retired keys dropped."""
+    widths were copied into ``ppo.policy_kwargs`` (the fields are the truth); the estimates entered as
+    levels (``estimate_differences`` false) and every agent trained on the figure-8; retired keys dropped."""
     fields = {k: v for k, v in fields.items() if k not in ("normalize_reward", "torch_threads")}
     if "actor_inputs" in fields:
         fields["actor"] = fields.pop("actor_inputs")
@@ -345,6 +374,8 @@ def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
         fields["kind"] = fields.pop("agent", None) or fields["mode"]
     fields.pop("agent", None)
     fields.pop("mode", None)
+    fields.setdefault("estimate_differences", False)  # before the option existed: levels
+    fields.setdefault("reference", "figure8")  # and every agent trained on the figure-8
     ppo = dict(fields.get("ppo") or {})
     kw = dict(ppo.get("policy_kwargs") or {})
     kw.pop("log_std_init", None)

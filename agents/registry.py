@@ -165,21 +165,16 @@ ACTORS: dict[str, Actor] = _actors(
 #: Agent modes: a residual on a base design, or the whole command.
 MODES = ("residual", "direct")
 #: The TrainConfig fields a kind sets (all of them; the rest say how one run is made).
-KIND_FIELDS = ("scenario", "n_envs", "vec_env", "env_threads", "actor", "actor_net", "history", "observer_taus",
-               "integral", "residual_scale", "residual_penalty", "actor_init", "base", "guard", "privileged_critic",
-               "log_std_init", "ppo")  # fmt: skip
+KIND_FIELDS = ("scenario", "reference", "n_envs", "vec_env", "env_threads", "actor", "actor_net", "history",
+               "observer_taus", "estimate_differences", "integral", "residual_scale", "residual_penalty", "actor_init",
+               "base", "guard", "privileged_critic", "log_std_init", "ppo")  # fmt: skip
 
-#: The residual kinds' base: the tuned observer design (baselines/tuned/). Their observer gives the
-#: estimates the design reads (its tuned x/y and z time constants, read from its file) and a slow
-#: 1.5 s one.
-RESIDUAL_BASE = "linear_error_observer_tuned"
-
-
-def _base_taus() -> tuple[float, ...]:
-    from baselines.tuning import tuned_kwargs
-
-    kw = tuned_kwargs(RESIDUAL_BASE)
-    return tuple(dict.fromkeys((float(kw["tau_xy"]), float(kw["tau_z"]), 1.5)))
+#: The residual kinds' base: the best tuned design (the adaptive Kalman bank, baselines/tuned/).
+RESIDUAL_BASE = "kalman_adaptive"
+#: The residual kinds' estimate time constants [s]: they read the two faster estimates minus the
+#: slowest (``estimate_differences``), which settles within the 3 s warm-up (a 1.5 s estimate
+#: does not: its lag makes a steady wind look like a changing one for seconds).
+RESIDUAL_TAUS = (0.04, 0.12, 0.4)
 
 
 #: The default agents (the benchmark's kinds), each setting written out. ``docs/agents.md`` says
@@ -188,35 +183,40 @@ AGENTS: dict[str, AgentKind] = {
     k.name: k
     for k in (
         AgentKind("residual", "residual",
-                  "residual PPO on the tuned observer design: isotropic linear actor on its estimates and a slow "
-                  "one, gSDE",
-                  {"scenario": "randomized_sparse", "n_envs": 256, "vec_env": "quad", "env_threads": 2,
-                   "actor": "isotropic", "actor_net": (), "history": 0, "observer_taus": _base_taus(),
-                   "integral": True, "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0,
-                   "actor_init": "zero", "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False,
-                   "log_std_init": -2.0, "ppo": {}},
+                  "residual PPO on the adaptive Kalman bank: isotropic linear actor on the differences of "
+                  "three estimates, gSDE",
+                  {"scenario": "randomized_sparse", "reference": "figure8", "n_envs": 256, "vec_env": "quad",
+                   "env_threads": 2, "actor": "isotropic", "actor_net": (), "history": 0,
+                   "observer_taus": RESIDUAL_TAUS, "estimate_differences": True, "integral": True,
+                   "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0, "actor_init": "zero",
+                   "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False, "log_std_init": -2.0,
+                   "ppo": {}},
                   2_000_000),
-        AgentKind("residual_mlp", "residual",
-                  "residual PPO on the tuned observer design: SB3's MLP actor (64 x 64) on the whole observation, "
-                  "the estimates and a 4-step history, gSDE",
-                  {"scenario": "randomized_sparse", "n_envs": 256, "vec_env": "quad", "env_threads": 2,
-                   "actor": "all", "actor_net": (64, 64), "history": 4, "observer_taus": _base_taus(),
-                   "integral": True, "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 3.0,
-                   "actor_init": "zero", "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False,
-                   "log_std_init": -2.0, "ppo": {"use_sde": True, "learning_rate": 3e-4}},
+        AgentKind("residual_general", "residual",
+                  "residual PPO on the adaptive Kalman bank: a bias-free tanh MLP (64 x 64) of its estimate "
+                  "differences and a 4-step measurement history, trained on the figure-8 at 0.6-1.2 rad/s and "
+                  "random references",
+                  {"scenario": "randomized_sparse", "reference": "training", "n_envs": 256, "vec_env": "quad",
+                   "env_threads": 2, "actor": "disturbance", "actor_net": (64, 64), "history": 4,
+                   "observer_taus": RESIDUAL_TAUS, "estimate_differences": True, "integral": True,
+                   "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0, "actor_init": "zero",
+                   "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False, "log_std_init": -2.0,
+                   "ppo": {}},
                   2_000_000),
         AgentKind("direct", "direct", "direct PPO: isotropic linear actor, trained on the nominal model",
-                  {"scenario": "nominal", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
+                  {"scenario": "nominal", "reference": "figure8", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
                    "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (),
-                   "integral": False, "residual_scale": (576.0, 576.0, 8.0), "residual_penalty": 0.1,
+                   "estimate_differences": False, "integral": False, "residual_scale": (576.0, 576.0, 8.0),
+                   "residual_penalty": 0.1,
                    "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
                    "log_std_init": -1.5, "ppo": {}},
                   3_000_000),
         AgentKind("direct_randomized", "direct",
                   "direct PPO: isotropic linear actor with the 1.5 s estimate, trained on domain randomisation",
-                  {"scenario": "randomized", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
+                  {"scenario": "randomized", "reference": "figure8", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
                    "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (1.5,),
-                   "integral": False, "residual_scale": (576.0, 576.0, 8.0), "residual_penalty": 0.1,
+                   "estimate_differences": False, "integral": False, "residual_scale": (576.0, 576.0, 8.0),
+                   "residual_penalty": 0.1,
                    "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
                    "log_std_init": -1.5, "ppo": {}},
                   3_000_000),

@@ -22,7 +22,7 @@ from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     """The agent I/O for this config and the metadata that restores it (``agent.yaml``)."""
-    env_kwargs = config.all_env_kwargs()
+    env_kwargs = config.flight_env_kwargs()
     probe = gym.make(config.env_id, **env_kwargs)
     high = probe.action_space.high.astype(float)
     ctrl_dt = probe.unwrapped.ctrl_dt
@@ -31,9 +31,10 @@ def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     probe.close()
     io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
                  observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
-                 privileged=config.privileged_critic, guard=config.guard, base=config.base)  # fmt: skip
+                 privileged=config.privileged_critic, guard=config.guard, base=config.base,
+                 estimate_differences=config.estimate_differences)  # fmt: skip
     meta = {**io.meta(), "kind": config.kind, "env_id": config.env_id, "env_kwargs": env_kwargs,
-            "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)),
+            "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)), "n_estimates": io.n_estimates,
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
 

@@ -228,7 +228,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
     else:
         venv = PartialVecNormalize(venv, cols, spec.raw_scale(), spec.raw_pool(meta), norm_obs=True, norm_reward=True)
-    ppo["policy_kwargs"] = {**policy_kwargs(config), **spec.policy_kwargs(meta, 3 * len(config.observer_taus))}
+    ppo["policy_kwargs"] = {**policy_kwargs(config), **spec.policy_kwargs(meta, meta["n_estimates"])}
     for key in ("learning_rate", "clip_range"):
         ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
     if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it

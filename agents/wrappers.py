@@ -108,6 +108,7 @@ class AgentIO:
         privileged: bool = False,
         guard: bool = False,
         base: str = LAW,
+        estimate_differences: bool = False,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -133,6 +134,10 @@ class AgentIO:
             if self.observer_taus
             else None
         )
+        self.estimate_differences = bool(estimate_differences)
+        if self.estimate_differences and len(self.observer_taus) < 2:
+            raise ValueError("estimate_differences needs at least two observer_taus")
+        self._slowest = int(np.argmax(self.observer_taus)) if self.observer_taus else 0
         if int(history) != history or history < 0:
             raise ValueError(f"history must be an integer >= 0, got {history!r}")
         if history and self.observer is None:
@@ -153,7 +158,8 @@ class AgentIO:
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
                    privileged=meta.get("privileged", False), guard=meta.get("guard", False),
-                   base=meta.get("base", LAW))  # fmt: skip
+                   base=meta.get("base", LAW),
+                   estimate_differences=meta.get("estimate_differences", False))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -169,10 +175,18 @@ class AgentIO:
             "privileged": self.privileged,
             "guard": self.guard,
             "base": self.base,
+            "estimate_differences": self.estimate_differences,
         }
 
+    @property
+    def n_estimates(self) -> int:
+        """Columns of the estimates in the agent observation (3 per time constant; 3 fewer as differences)."""
+        if self.observer is None:
+            return 0
+        return self.observer.dim - (3 if self.estimate_differences else 0)
+
     def obs_dim(self, env_dim: int) -> int:
-        return (env_dim + (3 if self.integral else 0) + (self.observer.dim if self.observer else 0) + 6 * self.history
+        return (env_dim + (3 if self.integral else 0) + self.n_estimates + 6 * self.history
                 + self.n_privileged)  # fmt: skip
 
     def set_privileged(self, out: np.ndarray, values: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
@@ -192,7 +206,7 @@ class AgentIO:
         """Columns (start, stop) of the disturbance columns in the agent observation: the estimates,
         then the history's measurements d_raw -- everything that is zero on the nominal model."""
         start = env_dim + (3 if self.integral else 0)
-        return start, start + (self.observer.dim + 3 * self.history if self.observer else 0)
+        return start, start + (self.n_estimates + 3 * self.history if self.observer else 0)
 
     def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Start episodes: every row of the batch ``raw_obs`` (n, env_dim), or only the batch rows
@@ -245,12 +259,25 @@ class AgentIO:
         if self.integral:
             parts.append(integral)
         if d_hat is not None:
-            parts.append(d_hat)
+            parts.append(self._estimates(d_hat))
         if self.history:
+            if self.estimate_differences:  # the measurements, too, against the slowest estimate
+                k = self._slowest
+                hist_d = hist_d - np.tile(d_hat[:, 3 * k : 3 * k + 3], self.history)
             parts += [hist_d, hist_v]
         if self.privileged:
             parts.append(priv)
         return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
+
+    def _estimates(self, d_hat: np.ndarray) -> np.ndarray:
+        """The estimate columns: the levels, or each faster estimate minus the slowest (the
+        history's measurements then also enter minus the slowest estimate: :meth:`_augment`)."""
+        if not self.estimate_differences:
+            return d_hat
+        k = self._slowest
+        slow = d_hat[:, 3 * k : 3 * k + 3]
+        rest = np.delete(d_hat, np.s_[3 * k : 3 * k + 3], axis=1)
+        return rest - np.tile(slow, len(self.observer_taus) - 1)
 
     def action(self, a: np.ndarray) -> np.ndarray:
         """Env actions (n, 3), virtual inputs, for the policy's a in [-1, 1]^3 (n, 3)."""

@@ -104,7 +104,8 @@ class QuadEnv(gym.Env):
 
     ## Arguments
     ``task`` ("track" | "hover"), ``reference`` ("figure8" (default), "lemniscate", "circle",
-    "random", or a Reference), ``action_layer`` ("linearized" | "wrench" | "rotors" | an
+    "random", "training" (per episode the figure-8 at a drawn speed or a random one), or a
+    Reference), ``action_layer`` ("linearized" | "wrench" | "rotors" | an
     ActionLayer), ``layer_options`` (constructor arguments of the named layer, e.g.
     ``{"law": "sampled", "law_dt": 0.002}``), ``scenario`` (name, Scenario or list; see
     :data:`~quad_env.scenarios.SCENARIOS`), ``params`` (QuadParams the *law* assumes and the

@@ -198,11 +198,53 @@ class RandomSmooth(_Harmonic):
         return self._offset
 
 
+@dataclass
+class TrainingReferences(_Harmonic):
+    """The references agents train on: each :meth:`reset` draws, with probability
+    ``figure8_probability``, the figure-8 (:class:`Figure8`) at a speed omega drawn in
+    ``omega_range`` [rad/s], else a :class:`RandomSmooth` reference. The lemniscate and the circle are
+    never drawn (they stay held out), and a random reference is drawn from the episode's seed, so
+    evaluation seeds give references no training seed gave.
+    """
+
+    figure8_probability: float = 0.5
+    omega_range: tuple[float, float] = (0.6, 1.2)
+    height: float = DEFAULT_HEIGHT
+    _terms: list[tuple[int, float, float, float]] = field(default_factory=list, repr=False)
+    _offset: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+
+    randomized = True
+
+    def __post_init__(self) -> None:
+        lo, hi = (float(x) for x in self.omega_range)
+        if not (0.0 <= self.figure8_probability <= 1.0):
+            raise ValueError(f"figure8_probability must lie in [0, 1], got {self.figure8_probability!r}")
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+            raise ValueError(f"omega_range must be (low, high) with 0 < low <= high, got {self.omega_range!r}")
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        if rng.uniform() < self.figure8_probability:
+            ref: _Harmonic = Figure8(omega=float(rng.uniform(*self.omega_range)), height=self.height)
+        else:
+            ref = RandomSmooth(height=self.height)
+            ref.reset(rng)
+        self._offset = np.asarray(ref.offset(), dtype=float)
+        self._terms = list(ref.terms())  # assigned whole: that drops the cached table
+
+    def terms(self) -> list[tuple[int, float, float, float]]:
+        return self._terms
+
+    def offset(self) -> np.ndarray:
+        return self._offset
+
+
 REFERENCES: dict[str, type[Reference]] = {
     "figure8": Figure8,
     "lemniscate": Lemniscate,
     "circle": Circle,
     "random": RandomSmooth,
+    "training": TrainingReferences,
     "setpoint": SetPoint,
 }
 

@@ -81,7 +81,7 @@ KINDS = tuple(AGENTS)
 #: need their 3M timesteps (315 s beside the residual runs on 2 cores; 45 cm on the nominal figure-8 at 1M),
 #: more than the quick job's whole 5 min, so only the full preset trains them.
 PRESETS = {
-    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_mlp": 500_000},
+    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_general": 500_000},
                     scenarios=SUITES["quick"], episodes=3, baselines=FAMILIES,
                     envelope=(1, 1, ("linear_error", "kalman_adaptive", "se3", "pid"), COARSE_GRIDS)),
     # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)
@@ -506,6 +506,13 @@ def main(argv: list[str] | None = None) -> None:
 
     base_rows = summarize(baseline_records)
     agents = {kind: agent_rows(records, f"ppo_{kind}", scenarios) for kind in kinds}
+    verdict_rows, verdict_agents = base_rows, agents
+    if crash_md:  # the verdict reads `hard` over all its seeds (the table's 10 cannot resolve a few cm there)
+        hard_all = [r for r in records if r.scenario == "hard" and r.controller in wanted] + extra
+        wide = {r.controller: r for r in summarize([r for r in hard_all if "/" not in r.controller])}
+        verdict_rows = [wide.get(r.controller, r) if r.scenario == "hard" else r for r in base_rows]
+        verdict_agents = {kind: [agent_rows(hard_all, f"ppo_{kind}", ["hard"])[0] if x["scenario"] == "hard" else x
+                                 for x in rows] for kind, rows in agents.items()}  # fmt: skip
 
     summary_plot(records, scenarios, out / "rmse_summary.png")
     env_seeds, env_refine, env_baselines, env_grids = preset.envelope
@@ -552,9 +559,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     md += [""]
     bases = {kind: AGENTS[kind].settings.get("base") for kind in kinds if kind in AGENTS}
+    over = f" `hard` over its {crash_seeds} evaluation seeds (the table's first {episodes})." if crash_md else ""
     md += ["## Verdict", "", f"Better or worse: 95 % CIs apart and a difference of at least {MIN_DIFFERENCE[0]:.0%} "
-           f"of the design's RMSE and {100 * MIN_DIFFERENCE[1]:.2f} cm; otherwise level.", "",
-           *verdict(base_rows, agents, bases), ""]  # fmt: skip
+           f"of the design's RMSE and {100 * MIN_DIFFERENCE[1]:.2f} cm; otherwise level.{over}", "",
+           *verdict(verdict_rows, verdict_agents, bases), ""]  # fmt: skip
     md += ["## Results: one row per design family at its tuned setting, then the agents", "",
            "Position RMSE after 3 s [cm], mean ± 95 % CI (designs: over evaluation seeds; agents: over training "
            "seeds).", "", combined_table(records, scenarios, TABLE_ROWS), ""]  # fmt: skip

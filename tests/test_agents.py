@@ -53,7 +53,7 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor):
     for guard, baseline, scenarios in ((False, LinearErrorController(), ["nominal", "hard"]),
                                        (True, _GuardedAnalytic(), ["hard"]),
                                        (True, LinearErrorController(), ["nominal"])):  # fmt: skip
-        cfg = resolve(TrainConfig(base="linear_error",
+        cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False,
                                   n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus,
                                   guard=guard))  # fmt: skip
         io, meta = make_io(cfg)
@@ -146,7 +146,10 @@ def test_a_base_needs_a_composable_design_its_box_and_a_residual_agent():
     with pytest.raises(ValueError, match="its own guards"):
         TrainConfig(base="linear_error_observer_wide", guard=False)
     with pytest.raises(ValueError, match="is one already"):
-        TrainConfig(base="linear_error_observer_wide", actor_init="hand")
+        TrainConfig(base="linear_error_observer_wide", actor_init="hand", observer_taus=(1.5,),
+                    estimate_differences=False)  # fmt: skip
+    with pytest.raises(ValueError, match="estimates as levels"):
+        TrainConfig(base="linear_error", actor_init="hand", observer_taus=(0.4, 1.5), estimate_differences=True)
     with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
         AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(0.5, 1.5),
                 base="linear_error_observer_wide")  # fmt: skip
@@ -160,7 +163,7 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import LinearErrorObserver
 
-    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
+    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -181,7 +184,7 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import SplitObserver
 
-    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
+    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -193,7 +196,7 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
         assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
         np.testing.assert_allclose(a.position, b.position, atol=1e-5)
     with pytest.raises(ValueError, match="hand_split"):
-        TrainConfig(actor="isotropic", actor_init="hand_split", observer_taus=(1.5,))
+        TrainConfig(actor="isotropic", actor_init="hand_split", observer_taus=(1.5,), estimate_differences=False)
 
 
 def test_history_holds_the_last_measurements_and_applied_inputs():
@@ -229,7 +232,16 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor):
     from agents.train import new_model
 
     taus = (0.5, 1.5) if actor == "scheduled" else (1.5,)
-    cfg = resolve(TrainConfig(base="linear_error", n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus))
+    cfg = resolve(
+        TrainConfig(
+            base="linear_error",
+            estimate_differences=False,
+            n_envs=1,
+            runs_dir=str(tmp_path),
+            actor=actor,
+            observer_taus=taus,
+        )
+    )
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     torch.manual_seed(0)
@@ -276,7 +288,9 @@ def test_config_validation_and_yaml():
         TrainConfig(kind="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
     assert TrainConfig().actor == "isotropic" and TrainConfig().actor_net == ()  # linear actor
     with pytest.raises(ValueError, match="actor_init"):
-        TrainConfig(actor="isotropic", actor_init="hand", observer_taus=(0.5,))  # hand gains are on 1.5 s
+        TrainConfig(
+            actor="isotropic", actor_init="hand", observer_taus=(0.5,), estimate_differences=False
+        )  # hand gains are on 1.5 s
     direct = TrainConfig(kind="direct")
     assert direct.actor == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
     with pytest.raises(ValueError, match="privileged"):
@@ -355,42 +369,86 @@ def test_batched_adapter_answers_sb3s_vecenv_queries():
     vec.close()
 
 
-def test_batched_adapter_equals_single_agent_envs():
-    """QuadSB3VecEnv's one batched AgentIO gives what N AgentEnv-wrapped envs give, resets included."""
+@pytest.mark.parametrize("base", ["linear_error", "kalman_adaptive"])
+def test_batched_adapter_equals_single_agent_envs(base):
+    """QuadSB3VecEnv's one batched AgentIO gives what N AgentEnv-wrapped envs give, resets included
+    (on the Kalman bank: its rows restarted mid-batch, and the estimates as differences; to
+    rounding there, where a batch of another size sums the filter's products in another order)."""
     from agents.vec import QuadSB3VecEnv
+    from agents.wrappers import TrainingTerms, base_env_kwargs
     from quad_env.vector import QuadVectorEnv
 
-    n, high = 4, np.array([100.0, 100.0, 8.0])
+    n, kw = 4, base_env_kwargs(base)
+    high = gym.make("quad_env/Track-v0", **kw).action_space.high.astype(float)
+    law = base == "linear_error"
 
     def io():
-        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5), history=3)
+        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5), history=3, base=base, guard=not law,
+                       estimate_differences=not law)  # fmt: skip
 
-    from agents.wrappers import TrainingTerms
+    def same(a, b):
+        if law:
+            np.testing.assert_array_equal(a, b)
+        else:
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
 
     terms = TrainingTerms(residual_penalty=0.1, tilt_penalty=5.0, tilt_margin=0.0)  # both terms act every step
-    vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload"), io(), terms)
+    vec = QuadSB3VecEnv(QuadVectorEnv(n, max_episode_steps=30, scenario="payload", **kw), io(), terms)
     vec.seed(5)
-    singles = [AgentEnv(gym.wrappers.TimeLimit(gym.make("quad_env/Track-v0", scenario="payload").unwrapped, 30), io(),
-                        terms) for _ in range(n)]  # fmt: skip
+    singles = [AgentEnv(gym.wrappers.TimeLimit(gym.make("quad_env/Track-v0", scenario="payload", **kw).unwrapped, 30),
+                        io(), terms) for _ in range(n)]  # fmt: skip
     obs = vec.reset()
-    np.testing.assert_array_equal(obs, np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)]))
+    same(obs, np.stack([e.reset(seed=5 + i)[0] for i, e in enumerate(singles)]))
     rng, ends = np.random.default_rng(0), 0
     for _ in range(70):
         a = rng.uniform(-0.3, 0.3, (n, 3)).astype(np.float32)
         obs, rew, dones, infos = vec.step(a)
         for i, e in enumerate(singles):
             o, r, term, trunc, inf = e.step(a[i])
-            assert rew[i] == np.float32(r) and dones[i] == (term or trunc)
+            assert rew[i] == pytest.approx(np.float32(r), rel=1e-6 if not law else 0) and dones[i] == (term or trunc)
             assert inf["reward_tilt"] == pytest.approx(-5.0 * inf["tilt"] ** 2, rel=1e-12)
             assert inf["reward_residual"] < 0
             if term or trunc:
                 ends += 1
-                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                same(infos[i]["terminal_observation"], o)
                 assert infos[i]["termination_reason"] == inf["termination_reason"]
                 o, _ = e.reset()
-            np.testing.assert_array_equal(obs[i], o)
+            same(obs[i], o)
     assert ends >= n  # truncation at 30 steps exercised the per-row resets
     vec.close()
+
+
+def test_estimate_differences_are_each_faster_estimate_minus_the_slowest():
+    """estimate_differences: 3 (k - 1) columns d_tau_i - d_tau_slowest (in the given order, the
+    slowest left out wherever it stands), the history's measurements minus the slowest estimate;
+    needs two estimates."""
+    high = np.array([100.0, 100.0, 8.0])
+    lv = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5, 0.12))
+    df = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5, 0.12), estimate_differences=True)
+    assert df.obs_dim(23) == lv.obs_dim(23) - 3 == 23 + 6 and df.observer_slice(23) == (23, 29)
+    assert AgentIO.from_meta(df.meta()).estimate_differences
+    env = gym.make("quad_env/Track-v1", scenario="wind_sinusoidal_8.5")
+    obs, _ = env.reset(seed=0)
+    a, b = lv.reset(obs[None]), df.reset(obs[None])
+    for _ in range(40):
+        v = lv.action(np.zeros((1, 3)))
+        df.action(np.zeros((1, 3)))
+        obs, *_ = env.step(v[0])
+        a, b = lv.observe(obs[None]), df.observe(obs[None])
+    d = a[0, 23:]
+    np.testing.assert_allclose(b[0, 23:], np.concatenate([d[0:3] - d[3:6], d[6:9] - d[3:6]]), rtol=1e-5, atol=1e-6)
+    assert np.abs(b[0, 23:]).max() > 0.01
+    h = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5), history=2, estimate_differences=True)
+    c = h.reset(obs[None])
+    for _ in range(3):
+        obs, *_ = env.step(h.action(np.zeros((1, 3)))[0])
+        c = h.observe(obs[None])
+    slow, raw = h.observer.d_hat[0, 3:6], h.observer.d_raw[0]
+    np.testing.assert_allclose(c[0, 26:29], raw - slow, rtol=1e-5, atol=1e-6)  # newest measurement, minus the slowest
+    with pytest.raises(ValueError, match="two observer_taus"):
+        AgentIO("residual", high, 0.02, observer_taus=(0.4,), estimate_differences=True)
+    with pytest.raises(ValueError, match="two observer_taus"):
+        TrainConfig(observer_taus=(0.4,))
 
 
 @pytest.mark.parametrize("actor", ["odd", "odd_isotropic"])
@@ -492,7 +550,7 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     from agents.train import new_model
     from quad_env.bench.evaluation import eval_seeds, make_env, run_episode, run_episodes
 
-    cfg = resolve(TrainConfig(base="linear_error", residual_scale=(576.0, 576.0, 8.0),
+    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -536,8 +594,8 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
     from quad_env.scenarios import PRIVILEGED
 
     p = len(PRIVILEGED)
-    cfg = resolve(TrainConfig(base="linear_error", n_envs=3, runs_dir=str(tmp_path), actor="scheduled",
-                              observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
+    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, n_envs=3, runs_dir=str(tmp_path),
+                              actor="scheduled", observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
     io, meta = make_io(cfg)
     vec = make_vec_env(cfg)
     obs = vec.reset()

@@ -51,7 +51,7 @@ def test_benchmark_cli_tiny(tmp_path):
 
     with open(out / "training.csv") as f:  # each saved agent carries its kind; the folder is named by it
         rows = list(csv.DictReader(f))
-    assert sorted(row["kind"] for row in rows) == ["residual", "residual_mlp"]  # the quick preset's kinds
+    assert sorted(row["kind"] for row in rows) == ["residual", "residual_general"]  # the quick preset's kinds
     for row in rows:
         assert kind_of(row["model"]) == row["kind"] and f"__{row['kind']}__0__" in row["model"]
         assert int(row["timesteps"]) == 8192  # 2048 asked: one rollout of 32 steps x 256 envs, as stated
@@ -69,7 +69,7 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "| `ppo_residual` (1 seeds) |" in gen and "| `kalman_adaptive` |" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_residual_mlp` (1 seeds) |" in table
+    assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_residual_general` (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
@@ -82,7 +82,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 2  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual | nominal |" in text and "| ppo_residual_mlp | nominal |" in text
+    assert "| ppo_residual | nominal |" in text and "| ppo_residual_general | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):
@@ -159,7 +159,7 @@ def yaml_load(path: Path) -> dict:
     return yaml.safe_load(path.read_text())
 
 
-def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, kind="residual_mlp"):
+def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, kind="residual_general"):
     """``train --kind <k>`` with a tiny budget trains the registry kind, setting for setting, in a
     folder named by the kind; the budget is rounded up to whole rollouts and the output says so;
     ``command.txt`` is a command that, run as it stands, trains the same configuration again."""

@@ -57,7 +57,7 @@ def test_every_recorded_experiment_loads_and_validates(path):
 
     config = resolve(TrainConfig.from_file(path))
     check(config)
-    assert config.kind in ("residual", "residual_mlp", "direct", "direct_randomized")
+    assert config.kind in ("residual", "residual_general", "direct", "direct_randomized")
 
 
 def test_the_archive_is_outside_the_packages():
@@ -65,7 +65,7 @@ def test_the_archive_is_outside_the_packages():
     assert len(list((ROOT / "agents").glob("configs/*.yaml"))) <= 10
 
 
-@pytest.mark.parametrize("kind", ["residual", "residual_mlp", "direct", "direct_randomized"])
+@pytest.mark.parametrize("kind", ["residual", "residual_general", "direct", "direct_randomized"])
 def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, tmp_path):
     """``train --kind K --print-config`` prints the kind's resolved setting; that file, given to
     ``train --config``, is the same configuration (every value stated once: no copy of the policy's

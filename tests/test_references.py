@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quad_env.references import REFERENCES, Figure8, RandomSmooth, make_reference
+from quad_env.references import DEFAULT_HEIGHT, REFERENCES, Figure8, RandomSmooth, make_reference
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCES))
@@ -59,3 +59,31 @@ def test_a_field_edited_after_use_takes_effect():
         position[axis] += amp * np.sin(omega * 1.7 + phase)
     np.testing.assert_allclose(rand.derivatives(1.7)[0], position, atol=1e-12)
     np.testing.assert_allclose(rand.derivatives(0.0)[0], (0.0, 0.0, rand.height), atol=1e-12)
+
+
+def test_training_references_draw_the_figure8_at_a_speed_or_a_random_one_never_a_held_out_one():
+    """The agents' training distribution: per draw either Neural-Fly's figure-8 (its amplitudes) at
+    an omega inside the range, or a random smooth reference; seeded; bad settings raise."""
+    from quad_env.references import TrainingReferences
+
+    ref, rng = TrainingReferences(), np.random.default_rng(3)
+    kinds = []
+    for _ in range(200):
+        ref.reset(rng)
+        terms = ref.terms()
+        if len(terms) == 2 and terms[0][:2] == (0, 1.25) and terms[1][:2] == (2, 0.75):
+            assert 0.6 <= terms[0][2] <= 1.2 and terms[1][2] == 2 * terms[0][2]
+            kinds.append("figure8")
+        else:
+            assert len(terms) == 9  # RandomSmooth's 3 terms per axis: no lemniscate (x, y) or circle
+            kinds.append("random")
+        np.testing.assert_allclose(ref.derivatives(0.0)[0, 2], DEFAULT_HEIGHT)
+    assert 70 < kinds.count("figure8") < 130
+    a, b = TrainingReferences(), TrainingReferences()
+    a.reset(np.random.default_rng(9))
+    b.reset(np.random.default_rng(9))
+    assert a.terms() == b.terms()
+    with pytest.raises(ValueError, match="omega_range"):
+        TrainingReferences(omega_range=(1.0, 0.5))
+    with pytest.raises(ValueError, match="figure8_probability"):
+        TrainingReferences(figure8_probability=1.5)

@@ -5,6 +5,7 @@ env_id: quad_env/Track-v1
 kind: residual
 actor: isotropic
 scenario: randomized
+reference: figure8
 total_timesteps: 2000000
 seed: 0
 n_envs: 256
@@ -18,6 +19,7 @@ integral: true
 observer_taus:
 - 0.5
 - 1.5
+estimate_differences: false
 actor_net: []
 history: 0
 actor_init: zero

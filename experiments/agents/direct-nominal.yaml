@@ -5,6 +5,7 @@ env_id: quad_env/Track-v2
 kind: direct
 actor: odd_isotropic
 scenario: nominal
+reference: figure8
 total_timesteps: 3000000
 seed: 0
 n_envs: 512
@@ -16,6 +17,7 @@ residual_scale:
 - 8.0
 integral: false
 observer_taus: []
+estimate_differences: false
 actor_net: []
 history: 0
 actor_init: zero

@@ -5,6 +5,7 @@ env_id: quad_env/Track-v2
 kind: direct_randomized
 actor: odd_isotropic
 scenario: randomized
+reference: figure8
 total_timesteps: 3000000
 seed: 0
 n_envs: 512
@@ -17,6 +18,7 @@ residual_scale:
 integral: false
 observer_taus:
 - 1.5
+estimate_differences: false
 actor_net: []
 history: 0
 actor_init: zero

@@ -5,6 +5,7 @@ env_id: quad_env/Track-v2
 kind: direct_randomized
 actor: odd_isotropic
 scenario: randomized
+reference: figure8
 total_timesteps: 3000000
 seed: 0
 n_envs: 512
@@ -18,6 +19,7 @@ integral: false
 observer_taus:
 - 0.5
 - 1.5
+estimate_differences: false
 actor_net: []
 history: 0
 actor_init: zero

@@ -5,6 +5,7 @@ env_id: quad_env/Track-v1
 kind: residual
 actor: isotropic
 scenario: randomized
+reference: figure8
 total_timesteps: 500000
 seed: 0
 n_envs: 256
@@ -17,6 +18,7 @@ residual_scale:
 integral: true
 observer_taus:
 - 1.5
+estimate_differences: false
 actor_net: []
 history: 0
 actor_init: zero

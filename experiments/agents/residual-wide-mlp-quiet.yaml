@@ -2,9 +2,10 @@
 # Train: quad-env train --config experiments/agents/residual-wide-mlp-quiet.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-mlp-quiet.yaml --seeds 5
 env_id: quad_env/Track-v2
-kind: residual_mlp
+kind: residual
 actor: all
 scenario: randomized
+reference: figure8
 total_timesteps: 2000000
 seed: 0
 n_envs: 256
@@ -18,6 +19,7 @@ integral: true
 observer_taus:
 - 0.5
 - 1.5
+estimate_differences: false
 actor_net:
 - 64
 - 64
