@@ -359,6 +359,13 @@ def check(config: TrainConfig) -> None:
         raise ValueError(f"env_kwargs: {e}") from None
 
 
+#: Fields added after configs were first recorded, with the value a config without them means (the
+#: estimates as levels; the figure-8): :func:`upgrade` fills them in, and a config that holds them
+#: at these values is the same configuration as one written before they existed (the benchmark's
+#: training cache keys it so).
+LEGACY_DEFAULTS: dict[str, Any] = {"estimate_differences": False, "reference": "figure8"}
+
+
 def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
     """A config mapping written by an older version in today's fields: ``actor_inputs`` is the
     actor's old key; a run saved before the guards existed had them off and flew on the paper's law;
@@ -374,8 +381,8 @@ def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
         fields["kind"] = fields.pop("agent", None) or fields["mode"]
     fields.pop("agent", None)
     fields.pop("mode", None)
-    fields.setdefault("estimate_differences", False)  # before the option existed: levels
-    fields.setdefault("reference", "figure8")  # and every agent trained on the figure-8
+    for key, value in LEGACY_DEFAULTS.items():
+        fields.setdefault(key, value)
     ppo = dict(fields.get("ppo") or {})
     kw = dict(ppo.get("policy_kwargs") or {})
     kw.pop("log_std_init", None)

@@ -212,9 +212,10 @@ AGENTS: dict[str, AgentKind] = {
                    "log_std_init": -1.5, "ppo": {}},
                   3_000_000),
         AgentKind("direct_randomized", "direct",
-                  "direct PPO: isotropic linear actor with the 1.5 s estimate, trained on domain randomisation",
+                  "direct PPO: isotropic linear actor with the 1.5 s estimate and a 4-step history, trained on "
+                  "domain randomisation",
                   {"scenario": "randomized", "reference": "figure8", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
-                   "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (1.5,),
+                   "actor": "odd_isotropic", "actor_net": (), "history": 4, "observer_taus": (1.5,),
                    "estimate_differences": False, "integral": False, "residual_scale": (576.0, 576.0, 8.0),
                    "residual_penalty": 0.1,
                    "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,

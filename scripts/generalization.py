@@ -5,8 +5,10 @@ r"""Generalisation: trained agents on references and a wind speed they never tra
 Reads the agents of benchmark runs (``DIR/training.csv``: kind, seed, model) and evaluates them
 with the hand-designed baselines on the fixed evaluation seeds in these held-out cells: the
 figure-8 in 15 m/s constant wind (``randomized`` trains on 0-12.1 m/s), and the ``lemniscate``,
-``circle`` and a seeded ``random`` reference (every agent trained on the figure-8 only) in
-nominal, 8.5 m/s constant wind and ``hard``. Writes ``generalization.md`` (one row per
+``circle`` and a seeded ``random`` reference in nominal, 8.5 m/s constant wind and ``hard``: no
+agent trains on the lemniscate or the circle; ``residual_general`` trains on random references
+(the ``training`` reference), drawn from training seeds, where these cells draw from evaluation
+seeds; every other kind trains on the figure-8 only. Writes ``generalization.md`` (one row per
 controller, a column per cell; agents: mean ± 95 % CI over training seeds), ``episodes.csv`` and
 ``command.txt``; the evaluation jobs are cached under ``OUT/cache`` like the benchmark's.
 """
@@ -31,7 +33,8 @@ CELLS = (
     *((ref, sc) for ref in ("lemniscate", "circle", "random") for sc in ("nominal", "wind_constant_8.5", "hard")),
 )
 #: What the cells hold out, for the tables.
-HELD_OUT = ("Held out: every reference but the figure-8 (the random one on evaluation seeds), wind above 12.1 m/s. "
+HELD_OUT = ("Held out: the lemniscate and the circle, random references drawn from evaluation seeds (only "
+            "`residual_general` trains on random ones, from training seeds), wind above 12.1 m/s. "
             "Position RMSE [cm] after 3 s; agents: mean ± 95 % CI over training seeds.")  # fmt: skip
 #: The designs of the linearised layer's family (the ones a residual agent composes with).
 BASELINES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "linear_error_observer_wide")

@@ -2,7 +2,7 @@
 
     quad-env train --kind residual                       # the default residual agent (2M timesteps)
     quad-env train --kind direct                         # the default direct agent (3M timesteps)
-    quad-env train --kind residual_general --seed 1          # another default kind (agents.registry.AGENTS)
+    quad-env train --kind residual_general --seed 1      # another default kind (agents.registry.AGENTS)
     quad-env train --config experiments/agents/direct-mlp.yaml   # a recorded configuration
     quad-env train --kind direct --set ppo.gamma=0.995 --set n_envs=256
     quad-env train --kind residual --print-config        # the resolved setting as a config file
