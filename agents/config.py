@@ -49,8 +49,9 @@ class TrainConfig:
         actor: The actor architecture (:data:`agents.registry.ACTORS`).
         scenario: Training scenario.
         reference: The training envs' reference (:data:`quad_env.references.REFERENCES`):
-            "figure8", or "training" (per episode the figure-8 at a drawn speed or a random smooth
-            one; the lemniscate and the circle held out).
+            "figure8" (the env's own: Track's figure-8; Hover's set point, which takes no other),
+            or "training" (per episode the figure-8 at a drawn speed or a random smooth one; the
+            lemniscate and the circle held out). Evaluations choose their own reference.
         total_timesteps: PPO timesteps (None: the kind's budget); :func:`resolve` rounds it up to
             whole rollouts (``n_steps`` x ``n_envs``), the number PPO trains.
         seed: Training seed (< quad_env.bench.evaluation.EVAL_SEED_BASE, disjoint from evaluation).
@@ -76,19 +77,20 @@ class TrainConfig:
         actor_net: Hidden layer widths of the actor (``()``: a linear actor).
         history: Steps of raw measurements and applied inputs appended.
         actor_init: Start of the residual actor's output layer (:data:`ACTOR_INITS`): "zero" (the
-            analytic controller bit for bit), "hand" (the hand observer) or "hand_split" (the split
+            base bit for bit), "hand" (the hand observer) or "hand_split" (the split
             hand observer, fast x/y and slow z estimate; needs observer_taus 0.5 and 1.5).
-        base: The hand design a residual agent rides on: "linear_error" (the paper's law) or an
-            observer design of :data:`baselines.CONTROLLERS` (e.g. "linear_error_observer_wide"),
-            whose env arguments (action Box, observation, twist gains) its envs are built with
-            and whose guards act on the final v (:mod:`agents.wrappers`).
+        base: The hand design a residual agent rides on: "linear_error" (the paper's law) or a
+            :class:`baselines.base.ResidualBase` design of :data:`baselines.CONTROLLERS` (the
+            observer designs, the Kalman designs: e.g. "kalman_adaptive"), whose env arguments
+            (action Box, observation, twist gains) its envs are built with and whose guards act
+            on the final v (:mod:`agents.wrappers`).
         residual_penalty: Weight w of the residual agents' extra reward term -w ||a||^2 (default 0.1).
         tilt_penalty: Weight w of the training-only tilt-margin term -w max(0, tilt - tilt_margin)^2
             (:class:`agents.wrappers.TrainingTerms`; 0: off).
         tilt_margin: Tilt [rad] above which the tilt penalty acts (the env terminates at 1.22).
         guard: Apply the guards of :mod:`baselines.guard` (the tilt guard on the agent's final v,
             the setpoint limits in a residual agent's analytic controller), in training and
-            evaluation alike. With an observer design as ``base`` it must be True: the design's
+            evaluation alike. With a design as ``base`` it must be True: the design's
             own guards act (they are part of the design).
         privileged_critic: Append the episode's plant parameters
             (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
@@ -359,6 +361,8 @@ def check(config: TrainConfig) -> None:
         raise ValueError(f"env_kwargs: {e}") from None
 
 
+#: Kinds no longer in the registry, and the live kind of the same mode their saved configs load as.
+RETIRED_KINDS = {"residual_mlp": "residual"}
 #: Fields added after configs were first recorded, with the value a config without them means (the
 #: estimates as levels; the figure-8): :func:`upgrade` fills them in, and a config that holds them
 #: at these values is the same configuration as one written before they existed (the benchmark's
@@ -369,9 +373,10 @@ LEGACY_DEFAULTS: dict[str, Any] = {"estimate_differences": False, "reference": "
 def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
     """A config mapping written by an older version in today's fields: ``actor_inputs`` is the
     actor's old key; a run saved before the guards existed had them off and flew on the paper's law;
-    ``agent`` (or, before kinds, ``mode``) named the kind; the policy's ``log_std_init`` and actor
-    widths were copied into ``ppo.policy_kwargs`` (the fields are the truth); the estimates entered as
-    levels (``estimate_differences`` false) and every agent trained on the figure-8; retired keys dropped."""
+    ``agent`` (or, before kinds, ``mode``) named the kind; a retired kind (:data:`RETIRED_KINDS`)
+    loads as the live one of its mode; the policy's ``log_std_init`` and actor widths were copied
+    into ``ppo.policy_kwargs`` (the fields are the truth); the fields of :data:`LEGACY_DEFAULTS`
+    take the value their absence meant; retired keys dropped."""
     fields = {k: v for k, v in fields.items() if k not in ("normalize_reward", "torch_threads")}
     if "actor_inputs" in fields:
         fields["actor"] = fields.pop("actor_inputs")
@@ -381,6 +386,8 @@ def upgrade(fields: dict[str, Any]) -> dict[str, Any]:
         fields["kind"] = fields.pop("agent", None) or fields["mode"]
     fields.pop("agent", None)
     fields.pop("mode", None)
+    if fields.get("kind") in RETIRED_KINDS:  # a resolved config names every kind field: only the mode is the kind's
+        fields["kind"] = RETIRED_KINDS[fields["kind"]]
     for key, value in LEGACY_DEFAULTS.items():
         fields.setdefault(key, value)
     ppo = dict(fields.get("ppo") or {})

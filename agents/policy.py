@@ -120,13 +120,14 @@ def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int =
     """A VecEnv on which SB3's ``evaluate_policy(PPO.load(path), venv)`` runs a saved agent.
 
     The run's AgentEnv wrapper and its frozen observation normalisation (no reward
-    normalisation), on ``scenario``.
+    normalisation), on ``scenario`` and the figure-8 (whatever reference the run trained on).
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
     path = Path(path)
     run_dir = run_dir_of(path)
-    config = config_from_run(run_dir, scenario=scenario, n_envs=n_envs, residual_penalty=0.0, vec_env="dummy")
+    config = config_from_run(run_dir, scenario=scenario, n_envs=n_envs, residual_penalty=0.0, vec_env="dummy",
+                             reference="figure8")  # fmt: skip
     venv = make_vec_env(config)
     stats = matching_vecnormalize(path, run_dir)
     if stats is None:

@@ -213,7 +213,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     """A fresh PPO model on ``venv`` wrapped in its observation normalisation; returns (model, venv).
 
     ``config`` must be resolved (:func:`agents.config.resolve`). Residual agents start with a zeroed
-    mean head: before learning, the deterministic agent is the analytic controller.
+    mean head: before learning, the deterministic agent is its base (the law or a design).
     """
     import torch
     from stable_baselines3 import PPO

@@ -14,14 +14,15 @@ trained.
   cannot otherwise infer.
 * ``observer_taus`` (non-empty) appends the disturbance observer's estimates of the unmodelled
   acceleration (:class:`baselines.observer.DisturbanceObserver`, one (x, y, z) triple per time
-  constant, m/s^2). They are zero on the nominal model whatever the tracking error, so a residual
-  that reads only them (``agents.residual_policy``, ``actor="disturbance"``) is the analytic
-  controller there.
+  constant, m/s^2; with ``estimate_differences`` each faster one minus the slowest, 3 (k - 1)
+  columns, zero in any steady state). They are zero on the nominal model whatever the tracking
+  error, so a residual that reads only them (``agents.residual_policy``, ``actor="disturbance"``)
+  is its base there.
 * ``history`` = h > 0 appends the last h steps' unfiltered disturbance measurements d_raw (3
   each, m/s^2, newest first) and the virtual inputs applied in those steps (3 each, divided by
   the env's v_max): what lets a policy tell rotor lag and action delay (the measurement follows
   the command with a lag, or one step late) from a disturbance (it does not follow). Needs the
-  observer.
+  observer; with ``estimate_differences`` the measurements enter minus the slowest estimate.
 
 * ``base`` names the hand design a residual agent rides on: ``"linear_error"`` (the paper's law,
   above) or a design of :data:`baselines.CONTROLLERS` that is a
@@ -30,9 +31,10 @@ trained.
   design keeps its own estimator (it observes what this I/O observes and is told the final v),
   its guards act on the final v, and its env arguments (action Box, observation, twist gains:
   :func:`base_env_kwargs`) build the agent's envs; with a = 0 the agent *is* that design, bit for
-  bit (tested).
+  bit (tested). The agent records the design's tuned setting (:func:`base_setting`) and refuses to
+  load onto another one.
 
-* ``guard=True`` applies both guards of :mod:`baselines.guard` (on an observer design as base its
+* ``guard=True`` applies both guards of :mod:`baselines.guard` (on a design as base its
   own guards act instead, and :class:`agents.config.TrainConfig` requires ``guard=True``): the
   analytic controller of a residual agent runs with the setpoint limits (``SETPOINT_LIMITS``),
   and the final v_z is lifted to the tilt guard's floor (``GUARD_TILT``) before the env and the
@@ -44,7 +46,8 @@ trained.
   training envs fill them (:meth:`AgentIO.set_privileged`); no actor reads them, and where nobody
   fills them (evaluation) they are zero.
 
-Observation layout: env observation, then the integral (3, if on), then the estimates (3 k),
+Observation layout: env observation, then the integral (3, if on), then the estimates (3 k, or
+3 (k - 1) as differences),
 then the history (6 h: h measurements, then h applied inputs), then the privileged block.
 """
 
@@ -64,7 +67,8 @@ from baselines.observer import DisturbanceObserver
 from quad_env.scenarios import PRIVILEGED
 from quad_env.tasks import OBS
 
-#: The base of the paper's law (the other bases are observer designs of :data:`baselines.CONTROLLERS`).
+#: The base of the paper's law (the other bases are the :class:`~baselines.base.ResidualBase` designs of
+#: :data:`baselines.CONTROLLERS`).
 LAW = "linear_error"
 
 
@@ -81,6 +85,15 @@ def base_design(base: str, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0) ->
         composable = sorted(k for k, c in CONTROLLERS.items() if issubclass(c, ResidualBase))
         raise ValueError(f"base must be {LAW!r} or a design a residual can ride on ({composable}), not {base!r}")
     return cls(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth)
+
+
+def base_setting(base: str) -> dict:
+    """The tuned setting the design ``base`` loads (``baselines/tuned/``; empty for a design at
+    fixed settings and the paper's law), in plain YAML types: what a saved agent records of its
+    base, so an agent trained on one setting never loads onto another."""
+    from baselines.tuning import SPACES, load
+
+    return {k: float(v) for k, v in load(base)["params"].items()} if base in SPACES else {}
 
 
 def base_env_kwargs(base: str) -> dict:
@@ -109,6 +122,7 @@ class AgentIO:
         guard: bool = False,
         base: str = LAW,
         estimate_differences: bool = False,
+        base_kwargs: dict | None = None,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -126,6 +140,11 @@ class AgentIO:
         self.law = (LinearErrorController(hold_dt=ctrl_dt, vz_bandwidth=vz_bandwidth, limits=limits)
                     if mode == "residual" and self.design is None else None)  # fmt: skip
         self.observer_taus = tuple(float(t) for t in observer_taus)
+        if base_kwargs is not None and mode == "residual" and dict(base_kwargs) != base_setting(self.base):
+            raise ValueError(
+                f"this agent was trained on {self.base!r} at {dict(base_kwargs)}; the shipped setting is "
+                f"now {base_setting(self.base)} (baselines/tuned/): retrain it, or restore that file"
+            )
         if self.design is not None and not np.array_equal(self.design.input_box(), self.action_high[:3]):
             raise ValueError(f"base {base!r} flies with the action Box {tuple(self.design.input_box())}; "
                              "build the env with base_env_kwargs(base)")  # fmt: skip
@@ -158,8 +177,8 @@ class AgentIO:
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
                    privileged=meta.get("privileged", False), guard=meta.get("guard", False),
-                   base=meta.get("base", LAW),
-                   estimate_differences=meta.get("estimate_differences", False))  # fmt: skip
+                   base=meta.get("base", LAW), estimate_differences=meta.get("estimate_differences", False),
+                   base_kwargs=meta.get("base_kwargs"))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -176,6 +195,7 @@ class AgentIO:
             "guard": self.guard,
             "base": self.base,
             "estimate_differences": self.estimate_differences,
+            "base_kwargs": base_setting(self.base) if self.mode == "residual" else {},
         }
 
     @property

@@ -72,7 +72,8 @@ class ResidualBase(Controller):
 
     @abc.abstractmethod
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
-        """Start new episodes in the batch rows ``rows``, whose first observations are ``obs``."""
+        """Start new episodes in the batch rows ``rows``, whose first observations are ``obs``:
+        after :meth:`observe` of the step that ended them, before the next :meth:`command`."""
 
     @abc.abstractmethod
     def command(self, obs: np.ndarray) -> np.ndarray:

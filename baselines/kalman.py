@@ -207,14 +207,17 @@ class KalmanBank:
         self._prev: np.ndarray | None = None
         self._v: np.ndarray | None = None
 
-    def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
-        """Start new episodes in the batch rows ``rows`` (first observations ``obs``): their filters
-        start at the measurement with zero disturbance and equal likelihoods, as at :meth:`reset`."""
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Start new episodes in the batch rows ``rows`` (first observations ``obs``), after the
+        :meth:`update` of the step that ended them: their filters start at the measurement with zero
+        disturbance and equal likelihoods, as after :meth:`reset`. Returns those rows' estimates
+        like :meth:`update`."""
         obs = np.array(obs, dtype=np.float64)
         self.x[:, rows] = 0.0
         self.x[:, rows, :, :4] = obs[:, self.cols]
         self.loglik[:, rows] = 0.0
         self._prev[rows] = obs
+        return self._blend(self.x[:, rows], self.loglik[:, rows])
 
     @property
     def weights(self) -> np.ndarray | None:
@@ -251,7 +254,16 @@ class KalmanBank:
                 nis = np.einsum("mnai,maij,mnaj->mn", nu, self.S_inv, nu)
                 self.loglik = self.lam * self.loglik - 0.5 * (nis + self.logdet.sum(axis=1)[:, None])
         self._prev, self._v = obs, None
-        x = self.x[0] if M == 1 else np.einsum("mn,mnai->nai", self.weights, self.x)
+        return self._blend(self.x, self.loglik)
+
+    def _blend(self, x: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bank's (e_p, e_v, e_a, e_j) and d_hat from its filters' states ``x`` (M, n, 3, 6),
+        weighted by the likelihoods ``loglik`` (M, n)."""
+        if len(self.scales) > 1:
+            w = np.exp(loglik - loglik.max(axis=0))
+            x = np.einsum("mn,mnai->nai", w / w.sum(axis=0), x)
+        else:
+            x = x[0]
         return x[..., :4], x[..., 4] + x[..., 5]
 
 
@@ -282,6 +294,7 @@ class KalmanDesign(ResidualBase):
         self._cols = self.filter.cols.ravel()
         #: The last step's disturbance estimate d_hat (n, 3) [m/s^2] (None before the first).
         self.d_hat: np.ndarray | None = None
+        self._filtered: np.ndarray | None = None  # the observation with the filter's estimates in
 
     def env_kwargs(self) -> dict[str, Any]:
         return self.design.env_kwargs()
@@ -297,9 +310,9 @@ class KalmanDesign(ResidualBase):
         self._filtered[:, self._cols] = est.reshape(len(obs), -1)
 
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
-        self.filter.restart(rows, obs)
-        self.d_hat[rows] = 0.0
+        est, self.d_hat[rows] = self.filter.restart(rows, obs)
         self._filtered[rows] = obs
+        self._filtered[np.ix_(rows, self._cols)] = est.reshape(len(rows), -1)
 
     def command(self, obs: np.ndarray) -> np.ndarray:
         """The law on the filtered errors minus the cancelled estimate (``obs`` is the batch just

@@ -629,3 +629,21 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
     assert not torch.allclose(model.policy.predict_values(x), model.policy.predict_values(y))  # the critic does
     assert not io.reset(obs[:, :23]).astype(bool)[:, -p:].any()  # evaluation: nobody fills the block
     venv.close()
+
+
+def test_the_training_reference_shapes_the_training_envs_not_the_agent():
+    """residual_general trains on the 'training' reference distribution; its agent.yaml's env
+    arguments (what an evaluation builds its envs with) are the base design's alone, so it is
+    evaluated on the benchmark's references like every agent; a reference in env_kwargs raises."""
+    from agents.runs import make_io
+    from baselines import make_controller
+
+    cfg = TrainConfig(kind="residual_general", n_envs=2)
+    assert cfg.reference == "training" and cfg.all_env_kwargs()["reference"] == "training"
+    _, meta = make_io(cfg)
+    assert meta["env_kwargs"] == make_controller(cfg.base).env_kwargs() and "reference" not in meta["env_kwargs"]
+    assert "reference" not in TrainConfig(kind="residual").all_env_kwargs()  # the figure-8: the env's default
+    with pytest.raises(ValueError, match="reference field"):
+        TrainConfig(env_kwargs={"reference": "circle"})
+    with pytest.raises(ValueError, match="unknown reference"):
+        TrainConfig(reference="spiral")

@@ -21,7 +21,6 @@ observer_taus:
 - 0.12293779423689993
 - 1.5
 estimate_differences: false
-estimate_differences: false
 actor_net:
 - 64
 - 64
