@@ -647,3 +647,20 @@ def test_the_training_reference_shapes_the_training_envs_not_the_agent():
         TrainConfig(env_kwargs={"reference": "circle"})
     with pytest.raises(ValueError, match="unknown reference"):
         TrainConfig(reference="spiral")
+
+
+def test_a_saved_residual_refuses_a_base_at_another_tuned_setting_and_retired_kinds_load():
+    """agent.yaml records the base's tuned setting; loading it onto another raises (a re-tuned
+    baselines/tuned/ file would otherwise swap the base under the agent). A saved config of a
+    retired kind loads as the live kind of its mode (a resolved config names every kind field)."""
+    from agents.config import upgrade
+    from agents.wrappers import base_env_kwargs, base_setting
+
+    high = np.array(base_env_kwargs("kalman_adaptive")["layer_options"]["v_max"])
+    io = AgentIO("residual", high, 0.02, observer_taus=(0.04, 0.4), base="kalman_adaptive", guard=True)
+    meta = io.meta()
+    assert meta["base_kwargs"] == base_setting("kalman_adaptive") and meta["base_kwargs"]["window"] > 0
+    AgentIO.from_meta(meta)  # the shipped setting: loads
+    with pytest.raises(ValueError, match="trained on 'kalman_adaptive' at"):
+        AgentIO.from_meta({**meta, "base_kwargs": {**meta["base_kwargs"], "window": 2.0}})
+    assert upgrade({"kind": "residual_mlp"})["kind"] == "residual"

@@ -132,3 +132,22 @@ def test_a_scenario_object_is_recorded_and_summarised_by_its_name():
     records = evaluate(make_controller("linear_error_observer_tuned"), "obs", [scenario], n_episodes=1)
     assert records[0].scenario == "payload+wind_dryden_6.0"
     assert "| obs | payload+wind_dryden_6.0 | 1 |" in str(summarize(records))
+
+
+def test_a_cached_job_that_no_longer_loads_is_a_miss_and_a_moved_module_loads(tmp_path):
+    """run_jobs' cache: records pickled under the benchmark layer's earlier module path load as
+    they were written; a file that is not today's records (garbage, another type) is a miss, so
+    the job runs again instead of failing the run."""
+    import pickle
+
+    from quad_env.bench.jobs import _load_cached
+
+    (rec,) = evaluate(LinearErrorController(), "law", ["nominal"], 1)
+    old = pickle.dumps([rec], protocol=0).replace(b"quad_env.bench.evaluation\n", b"quad_env.evaluation\n")
+    assert b"quad_env.evaluation\n" in old
+    (tmp_path / "old.pkl").write_bytes(old)
+    (loaded,) = _load_cached(tmp_path / "old.pkl")
+    assert loaded.scalars() == rec.scalars()
+    (tmp_path / "bad.pkl").write_bytes(b"not a pickle")
+    (tmp_path / "other.pkl").write_bytes(pickle.dumps({"rmse": 1.0}))
+    assert _load_cached(tmp_path / "bad.pkl") is None and _load_cached(tmp_path / "other.pkl") is None

@@ -199,6 +199,31 @@ def _file_digest(path: str) -> str:
     return h.hexdigest()
 
 
+#: Modules whose classes cached records name under an earlier layout (a cache written before the
+#: benchmark layer moved under quad_env.bench loads as it was written).
+_MOVED = {"quad_env.evaluation": "quad_env.bench.evaluation"}
+
+
+def _load_cached(path: Path) -> list[EpisodeRecord] | None:
+    """A cached job's records, or None (a miss: the job runs again) where the file does not load
+    as records of today's fields."""
+    import dataclasses
+    import pickle
+
+    class _Unpickler(pickle.Unpickler):
+        def find_class(self, module: str, name: str) -> Any:
+            return super().find_class(_MOVED.get(module, module), name)
+
+    try:
+        with open(path, "rb") as f:
+            records = _Unpickler(f).load()
+    except (pickle.UnpicklingError, AttributeError, ImportError, EOFError, TypeError, ValueError):
+        return None
+    fields = {f.name for f in dataclasses.fields(EpisodeRecord)}
+    ok = isinstance(records, list) and all(isinstance(r, EpisodeRecord) and fields <= set(vars(r)) for r in records)
+    return records if ok else None
+
+
 def run_jobs(
     jobs: Sequence[Job],
     backend: str = "process",
@@ -222,8 +247,7 @@ def run_jobs(
         for i, job in enumerate(jobs):
             paths[i] = Path(cache_dir) / f"eval_{job_key(job)}.pkl"
             if paths[i].exists():
-                with open(paths[i], "rb") as f:
-                    results[i] = pickle.load(f)
+                results[i] = _load_cached(paths[i])
         reused = sum(r is not None for r in results)
         if reused:
             print(f"reused {reused} of {len(jobs)} evaluation jobs from {cache_dir}", flush=True)
