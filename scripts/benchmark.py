@@ -173,17 +173,21 @@ def train_agents(kinds: list[str], seeds: int, timesteps: dict[str, int], scenar
 def _train_key(task: tuple) -> str:
     """The resolved training configuration (hyperparameter files included), without runs_dir and
     without the fields that hold the value their absence meant (``agents.config.LEGACY_DEFAULTS``:
-    the same configuration as before they existed); nested mappings by sorted keys, so the order a
-    setting comes from (a YAML file or a kind) does not matter."""
+    the same configuration as before they existed), with a residual's base at its tuned setting
+    (``agents.wrappers.base_setting``); nested mappings by sorted keys, so the order a setting
+    comes from (a YAML file or a kind) does not matter."""
     import hashlib
     import json
 
     from agents.config import LEGACY_DEFAULTS, resolve
+    from agents.wrappers import base_setting
 
     kind, seed, timesteps, scenario, _ = task
     cfg = resolve(kind_config(kind, seed, timesteps, scenario))
     config = {k: v for k, v in cfg.to_dict().items()
               if k != "runs_dir" and not (k in LEGACY_DEFAULTS and v == LEGACY_DEFAULTS[k])}  # fmt: skip
+    if cfg.mode == "residual" and base_setting(cfg.base):  # a re-tuned base is another training run
+        config["base_kwargs"] = base_setting(cfg.base)
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 
 

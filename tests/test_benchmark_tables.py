@@ -94,3 +94,19 @@ def test_plots_hold_at_most_eight_series(tmp_path: Path):
     assert [f.name for _, f in groups] == ["p.png", "p_2.png"]
     files = plot_rmse_bars({n: {"nominal": (0.01, 0.001)} for n in names}, ["nominal"], tmp_path / "bars.png")
     assert [f.name for f in files] == ["bars.png", "bars_2.png"] and all(f.exists() for f in files)
+
+
+def test_the_training_cache_key_is_the_configuration_it_trains():
+    """The benchmark's training cache key: a field held at the value its absence meant
+    (agents.config.LEGACY_DEFAULTS) leaves the key as it was before the field existed; a residual
+    on a re-tuned base is another configuration, a direct agent has no base."""
+    from unittest import mock
+
+    from quad_env_scripts.benchmark import _train_key
+
+    direct, res = ("direct", 0, 3_014_656, None, "runs"), ("residual", 0, 2_007_040, None, "runs")
+    keys = _train_key(direct), _train_key(res)
+    with mock.patch("agents.config.LEGACY_DEFAULTS", {}):  # the fields would enter the key
+        assert _train_key(direct) != keys[0]
+    with mock.patch("agents.wrappers.base_setting", lambda base: {"window": 2.0}):
+        assert _train_key(res) != keys[1] and _train_key(direct) == keys[0]
