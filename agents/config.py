@@ -184,7 +184,9 @@ class TrainConfig:
         hand_ok = (self.mode == "residual" and set(needs) <= set(self.observer_taus) and spec.hand_start
                    and not self.estimate_differences)  # fmt: skip
         if self.estimate_differences and len(self.observer_taus) < 2:
-            raise ValueError("estimate_differences needs at least two observer_taus (the slowest is the reference)")
+            raise ValueError(
+                "estimate_differences needs at least two observer_taus (the others are taken against the slowest)"
+            )
         if self.actor_init != "zero" and not hand_ok:
             raise ValueError(f"actor_init={self.actor_init!r} needs a residual agent with an actor that can start "
                              f"at a hand design, {needs} among observer_taus and the estimates as levels")  # fmt: skip
