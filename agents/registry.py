@@ -15,8 +15,8 @@ Two tables, looked up by name by :mod:`agents.config` (validation, defaults), :m
 
 Observation layout the column rules refer to (:class:`agents.wrappers.AgentIO`): the env
 observation, the position-error integral (3, if on), the observer's estimates (3 per time
-constant, 3 fewer as differences), the history (3 h raw measurements, 3 h applied inputs), the privileged block (critic
-only).
+constant, 3 fewer as differences), the history (3 h raw measurements, 3 h applied inputs), the
+privileged block (critic only).
 """
 
 from __future__ import annotations

@@ -156,12 +156,18 @@ class AgentIO:
         self.estimate_differences = bool(estimate_differences)
         if self.estimate_differences and len(self.observer_taus) < 2:
             raise ValueError("estimate_differences needs at least two observer_taus")
-        self._slowest = int(np.argmax(self.observer_taus)) if self.observer_taus else 0
+        # the difference columns, indexed once: each faster estimate's (x, y, z), the slowest's
+        # repeated beside them, and the slowest's repeated per history step
+        k, n = (int(np.argmax(self.observer_taus)), len(self.observer_taus)) if self.observer_taus else (0, 0)
+        slow = np.arange(3 * k, 3 * k + 3)
+        self._fast_cols = np.array([c for c in range(3 * n) if c // 3 != k], dtype=np.intp)
+        self._slow_cols = np.tile(slow, max(n - 1, 0))
         if int(history) != history or history < 0:
             raise ValueError(f"history must be an integer >= 0, got {history!r}")
         if history and self.observer is None:
             raise ValueError("history needs the disturbance observer (observer_taus)")
         self.history = int(history)
+        self._slow_hist_cols = np.tile(slow, self.history)
         self.privileged = bool(privileged)
         self.n_privileged = len(PRIVILEGED) if self.privileged else 0
         self._priv = np.zeros((1, self.n_privileged))
@@ -282,8 +288,7 @@ class AgentIO:
             parts.append(self._estimates(d_hat))
         if self.history:
             if self.estimate_differences:  # the measurements, too, against the slowest estimate
-                k = self._slowest
-                hist_d = hist_d - np.tile(d_hat[:, 3 * k : 3 * k + 3], self.history)
+                hist_d = hist_d - d_hat[:, self._slow_hist_cols]
             parts += [hist_d, hist_v]
         if self.privileged:
             parts.append(priv)
@@ -294,10 +299,7 @@ class AgentIO:
         history's measurements then also enter minus the slowest estimate: :meth:`_augment`)."""
         if not self.estimate_differences:
             return d_hat
-        k = self._slowest
-        slow = d_hat[:, 3 * k : 3 * k + 3]
-        rest = np.delete(d_hat, np.s_[3 * k : 3 * k + 3], axis=1)
-        return rest - np.tile(slow, len(self.observer_taus) - 1)
+        return d_hat[:, self._fast_cols] - d_hat[:, self._slow_cols]
 
     def action(self, a: np.ndarray) -> np.ndarray:
         """Env actions (n, 3), virtual inputs, for the policy's a in [-1, 1]^3 (n, 3)."""

@@ -148,6 +148,12 @@ def actual_covariance(model: AxisModel, K: np.ndarray, Q_true: np.ndarray, R_tru
     return solve_discrete_lyapunov(A, IKH @ Q_true @ IKH.T + K @ R_true @ K.T)
 
 
+def _posterior(loglik: np.ndarray) -> np.ndarray:
+    """The filters' posterior weights (M, n) from their log-likelihoods (M, n)."""
+    w = np.exp(loglik - loglik.max(axis=0))
+    return w / w.sum(axis=0)
+
+
 class KalmanBank:
     """Batched steady-state Kalman filters per axis over a batch of envs, one per noise scale,
     blended by their innovations' likelihood (one scale: the plain filter).
@@ -222,10 +228,7 @@ class KalmanBank:
     @property
     def weights(self) -> np.ndarray | None:
         """Each filter's posterior weight per row (M, n), or None before the first observation."""
-        if self.loglik is None:
-            return None
-        w = np.exp(self.loglik - self.loglik.max(axis=0))
-        return w / w.sum(axis=0)
+        return None if self.loglik is None else _posterior(self.loglik)
 
     def applied(self, v: np.ndarray) -> None:
         """Record the virtual input commanded after the last observation (clipped like the env)."""
@@ -259,11 +262,7 @@ class KalmanBank:
     def _blend(self, x: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The bank's (e_p, e_v, e_a, e_j) and d_hat from its filters' states ``x`` (M, n, 3, 6),
         weighted by the likelihoods ``loglik`` (M, n)."""
-        if len(self.scales) > 1:
-            w = np.exp(loglik - loglik.max(axis=0))
-            x = np.einsum("mn,mnai->nai", w / w.sum(axis=0), x)
-        else:
-            x = x[0]
+        x = np.einsum("mn,mnai->nai", _posterior(loglik), x) if len(self.scales) > 1 else x[0]
         return x[..., :4], x[..., 4] + x[..., 5]
 
 
@@ -302,7 +301,7 @@ class KalmanDesign(ResidualBase):
     def reset(self) -> None:
         self.filter.reset()
         self.d_hat = None
-        self._filtered: np.ndarray | None = None
+        self._filtered = None
 
     def observe(self, obs: np.ndarray) -> None:
         est, self.d_hat = self.filter.update(obs)

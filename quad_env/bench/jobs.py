@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import importlib
 import os
+import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from dataclasses import fields as fields_of
 from pathlib import Path
 from typing import Any
 
@@ -204,22 +206,22 @@ def _file_digest(path: str) -> str:
 _MOVED = {"quad_env.evaluation": "quad_env.bench.evaluation"}
 
 
+class _Unpickler(pickle.Unpickler):
+    """Unpickles classes of :data:`_MOVED` modules from where they live now."""
+
+    def find_class(self, module: str, name: str) -> Any:
+        return super().find_class(_MOVED.get(module, module), name)
+
+
 def _load_cached(path: Path) -> list[EpisodeRecord] | None:
     """A cached job's records, or None (a miss: the job runs again) where the file does not load
     as records of today's fields."""
-    import dataclasses
-    import pickle
-
-    class _Unpickler(pickle.Unpickler):
-        def find_class(self, module: str, name: str) -> Any:
-            return super().find_class(_MOVED.get(module, module), name)
-
     try:
         with open(path, "rb") as f:
             records = _Unpickler(f).load()
     except (pickle.UnpicklingError, AttributeError, ImportError, EOFError, TypeError, ValueError):
         return None
-    fields = {f.name for f in dataclasses.fields(EpisodeRecord)}
+    fields = {f.name for f in fields_of(EpisodeRecord)}
     ok = isinstance(records, list) and all(isinstance(r, EpisodeRecord) and fields <= set(vars(r)) for r in records)
     return records if ok else None
 
@@ -237,8 +239,6 @@ def run_jobs(
     under :func:`job_key`, and jobs found there are not run again: a killed run loses only the
     jobs in flight. The number reused is printed.
     """
-    import pickle
-
     jobs = list(jobs)
     results: list[list[EpisodeRecord] | None] = [None] * len(jobs)
     paths: list[Path | None] = [None] * len(jobs)
