@@ -349,7 +349,8 @@ def check(config: TrainConfig) -> None:
     from stable_baselines3 import PPO
 
     import quad_env  # noqa: F401 - registers the ids
-    from quad_env.scenarios import expand_scenarios, make_scenario
+    from quad_env.bench.presets import expand_scenarios
+    from quad_env.scenarios import make_scenario
 
     for name in (config.scenario, *expand_scenarios(config.eval_scenarios)):
         make_scenario(name)

@@ -116,6 +116,16 @@ def kind_of(path: str | Path) -> str:
     return config_from_run(run_dir).kind
 
 
+def identity(path: str | Path) -> tuple[str, int | None]:
+    """(kind, training seed) of a saved agent: the kind as :func:`kind_of`, the seed from its run's
+    ``config.yaml`` (None where the zip is not in its run folder). Raises FileNotFoundError, with
+    what is missing, for a file that is not a quad_env agent (an rl-zoo3 zip, say)."""
+    kind = kind_of(path)
+    run_dir = run_dir_of(Path(path))
+    seed = config_from_run(run_dir).seed if (run_dir / "config.yaml").exists() else None
+    return kind, seed
+
+
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:
     """A VecEnv on which SB3's ``evaluate_policy(PPO.load(path), venv)`` runs a saved agent.
 

@@ -176,6 +176,7 @@ class QuadEnv(gym.Env):
         envelope = Envelope(max_tilt=max_tilt, min_thrust_fraction=min_thrust_fraction, arena=tuple(arena))
         self.task = make_task(task, reference, reset_noise_scale, reward_weights, envelope, observation, start)
         self.scenario = make_scenario(scenario)
+        self.scenario.check(self.params, envelope.max_tilt)
         self.physics = Physics(self.params, self.sim_dt, motor_lag=self.scenario.needs_motor_lag)
         self.plant = Plant(self.physics, self.params.drag)
         prm = K.pack_params(self.params, max_tilt, min_thrust_fraction * self.params.hover_thrust, yaw_gains)
@@ -308,7 +309,15 @@ class QuadEnv(gym.Env):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
                 w, h = self._render_size
-                self._renderer = mujoco.Renderer(self.model, height=h, width=w)
+                try:
+                    self._renderer = mujoco.Renderer(self.model, height=h, width=w)
+                except Exception as e:  # mujoco.FatalError or an OpenGL error: no context could be made
+                    gl = os.environ.get("MUJOCO_GL")
+                    raise RuntimeError(
+                        f"render_mode='rgb_array' could not create an OpenGL context (MUJOCO_GL={gl!r}): headless, "
+                        "set MUJOCO_GL=egl (Debian: apt-get install libegl1) or MUJOCO_GL=osmesa before importing "
+                        f"mujoco; the error was: {e}"
+                    ) from e
             self._renderer.update_scene(self.data, camera=self._camera)
             for pos, size, rgba in self._markers():
                 _add_sphere(self._renderer.scene, pos, size, rgba)

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_env import _plant
+from quad_env.params import QuadParams
 from quad_env.physics import Physics
 from quad_env.tasks import FULL_OBS_DIM, OBS
 
@@ -112,6 +113,11 @@ class Scenario:
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         """Add this scenario's effects for the next episode to ``fx``."""
 
+    def check(self, params: QuadParams, max_tilt: float) -> None:
+        """Raise ValueError, naming the range, where no controller can fly this scenario on the
+        vehicle ``params`` whose episode ends past ``max_tilt`` [rad] (the env calls it once, at
+        construction): a typo such as ``wind_dryden_85`` is refused, not flown."""
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
@@ -143,14 +149,28 @@ class ScaleModel(Scenario):
         if self.name is None:
             self.name = f"{self.quantity}_{self.factor}"
 
+    def check(self, params: QuadParams, max_tilt: float) -> None:
+        lift = 4.0 * params.rotor_thrust_max / params.hover_thrust  # thrust-to-weight ratio of the model
+        if self.quantity == "mass" and not self.factor < lift:
+            raise ValueError(f"{self.name}: a mass factor of {self.factor} needs more than the rotors' total thrust; "
+                             f"this vehicle lifts at most {lift:.2f} times its mass (a payload_<x> adds x < "
+                             f"{lift - 1:.2f} of it)")  # fmt: skip
+        if self.quantity == "thrust" and not self.factor > 1.0 / lift:
+            raise ValueError(f"{self.name}: a thrust factor of {self.factor} cannot lift this vehicle; it must be > "
+                             f"{1.0 / lift:.3f}")  # fmt: skip
+
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         field_name = SCALABLE[self.quantity]
         setattr(fx, field_name, getattr(fx, field_name) * self.factor)
 
 
-def Payload(mass_scale: float = 1.3) -> ScaleModel:  # noqa: N802 - a named scenario
-    """Extra mass at the centre of mass (inertia unchanged): +30 % by default."""
-    return ScaleModel("mass", mass_scale, name="payload" if mass_scale == 1.3 else f"payload_{mass_scale}")
+def Payload(fraction: float = 0.3) -> ScaleModel:  # noqa: N802 - a named scenario
+    """A payload at the centre of mass (inertia unchanged) of ``fraction`` of the vehicle's mass:
+    +30 % by default. Named ``payload_<fraction>`` (``payload`` at 0.3), as the envelope's payload
+    axis counts it: one meaning and one unit (a fraction of the nominal mass) everywhere."""
+    if not (math.isfinite(fraction) and fraction >= 0.0):
+        raise ValueError(f"payload fraction must be finite and >= 0, got {fraction!r}")
+    return ScaleModel("mass", 1.0 + fraction, name="payload" if fraction == 0.3 else f"payload_{fraction}")
 
 
 def InertiaError(inertia_scale: float = 1.2) -> ScaleModel:  # noqa: N802
@@ -231,6 +251,14 @@ class WindModel:
         return out
 
 
+def max_wind(params: QuadParams, max_tilt: float) -> float:
+    """The steadiest wind [m/s] a vehicle can hold against: its linear drag d_xy w, balanced by the
+    thrust's horizontal part at hover, tilts the thrust axis by atan(d_xy w / (m g)); past
+    ``max_tilt`` the episode ends, so no controller flies a faster wind (inf without drag)."""
+    d = min(params.drag[0], params.drag[1])
+    return math.inf if d <= 0.0 else params.hover_thrust * math.tan(max_tilt) / d
+
+
 @dataclass(repr=True)
 class Wind(Scenario):
     """Horizontal wind of ``kind`` "constant", "sinusoidal" or "dryden" at mean ``speed`` [m/s];
@@ -257,6 +285,15 @@ class Wind(Scenario):
             self.name = f"wind_{self.kind}_{float(self.speed)}" + (
                 "" if self.amplitude is None else f"_{self.amplitude}"
             )
+
+    def check(self, params: QuadParams, max_tilt: float) -> None:
+        top = max_wind(params, max_tilt)
+        gusts = 0.0 if self.kind != "sinusoidal" else 0.5 * self.speed if self.amplitude is None else self.amplitude
+        peak = self.speed + gusts
+        if peak > top:
+            raise ValueError(f"{self.name}: a wind of {peak:g} m/s needs more than the {math.degrees(max_tilt):.0f} "
+                             f"deg of tilt at which the episode ends (its drag alone); this vehicle flies winds up "
+                             f"to {top:.1f} m/s")  # fmt: skip
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         heading = float(rng.uniform(0.0, 2.0 * math.pi))
@@ -315,6 +352,10 @@ class Compose(Scenario):
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         for p in self.parts:
             p.apply(rng, fx)
+
+    def check(self, params: QuadParams, max_tilt: float) -> None:
+        for p in self.parts:
+            p.check(params, max_tilt)
 
     def __repr__(self) -> str:
         return f"Compose({', '.join(map(repr, self.parts))}, name={self.name!r})"
@@ -401,6 +442,10 @@ class Mixture(Scenario):
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         self.parts[int(rng.choice(len(self.parts), p=self.weights))].apply(rng, fx)
 
+    def check(self, params: QuadParams, max_tilt: float) -> None:
+        for p in self.parts:
+            p.check(params, max_tilt)
+
     def __repr__(self) -> str:
         return f"Mixture({list(self.parts)!r}, weights={self.weights.tolist()!r}, name={self.name!r})"
 
@@ -444,37 +489,13 @@ SCENARIOS["wind_sinusoidal_8.5_2.4"] = lambda: Wind("sinusoidal", 8.5, name="win
 SCENARIOS["wind_constant_15.0"] = lambda: Wind("constant", 15.0, name="wind_constant_15.0")
 
 
-#: Named evaluation suites, the one list the CLIs (``--scenarios <suite>``; "suite" = "full"), the
-#: benchmark's presets and the README's results table ("headline") draw from. "full": nominal,
-#: every single disturbance (wind at all three constant speeds), and the combined one.
-SUITES: dict[str, tuple[str, ...]] = {
-    "quick": ("nominal", "payload", "motor_lag", "wind_constant_8.5", "wind_dryden_8.5", "hard"),
-    "headline": ("nominal", "payload", "wind_constant_8.5", "wind_constant_12.1", "wind_dryden_8.5", "hard"),
-    # Neural-Fly's wind-tunnel conditions on its figure-8 (the default reference)
-    "neural_fly": ("nominal", "wind_constant_4.2", "wind_constant_8.5", "wind_constant_12.1",
-                   "wind_sinusoidal_8.5_2.4"),
-    "full": (
-        "nominal", "payload", "inertia", "thrust_coeff", "motor_lag", "wind_constant_4.2", "wind_constant_8.5",
-        "wind_constant_12.1", "wind_sinusoidal_8.5", "wind_dryden_8.5", "quadratic_drag", "noise", "delay", "hard",
-    ),
-}  # fmt: skip
-
-
-def expand_scenarios(names: Iterable[str]) -> list[str]:
-    """Scenario names with suite names (:data:`SUITES`, "suite" = "full") replaced by their members."""
-    out: list[str] = []
-    for name in names:
-        out += list(SUITES["full" if name == "suite" else name]) if name in (*SUITES, "suite") else [name]
-    return out
-
-
 _NUMBER = r"(\d+(?:\.\d*)?)"
 #: Parametrised names, the ones the scenarios give themselves (so a recorded name makes its scenario).
 _PARAMETRISED = (
     (re.compile(rf"wind_(constant|dryden)_{_NUMBER}"), lambda m: Wind(m[1], float(m[2]), name=m[0])),
     (re.compile(rf"wind_sinusoidal_{_NUMBER}(?:_{_NUMBER})?"),
      lambda m: Wind("sinusoidal", float(m[1]), name=m[0], amplitude=None if m[2] is None else float(m[2]))),
-    (re.compile(rf"payload_{_NUMBER}"), lambda m: ScaleModel("mass", float(m[1]), name=m[0])),
+    (re.compile(rf"payload_{_NUMBER}"), lambda m: Payload(float(m[1]))),
     (re.compile(rf"thrust_coeff_{_NUMBER}"), lambda m: ScaleModel("thrust", float(m[1]), name=m[0])),
     (re.compile(rf"(mass|inertia|thrust)_{_NUMBER}"), lambda m: ScaleModel(m[1], float(m[2]), name=m[0])),
 )  # fmt: skip
@@ -501,8 +522,8 @@ def make_scenario(scenario: str | Scenario | Iterable[str | Scenario] | None) ->
         factory = SCENARIOS.get(scenario) or _parametrised(scenario)
         if factory is None:
             raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)} or a parametrised "
-                             "name (wind_<kind>_<speed>[_<amplitude>], payload_<x>, inertia_<x>, thrust_coeff_<x>, "
-                             "mass_<x>, thrust_<x>)")  # fmt: skip
+                             "name (wind_<kind>_<speed>[_<amplitude>] [m/s], payload_<fraction of the mass>, and "
+                             "the factors inertia_<x>, thrust_coeff_<x>, mass_<x>, thrust_<x>)")  # fmt: skip
         made = factory()
         made.name = scenario
         return made

@@ -33,10 +33,13 @@ brings every sub-env up to date first. Writes into a sub-env's ``MjData`` betwee
 read back into the batch (reset the env instead).
 
 ``info`` has the keys of ``QuadEnv``'s info, each an array over the envs (``termination_reason``
-an object array; ``virtual_input`` NaN for layers without one). Autoreset: gymnasium's
-``SAME_STEP`` mode: a finished env is reset inside ``step``; its last observation is in
-``info["final_obs"]`` and its whole info dict in ``info["final_info"]`` (masks ``"_final_obs"``,
-``"_final_info"``).
+an object array; ``virtual_input`` NaN for layers without one). Autoreset (``autoreset_mode``):
+gymnasium's ``SAME_STEP`` by default (what SB3's VecEnv convention needs): a finished env is reset
+inside ``step``; its last observation is in ``info["final_obs"]`` and its whole info dict in
+``info["final_info"]`` (masks ``"_final_obs"``, ``"_final_info"``). ``NEXT_STEP`` (what
+gymnasium's vector observation wrappers, e.g. ``NormalizeObservation``, accept): a finished env
+returns its last observation, and the next ``step`` resets it instead of stepping it (its action
+unused, reward 0, neither terminated nor truncated).
 """
 
 from __future__ import annotations
@@ -271,6 +274,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         physics: Which physics path to use: ``"auto"`` (the fastest this MuJoCo allows: native,
             else threads, else single), or ``"threads"`` / ``"single"`` to force a slower one
             (:attr:`physics_path` says which runs; the results are the same on every path).
+        autoreset_mode: ``AutoresetMode.SAME_STEP`` (default) or ``NEXT_STEP`` (or their values,
+            ``"SameStep"``, ``"NextStep"``); module docstring.
         **kwargs: ``QuadEnv`` arguments, the same for every sub-env; object arguments (an
             ``ActionLayer``, a ``Reference``, a ``Scenario``) are deep-copied per sub-env, so no
             two envs share one by accident.
@@ -284,8 +289,14 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         threads: int | None = None,
         max_episode_steps: int = MAX_EPISODE_STEPS,
         physics: str = "auto",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         **kwargs: Any,
     ) -> None:
+        modes = {m.value: m for m in (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)}
+        mode = modes.get(getattr(autoreset_mode, "value", autoreset_mode))
+        if mode is None:
+            raise ValueError(f"autoreset_mode must be one of {sorted(modes)}, got {autoreset_mode!r}")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if physics not in PHYSICS_PATHS:
@@ -335,6 +346,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._stale = np.zeros(n, dtype=bool)
         self._noisy = np.zeros(n, dtype=bool)  # the episode has observation noise
         self._steps = np.zeros(n, dtype=np.int64)
+        self._pending = np.zeros(n, dtype=bool)  # NEXT_STEP: ended last step, reset by this one
         self._threads = max(1, min(int(threads or os.cpu_count() or 1), self.num_envs))
         self._shared_ref = not e0.task.reference.randomized
         self._fast = np.zeros(n, dtype=bool)
@@ -435,6 +447,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         obs = np.zeros((self.num_envs, *self.single_observation_space.shape), dtype=np.float32)
         for i, s in enumerate(seeds):
             obs[i] = self._reset_one(i, s)
+        self._pending[:] = False
         return obs, {}
 
     def _reset_one(self, i: int, seed: int | None) -> np.ndarray:
@@ -467,8 +480,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         n, r = self.num_envs, self._r
         obs = np.empty((n, *self.single_observation_space.shape), dtype=np.float32)
         rewards = np.zeros(n)
-        fast = self._all if self._fast.all() else np.flatnonzero(self._fast)
-        slow = np.flatnonzero(~self._fast)
+        skip = self._pending.copy()  # NEXT_STEP: these envs reset now; their action is not used
+        for i in np.flatnonzero(skip):
+            obs[i] = self._reset_one(i, None)
+        fast_mask = self._fast & ~skip
+        fast = self._all if fast_mask.all() else np.flatnonzero(fast_mask)
+        slow = np.flatnonzero(~self._fast & ~skip)
         r.ending[:] = 0
         if len(fast):
             self._step_fast(fast, a, obs, rewards)
@@ -481,10 +498,12 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             for key in INFO_KEYS:
                 value = inf[key]
                 info[key][i] = np.nan if value is None and key == "virtual_input" else value
-        self._steps += 1
+        self._steps[~skip] += 1
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         done = terminated | truncated
-        if done.any():
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            self._pending = done
+        elif done.any():
             final_obs = np.empty(n, dtype=object)
             final_info = np.empty(n, dtype=object)
             for i in np.flatnonzero(done):

@@ -15,7 +15,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from baselines import CONTROLLERS
-from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_positive, command_line, parser
+from quad_env.bench.cli import (
+    add_shared,
+    agent_labels,
+    check_agents,
+    check_controllers,
+    check_positive,
+    command_line,
+    parser,
+)
 from quad_env.bench.envelope import AXES, report, sweep
 from quad_env.bench.jobs import PolicySpec, controller_spec
 
@@ -31,13 +39,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
                     help="baselines (baselines.CONTROLLERS; default: all of them without --agents, none with "
                          "them)")  # fmt: skip
-    ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
     ap.add_argument("--axes", nargs="+", default=list(AXES), choices=list(AXES), help="axes")
-    ap.add_argument("--eval-seeds", type=int, default=5, help="evaluation seeds per magnitude")
     ap.add_argument("--refine", type=int, default=3, help="bisection rounds after the grid")
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
-    ap.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: the machine's cores)")
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the jobs run")
+    add_shared(ap, "--agents", "--eval-seeds", "--jobs", "--backend")
     ap.add_argument("--out", default="results/envelope", help="output directory")
     args = ap.parse_args(argv)
     if args.controllers is None:

@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from quad_env.bench.cli import (
+    add_shared,
     agent_labels,
     check_agents,
     check_controllers,
@@ -26,8 +27,10 @@ from quad_env.bench.cli import (
 )
 from quad_env.bench.evaluation import eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
-from quad_env.bench.reports import to_markdown, write_results
-from quad_env.scenarios import SCENARIOS, SUITES
+from quad_env.bench.presets import SUITES
+from quad_env.bench.reports import write_results
+from quad_env.bench.tables import summary_table
+from quad_env.scenarios import SCENARIOS
 
 #: The baselines evaluated when neither --controllers nor --agents is given.
 DEFAULT_CONTROLLERS = ("linear_error", "linear_error_in_loop", "kalman_adaptive", "se3", "pid")
@@ -38,15 +41,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
                     help=f"baselines (baselines.CONTROLLERS; default: {' '.join(DEFAULT_CONTROLLERS)} without "
                          "--agents, none with them)")  # fmt: skip
-    ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
     names = ", ".join(sorted(SCENARIOS))
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
                     help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full); all: {names}")  # fmt: skip
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
-    ap.add_argument("--eval-seeds", type=int, default=5, help="evaluation seeds per scenario")
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the jobs run")
-    ap.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: the machine's cores)")
+    add_shared(ap, "--agents", "--eval-seeds", "--backend", "--jobs")
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
     args = ap.parse_args(argv)
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> None:
     records = run_jobs(jobs, backend=args.backend, workers=args.jobs)
     rows = write_results(records, args.out, plots=not args.no_plots)
     Path(args.out, "command.txt").write_text(command_line("evaluate", argv) + "\n")
-    print(to_markdown(rows))
+    print(summary_table(rows))
     print(f"wrote {args.out}/")
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import time
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import numpy as np
 from agents.config import TrainConfig, apply_override, check, resolve
 from agents.policy import load_policy
 from agents.train import train
-from quad_env.bench.cli import check_positive, parser
+from quad_env.bench.cli import add_shared, check_positive, parser
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import mean_ci95
 
@@ -61,7 +62,8 @@ def run(path: str | Path, seeds: int = 1, timesteps: int | None = None, sets: tu
     evaluate each (``jobs`` at a time, in worker processes when > 1); returns the summary row."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from quad_env.scenarios import expand_scenarios, make_scenario
+    from quad_env.bench.presets import expand_scenarios
+    from quad_env.scenarios import make_scenario
 
     name = Path(path).stem
     cfg = TrainConfig.from_file(path).to_dict()
@@ -117,16 +119,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seeds", type=int, default=1, help="training seeds")
     ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run")
     ap.add_argument("--timesteps", type=int, default=None, help="PPO timesteps (default: the file's)")
-    ap.add_argument("--eval-seeds", type=int, default=10, help="evaluation seeds per scenario")
+    add_shared(ap, "--eval-seeds", "--jobs", "--runs-dir")
     ap.add_argument(
         "--scenarios",
         nargs="+",
         default=None,
         help="evaluation scenarios or suites (default: nominal for direct, headline for residual)",
     )
-    ap.add_argument("--jobs", type=int, default=1, help="training seeds at a time, in worker processes")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="one more override (YAML value)")
-    ap.add_argument("--runs-dir", default="runs", help="parent of the run directories")
     args = ap.parse_args(argv)
     if args.list or not args.config:
         if not EXPERIMENTS.is_dir():
@@ -141,8 +141,9 @@ def main(argv: list[str] | None = None) -> None:
         TrainConfig.from_file(args.config)
     except (TypeError, ValueError, KeyError) as e:
         ap.error(f"{args.config}: {e}")
+    jobs = min(args.jobs or os.cpu_count() or 1, args.seeds)  # training seeds at a time
     run(args.config, args.seeds, args.timesteps, tuple(args.set), args.eval_seeds, args.runs_dir, args.first_seed,
-        args.scenarios, args.jobs)  # fmt: skip
+        args.scenarios, jobs)  # fmt: skip
 
 
 if __name__ == "__main__":

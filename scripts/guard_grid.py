@@ -2,7 +2,7 @@
 survivors, for a range of tilt-guard angles and of setpoint limits (``docs/agents.md``,
 "Guards").
 
-    quad-env guard-grid --eval-seeds 100
+    quad-env guard-grid --hard-seeds 100
 """
 
 from __future__ import annotations
@@ -28,10 +28,10 @@ def cell(controller: object, seeds: list[int]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
-    ap.add_argument("--eval-seeds", type=int, default=100, help="evaluation seeds of `hard`")
+    ap.add_argument("--hard-seeds", type=int, default=100, help="evaluation seeds of `hard`")
     args = ap.parse_args(argv)
-    seeds = eval_seeds(args.eval_seeds)
-    print("Tilt guard (no setpoint limits): failed of", args.eval_seeds, "(RMSE of the survivors, cm)\n")
+    seeds = eval_seeds(args.hard_seeds)
+    print("Tilt guard (no setpoint limits): failed of", args.hard_seeds, "(RMSE of the survivors, cm)\n")
     print("| controller | " + " | ".join("no guard" if t is None else f"{t} rad" for t in TILTS) + " |")
     print("|---|" + "---:|" * len(TILTS))
     for name, design in DESIGNS.items():

@@ -21,7 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_env.bench.cli import agent_labels, check_agents, check_controllers, check_scenarios, command_line, parser
+from quad_env.bench.cli import (
+    add_shared,
+    agent_labels,
+    check_agents,
+    check_controllers,
+    check_scenarios,
+    command_line,
+    parser,
+)
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -88,7 +96,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
     ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
                     help="baselines by name (default: linear_error without --agents, none with them)")  # fmt: skip
-    ap.add_argument("--agents", nargs="*", default=[], metavar="ZIP", help="saved agents (final_model.zip)")
+    add_shared(ap, "--agents")
     ap.add_argument("--scenarios", nargs="+", default=["nominal"], help="scenarios")
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each video [s]")
@@ -106,6 +114,9 @@ def main(argv: list[str] | None = None) -> None:
         help="times [s] of the strip's columns",
     )
     args = ap.parse_args(argv)
+    if not args.seconds > 0 or args.fps < 1 or min(args.width, args.height) < 16:
+        ap.error(f"need --seconds > 0, --fps >= 1 and a frame of at least 16 px, got {args.seconds}, {args.fps}, "
+                 f"{args.width}x{args.height}")  # fmt: skip
     if args.controllers is None:
         args.controllers = [] if args.agents else ["linear_error"]
     args.scenarios = check_scenarios(ap, args.scenarios)

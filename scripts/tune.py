@@ -1,25 +1,27 @@
 """Tune hand designs by one protocol (Optuna's TPE on the agents' training distribution).
 
-    quad-env tune                                          # every tunable design, the default budget
+    quad-env tune                                          # every tunable design, into results/tune/tuned/
     quad-env tune --controllers pid --trials 148 --tune-seeds 20 --jobs 2
-    quad-env tune --controllers se3 --trials 4 --tune-seeds 2 --tuned-dir /tmp/tuned   # a smoke run
-    quad-env tune --summary                                # the stored studies as a table (docs/tuning.md)
+    quad-env tune --controllers se3 --trials 4 --tune-seeds 2 --out /tmp/tune   # a smoke run
+    quad-env tune --tuned-dir baselines/tuned              # a study the tuned ids then load
+    quad-env tune --summary                                # the shipped studies as a table (docs/tuning.md)
 
 Each design's study writes ``<tuned-dir>/<id>.json`` (the parameters, the objective, the budget in
-trials, env steps and wall time, and this command), which the controller id loads as its defaults
-(``baselines/tuned/`` by default: what ``make_controller`` reads), and ``<out>/<id>/trials.csv``
-(every trial). The protocol (distribution, seeds, objective, budget): ``quad_env/bench/tuning.py``.
+trials, env steps and wall time, and this command; ``<out>/tuned/`` by default, so a study never
+overwrites the shipped settings unless told to) and ``<out>/<id>/trials.csv`` (every trial). The
+controller ids load ``baselines/tuned/`` (what ``make_controller`` reads). The protocol (distribution, seeds, objective, budget): ``quad_env/bench/tuning.py``.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 import shlex
 import sys
 from pathlib import Path
 
 from baselines.tuning import SPACES, TUNED_DIR, load
-from quad_env.bench.cli import parser
+from quad_env.bench.cli import add_shared, parser
 from quad_env.bench.tuning import EPISODES, TRIALS, TrialResult, study, write
 
 
@@ -35,19 +37,20 @@ def main(argv: list[str] | None = None) -> None:
         help="tuning episodes per trial (env seeds 500,000 + i; the screen adds its 7)",
     )
     ap.add_argument("--sampler-seed", type=int, default=0, help="the TPE sampler's seed")
-    ap.add_argument("--jobs", type=int, default=2, help="trials evaluated at a time")
-    ap.add_argument("--backend", choices=["process", "serial", "ray"], default="process", help="where the trials run")
-    ap.add_argument("--tuned-dir", default=str(TUNED_DIR),
-                    help="where the tuned-setting files go (the default is the package's own, which the tuned ids "
-                         "load: a study there changes their defaults)")  # fmt: skip
+    add_shared(ap, "--jobs", "--backend")
+    ap.add_argument("--tuned-dir", default=None,
+                    help=f"where the tuned-setting files go (default: OUT/tuned, leaving the shipped ones alone; "
+                         f"{TUNED_DIR} is the package's own, which the tuned ids load: a study written there "
+                         "changes their defaults); --summary reads the package's unless given")  # fmt: skip
     ap.add_argument("--out", default="results/tune", help="directory of the per-trial tables")
     ap.add_argument("--no-screen", action="store_true",
                     help="leave the robustness screen out (what the table alone picks: docs/tuning.md)")  # fmt: skip
     ap.add_argument("--summary", action="store_true", help="only print the stored studies of --tuned-dir as a table")
     args = ap.parse_args(argv)
     if args.summary:
-        print(summary(args.controllers, args.tuned_dir))
+        print(summary(args.controllers, args.tuned_dir or str(TUNED_DIR)))
         return
+    args.jobs = args.jobs or os.cpu_count() or 1
     if args.trials < 1 or args.tune_seeds < 1 or args.jobs < 1:
         ap.error("--trials, --tune-seeds and --jobs must be >= 1")
     words = ["quad-env", "tune", *(argv if argv is not None else sys.argv[1:])]
@@ -62,7 +65,7 @@ def main(argv: list[str] | None = None) -> None:
         result = study(name, args.trials, args.tune_seeds, args.jobs, args.backend, args.sampler_seed, progress,
                        not args.no_screen)  # fmt: skip
         record = result.record(command, args.tune_seeds, args.jobs, args.backend, args.sampler_seed, not args.no_screen)
-        path = write(result, record, args.tuned_dir)
+        path = write(result, record, args.tuned_dir or Path(args.out) / "tuned")
         out = Path(args.out) / name
         out.mkdir(parents=True, exist_ok=True)
         with open(out / "trials.csv", "w", newline="") as f:

@@ -7,14 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import script
 
 from quad_env.bench.envelope import AXES, Breaking, Point, axis_score, breaking_table, score
 from quad_env.bench.evaluation import EpisodeRecord
+from quad_env.bench.presets import FAMILIES
 from quad_env.bench.reports import SERIES_PER_PLOT, plot_rmse_bars, series_groups
 from quad_env.bench.stats import SummaryRow
-
-bench = script("benchmark")
+from quad_env.bench.tables import budget_table, combined_table, flight_rows, neural_fly_table
+from quad_env.bench.training import Trained, TrainTask, train_key
+from quad_env.bench.verdict import verdict
 
 
 def _row(controller: str, scenario: str, rmse: float, ci: float) -> SummaryRow:
@@ -33,11 +34,11 @@ def test_verdict_calls_differences_below_the_minimum_level():
             _row("linear_error_observer_wide", "b", 0.01, 1e-4),
             _row("linear_error_in_loop", "c", 0.001, 1e-6)]  # fmt: skip
     agents = {"x": [_agent("a", 0.0099, 1e-6), _agent("b", 0.09, 1e-4), _agent("c", 0.11, 1e-4)]}
-    (line,) = bench.verdict(base, agents)
+    (line,) = verdict(base, agents)
     assert "better (CIs apart) in b," in line and "level in a," in line and "worse in c of 3" in line
     assert "linear_error_observer_wide" not in line and "linear_error_in_loop" not in line
     # within the absolute floor (0.05 cm) even a 50 % difference is level
-    (line,) = bench.verdict([_row("pid", "a", 0.0004, 1e-7)], {"x": [_agent("a", 0.0002, 1e-7)]})
+    (line,) = verdict([_row("pid", "a", 0.0004, 1e-7)], {"x": [_agent("a", 0.0002, 1e-7)]})
     assert "level in a" in line
 
 
@@ -46,25 +47,26 @@ def _record(controller: str, scenario: str, rmse: float, seed: int = 0) -> Episo
 
 
 def test_tables_are_labelled_by_controller_id_and_carry_the_flight_column():
-    records = [_record(name, s, 0.01 * (i + 1), seed) for i, name in enumerate(bench.FAMILIES)
+    records = [_record(name, s, 0.01 * (i + 1), seed) for i, name in enumerate(FAMILIES)
                for s in ("nominal", "wind_sinusoidal_8.5_2.4") for seed in range(3)]  # fmt: skip
     records += [_record("ppo_residual/s0", "nominal", 0.02), _record("ppo_residual/s1", "nominal", 0.03)]
-    table = bench.combined_table(records, ["nominal"])
-    for name in bench.FAMILIES:
+    table = combined_table(records, ["nominal"])
+    for name in FAMILIES:
         assert f"| `{name}` |" in table
     assert "| `ppo_residual` (2 seeds) | 2.50 ± " in table
-    lines = bench.neural_fly_table(records)
+    lines = neural_fly_table(records)
     text = "\n".join(lines)
     assert "another vehicle in real air" in text
     assert "| INDI | 7.7 | 11.1 |" in text  # the released logs' numbers, nominal and 8.5 + 2.4 sin t
-    assert set(bench.flight_rows()) >= {"INDI", "L1 adaptive", "Neural-Fly", "nonlinear baseline"}
+    assert set(flight_rows()) >= {"INDI", "L1 adaptive", "Neural-Fly", "nonlinear baseline"}
 
 
 def test_budget_table_lists_every_tuned_design_beside_the_agents():
     from baselines.tuning import SPACES
 
-    lines = bench.budget_table([("residual", "x.zip", 0, 190.0), ("residual", "y.zip", 1, 210.0)],
-                               {"residual": 2_000_000}, True)  # fmt: skip
+    lines = budget_table(
+        [Trained("residual", 0, "x.zip", 190.0), Trained("residual", 1, "y.zip", 210.0)], {"residual": 2_000_000}
+    )
     text = "\n".join(lines)
     for name in SPACES:
         assert f"| `{name}` | TPE, " in text
@@ -102,11 +104,9 @@ def test_the_training_cache_key_is_the_configuration_it_trains():
     on a re-tuned base is another configuration, a direct agent has no base."""
     from unittest import mock
 
-    from quad_env_scripts.benchmark import _train_key
-
-    direct, res = ("direct", 0, 3_014_656, None, "runs"), ("residual", 0, 2_007_040, None, "runs")
-    keys = _train_key(direct), _train_key(res)
+    direct, res = TrainTask("direct", 0, 3_014_656, None, "runs"), TrainTask("residual", 0, 2_007_040, None, "runs")
+    keys = train_key(direct), train_key(res)
     with mock.patch("agents.config.LEGACY_DEFAULTS", {}):  # the fields would enter the key
-        assert _train_key(direct) != keys[0]
+        assert train_key(direct) != keys[0]
     with mock.patch("agents.wrappers.base_setting", lambda base: {"window": 2.0}):
-        assert _train_key(res) != keys[1] and _train_key(direct) == keys[0]
+        assert train_key(res) != keys[1] and train_key(direct) == keys[0]

@@ -10,7 +10,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, quad_env_command, require, run, script
+from conftest import ROOT, quad_env_command, require, run
+
+from quad_env.bench.presets import PRESETS
 
 pytestmark = pytest.mark.slow  # every test here runs a CLI in a subprocess
 
@@ -111,24 +113,24 @@ def test_killed_benchmark_reuses_what_it_finished(tmp_path):
     proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)  # fmt: skip
     deadline = time.time() + 300
-    while not list((out / "cache").glob("train_*.json")) and time.time() < deadline and proc.poll() is None:
+    while not list((out / "cache").glob("train_*.pkl")) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert len(list((out / "cache").glob("train_*.json"))) == 1, "killed after exactly one finished run"
+    assert len(list((out / "cache").glob("train_*.pkl"))) == 1, "killed after exactly one finished run"
     assert not (out / "benchmark.md").exists() and not list(out.glob(".*.tmp"))  # nothing half-written
     second = run(*args[1:])
     assert second.stdout.count("reused training run") == 1 and second.stdout.count("trained ") == 1
     third = run(*args[1:])
     assert third.stdout.count("reused training run") == 2 and "trained " not in third.stdout
-    n_jobs = len(script("benchmark").PRESETS["quick"].baselines) + 2  # baselines, agents (one per kind), one scenario
+    n_jobs = len(PRESETS["quick"].designs) + 2  # baselines, agents (one per kind), one scenario
     assert f"reused {n_jobs} of {n_jobs} evaluation jobs" in third.stdout
     assert (out / "benchmark.md").read_text().count("| ppo_residual | nominal |") == 1
 
 
 def test_guard_grid_cli_tiny():
     """scripts/guard_grid.py on two evaluation seeds prints both grids and the without-tilt line."""
-    out = run("scripts/guard_grid.py", "--eval-seeds", "2").stdout
+    out = run("scripts/guard_grid.py", "--hard-seeds", "2").stdout
     assert "| hand observer | 0 (" in out and "| fast hand observer |" in out
     assert "(2.0, 6.0, 60.0)" in out and "without the tilt guard: hand observer 0 (" in out
 
@@ -179,7 +181,7 @@ def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, k
     rollout = saved["ppo"]["n_steps"] * saved["n_envs"]
     assert saved["total_timesteps"] == rollout  # 1000 asked: one whole rollout
     assert "--timesteps 1,000: PPO trains whole rollouts" in proc.stdout and f"{rollout:,} timesteps" in proc.stdout
-    assert want["total_timesteps"] >= script("benchmark").PRESETS["full"].timesteps[kind]
+    assert want["total_timesteps"] >= PRESETS["full"].timesteps[kind]
     command = shlex.split((run_dir / "command.txt").read_text())
     assert command[:2] == ["quad-env", "train"]
     quad_env_command(*command[1:])

@@ -23,6 +23,8 @@ class _ParsedError(Exception):
 def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch):
     """Each script's parser (built by quad_env.bench.cli.parser): every option has a help text, and the
     shared flags mean one thing (--eval-seeds and --jobs are numbers, --out a directory default)."""
+    from quad_env.bench.cli import SHARED
+
     seen: dict[str, argparse.ArgumentParser] = {}
 
     def capture(self, args=None, namespace=None):
@@ -46,6 +48,9 @@ def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch)
                 assert "(default" not in action.help, (name, action.option_strings)  # the formatter adds it once
             if "--eval-seeds" in action.option_strings or "--jobs" in action.option_strings:
                 assert action.type is int, (name, action.option_strings)
+            for flag in set(action.option_strings) & set(SHARED):  # one default per shared flag
+                if name != "benchmark":  # the benchmark's counts default to its preset's (None)
+                    assert action.default == SHARED[flag]["default"], (name, flag, action.default)
             assert not {"--episodes", "--workers", "--agent", "--from"} & set(action.option_strings), name
 
 
@@ -61,8 +66,29 @@ def test_every_recorded_experiment_loads_and_validates(path):
 
 
 def test_the_archive_is_outside_the_packages():
+    """The recorded experiments live in experiments/, not in a package: agents/ ships no YAML but
+    its hyperparameter files."""
     assert len(EXPERIMENTS) >= 50
-    assert len(list((ROOT / "agents").glob("configs/*.yaml"))) <= 10
+    shipped = [p.relative_to(ROOT / "agents") for p in (ROOT / "agents").rglob("*.y*ml")]
+    assert shipped and all(p.parts[0] == "hyperparams" for p in shipped), shipped
+
+
+def test_another_programs_zip_is_refused_before_any_job(tmp_path, capsys):
+    """An rl-zoo3 / plain SB3 zip (no quad_env agent I/O, no run folder) is a usage error naming it."""
+    import zipfile
+
+    from quad_env_scripts.cli import COMMANDS
+
+    zoo = tmp_path / "ppo-quad.zip"
+    with zipfile.ZipFile(zoo, "w") as z:
+        z.writestr("data", "{}")
+    for command in ("evaluate", "benchmark", "envelope", "record"):
+        with pytest.raises(SystemExit) as e:
+            script(COMMANDS[command][0]).main(["--agents", str(zoo), "--out", str(tmp_path / "out")])
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert f"{zoo} is not a quad_env agent" in err and "no agent kind" in err, err
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("kind", ["residual", "residual_general", "direct", "direct_randomized"])
@@ -124,6 +150,12 @@ BAD = [
     ("generalization", ["--results", "results/nope"]),
     ("generalization", ["--results", "results/missing", "--cells", "moon:nominal"]),
     ("generalization", ["--results", "results/missing", "--cells", "circle:windy"]),
+    ("evaluate", ["--scenarios", "wind_dryden_85"]),  # a typo for 8.5: past what the vehicle can fly
+    ("benchmark", ["--scenarios", "hard+wind_constant_1000"]),
+    ("benchmark", ["--table", "results/nope"]),
+    ("benchmark", ["--replot", "results/nope"]),
+    ("record", ["--seconds", "-1"]),
+    ("evaluate", ["--agents", "pyproject.toml"]),  # a file, not an agent's zip
 ]
 
 
@@ -145,7 +177,22 @@ def test_a_bad_argument_fails_before_any_work(command, args, tmp_path, capsys, m
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "error:" in err and not out.exists()
-    for word in ("gama", "windy", "lqr", "nope", "n_env", "foo", "residual_guarded", "moon", "abc", "nofile"):
+    for word in (
+        "gama",
+        "windy",
+        "lqr",
+        "nope",
+        "n_env",
+        "foo",
+        "residual_guarded",
+        "moon",
+        "abc",
+        "nofile",
+        "wind_dryden_85",
+        "60.3 m/s",
+        "seconds",
+        "pyproject.toml",
+    ):
         if any(word in a for a in args):
             assert word in err  # the message names what was wrong
 
@@ -206,7 +253,8 @@ def test_every_documented_command_parses_and_names_what_exists(monkeypatch):
     bad choice or type), and every scenario, controller, kind and file it names exists (paths with
     placeholders aside); the README's commands also run, tiny, in tests/test_cli.py."""
     from baselines import CONTROLLERS
-    from quad_env.scenarios import expand_scenarios, make_scenario
+    from quad_env.bench.presets import expand_scenarios
+    from quad_env.scenarios import make_scenario
     from quad_env_scripts.cli import COMMANDS
 
     commands = documented_commands()

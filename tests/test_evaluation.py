@@ -12,8 +12,9 @@ from scipy import stats
 from baselines import LinearErrorController, make_controller
 from quad_env.bench.evaluation import EVAL_SEED_BASE, FAILURE_ERROR, eval_seeds, evaluate
 from quad_env.bench.jobs import Job, PolicySpec, run_jobs
-from quad_env.bench.reports import to_markdown, write_results
+from quad_env.bench.reports import write_results
 from quad_env.bench.stats import cvar, mean_ci95, summarize
+from quad_env.bench.tables import summary_table
 
 
 def test_mean_ci95_matches_student_t():
@@ -50,12 +51,12 @@ def test_failures_are_reported_and_charged_not_hidden():
         assert r.rmse > 0.9 * FAILURE_ERROR and r.max_error == FAILURE_ERROR
     row = summarize(recs)[0]
     assert row.failure_rate == 1.0 and row.failures != "-"
-    assert "100%" in to_markdown([row])
+    assert "100%" in summary_table([row])
 
 
 def test_same_seeds_identical_tables(tmp_path):
-    a = to_markdown(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
-    b = to_markdown(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
+    a = summary_table(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
+    b = summary_table(summarize(evaluate(LinearErrorController(), "le", ["hard", "noise"], n_episodes=2)))
     assert a == b
 
 
@@ -117,7 +118,7 @@ def test_summarize_prints_the_cli_table_in_cm_and_keeps_si_rows():
 
     rows = summarize(evaluate(make_controller("pid"), "pid", ["payload"], n_episodes=2))
     text = str(rows)
-    assert text == rows.to_markdown() == to_markdown(rows)
+    assert text == rows.to_markdown() == summary_table(rows)
     assert text.splitlines()[0].startswith("| controller | scenario | episodes | RMSE [cm] |")
     (row,) = rows
     assert f"| pid | payload | 2 | {100 * row.rmse:.2f} ± " in text and 0.05 < row.rmse < 0.3  # metres in the row
@@ -134,20 +135,23 @@ def test_a_scenario_object_is_recorded_and_summarised_by_its_name():
     assert "| obs | payload+wind_dryden_6.0 | 1 |" in str(summarize(records))
 
 
-def test_a_cached_job_that_no_longer_loads_is_a_miss_and_a_moved_module_loads(tmp_path):
-    """run_jobs' cache: records pickled under the benchmark layer's earlier module path load as
-    they were written; a file that is not today's records (garbage, another type) is a miss, so
-    the job runs again instead of failing the run."""
+def test_a_cached_job_that_no_longer_loads_is_a_miss(tmp_path, capsys):
+    """The one cache (quad_env.bench.cache): a finished job is stored under its key and reused; an
+    entry that is not today's records (garbage, another type) is a miss, so the job runs again
+    instead of failing the run."""
     import pickle
 
-    from quad_env.bench.jobs import _load_cached
+    from quad_env.bench.cache import Cache
+    from quad_env.bench.jobs import Job, controller_spec, job_key, run_jobs
 
-    (rec,) = evaluate(LinearErrorController(), "law", ["nominal"], 1)
-    old = pickle.dumps([rec], protocol=0).replace(b"quad_env.bench.evaluation\n", b"quad_env.evaluation\n")
-    assert b"quad_env.evaluation\n" in old
-    (tmp_path / "old.pkl").write_bytes(old)
-    (loaded,) = _load_cached(tmp_path / "old.pkl")
-    assert loaded.scalars() == rec.scalars()
-    (tmp_path / "bad.pkl").write_bytes(b"not a pickle")
-    (tmp_path / "other.pkl").write_bytes(pickle.dumps({"rmse": 1.0}))
-    assert _load_cached(tmp_path / "bad.pkl") is None and _load_cached(tmp_path / "other.pkl") is None
+    job = Job(controller_spec("linear_error"), "nominal", (1_000_000,))
+    (first,) = run_jobs([job], backend="serial", progress=False, cache_dir=tmp_path)
+    entry = tmp_path / f"eval_{job_key(job)}.pkl"
+    assert entry.is_file() and Cache(tmp_path).load("eval", job_key(job))[0].scalars() == first.scalars()
+    capsys.readouterr()
+    (again,) = run_jobs([job], backend="serial", progress=False, cache_dir=tmp_path)
+    assert "reused 1 of 1 evaluation jobs" in capsys.readouterr().out and again.scalars() == first.scalars()
+    for garbage in (b"not a pickle", pickle.dumps({"rmse": 1.0})):
+        entry.write_bytes(garbage)
+        (rerun,) = run_jobs([job], backend="serial", progress=False, cache_dir=tmp_path)
+        assert "reused" not in capsys.readouterr().out and rerun.scalars() == first.scalars()

@@ -208,7 +208,7 @@ def test_a_rotor_lag_too_short_to_integrate_raises():
 
 def test_composition_by_name_and_list_and_bad_input():
     assert make_scenario("payload+delay").name == "payload+delay"
-    assert make_scenario(["payload", Payload(1.1)]).parts[1].factor == 1.1
+    assert make_scenario(["payload", Payload(0.1)]).parts[1].factor == 1.1  # a payload of 10 % of the mass
     for quantity, field in (("mass", "mass_scale"), ("inertia", "inertia_scale"), ("thrust", "thrust_scale")):
         fx = Effects()
         Compose(ScaleModel(quantity, 1.5), ScaleModel(quantity, 2.0)).apply(np.random.default_rng(0), fx)
@@ -224,7 +224,7 @@ def test_composition_by_name_and_list_and_bad_input():
 
 
 def test_suites_are_named_scenarios_and_expand():
-    from quad_env.scenarios import SUITES, expand_scenarios
+    from quad_env.bench.presets import SUITES, expand_scenarios
 
     for members in SUITES.values():
         assert all(make_scenario(s).name == s for s in members)
@@ -303,3 +303,45 @@ def test_a_recorded_name_makes_its_scenario_again():
             assert (wa.kind, wa.speed) == (wb.kind, wb.speed)
     with pytest.raises(ValueError, match="parametrised name"):
         make_scenario("wind_gale_6.0")
+
+
+def test_payload_is_one_fraction_of_the_mass_everywhere():
+    """``payload_<x>`` adds x of the vehicle's mass, as the ``payload`` scenario (0.3) and the
+    envelope's payload axis count it."""
+    from quad_env.bench.envelope import AXES
+
+    assert make_scenario("payload_0.3").factor == make_scenario("payload").factor == pytest.approx(1.3)
+    assert make_scenario("payload_1.5").factor == pytest.approx(2.5)
+    assert AXES["payload"].build(0.3)[0].factor == make_scenario("payload_0.3").factor
+
+
+def test_a_scenario_the_vehicle_cannot_fly_is_refused_with_its_range():
+    """A typo (85 for 8.5 m/s), a payload beyond the rotors' lift, a thrust factor below the weight:
+    a ValueError naming the vehicle's range, from gym.make and from the CLIs' check, never an
+    episode flown. The wind bound is the steady drag that tilts the thrust axis to the 70 deg at
+    which the episode ends: m g tan(70 deg) / d_xy."""
+    import math
+
+    import gymnasium as gym
+
+    from quad_env.params import QuadParams
+    from quad_env.scenarios import max_wind
+
+    p = QuadParams()
+    top = max_wind(p, math.radians(70.0))
+    assert top == pytest.approx(p.mass * p.gravity * math.tan(math.radians(70.0)) / p.drag[0])
+    assert 60.0 < top < 61.0  # 60.3 m/s for the default vehicle
+    for name, match in (("wind_dryden_85", "up to 60.3 m/s"), ("wind_constant_1000", "up to 60.3 m/s"),
+                        ("wind_sinusoidal_45_20", "wind of 65 m/s"), ("payload_12", "x < 9.22"),
+                        ("mass_11", "at most 10.22 times"), ("thrust_0.05", "must be > 0.098"),
+                        ("hard+wind_dryden_85", "up to 60.3")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            gym.make("quad_env/Track-v2", scenario=name)
+    gym.make("quad_env/Track-v2", scenario="wind_constant_60.0")  # inside the range: flown
+    # a vehicle with more drag holds against less wind
+    with pytest.raises(ValueError, match=r"up to 30\.2 m/s"):
+        gym.make(
+            "quad_env/Track-v2",
+            scenario="wind_constant_40.0",
+            params=p.replace(drag=(2 * p.drag[0], 2 * p.drag[1], p.drag[2])),
+        )

@@ -105,10 +105,13 @@ def test_trial_objective_is_the_benchmark_statistic_plus_the_screen():
 
 @pytest.mark.slow
 def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
-    """`quad-env tune` with a tiny budget writes <tuned-dir>/<id>.json; with that directory as the
-    package's, the controller id is built at those parameters; its start trial is the hand setting."""
+    """`quad-env tune` with a tiny budget writes OUT/tuned/<id>.json (the shipped baselines/tuned/
+    only when --tuned-dir names it); with that directory as the package's, the controller id is built at those parameters; its start trial is the hand setting."""
+    shipped = (spaces.TUNED_DIR / "pid.json").read_bytes()
     quad_env_command("tune", "--controllers", "pid", "--trials", "3", "--tune-seeds", "1", "--jobs", "1",
-                     "--tuned-dir", str(tmp_path / "tuned"), "--out", str(tmp_path / "out"))  # fmt: skip
+                     "--out", str(tmp_path / "out"))  # fmt: skip
+    assert (spaces.TUNED_DIR / "pid.json").read_bytes() == shipped  # by default the shipped file is left alone
+    (tmp_path / "out" / "tuned").rename(tmp_path / "tuned")  # written under --out instead
     record = json.loads((tmp_path / "tuned" / "pid.json").read_text())
     assert record["budget"]["trials"] == 3 and record["budget"]["episodes_per_trial"] == 1 + len(tuning.STRESS)
     assert record["command"].startswith("quad-env tune --controllers pid")

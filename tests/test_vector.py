@@ -190,3 +190,49 @@ def test_make_vec_vector_entry_point():
     obs, rew, *_ = v.step(np.zeros((3, 3), np.float32))
     assert np.isfinite(obs).all() and rew.shape == (3,)
     v.close()
+
+
+def test_next_step_autoreset_is_the_same_stream_and_takes_gymnasium_wrappers():
+    """``autoreset_mode=NEXT_STEP``: each env's stream of observations is the ``SAME_STEP`` one
+    with the last observation in place and the reset one a step later (reward 0, neither ended);
+    gymnasium's vector ``NormalizeObservation`` and ``RecordEpisodeStatistics`` take it (they
+    refuse ``SAME_STEP``)."""
+    from gymnasium.vector import AutoresetMode
+    from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
+
+    n, steps = 3, 200  # a constant snap leaves the arena after some 50 steps: several episodes per env
+    same = QuadVectorEnv(num_envs=n)
+    nxt = QuadVectorEnv(num_envs=n, autoreset_mode="NextStep")
+    assert nxt.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    streams = {"same": [[] for _ in range(n)], "next": [[] for _ in range(n)]}
+    push = np.tile(np.array([20.0, -10.0, 0.0], dtype=np.float32), (n, 1))
+    for name, venv in (("same", same), ("next", nxt)):
+        obs, _ = venv.reset(seed=5)
+        for i in range(n):
+            streams[name][i].append(obs[i].copy())
+        was_done = np.zeros(n, dtype=bool)
+        for _ in range(steps):
+            obs, reward, term, trunc, info = venv.step(push)
+            for i in range(n):
+                if name == "same" and (term[i] or trunc[i]):
+                    streams[name][i].append(info["final_obs"][i])
+                if name == "next" and was_done[i]:
+                    assert reward[i] == 0.0 and not term[i] and not trunc[i]
+                streams[name][i].append(obs[i].copy())
+            was_done = term | trunc
+    for i in range(n):
+        k = len(streams["next"][i])
+        assert np.array_equal(np.array(streams["next"][i]), np.array(streams["same"][i][:k]))
+        assert k < len(streams["same"][i])  # it reset at least once
+    with pytest.raises(ValueError, match="NEXT_STEP or DISABLED"):
+        NormalizeObservation(QuadVectorEnv(num_envs=2))
+    wrapped = RecordEpisodeStatistics(NormalizeObservation(QuadVectorEnv(num_envs=2, autoreset_mode="NextStep")))
+    wrapped.reset(seed=0)
+    lengths = []
+    for _ in range(120):
+        *_, info = wrapped.step(push[:2])
+        if "episode" in info:
+            lengths += list(info["episode"]["l"][info["_episode"]])
+    assert lengths and all(5 < x < 120 for x in lengths)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        QuadVectorEnv(num_envs=1, autoreset_mode="Sometimes")

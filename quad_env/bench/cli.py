@@ -1,11 +1,12 @@
 """What the command-line tools in ``scripts/`` share: one help format, one flag vocabulary.
 
-Every tool's ``--help`` prints its module docstring as written and each option's default. The same
-flag means the same thing in every tool: ``--seeds`` training seeds, ``--eval-seeds`` evaluation
-seeds (a count of the fixed ones), ``--scenarios`` evaluation scenarios or suites,
-``--train-scenario`` the training scenario, ``--agents`` saved agents (``final_model.zip``),
-``--controllers`` baselines by name, ``--out`` an output directory, ``--jobs`` parallel jobs,
-``--backend`` where they run.
+Every tool's ``--help`` prints its module docstring as written and each option's default. The
+flags several tools share are defined once (:data:`SHARED`, added with :func:`add_shared`), so
+each means one thing with one default: ``--eval-seeds`` evaluation seeds (a count of the fixed
+ones), ``--agents`` saved agents (``final_model.zip``), ``--jobs`` parallel jobs, ``--backend``
+where they run, ``--runs-dir`` the run folders' parent. By convention ``--seeds`` are training
+seeds, ``--scenarios`` evaluation scenarios or suites, ``--train-scenario`` the training
+scenario, ``--controllers`` baselines by name, ``--out`` an output directory.
 """
 
 from __future__ import annotations
@@ -33,6 +34,29 @@ def parser(doc: str | None) -> argparse.ArgumentParser:
     return argparse.ArgumentParser(description=doc, formatter_class=HelpFormatter)
 
 
+#: Backends a tool's jobs can run on (:class:`quad_env.bench.jobs.TaskPool`).
+BACKENDS = ("process", "serial", "ray")
+#: Every flag two or more tools share, defined once: (flag, argparse keyword arguments). A tool adds
+#: them with :func:`add_shared`; its own default for a shared flag is not possible, so a flag means
+#: one thing with one default everywhere. (The benchmark's preset overrides are its own flags.)
+SHARED: dict[str, dict] = {
+    "--eval-seeds": {"type": int, "default": 10, "metavar": "N",
+                     "help": "evaluation seeds per scenario, cell or magnitude (the fixed seeds 1,000,000 + i)"},
+    "--jobs": {"type": int, "default": None, "metavar": "N",
+               "help": "parallel jobs (default: the machine's cores)"},
+    "--backend": {"choices": BACKENDS, "default": "process",
+                  "help": "where the jobs run (process: a local pool; serial: this process; ray: a Ray cluster)"},
+    "--agents": {"nargs": "*", "default": [], "metavar": "ZIP", "help": "saved agents (a run's final_model.zip)"},
+    "--runs-dir": {"default": "runs", "help": "parent of the training run directories"},
+}  # fmt: skip
+
+
+def add_shared(ap: argparse.ArgumentParser, *flags: str) -> None:
+    """Add the :data:`SHARED` definitions of ``flags`` (``"--jobs"``, ...) to ``ap``."""
+    for flag in flags:
+        ap.add_argument(flag, **SHARED[flag])
+
+
 def command_line(name: str, argv: Sequence[str] | None) -> str:
     """The ``quad-env <name> ...`` command that reruns this invocation (``argv``: the arguments after
     the command name; None: ``sys.argv[1:]``), for a run's ``command.txt``."""
@@ -40,14 +64,18 @@ def command_line(name: str, argv: Sequence[str] | None) -> str:
 
 
 def check_scenarios(ap: argparse.ArgumentParser, names: Sequence[str]) -> list[str]:
-    """The scenarios of ``names`` (suites expanded); an unknown one is a usage error (exit 2) with
-    the choices listed, before any work starts."""
-    from quad_env.scenarios import expand_scenarios, make_scenario
+    """The scenarios of ``names`` (suites expanded); an unknown one, or one the vehicle cannot fly
+    (:meth:`quad_env.scenarios.Scenario.check`), is a usage error (exit 2) naming the choices or
+    the range, before any work starts."""
+    from quad_env.bench.presets import expand_scenarios
+    from quad_env.params import QuadParams
+    from quad_env.scenarios import make_scenario
+    from quad_env.tasks import Envelope
 
     out = expand_scenarios(names)
     for name in out:
         try:
-            make_scenario(name)
+            make_scenario(name).check(QuadParams(), Envelope().max_tilt)
         except ValueError as e:
             ap.error(str(e))
     return out
@@ -64,10 +92,21 @@ def check_controllers(ap: argparse.ArgumentParser, names: Sequence[str]) -> list
 
 
 def check_agents(ap: argparse.ArgumentParser, paths: Sequence[str]) -> list[str]:
-    """``paths`` if each is a file (a saved agent's zip), else a usage error naming the missing one."""
+    """``paths`` if each is a quad_env agent's zip (a file that says its kind), else a usage error
+    naming the first that is not (missing, or another program's zip such as rl-zoo3's)."""
     missing = [p for p in paths if not Path(p).is_file()]
     if missing:
         ap.error(f"no saved agent at {', '.join(missing)}")
+    if paths:
+        import zipfile
+
+        from agents.policy import kind_of
+
+        for p in paths:
+            try:
+                kind_of(p)
+            except (OSError, ValueError, zipfile.BadZipFile) as e:
+                ap.error(f"{p} is not a quad_env agent: {e}")
     return list(paths)
 
 

@@ -7,15 +7,15 @@ from __future__ import annotations
 
 import importlib
 import os
-import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from dataclasses import fields as fields_of
 from pathlib import Path
 from typing import Any
 
+from quad_env.bench.cache import Cache, key
 from quad_env.bench.evaluation import EpisodeRecord, progress_bar, run_seeds
-from quad_env.bench.reports import atomic_open
+from quad_env.scenarios import Scenario
 
 
 @dataclass(frozen=True)
@@ -48,10 +48,12 @@ def controller_spec(name: str) -> PolicySpec:
 
 @dataclass(frozen=True)
 class Job:
-    """One evaluation job: a policy on a scenario for some seeds."""
+    """One evaluation job: a policy on a scenario (a name of :func:`quad_env.scenarios.make_scenario`,
+    or a :class:`~quad_env.scenarios.Scenario` built with its parameters, as the envelope's axes do)
+    for some seeds."""
 
     policy: PolicySpec
-    scenario: str
+    scenario: str | Scenario
     seeds: tuple[int, ...]
     env_id: str = "quad_env/Track-v2"
     env_kwargs: tuple[tuple[str, Any], ...] = ()
@@ -177,53 +179,27 @@ def run_parallel(
 
 
 def job_key(job: Job) -> str:
-    """Cache key of a job: its policy recipe (with the checksum of any model file it loads and of
-    every file it depends on), scenario, seeds, env and warm-up, and the package version."""
-    import hashlib
-
-    from quad_env import __version__
-
+    """Cache key of a job (:func:`quad_env.bench.cache.key`): its policy recipe, scenario, seeds, env
+    and warm-up, with the checksum of any model file it loads and of every file it depends on."""
     kwargs = dict(job.policy.kwargs)
-    files = {k: _file_digest(v) for k, v in kwargs.items() if isinstance(v, str) and os.path.isfile(v)}
-    files.update({f: _file_digest(f) for f in job.policy.depends if os.path.isfile(f)})
-    text = repr((__version__, job.policy.name, job.policy.factory, sorted(kwargs.items()), sorted(files.items()),
-                 job.scenario, job.seeds, job.env_id, job.env_kwargs, job.warmup))  # fmt: skip
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
+    files = tuple(v for v in kwargs.values() if isinstance(v, str) and os.path.isfile(v)) + job.policy.depends
+    description = {"policy": job.policy.name, "factory": job.policy.factory, "kwargs": sorted(kwargs.items()),
+                   "scenario": scenario_description(job.scenario), "seeds": list(job.seeds), "env_id": job.env_id,
+                   "env_kwargs": list(job.env_kwargs), "warmup": job.warmup}  # fmt: skip
+    return key(description, files)
 
 
-def _file_digest(path: str) -> str:
-    import hashlib
-
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+def scenario_description(scenario: str | Scenario) -> str:
+    """What identifies a job's scenario in its cache key: its name, or for an instance its class and
+    every parameter (the scenarios are dataclasses, or a composition that lists its parts)."""
+    return scenario if isinstance(scenario, str) else repr(scenario)
 
 
-#: Modules whose classes cached records name under an earlier layout (a cache written before the
-#: benchmark layer moved under quad_env.bench loads as it was written).
-_MOVED = {"quad_env.evaluation": "quad_env.bench.evaluation"}
-
-
-class _Unpickler(pickle.Unpickler):
-    """Unpickles classes of :data:`_MOVED` modules from where they live now."""
-
-    def find_class(self, module: str, name: str) -> Any:
-        return super().find_class(_MOVED.get(module, module), name)
-
-
-def _load_cached(path: Path) -> list[EpisodeRecord] | None:
-    """A cached job's records, or None (a miss: the job runs again) where the file does not load
-    as records of today's fields."""
-    try:
-        with open(path, "rb") as f:
-            records = _Unpickler(f).load()
-    except (pickle.UnpicklingError, AttributeError, ImportError, EOFError, TypeError, ValueError):
-        return None
-    fields = {f.name for f in fields_of(EpisodeRecord)}
-    ok = isinstance(records, list) and all(isinstance(r, EpisodeRecord) and fields <= set(vars(r)) for r in records)
-    return records if ok else None
+def _records(value: Any) -> list[EpisodeRecord] | None:
+    """``value`` if it is a list of records with today's fields, else None (a cache miss)."""
+    names = {f.name for f in fields_of(EpisodeRecord)}
+    ok = isinstance(value, list) and all(isinstance(r, EpisodeRecord) and names <= set(vars(r)) for r in value)
+    return value if ok else None
 
 
 def run_jobs(
@@ -240,26 +216,19 @@ def run_jobs(
     jobs in flight. The number reused is printed.
     """
     jobs = list(jobs)
-    results: list[list[EpisodeRecord] | None] = [None] * len(jobs)
-    paths: list[Path | None] = [None] * len(jobs)
-    if cache_dir is not None:
-        Path(cache_dir).mkdir(parents=True, exist_ok=True)
-        for i, job in enumerate(jobs):
-            paths[i] = Path(cache_dir) / f"eval_{job_key(job)}.pkl"
-            if paths[i].exists():
-                results[i] = _load_cached(paths[i])
-        reused = sum(r is not None for r in results)
-        if reused:
-            print(f"reused {reused} of {len(jobs)} evaluation jobs from {cache_dir}", flush=True)
+    cache = Cache(cache_dir)
+    keys = [job_key(job) for job in jobs] if cache_dir is not None else [""] * len(jobs)
+    results = [_records(cache.load("eval", k)) if k else None for k in keys]
+    reused = sum(r is not None for r in results)
+    if reused:
+        print(f"reused {reused} of {len(jobs)} evaluation jobs from {cache_dir}", flush=True)
     todo = [i for i, r in enumerate(results) if r is None]
     bar = progress_bar(len(todo), "jobs", progress)
 
     def done(k: int, records: list[EpisodeRecord]) -> None:
         i = todo[k]
         results[i] = records
-        if paths[i] is not None:
-            with atomic_open(paths[i], "wb") as f:
-                pickle.dump(records, f)
+        cache.store("eval", keys[i], records)
         bar.update(1)
 
     run_parallel(run_job, [jobs[i] for i in todo], backend, workers, on_done=done)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from quad_env.bench.evaluation import EpisodeRecord
-from quad_env.bench.stats import SummaryRow, summarize, to_markdown
+from quad_env.bench.stats import SummaryRow, summarize
 
 
 @contextlib.contextmanager
@@ -49,7 +49,7 @@ def write_results(records: Sequence[EpisodeRecord], out_dir: str | Path, plots: 
         for row in rows:
             w.writerow(asdict(row))
     with atomic_open(out / "summary.md") as f:
-        f.write(to_markdown(rows))
+        f.write(rows.to_markdown())
     arrays = {}
     for i, r in enumerate(records):
         key = f"{i:04d}_{r.controller}_{r.scenario}_{r.seed}"

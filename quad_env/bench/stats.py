@@ -63,39 +63,18 @@ class SummaryRow:
     effort: float
 
 
-def _pm(mean: float, ci: float, scale: float, digits: int = 1) -> str:
-    if math.isnan(ci):
-        return f"{mean * scale:.{digits}f}"
-    return f"{mean * scale:.{digits}f} ± {ci * scale:.{digits}f}"
-
-
-def to_markdown(rows: Sequence[SummaryRow]) -> str:
-    """Markdown table: RMSE and max error in cm (mean ± 95 % CI), CVaR, failures, saturation."""
-    lines = [
-        "| controller | scenario | episodes | RMSE [cm] | max error [cm] | CVaR20 RMSE [cm] | failed | "
-        "saturation | effort |",
-        "|---|---|---:|---:|---:|---:|---|---:|---:|",
-    ]
-    for r in rows:
-        failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
-        lines.append(
-            f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
-            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
-            f"{r.saturation:.3f} | {r.effort:.3g} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
 class Summary(list):
     """The rows of :func:`summarize` (a list of :class:`SummaryRow`, in metres and fractions), which
-    prints as the CLI's table in cm (:func:`to_markdown`)."""
+    prints as the CLI's table in cm (:func:`quad_env.bench.tables.summary_table`)."""
 
     def to_markdown(self) -> str:
         """The markdown table (RMSE and max error in cm, mean ± 95 % CI, CVaR, failures)."""
-        return to_markdown(self)
+        from quad_env.bench.tables import summary_table
+
+        return summary_table(self)
 
     def __str__(self) -> str:
-        return to_markdown(self)
+        return self.to_markdown()
 
 
 def summarize(records: Sequence[EpisodeRecord]) -> Summary:

@@ -1,0 +1,119 @@
+"""The benchmark's training step: the agents of each kind and seed, trained as parallel tasks and
+cached, so a rerun trains only what is missing.
+
+A run is ``agents.train.train`` on the kind's :class:`~agents.config.TrainConfig`; its cache key
+(:func:`train_key`) is the resolved configuration, so any change of a kind's settings (or of a
+residual's tuned base) trains anew.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from quad_env.bench.cache import Cache, key
+from quad_env.bench.jobs import PolicySpec, run_parallel
+
+
+@dataclass(frozen=True)
+class TrainTask:
+    """One training run of the benchmark: ``kind`` (:data:`agents.registry.AGENTS`) with ``seed``
+    for ``timesteps``, on ``scenario`` (None: the kind's own), its run folder under ``runs_dir``."""
+
+    kind: str
+    seed: int
+    timesteps: int
+    scenario: str | None
+    runs_dir: str
+
+    def config(self, **kwargs: Any) -> Any:
+        """The run's :class:`~agents.config.TrainConfig` (``kwargs``: bookkeeping fields)."""
+        from agents.config import TrainConfig
+
+        fields = {} if self.scenario is None else {"scenario": self.scenario}
+        return TrainConfig(kind=self.kind, seed=self.seed, total_timesteps=self.timesteps, **fields, **kwargs)
+
+    def command(self) -> list[str]:
+        """The ``quad-env train`` command that reruns this run alone."""
+        return ["quad-env", "train", "--kind", self.kind, "--seed", str(self.seed), "--timesteps",
+                str(self.timesteps), "--runs-dir", self.runs_dir, "--eval-freq", "0", "--checkpoint-freq", "0",
+                *(["--train-scenario", self.scenario] if self.scenario else [])]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Trained:
+    """A finished training run: its kind, seed, model file and wall time [s] (NaN: not trained here)."""
+
+    kind: str
+    seed: int
+    model: str
+    wall_s: float
+
+
+def agent_spec(run: Trained) -> PolicySpec:
+    """The evaluation recipe of a trained agent, labelled ``ppo_<kind>/s<seed>``."""
+    return PolicySpec(f"ppo_{run.kind}/s{run.seed}", "agents.policy:load_policy", (("path", run.model),))
+
+
+def train_key(task: TrainTask) -> str:
+    """The cache key of a training run: its resolved configuration (hyperparameter files included),
+    without ``runs_dir`` and without the fields that hold the value their absence meant
+    (``agents.config.LEGACY_DEFAULTS``), with a residual's base at its tuned setting
+    (``agents.wrappers.base_setting``: a re-tuned base is another run)."""
+    from agents.config import LEGACY_DEFAULTS, resolve
+    from agents.wrappers import base_setting
+
+    cfg = resolve(task.config())
+    config = {k: v for k, v in cfg.to_dict().items()
+              if k != "runs_dir" and not (k in LEGACY_DEFAULTS and v == LEGACY_DEFAULTS[k])}  # fmt: skip
+    if cfg.mode == "residual" and base_setting(cfg.base):
+        config["base_kwargs"] = base_setting(cfg.base)
+    return key(config)
+
+
+def _train_one(task: TrainTask) -> Trained:
+    """One training run (a process-pool or Ray task)."""
+    os.environ["OMP_NUM_THREADS"] = "1"
+    from agents.train import train
+
+    cfg = task.config(runs_dir=task.runs_dir, progress_bar=True, eval_freq=0, checkpoint_freq=0)
+    t0 = time.perf_counter()
+    run_dir = train(cfg, command=task.command())
+    return Trained(task.kind, task.seed, str(run_dir / "final_model.zip"), time.perf_counter() - t0)
+
+
+def train_agents(kinds: Sequence[str], seeds: int, timesteps: Mapping[str, int], scenario: str | None,
+                 runs_dir: str, workers: int, backend: str = "process",
+                 cache_dir: str | Path | None = None) -> list[Trained]:  # fmt: skip
+    """Train ``seeds`` x ``kinds`` agents as parallel tasks (local processes or Ray), the longest
+    first; ``timesteps`` per kind; ``scenario`` None: each kind's own. Each run prints its progress.
+
+    With ``cache_dir`` a finished run is recorded there as it finishes (:func:`train_key`); a rerun
+    reuses the runs whose model is still on disk and says so. Returns the runs by kind, then seed.
+    """
+    tasks = [TrainTask(kind, seed, timesteps[kind], scenario, runs_dir) for seed in range(seeds) for kind in kinds]
+    cache = Cache(cache_dir)
+    keys = [train_key(t) for t in tasks] if cache_dir is not None else [""] * len(tasks)
+    out: list[Trained | None] = []
+    for k in keys:
+        hit = cache.load("train", k) if k else None
+        ok = isinstance(hit, Trained) and Path(hit.model).exists()
+        out.append(hit if ok else None)
+        if ok:
+            print(f"reused training run {hit.kind} seed {hit.seed}: {hit.model}", flush=True)
+    # the longest runs first: the short ones fill the other workers meanwhile
+    todo = sorted((i for i, r in enumerate(out) if r is None), key=lambda i: -tasks[i].timesteps)
+
+    def done(k: int, result: Trained) -> None:
+        print(f"trained {result.kind} seed {result.seed} in {result.wall_s:.0f} s -> {result.model}", flush=True)
+        out[todo[k]] = result
+        if keys[todo[k]]:
+            cache.store("train", keys[todo[k]], result)
+
+    if todo:
+        run_parallel(_train_one, [tasks[i] for i in todo], backend, min(workers, len(todo)), on_done=done)
+    return sorted((r for r in out if r is not None), key=lambda r: (r.kind, r.seed))
