@@ -294,6 +294,9 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         tb_log_name="ppo",
     )
     wall = time.perf_counter() - t0
+    checkpoints = run_dir / "checkpoints"
+    if checkpoints.is_dir() and not any(checkpoints.iterdir()):
+        checkpoints.rmdir()  # no checkpoint fell inside the run: no empty folder that says otherwise
     model.save(run_dir / "final_model.zip")
     venv.save(str(run_dir / "vecnormalize.pkl"))
     embed(run_dir / "final_model.zip", meta, run_dir / "vecnormalize.pkl")

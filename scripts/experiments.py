@@ -30,8 +30,11 @@ from quad_env.bench.cli import add_shared, check_positive, parser
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import mean_ci95
 
-#: The recorded configurations: a folder of the repository (not installed), from its root.
-EXPERIMENTS = Path("experiments") / "agents"
+#: The recorded configurations: a folder of the repository (not installed): under the current
+#: folder, else beside this checkout's scripts/ (an editable install), so --list works anywhere.
+EXPERIMENTS = next((d for d in (Path("experiments") / "agents",
+                                Path(__file__).resolve().parents[1] / "experiments" / "agents") if d.is_dir()),
+                   Path("experiments") / "agents")  # fmt: skip
 #: Evaluation scenarios per mode (``--scenarios`` overrides).
 EVAL_SCENARIOS = {"direct": ("nominal",), "residual": ("headline",)}
 

@@ -9,7 +9,8 @@
 Each design's study writes ``<tuned-dir>/<id>.json`` (the parameters, the objective, the budget in
 trials, env steps and wall time, and this command; ``<out>/tuned/`` by default, so a study never
 overwrites the shipped settings unless told to) and ``<out>/<id>/trials.csv`` (every trial). The
-controller ids load ``baselines/tuned/`` (what ``make_controller`` reads). The protocol (distribution, seeds, objective, budget): ``quad_env/bench/tuning.py``.
+controller ids load ``baselines/tuned/`` (what ``make_controller`` reads). The protocol
+(distribution, seeds, objective, budget): ``quad_env/bench/tuning.py``.
 """
 
 from __future__ import annotations

@@ -315,6 +315,11 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     started_with = (run_dir / "config.yaml").read_text()
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",
         "--runs-dir", str(runs), "--set", f"vec_env={vec_env}", "--no-progress")  # fmt: skip
+    if vec_env == "quad":  # a run with no checkpoint inside it leaves no checkpoints/ folder
+        run("scripts/train.py", "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0", "--checkpoint-freq",
+            "100000", "--runs-dir", str(tmp_path / "short"), "--no-progress")  # fmt: skip
+        (short,) = (tmp_path / "short").iterdir()
+        assert (short / "final_model.zip").exists() and not (short / "checkpoints").exists()
     lines = (run_dir / "train_time.txt").read_text().splitlines()
     ckpt_steps, resumed = int(ckpt.stem.split("_")[-2]), int(lines[1].split()[0])
     assert resumed >= ckpt_steps + 1024  # continued from the checkpoint's count, not from zero

@@ -151,6 +151,10 @@ def test_experiments_cli_tiny(tmp_path):
     assert len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] == int(row["failed"][0])
     listed = quad_env_command("experiments", "--list").stdout.split()
     assert "experiments/agents/direct-isotropic.yaml" in listed and len(listed) >= 50
+    exe = Path(sys.executable).with_name("quad-env")  # from another folder: the checkout's recorded files
+    elsewhere = subprocess.run([str(exe), "experiments", "--list"], cwd=tmp_path, capture_output=True, text=True)
+    assert elsewhere.returncode == 0 and len(elsewhere.stdout.split()) == len(listed), elsewhere.stderr
+    assert all(Path(p).is_file() for p in elsewhere.stdout.split())
     rerun = shlex.split((Path(row["run_dir"]) / "command.txt").read_text())
     assert rerun[:4] == ["quad-env", "train", "--config", "experiments/agents/direct-isotropic.yaml"]
 

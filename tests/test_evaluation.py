@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -155,3 +156,40 @@ def test_a_cached_job_that_no_longer_loads_is_a_miss(tmp_path, capsys):
         entry.write_bytes(garbage)
         (rerun,) = run_jobs([job], backend="serial", progress=False, cache_dir=tmp_path)
         assert "reused" not in capsys.readouterr().out and rerun.scalars() == first.scalars()
+
+
+@pytest.mark.slow
+def test_a_killed_parent_leaves_no_pool_worker_behind(tmp_path):
+    """SIGKILL on a process that runs a TaskPool (a benchmark, a tuning study): its spawned workers
+    notice their parent is gone and exit, instead of idling on forever."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = ("from quad_env.bench.jobs import TaskPool\nimport time\n"
+              "pool = TaskPool('process', 2)\nfor i in range(2):\n    pool.submit(time.sleep, 120, i)\n"
+              "print('ready', flush=True)\ntime.sleep(120)\n")  # fmt: skip
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout.readline().strip() == "ready"
+    deadline = time.time() + 60
+    workers: list[str] = []
+    while len(workers) < 2 and time.time() < deadline:  # the two spawned workers (and the resource tracker)
+        time.sleep(0.5)
+        workers = subprocess.run(["pgrep", "-P", str(parent.pid)], capture_output=True, text=True).stdout.split()
+    assert len(workers) >= 2, workers
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 20
+    alive = workers
+    while alive and time.time() < deadline:
+        time.sleep(0.5)
+        alive = [w for w in workers if Path(f"/proc/{w}").exists() and "Z" not in _state(w)]
+    assert not alive, f"workers {alive} outlived their killed parent"
+
+
+def _state(pid: str) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1].split()[0]
+    except (OSError, IndexError):
+        return "Z"

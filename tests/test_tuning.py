@@ -106,7 +106,8 @@ def test_trial_objective_is_the_benchmark_statistic_plus_the_screen():
 @pytest.mark.slow
 def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
     """`quad-env tune` with a tiny budget writes OUT/tuned/<id>.json (the shipped baselines/tuned/
-    only when --tuned-dir names it); with that directory as the package's, the controller id is built at those parameters; its start trial is the hand setting."""
+    only when --tuned-dir names it); with that directory as the package's, the controller id is
+    built at those parameters; its start trial is the hand setting."""
     shipped = (spaces.TUNED_DIR / "pid.json").read_bytes()
     quad_env_command("tune", "--controllers", "pid", "--trials", "3", "--tune-seeds", "1", "--jobs", "1",
                      "--out", str(tmp_path / "out"))  # fmt: skip

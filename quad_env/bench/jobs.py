@@ -241,4 +241,19 @@ _ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def _one_thread() -> None:
+    """A pool worker's start: one math thread, and an exit as soon as its parent is gone (a killed
+    benchmark or tuning study leaves no worker behind; a spawned worker is not its session's)."""
+    import multiprocessing as mp
+    import threading
+    import time
+
     os.environ.update(_ONE_THREAD)
+    launcher = mp.parent_process()  # the pool's process, even if it died while this one started
+    parent = launcher.pid if launcher is not None else os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
