@@ -93,7 +93,7 @@ class TrainConfig:
             evaluation alike. With a design as ``base`` it must be True: the design's
             own guards act (they are part of the design).
         privileged_critic: Append the episode's plant parameters
-            (:data:`quad_env.scenarios.PRIVILEGED`) to the observation for the critic only (an
+            (:data:`quad_env.plant.PRIVILEGED`) to the observation for the critic only (an
             asymmetric actor-critic). No actor reads them; the evaluation never provides them.
         env_kwargs: Extra ``gym.make`` arguments.
         ppo: PPO keyword arguments over the mode's YAML (``agents/hyperparams``); the policy's

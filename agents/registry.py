@@ -246,7 +246,7 @@ def actor_of(meta: Mapping[str, Any]) -> Actor:
 
 def n_privileged(meta: Mapping[str, Any]) -> int:
     """Trailing observation columns only the critic reads (the privileged block, if any)."""
-    from quad_env.scenarios import PRIVILEGED
+    from quad_env.plant import PRIVILEGED
 
     return len(PRIVILEGED) if meta.get("privileged") else 0
 

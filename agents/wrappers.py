@@ -42,7 +42,7 @@ trained.
   still the analytic controller bit for bit.
 
 * ``privileged=True`` appends the episode's plant parameters
-  (:data:`quad_env.scenarios.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
+  (:data:`quad_env.plant.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
   training envs fill them (:meth:`AgentIO.set_privileged`); no actor reads them, and where nobody
   fills them (evaluation) they are zero.
 
@@ -64,7 +64,7 @@ from baselines import CONTROLLERS, LinearErrorController
 from baselines.base import ResidualBase
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
-from quad_env.scenarios import PRIVILEGED
+from quad_env.plant import PRIVILEGED
 from quad_env.tasks import OBS
 
 #: The base of the paper's law (the other bases are the :class:`~baselines.base.ResidualBase` designs of

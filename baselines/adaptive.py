@@ -47,7 +47,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.se3 import SE3Controller, quat_to_rot
+from baselines.se3 import SE3Controller
+from quad_env.frames import rotations_mj
 from quad_env.layers import applied_thrust
 from quad_env.tasks import OBS
 
@@ -102,7 +103,7 @@ class INDIController(_MeasuredLoop):
         m, g = self.params.mass, self.params.gravity
         drag = np.asarray(self.params.drag) / m
         vel = obs[:, OBS.e_v] + obs[:, OBS.ref_vel]
-        b3 = quat_to_rot(obs[:, OBS.quat])[:, :, 2]
+        b3 = rotations_mj(obs[:, OBS.quat])[:, :, 2]
         a_c = obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v]
         if self._prev is None or self.applied is None or len(self._prev[0]) != len(obs):
             self._state = None
@@ -159,7 +160,7 @@ class L1Controller(_MeasuredLoop):
         m, g = self.params.mass, self.params.gravity
         drag = np.asarray(self.params.drag) / m
         vel = obs[:, OBS.e_v] + obs[:, OBS.ref_vel]
-        b3 = quat_to_rot(obs[:, OBS.quat])[:, :, 2]
+        b3 = rotations_mj(obs[:, OBS.quat])[:, :, 2]
         if self._prev is None or self.applied is None or len(self._prev[0]) != len(obs):
             v_hat, self._u_ad = vel.copy(), np.zeros_like(vel)
         else:

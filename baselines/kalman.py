@@ -65,15 +65,13 @@ import numpy as np
 from baselines.base import ResidualBase
 from baselines.linear_error import WideSplitObserver, disturbance_gains
 from quad_env.params import QuadParams
+from quad_env.plant import DRYDEN_INTENSITY, DRYDEN_LENGTH
 from quad_env.tasks import OBS
 
 #: The suite's wind speed the disturbance model is built for [m/s] (Neural-Fly's middle speed).
 MODEL_WIND = 8.5
 #: The episode length over which the bias drifts by its scale [s].
 EPISODE = 10.0
-#: Dryden (MIL-F-8785C, low altitude, h = 1.5 m) length scales [m] and intensities per wind speed,
-#: horizontal and vertical (as ``quad_env.scenarios.WindModel``).
-DRYDEN_L, DRYDEN_SIGMA = (11.9, 1.5), (0.2, 0.1)
 #: The measured columns per axis and their noise std (``quad_env.scenarios.NOISE_BY_BLOCK``).
 BLOCKS = ("e_p", "e_v", "e_a", "e_j")
 N_STATE, N_INPUT = 6, 5  # (e_p, e_v, e_a, e_j, b, g); (v, a_ref, j_ref, s_ref, ds_ref)
@@ -186,7 +184,7 @@ class KalmanBank:
         self.models: list[AxisModel] = []
         for axis in range(3):
             vertical = axis == 2
-            L, s = DRYDEN_L[vertical], DRYDEN_SIGMA[vertical]
+            L, s = DRYDEN_LENGTH[axis], DRYDEN_INTENSITY[axis]  # the env's own gust model
             d0 = payload * p.gravity if vertical else delta[axis] * wind
             gust = (L / wind, delta[axis] * s * wind)  # tau_g, sigma_g
             q = (d0 * d0 / EPISODE, sigma[2] ** 2 / self.T, sigma[3] ** 2 / self.T)  # q_b, q_a, q_j

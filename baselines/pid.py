@@ -20,7 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from baselines.base import Controller
-from baselines.se3 import desired_attitude, quat_to_rot
+from baselines.se3 import desired_attitude
+from quad_env.frames import rotations_mj
 from quad_env.params import QuadParams
 from quad_env.tasks import FULL_OBS_DIM, OBS
 
@@ -82,7 +83,7 @@ class CascadedPID(Controller):
         self._prev_ev = ev
         a_sp = ref_acc + self.k_vel * ev + self.k_vel_i * self._i_vel + self.k_vel_d * d_ev
         F = m * (a_sp + np.array([0.0, 0.0, g]))
-        R = quat_to_rot(q)
+        R = rotations_mj(q)
         S = np.einsum("ij,ij->i", F, R[:, :, 2])
         Rd = desired_attitude(F, R, e_yaw)
         Re = np.einsum("nji,njk->nik", R, Rd)  # R^T R_d: the error rotation in body axes

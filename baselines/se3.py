@@ -23,22 +23,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from baselines.base import Controller
+from quad_env.frames import rotations_mj
 from quad_env.params import QuadParams
 from quad_env.tasks import FULL_OBS_DIM, OBS
-
-
-def quat_to_rot(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3), body -> world, from MuJoCo quaternions (n, 4) = (w, x, y, z)."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
-    )
 
 
 def desired_attitude(F: np.ndarray, R: np.ndarray, e_yaw: np.ndarray) -> np.ndarray:
@@ -104,7 +91,7 @@ class SE3Controller(Controller):
         thrust axis and the attitude law that turns the axis toward ``F`` (module docstring)."""
         m = self.params.mass
         e_yaw, ref_jerk = obs[:, OBS.e_yaw], obs[:, OBS.ref_jerk]
-        R = quat_to_rot(obs[:, OBS.quat])
+        R = rotations_mj(obs[:, OBS.quat])
         w = obs[:, OBS.rates]
         b3 = R[:, :, 2]
         u1 = np.einsum("ij,ij->i", F, b3)

@@ -52,6 +52,16 @@ _vec = _inline(frames.vec_s)
 _quat = _inline(frames.quat_mj_to_paper_s)
 
 
+@_inline
+def tilt(qpos):
+    """Angle [rad] between the body's +z axis and the world's +z, from the MuJoCo pose (x, y, z,
+    w, qx, qy, qz): cos = 1 - 2 (qx^2 + qy^2). The one formula the env's info, its termination and
+    the vector env read."""
+    x, y = qpos[4], qpos[5]
+    c = 1.0 - 2.0 * (x * x + y * y)
+    return math.acos(min(1.0, max(-1.0, c)))
+
+
 def pack_params(p: QuadParams, max_tilt: float, min_thrust: float, yaw_gains: tuple[float, float]) -> np.ndarray:
     """Pack the law's model parameters and validity envelope into the ``prm`` array.
 

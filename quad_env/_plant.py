@@ -1,6 +1,6 @@
 """Compiled per-physics-step plant effects: the wind, the aerodynamic force and rotor-lag switching.
 
-One implementation for both stepping paths: :class:`quad_env.scenarios.Plant` calls these before
+One implementation for both stepping paths: :class:`quad_env.plant.Plant` calls these before
 every physics step of a single env, the native loop of :class:`quad_env.vector.QuadVectorEnv`
 calls the same functions between its ``mj_step`` calls, so both give the same numbers bit for bit
 (``tests/test_vector.py``).
@@ -8,7 +8,7 @@ calls the same functions between its ``mj_step`` calls, so both give the same nu
 Array layouts (indices are the constants below):
 
 * plant row ``row`` (one per env, filled at reset from the episode's
-  :class:`~quad_env.scenarios.Effects`): whether an aerodynamic force is applied, the model's
+  :class:`~quad_env.plant.Effects`): whether an aerodynamic force is applied, the model's
   linear drag D (the plant gets +D w, the -D v part being the slide joints' damping), the
   quadratic drag coefficients c, the wind (kind, speed, unit direction, phase, Dryden
   intensities and time constants), the rotor lag (on/off, rise and fall time constants), and a

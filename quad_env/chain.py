@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import expm
 
 
 def chain_matrices(order: int, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -28,20 +29,6 @@ def chain_matrices(order: int, T: float) -> tuple[np.ndarray, np.ndarray]:
     return A, b
 
 
-def expm(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a Taylor series (small dense matrices)."""
-    norm = float(np.abs(M).sum(axis=1).max())
-    k = max(0, math.ceil(math.log2(norm)) + 1) if norm > 0.5 else 0
-    A = M / 2.0**k
-    out, term = np.eye(len(M)), np.eye(len(M))
-    for n in range(1, 20):
-        term = term @ A / n
-        out = out + term
-    for _ in range(k):
-        out = out @ out
-    return out
-
-
 def z_filter_matrices(bandwidth: float, T: float) -> tuple[np.ndarray, np.ndarray]:
     """(A, b) of the z channel with the v_z filter, state (z, z', v_f, v_f'), v_z held over T.
 
@@ -51,7 +38,7 @@ def z_filter_matrices(bandwidth: float, T: float) -> tuple[np.ndarray, np.ndarra
     Ac = np.zeros((5, 5))
     Ac[0, 1] = Ac[1, 2] = Ac[2, 3] = 1.0
     Ac[3, 2], Ac[3, 3], Ac[3, 4] = -w * w, -2.0 * w, w * w
-    E = expm(Ac * T)
+    E = expm(Ac * T)  # scipy's
     return E[:4, :4], E[:4, 4]
 
 

@@ -16,8 +16,9 @@ from quad_env import _kernel as K
 from quad_env.layers import ActionLayer, LayerContext, make_layer
 from quad_env.params import QuadParams
 from quad_env.physics import Physics, installed_control
+from quad_env.plant import Effects, Plant
 from quad_env.references import Reference
-from quad_env.scenarios import Effects, Plant, Scenario, make_scenario
+from quad_env.scenarios import Scenario, make_scenario
 from quad_env.tasks import REWARD_TERMS, Envelope, RewardWeights, make_task
 
 

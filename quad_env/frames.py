@@ -17,6 +17,8 @@ convenient form for users and tests.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: The proper rotation relating MuJoCo's world/body frames to the paper's NED/FRD frames.
@@ -92,3 +94,40 @@ def paper_state_to_world(
     body rates) as MuJoCo's: world position and velocity, (w, x, y, z) quaternion, FLU body rates."""
     return (vec_ned_to_world(position), vec_ned_to_world(velocity), quat_paper_to_mj(quaternion),
             vec_ned_to_world(rates))  # fmt: skip
+
+
+def quat_multiply_mj(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b of MuJoCo quaternions (w, x, y, z): rotation b, then a."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])  # fmt: skip
+
+
+def quat_from_rpy_mj(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """MuJoCo quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll), world frame."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def rotations_mj(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3), body -> world, from MuJoCo quaternions (n, 4) = (w, x, y, z)."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=1,
+    )

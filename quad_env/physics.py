@@ -160,8 +160,9 @@ class Physics:
 
     def tilt(self) -> float:
         """Angle between body +z and world +z [rad]."""
-        x, y = self.qpos[4], self.qpos[5]
-        return float(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+        from quad_env._kernel import tilt
+
+        return float(tilt(self.qpos))
 
     def set_state(
         self,
@@ -183,13 +184,6 @@ class Physics:
         self.data.act[:] = (self.params.hover_thrust if thrust is None else thrust) / 4.0  # lagged rotors
         self.force[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
-
-    # -- stepping -----------------------------------------------------------------------------
-    def step(self, n: int, control: ControlCallback | None = None) -> None:
-        """Advance ``n`` physics steps, with ``control`` installed as ``mjcb_control`` meanwhile."""
-        with installed_control(control):
-            for _ in range(n):
-                mujoco.mj_step(self.model, self.data)
 
     def share_model(self, model: mujoco.MjModel) -> None:
         """Use ``model`` (an identical plant's) instead of this physics' own ``MjModel``.

@@ -286,7 +286,7 @@ class TrackingTask:
             vel = n.velocity * u[3:6]
             roll, pitch, yaw = n.tilt * u[6], n.tilt * u[7], self.reference.yaw(0.0) + n.yaw * u[8]
             rates = n.rates * rng.uniform(-1.0, 1.0, 3) * k if k > 0 else np.zeros(3)
-            physics.set_state(pos, vel, _quat_from_rpy(roll, pitch, yaw), rates)
+            physics.set_state(pos, vel, frames.quat_from_rpy_mj(roll, pitch, yaw), rates)
             return None
         ned = frames.vec_world_to_ned(ref[:4])
         state, thrust, _ = flat_state(*ned, -self.reference.yaw(0.0), physics.params)
@@ -295,7 +295,7 @@ class TrackingTask:
         if k > 0:  # the same perturbation as at rest, in the body frame of the flat attitude
             pos = pos + n.position * u[0:3]
             vel = vel + n.velocity * u[3:6]
-            quat = _quat_multiply(quat, _quat_from_rpy(n.tilt * u[6], n.tilt * u[7], n.yaw * u[8]))
+            quat = frames.quat_multiply_mj(quat, frames.quat_from_rpy_mj(n.tilt * u[6], n.tilt * u[7], n.yaw * u[8]))
             rates = rates + n.rates * rng.uniform(-1.0, 1.0, 3) * k
         physics.set_state(pos, vel, quat, rates, thrust=thrust)
         return FlatStart(thrust, float(ref[2, 2]), float(ref[3, 2]))
@@ -371,9 +371,7 @@ def score_row(qpos, qvel, obs, limits, weights, counters, term_on_sat, effort, t
     the agent gets it (float32 values); ``terms`` receives the reward terms (``REWARD_TERMS``).
     """
     pe = _norm3(obs, _EP)
-    x, y = qpos[4], qpos[5]
-    c = 1.0 - 2.0 * (x * x + y * y)
-    tilt = math.acos(min(1.0, max(-1.0, c)))
+    tilt = K.tilt(qpos)
     finite = True
     for i in range(7):
         finite = finite and math.isfinite(qpos[i])
@@ -444,26 +442,3 @@ def make_task(
 
 #: Values of ``start`` (:class:`TrackingTask`).
 STARTS = ("rest", "reference")
-
-
-def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b of MuJoCo quaternions (w, x, y, z): rotation b, then a."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])  # fmt: skip
-
-
-def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """MuJoCo quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll), world frame."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )

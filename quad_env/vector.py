@@ -376,12 +376,6 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         return "native" if self._nat is not None else "threads" if self._native else "single"
 
     @property
-    def on_batch_path(self) -> np.ndarray:
-        """(num_envs,) bool: which envs the current episodes step in bulk (the others singly,
-        through their own ``QuadEnv.step``: a plant effect or a delay the batch path cannot run)."""
-        return self._fast.copy()
-
-    @property
     def envs(self) -> list[QuadEnv]:
         """The sub-envs, their MjData brought up to date with the batch first."""
         self._sync()
@@ -466,7 +460,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
 
     def privileged(self, rows: np.ndarray | None = None) -> np.ndarray:
         """(len(rows), len(PRIVILEGED)): the current episodes' plant parameters
-        (:meth:`quad_env.scenarios.Effects.privileged`; after an autoreset, the new episode's)."""
+        (:meth:`quad_env.plant.Effects.privileged`; after an autoreset, the new episode's)."""
         idx = range(self.num_envs) if rows is None else rows
         return np.array([self._envs[i].fx.privileged() for i in idx]).reshape(len(idx), -1)
 

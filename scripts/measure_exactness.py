@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from scipy.linalg import expm
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
 from quad_env.bench.cli import parser
-from quad_env.chain import expm
 from quad_env.verification import aggressive_snap_sequence, open_loop_deviation
 
 

@@ -596,7 +596,7 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
 
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
-    from quad_env.scenarios import PRIVILEGED
+    from quad_env.plant import PRIVILEGED
 
     p = len(PRIVILEGED)
     cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, n_envs=3, runs_dir=str(tmp_path),

@@ -8,10 +8,57 @@ import pytest
 
 import quad_env  # noqa: F401
 from baselines import CONTROLLERS, LinearErrorController, make_controller
-from baselines.linear_error import poly_from_poles, predict_closed_loop
+from baselines.base import Controller
+from baselines.linear_error import poly_from_poles
 from quad_env.bench.evaluation import evaluate
 from quad_env.bench.stats import summarize
+from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.params import QuadParams
+from quad_env.references import Reference
+from quad_env.tasks import OBS, OBS_DIM
+
+
+def predict_closed_loop(
+    controller: Controller,
+    reference: Reference,
+    n_steps: int,
+    T: float,
+    vz_bandwidth: float,
+    p0: np.ndarray,
+    v0: np.ndarray,
+    action_high: np.ndarray | None = None,
+) -> np.ndarray:
+    """Positions of the *linear* closed loop: the controller on the exact integrator chains.
+
+    x and y are quadruple integrators, z a double integrator behind the layer's v_z filter (or
+    held v_z), each action held over T -- the plant the exact env must be on the nominal model.
+    The controller sees the observation the env would build from that linear state; its action
+    is clipped to +-``action_high`` (the env's Box) as the env does.
+
+    Returns:
+        (n_steps + 1, 3) positions, row 0 = p0 (start at rest, level).
+    """
+    A4, b4 = chain_matrices(4, T)
+    Az, bz = z_filter_matrices(vz_bandwidth, T) if vz_bandwidth > 0 else chain_matrices(2, T)
+    sx = np.array([p0[0], v0[0], 0.0, 0.0])
+    sy = np.array([p0[1], v0[1], 0.0, 0.0])
+    sz = np.zeros(len(bz))
+    sz[0], sz[1] = p0[2], v0[2]
+    obs = np.zeros(OBS_DIM)
+    out = [np.array([sx[0], sy[0], sz[0]])]
+    controller.reset()
+    for k in range(n_steps):
+        r = reference.derivatives(k * T)
+        z_full = np.array([sz[0], sz[1], *(sz[2:4] if len(sz) == 4 else (0.0, 0.0))])
+        for i, s in enumerate((sx, sy, z_full)):
+            obs[[OBS.e_p.start + i, OBS.e_v.start + i, OBS.e_a.start + i, OBS.e_j.start + i]] = s - r[:4, i]
+        obs[OBS.ref_acc], obs[OBS.ref_jerk], obs[OBS.ref_snap] = r[2], r[3], r[4]
+        v = controller.predict(obs.astype(np.float32))[0].astype(np.float64)
+        if action_high is not None:
+            v = np.clip(v, -action_high, action_high)
+        sx, sy, sz = A4 @ sx + b4 * v[0], A4 @ sy + b4 * v[1], Az @ sz + bz * v[2]
+        out.append(np.array([sx[0], sy[0], sz[0]]))
+    return np.array(out)
 
 
 def env_for(ctrl, **kwargs):

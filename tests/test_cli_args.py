@@ -49,7 +49,7 @@ def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch)
             if "--eval-seeds" in action.option_strings or "--jobs" in action.option_strings:
                 assert action.type is int, (name, action.option_strings)
             for flag in set(action.option_strings) & set(SHARED):  # one default per shared flag
-                if name != "benchmark":  # the benchmark's counts default to its preset's (None)
+                if name not in ("benchmark", "train"):  # their flags override a preset or a config: None
                     assert action.default == SHARED[flag]["default"], (name, flag, action.default)
             assert not {"--episodes", "--workers", "--agent", "--from"} & set(action.option_strings), name
 

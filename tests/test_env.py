@@ -259,11 +259,11 @@ def test_render_rgb_array_draws_the_reference(monkeypatch):
 
 
 def test_yaw_law_converges_and_commanded_yaw_turns_the_right_way():
-    from quad_env.tasks import _quat_from_rpy
+    from quad_env.frames import quat_from_rpy_mj
 
     env = gym.make("quad_env/Hover-v0", reset_noise_scale=0.0)
     env.reset(seed=0)
-    env.unwrapped.physics.set_state([0, 0, 1.5], [0, 0, 0], _quat_from_rpy(0.0, 0.0, 0.6), [0, 0, 0])
+    env.unwrapped.physics.set_state([0, 0, 1.5], [0, 0, 0], quat_from_rpy_mj(0.0, 0.0, 0.6), [0, 0, 0])
     for _ in range(100):  # 2 s; the twist PD law (k_p 25, k_d 10) has a double pole at -5 rad/s
         obs, _, terminated, _, info = env.step(np.zeros(3, np.float32))
     assert not terminated and abs(obs[12]) < 0.01 and np.abs(info["position"] - [0, 0, 1.5]).max() < 1e-9

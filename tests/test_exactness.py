@@ -5,10 +5,10 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 import quad_env  # noqa: F401
 from baselines import LinearErrorController
-from quad_env.chain import expm
 from quad_env.verification import aggressive_snap_sequence, open_loop_deviation
 
 N_STEPS = 100  # 2 s at ctrl_dt = 0.02

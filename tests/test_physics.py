@@ -9,7 +9,7 @@ import pytest
 
 import quad_env  # noqa: F401
 from quad_env.params import QuadParams
-from quad_env.physics import Physics
+from quad_env.physics import Physics, installed_control
 
 P = QuadParams()
 
@@ -84,7 +84,9 @@ def test_rk4_calls_the_callback_at_four_stages_and_restores_it():
     sentinel = lambda m, d: None  # noqa: E731
     mujoco.set_mjcb_control(sentinel)
     try:
-        ph.step(2, lambda m, d: times.append(d.time))
+        with installed_control(lambda m, d: times.append(d.time)):
+            for _ in range(2):
+                mujoco.mj_step(ph.model, ph.data)
         assert mujoco.get_mjcb_control() is sentinel
     finally:
         mujoco.set_mjcb_control(None)

@@ -8,18 +8,16 @@ import pytest
 
 import quad_env  # noqa: F401
 from quad_env.params import QuadParams
+from quad_env.plant import QUADRATIC_DRAG, Effects, WindModel
 from quad_env.scenarios import (
     NOISE_STD,
-    QUADRATIC_DRAG,
     SCENARIOS,
     ActionDelay,
     Compose,
-    Effects,
     MotorLag,
     Payload,
     ScaleModel,
     Wind,
-    WindModel,
     make_scenario,
 )
 
@@ -288,7 +286,8 @@ def test_composed_and_parametrised_scenarios_have_readable_names():
 
 def test_a_recorded_name_makes_its_scenario_again():
     """Names a scenario gives itself parse back into the same scenario (the same effects, seeded)."""
-    from quad_env.scenarios import Compose, Effects, InertiaError, Payload, Wind
+    from quad_env.plant import Effects
+    from quad_env.scenarios import Compose, InertiaError, Payload, Wind
 
     for made in (Wind("dryden", 6.0), Wind("sinusoidal", 8.5, amplitude=2.4), Payload(1.5), InertiaError(1.1),
                  Compose(Payload(1.5), Wind("constant", 15.0))):  # fmt: skip

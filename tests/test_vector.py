@@ -109,16 +109,17 @@ def test_native_callback_is_restored_after_stepping():
     ],
 )
 @pytest.mark.filterwarnings("ignore:QuadVectorEnv")
-def test_vector_env_equals_n_single_envs(scenario, options, path):
+def test_vector_env_equals_n_single_envs(scenario, options, path, monkeypatch):
     n = 5
+    stepped: list[int] = []  # the envs stepped singly, through their own QuadEnv.step
+    single_step = QuadEnv.step
+    monkeypatch.setattr(QuadEnv, "step", lambda self, a: (stepped.append(id(self)), single_step(self, a))[1])
     physics = "auto" if path == "native" else path
     venv = QuadVectorEnv(n, threads=2, scenario=scenario, physics=physics, **options)
     assert venv.physics_path == path
     singles = [QuadEnv(scenario=scenario, **options) for _ in range(n)]
     vobs, _ = venv.reset(seed=20)
     np.testing.assert_array_equal(vobs, np.array([e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]))
-    # the batch path is used where it can be
-    assert venv.on_batch_path.all() == (path == "native" or (path == "threads" and scenario != "hard"))
     rng = np.random.default_rng(1)
     high = np.array([40, 40, 4, 10][: venv.single_action_space.shape[0]])
     ends = 0
@@ -128,6 +129,9 @@ def test_vector_env_equals_n_single_envs(scenario, options, path):
         if k >= 40:
             a[:, 2] = -8.0  # full descent: every env that still flies crashes (endings and autoresets)
         vobs, vrew, vterm, vtrunc, info = venv.step(a)
+        if k == 0:  # the batch path is used where it can be: no sub-env stepped singly
+            singly = {id(e) for e in venv.envs} & set(stepped)
+            assert (not singly) == (path == "native" or (path == "threads" and scenario != "hard"))
         for i, e in enumerate(singles):
             obs, r, term, _, inf = e.step(a[i])
             assert set(inf) == set(INFO_KEYS)
