@@ -49,219 +49,29 @@ import copy
 import os
 import queue
 import warnings
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
-from numba import carray
 
 from quad_env import MAX_EPISODE_STEPS, _native, _plant
 from quad_env import _kernel as K
+from quad_env import program as P
 from quad_env.env import INFO_KEYS, QuadEnv, step_info
-from quad_env.layers import Linearized, effort_row
+from quad_env.layers import Linearized
 from quad_env.physics import installed_control
 from quad_env.references import Reference
-from quad_env.tasks import ENDINGS, REWARD_TERMS, observe_row, score_row
+from quad_env.tasks import ENDINGS
 
 _BASE_YAW = Reference.yaw
 
-# State rows of the batch: (time, qpos[7], qvel[6]).
-_NSTATE = 14
 #: Values of ``QuadVectorEnv(physics=...)``.
 PHYSICS_PATHS = ("auto", "threads", "single")
 # Work items per thread of the native path (dynamic balance vs ~10 us of dispatch per item).
 _CHUNKS_PER_THREAD = 4
-
-
-@K._inline
-def _put_state(state, i, t, qpos, qvel):
-    """State row i -> MjData views (time cell, qpos, qvel)."""
-    t[0] = state[i, 0]
-    for k in range(7):
-        qpos[k] = state[i, 1 + k]
-    for k in range(6):
-        qvel[k] = state[i, 8 + k]
-
-
-@K._inline
-def _get_state(state, i, t, qpos, qvel):
-    """MjData views (time cell, qpos, qvel) -> state row i."""
-    state[i, 0] = t[0]
-    for k in range(7):
-        state[i, 1 + k] = qpos[k]
-    for k in range(6):
-        state[i, 8 + k] = qvel[k]
-
-
-class Rows(NamedTuple):
-    """The batch's per-env buffers: row i of each is env i's. Passed to the compiled passes as one
-    record, so no pass can take one buffer for another."""
-
-    state: np.ndarray  # (n, 14): time, qpos[7], qvel[6] -- the truth for envs on the batch path
-    cmd: np.ndarray  # (n, N_CMD): the law's command rows (the envs' layers work on them)
-    diag: np.ndarray  # (n, N_DIAG): the law's diagnostics
-    counters: np.ndarray  # (n, N_COUNT): the law's counters of the current agent step
-    checked: np.ndarray  # (n, act_dim): the step's clipped action
-    applied: np.ndarray  # (n, act_dim): the action that acts now (the delay line's output)
-    clipped: np.ndarray  # (n,) int64: entries clipped this step
-    line: np.ndarray  # (n, 1, act_dim): each env's one-step delay line
-    delayed: np.ndarray  # (n,) bool: the episode delays its actions one step
-    thrusts: np.ndarray  # (n, 4): rotor commands (MjData.ctrl)
-    act: np.ndarray  # (n, na): rotor activations (MjData.act; rotor lag)
-    obs64: np.ndarray  # (n, obs_dim): the observation in float64 (scored on its float32 values)
-    scratch: np.ndarray  # (n, 4): the law's thrust output when evaluated for flat outputs
-    ref: np.ndarray  # (n, 5, 3): reference position and derivatives 1..4 at the step's end
-    yaw: np.ndarray  # (n,): reference yaw at the step's end
-    ending: np.ndarray  # (n,) int64: ending code (quad_env.tasks.ENDINGS; 0: flying)
-    tilt: np.ndarray  # (n,): tilt after the step [rad]
-    effort: np.ndarray  # (n,): the action's effort
-    terms: np.ndarray  # (n, len(REWARD_TERMS)): the reward terms
-    plant: np.ndarray  # (n, _plant.N_ROW): the plant's per-substep effects (quad_env._plant)
-    wind: np.ndarray  # (n, _plant.N_WIND_STATE): wind and gust state
-    normals: np.ndarray  # (n, n_substeps, 3): the standard normals each env's gust consumes this step
-
-
-class Shared(NamedTuple):
-    """What every env of the batch shares (one model, one task, one layer configuration)."""
-
-    prm: np.ndarray  # the law's parameters (_kernel.pack_params)
-    low: np.ndarray  # the action Box
-    high: np.ndarray
-    mid: np.ndarray
-    half: np.ndarray
-    limits: np.ndarray  # the task's termination limits (tasks.score_row)
-    weights: np.ndarray  # the packed reward weights
-    term_on_sat: bool
-
-
-class Native(NamedTuple):
-    """Raw MuJoCo addresses of the native path (quad_env._native): checked at construction."""
-
-    step_fn: int  # mj_step in the loaded library
-    m_addr: np.ndarray  # (n,) uint64: each env's MjModel
-    dyn_addr: np.ndarray  # (n,) uint64: each env's actuator_dynprm (rotor-lag switching)
-    off: np.ndarray  # (5,) uint64: byte offsets of time, qpos, qvel, ctrl, userdata in struct mjData
-    nsub: int  # physics steps per agent step
-    userdata: np.ndarray  # (n, N_USERDATA): the addresses of each env's law arrays
-
-
-class Thread(NamedTuple):
-    """One worker thread's own MjData (its address, its body's xfrc_applied row, its act array)."""
-
-    d_addr: int
-    f_addr: int
-    act_addr: int
-
-
-@K._inline
-def _pre_row(i, actions, r, c):
-    """Env i's agent step up to the physics, with the functions ``QuadEnv.step`` uses: clip the
-    action (``ActionLayer.check``), pass it through the one-step delay line where the episode has
-    one, start the law's command row (``Linearized.begin``), zero the step's counters."""
-    r.clipped[i] = K.clip_row(actions[i], c.low, c.high, r.checked[i])
-    if r.delayed[i]:
-        K.delay_row(r.line[i], r.checked[i], r.applied[i])
-        K.start_command(r.state[i, 0], r.cmd[i], r.applied[i], actions.shape[1])
-    else:
-        K.start_command(r.state[i, 0], r.cmd[i], r.checked[i], actions.shape[1])
-    for k in range(K.N_COUNT):
-        r.counters[i, k] = 0.0
-
-
-@K._inline
-def _post_row(i, obs, rewards, r, c):
-    """Flat outputs, observation, termination and reward of env i (state row i final) with the
-    row kernels ``QuadEnv.step`` uses."""
-    qpos, qvel = r.state[i, 1:8], r.state[i, 8:14]
-    K.law(r.state[i, 0], qpos, qvel, r.cmd[i], c.prm, r.scratch[i], r.diag[i])
-    o = r.obs64[i]
-    observe_row(qpos, qvel, r.diag[i], r.ref[i], r.yaw[i], o)
-    for k in range(len(o)):
-        obs[i, k] = o[k]  # float32, as QuadEnv's observation
-        o[k] = obs[i, k]  # scored on the float32 values, as QuadEnv.step does
-    e = effort_row(r.checked[i], c.mid, c.half)
-    r.effort[i] = e
-    code, reward, tl = score_row(qpos, qvel, o, c.limits, c.weights, r.counters[i], c.term_on_sat, e, r.terms[i])
-    r.ending[i] = code
-    r.tilt[i] = tl
-    rewards[i] = reward
-
-
-@K._jit
-def _pre_batch(idx, actions, r, c):
-    """:func:`_pre_row` for the envs in ``idx``."""
-    for j in range(len(idx)):
-        _pre_row(idx[j], actions, r, c)
-
-
-@K._jit
-def _post_batch(idx, obs, rewards, r, c):
-    """:func:`_post_row` for the envs in ``idx``."""
-    for j in range(len(idx)):
-        _post_row(idx[j], obs, rewards, r, c)
-
-
-@K._jit
-def _native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
-    """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``th``):
-    :func:`_pre_row`, their state and law arrays into the data, ``nat.nsub`` calls of ``mj_step``
-    (the law runs as the native ``mjcb_control``) each after the plant's effects of
-    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row, rotor-lag
-    switching in env i's model), the final state, rotor activations and rotor thrusts back,
-    :func:`_post_row`. No GIL, no Python per env.
-    """
-    d_addr, off = th.d_addr, nat.off
-    t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
-    qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
-    qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
-    ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
-    ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
-    force = carray(_native._f64_ptr(th.f_addr), 6)
-    na = r.act.shape[1]
-    act = carray(_native._f64_ptr(th.act_addr), na)
-    wind = np.empty(3)
-    for j in range(lo, hi):
-        i = idx[j]
-        _pre_row(i, actions, r, c)
-        _put_state(r.state, i, t_d, qpos, qvel)
-        for k in range(na):
-            act[k] = r.act[i, k]
-        for k in range(4):
-            ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
-        for k in range(6):
-            force[k] = 0.0
-        for k in range(_native.N_USERDATA):
-            ud[k] = nat.userdata[i, k]
-        row, ws = r.plant[i], r.wind[i]
-        dynprm = carray(_native._f64_ptr(nat.dyn_addr[i]), 4 * _plant.N_DYNPRM)
-        n_drawn = 0
-        for _ in range(nat.nsub):
-            if row[_plant.R_AERO] != 0.0:
-                z = r.normals[i, n_drawn]
-                if _plant.needs_draw(t_d[0], row, ws):
-                    n_drawn += 1
-                _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
-            if row[_plant.R_LAG] != 0.0:
-                _plant.lag_switch(row, ctrl, act, dynprm, _plant.N_DYNPRM)
-            _native._call_vv(nat.step_fn, nat.m_addr[i], d_addr)
-        _get_state(r.state, i, t_d, qpos, qvel)
-        for k in range(na):
-            r.act[i, k] = act[k]
-        for k in range(4):
-            r.thrusts[i, k] = ctrl[k]
-        _post_row(i, obs, rewards, r, c)
-
-
-@K._jit
-def _write_states(idx, state, a_qpos, a_qvel, a_time):
-    """Write the state rows of the envs in ``idx`` into their own MjData (raw addresses)."""
-    for j in range(len(idx)):
-        i = idx[j]
-        t = carray(_native._f64_ptr(a_time[i]), 1)
-        _put_state(state, i, t, carray(_native._f64_ptr(a_qpos[i]), 7), carray(_native._f64_ptr(a_qvel[i]), 6))
 
 
 class QuadVectorEnv(gym.vector.VectorEnv):
@@ -316,16 +126,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self.ctrl_dt, self.n_substeps = e0.ctrl_dt, e0.n_substeps
         n, obs_dim, act_dim = self.num_envs, self.single_observation_space.shape[0], self.single_action_space.shape[0]
         # The batch's buffers (Rows): each batchable env's layer and plant work on its own rows.
-        self._r = r = Rows(
-            state=np.zeros((n, _NSTATE)), cmd=np.zeros((n, K.N_CMD)), diag=np.zeros((n, K.N_DIAG)),
-            counters=np.zeros((n, K.N_COUNT)), checked=np.zeros((n, act_dim)), applied=np.zeros((n, act_dim)),
-            clipped=np.zeros(n, dtype=np.int64), line=np.zeros((n, 1, act_dim)), delayed=np.zeros(n, dtype=np.bool_),
-            thrusts=np.zeros((n, 4)), act=np.zeros((n, e0.model.na)), obs64=np.zeros((n, obs_dim)),
-            scratch=np.zeros((n, 4)), ref=np.zeros((n, 5, 3)), yaw=np.zeros(n), ending=np.zeros(n, dtype=np.int64),
-            tilt=np.zeros(n), effort=np.zeros(n), terms=np.zeros((n, len(REWARD_TERMS))),
-            plant=np.zeros((n, _plant.N_ROW)), wind=np.zeros((n, _plant.N_WIND_STATE)),
-            normals=np.zeros((n, e0.n_substeps, 3)),
-        )  # fmt: skip
+        self._r = r = P.make_rows(n, act_dim, obs_dim, e0.model.na, e0.n_substeps)
         batchable = all(isinstance(e.layer, Linearized) and e.layer.law == "exact" for e in self._envs)
         if batchable:
             for i, e in enumerate(self._envs):
@@ -338,10 +139,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                           "this MuJoCo, or native=False); every env is stepped singly through QuadEnv.step "
                           "(same results, no batch speed)", RuntimeWarning, stacklevel=2)  # fmt: skip
         self._callback = _native.callback() if self._native else None
-        layer = e0.layer
-        self._c = Shared(prm=layer.ctx.prm, low=layer.box_low,
-                         high=layer.box_high, mid=layer.box_mid, half=layer.box_half, limits=e0.task.limits,
-                         weights=e0.task.packed_weights, term_on_sat=bool(e0.terminate_on_saturation))  # fmt: skip
+        self._c = P.shared_of(e0)
         # Envs whose batch rows are newer than their own MjData (brought up to date on demand).
         self._stale = np.zeros(n, dtype=bool)
         self._noisy = np.zeros(n, dtype=bool)  # the episode has observation noise
@@ -351,7 +149,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._shared_ref = not e0.task.reference.randomized
         self._fast = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
-        self._nat: Native | None = None
+        self._nat: P.Native | None = None
         self._pool = None
         self._warned_threads = False
         self._physics = physics
@@ -386,7 +184,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         stale = self._stale if idx is None else self._stale[idx]
         if stale.any():
             rows = np.flatnonzero(self._stale) if idx is None else idx[stale]
-            _write_states(rows, self._r.state, self._a_qpos, self._a_qvel, self._a_time)
+            P.write_states(rows, self._r.state, self._a_qpos, self._a_qvel, self._a_time)
             for i in rows:
                 d = self._envs[i].data
                 d.act[:], d.ctrl[:] = self._r.act[i], self._r.thrusts[i]
@@ -403,30 +201,19 @@ class QuadVectorEnv(gym.vector.VectorEnv):
     def _setup_native(self, threads: int) -> None:
         """Step the batch with compiled loops calling ``mj_step`` directly (one MjData per thread)."""
         m = self._envs[0].model
-        step = _native.mj_step_address()
-        if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != _NSTATE + m.na:
+        nat = P.native_of(self._envs, self.n_substeps)
+        if nat is None:
             return
-        if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
-            return  # another layout of actuator_dynprm than the compiled lag switching assumes
-        off = _native.offsets()
         self._tdatas = [mujoco.MjData(m) for _ in range(threads)]
-        if not all(_native.verify(d) for d in self._tdatas):
-            return
-        body = self._envs[0].physics.body_id
         self._no_act = np.zeros(1)
-        self._thread_data = [Thread(d._address, d.xfrc_applied[body].ctypes.data,
-                                    d.act.ctypes.data if m.na else self._no_act.ctypes.data)
-                             for d in self._tdatas]  # fmt: skip
+        body = self._envs[0].physics.body_id
+        threads_data = [P.thread_of(d, body, self._no_act) for d in self._tdatas]
+        if any(t is None for t in threads_data):
+            return
+        self._thread_data = threads_data
         self._sim_dt = float(m.opt.timestep)
         self._bounds: dict[int, np.ndarray] = {}  # work-item bounds per number of batch envs
-        self._nat = Native(
-            step_fn=int(step),
-            m_addr=np.array([e.model._address for e in self._envs], dtype=np.uint64),
-            dyn_addr=np.array([e.model.actuator_dynprm.ctypes.data for e in self._envs], dtype=np.uint64),
-            off=np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64),
-            nsub=int(self.n_substeps),
-            userdata=np.array([e.data.userdata[: _native.N_USERDATA] for e in self._envs]),
-        )
+        self._nat = nat
 
     # -- reset --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -532,10 +319,10 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                               "loaded MuJoCo library, or the model has actuator states); the batch is stepped by "
                               "a thread pool (physics_path 'threads', slower)", RuntimeWarning,
                               stacklevel=3)  # fmt: skip
-            _pre_batch(idx, a, self._r, self._c)
+            P.pre_batch(idx, a, self._r, self._c)
             self._physics_threads(idx)
             self._references(idx, self._r.state[idx, 0])
-            _post_batch(idx, obs, rewards, self._r, self._c)
+            P.post_batch(idx, obs, rewards, self._r, self._c)
 
     def _references(self, idx: np.ndarray, tt: np.ndarray) -> None:
         """Reference derivatives and yaw of the envs in ``idx`` at their times ``tt``."""
@@ -560,9 +347,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             t_end = t_end + self._sim_dt
         self._references(idx, t_end)
         for i in idx[r.plant[idx, _plant.R_KIND] == _plant.DRYDEN]:  # the gusts' normals, drawn in order
-            e, t0 = self._envs[i], r.state[i, 0]
-            n = self.n_substeps - (1 if t0 <= r.wind[i, 3] else 0)
-            r.normals[i, :n] = e.np_random.standard_normal((n, 3))
+            n = P.gust_draws(r.state[i, 0], self.n_substeps, r.plant[i], r.wind[i])
+            r.normals[i, :n] = self._envs[i].np_random.standard_normal((n, 3))
         n_threads = len(self._thread_data)
         bounds = self._bounds.get(len(idx))
         if bounds is None:
@@ -579,7 +365,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                     k = todo.get_nowait()
                 except queue.Empty:
                     return
-                _native_chunk(idx, bounds[k], bounds[k + 1], a, obs, rewards, r, self._c, self._nat, th)
+                P.native_chunk(idx, bounds[k], bounds[k + 1], a, obs, rewards, r, self._c, self._nat, th)
 
         with installed_control(self._callback):
             futs = [self._pool.submit(run, k) for k in range(1, n_threads)] if self._pool else []

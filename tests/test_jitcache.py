@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import shutil
 
-from quad_env import _jitcache, tasks, vector
+from quad_env import _jitcache, program, tasks
 from quad_env import _kernel as K
 
 
 def test_cached_functions_carry_the_package_stamp():
     assert _jitcache.CACHE  # this numba has the locator hook
-    for fn in (K.law, K.law_stage, tasks.observe_row, vector._post_batch):
+    for fn in (K.law, K.law_stage, tasks.observe_row, program.post_batch):
         locator = fn._cache._impl._locator
         assert getattr(locator, "quad_env_stamped", False), fn
         assert locator.get_source_stamp() == _jitcache.package_stamp()

@@ -1,0 +1,276 @@
+"""The step program: one agent step of the linearising layer's envs as compiled code, for a
+batch of N (:class:`quad_env.vector.QuadVectorEnv`) and for one (:class:`quad_env.env.QuadEnv`).
+
+The per-env buffers are named records (:class:`Rows`, what every env shares :class:`Shared`,
+the raw MuJoCo addresses :class:`Native`, a thread's ``MjData`` :class:`Thread`) handed to the
+compiled passes as such. One env's step: :func:`pre_row` (clip, delay line, start the law's
+command), the plant's per-physics-step effects (:mod:`quad_env._plant`) and ``mj_step`` called
+directly with the law as the native ``mjcb_control`` (:func:`native_chunk`), then
+:func:`post_row` (flat outputs, observation, termination and reward with the task's row kernels).
+The reference at the step's end and the gust normals (:func:`gust_draws`) are prepared before.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+from numba import carray
+
+from quad_env import _kernel as K
+from quad_env import _native, _plant
+from quad_env.layers import effort_row
+from quad_env.tasks import REWARD_TERMS, observe_row, score_row
+
+#: State row of one vehicle: (time, qpos[7], qvel[6]).
+NSTATE = 14
+
+
+@K._inline
+def put_state(state, i, t, qpos, qvel):
+    """State row i -> MjData views (time cell, qpos, qvel)."""
+    t[0] = state[i, 0]
+    for k in range(7):
+        qpos[k] = state[i, 1 + k]
+    for k in range(6):
+        qvel[k] = state[i, 8 + k]
+
+
+@K._inline
+def get_state(state, i, t, qpos, qvel):
+    """MjData views (time cell, qpos, qvel) -> state row i."""
+    state[i, 0] = t[0]
+    for k in range(7):
+        state[i, 1 + k] = qpos[k]
+    for k in range(6):
+        state[i, 8 + k] = qvel[k]
+
+
+class Rows(NamedTuple):
+    """The batch's per-env buffers: row i of each is env i's. Passed to the compiled passes as one
+    record, so no pass can take one buffer for another."""
+
+    state: np.ndarray  # (n, 14): time, qpos[7], qvel[6] -- the truth for envs on the batch path
+    cmd: np.ndarray  # (n, N_CMD): the law's command rows (the envs' layers work on them)
+    diag: np.ndarray  # (n, N_DIAG): the law's diagnostics
+    counters: np.ndarray  # (n, N_COUNT): the law's counters of the current agent step
+    checked: np.ndarray  # (n, act_dim): the step's clipped action
+    applied: np.ndarray  # (n, act_dim): the action that acts now (the delay line's output)
+    clipped: np.ndarray  # (n,) int64: entries clipped this step
+    line: np.ndarray  # (n, 1, act_dim): each env's one-step delay line
+    delayed: np.ndarray  # (n,) bool: the episode delays its actions one step
+    thrusts: np.ndarray  # (n, 4): rotor commands (MjData.ctrl)
+    act: np.ndarray  # (n, na): rotor activations (MjData.act; rotor lag)
+    obs64: np.ndarray  # (n, obs_dim): the observation in float64 (scored on its float32 values)
+    scratch: np.ndarray  # (n, 4): the law's thrust output when evaluated for flat outputs
+    ref: np.ndarray  # (n, 5, 3): reference position and derivatives 1..4 at the step's end
+    yaw: np.ndarray  # (n,): reference yaw at the step's end
+    ending: np.ndarray  # (n,) int64: ending code (quad_env.tasks.ENDINGS; 0: flying)
+    tilt: np.ndarray  # (n,): tilt after the step [rad]
+    effort: np.ndarray  # (n,): the action's effort
+    terms: np.ndarray  # (n, len(REWARD_TERMS)): the reward terms
+    plant: np.ndarray  # (n, _plant.N_ROW): the plant's per-substep effects (quad_env._plant)
+    wind: np.ndarray  # (n, _plant.N_WIND_STATE): wind and gust state
+    normals: np.ndarray  # (n, n_substeps, 3): the standard normals each env's gust consumes this step
+
+
+class Shared(NamedTuple):
+    """What every env of the batch shares (one model, one task, one layer configuration)."""
+
+    prm: np.ndarray  # the law's parameters (_kernel.pack_params)
+    low: np.ndarray  # the action Box
+    high: np.ndarray
+    mid: np.ndarray
+    half: np.ndarray
+    limits: np.ndarray  # the task's termination limits (tasks.score_row)
+    weights: np.ndarray  # the packed reward weights
+    term_on_sat: bool
+
+
+class Native(NamedTuple):
+    """Raw MuJoCo addresses of the native path (quad_env._native): checked at construction."""
+
+    step_fn: int  # mj_step in the loaded library
+    m_addr: np.ndarray  # (n,) uint64: each env's MjModel
+    dyn_addr: np.ndarray  # (n,) uint64: each env's actuator_dynprm (rotor-lag switching)
+    off: np.ndarray  # (5,) uint64: byte offsets of time, qpos, qvel, ctrl, userdata in struct mjData
+    nsub: int  # physics steps per agent step
+    userdata: np.ndarray  # (n, N_USERDATA): the addresses of each env's law arrays
+
+
+class Thread(NamedTuple):
+    """One worker thread's own MjData (its address, its body's xfrc_applied row, its act array)."""
+
+    d_addr: int
+    f_addr: int
+    act_addr: int
+
+
+@K._inline
+def pre_row(i, actions, r, c):
+    """Env i's agent step up to the physics, with the functions ``QuadEnv.step`` uses: clip the
+    action (``ActionLayer.check``), pass it through the one-step delay line where the episode has
+    one, start the law's command row (``Linearized.begin``), zero the step's counters."""
+    r.clipped[i] = K.clip_row(actions[i], c.low, c.high, r.checked[i])
+    if r.delayed[i]:
+        K.delay_row(r.line[i], r.checked[i], r.applied[i])
+        K.start_command(r.state[i, 0], r.cmd[i], r.applied[i], actions.shape[1])
+    else:
+        K.start_command(r.state[i, 0], r.cmd[i], r.checked[i], actions.shape[1])
+    for k in range(K.N_COUNT):
+        r.counters[i, k] = 0.0
+
+
+@K._inline
+def post_row(i, obs, rewards, r, c):
+    """Flat outputs, observation, termination and reward of env i (state row i final) with the
+    row kernels ``QuadEnv.step`` uses."""
+    qpos, qvel = r.state[i, 1:8], r.state[i, 8:14]
+    K.law(r.state[i, 0], qpos, qvel, r.cmd[i], c.prm, r.scratch[i], r.diag[i])
+    o = r.obs64[i]
+    observe_row(qpos, qvel, r.diag[i], r.ref[i], r.yaw[i], o)
+    for k in range(len(o)):
+        obs[i, k] = o[k]  # float32, as QuadEnv's observation
+        o[k] = obs[i, k]  # scored on the float32 values, as QuadEnv.step does
+    e = effort_row(r.checked[i], c.mid, c.half)
+    r.effort[i] = e
+    code, reward, tl = score_row(qpos, qvel, o, c.limits, c.weights, r.counters[i], c.term_on_sat, e, r.terms[i])
+    r.ending[i] = code
+    r.tilt[i] = tl
+    rewards[i] = reward
+
+
+@K._jit
+def pre_batch(idx, actions, r, c):
+    """:func:`pre_row` for the envs in ``idx``."""
+    for j in range(len(idx)):
+        pre_row(idx[j], actions, r, c)
+
+
+@K._jit
+def post_batch(idx, obs, rewards, r, c):
+    """:func:`post_row` for the envs in ``idx``."""
+    for j in range(len(idx)):
+        post_row(idx[j], obs, rewards, r, c)
+
+
+@K._jit
+def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
+    """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``th``):
+    :func:`pre_row`, their state and law arrays into the data, ``nat.nsub`` calls of ``mj_step``
+    (the law runs as the native ``mjcb_control``) each after the plant's effects of
+    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row, rotor-lag
+    switching in env i's model), the final state, rotor activations and rotor thrusts back,
+    :func:`post_row`. No GIL, no Python per env.
+    """
+    d_addr, off = th.d_addr, nat.off
+    t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
+    qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
+    qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
+    ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
+    ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
+    force = carray(_native._f64_ptr(th.f_addr), 6)
+    na = r.act.shape[1]
+    act = carray(_native._f64_ptr(th.act_addr), na)
+    wind = np.empty(3)
+    for j in range(lo, hi):
+        i = idx[j]
+        pre_row(i, actions, r, c)
+        put_state(r.state, i, t_d, qpos, qvel)
+        for k in range(na):
+            act[k] = r.act[i, k]
+        for k in range(4):
+            ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
+        for k in range(6):
+            force[k] = 0.0
+        for k in range(_native.N_USERDATA):
+            ud[k] = nat.userdata[i, k]
+        row, ws = r.plant[i], r.wind[i]
+        dynprm = carray(_native._f64_ptr(nat.dyn_addr[i]), 4 * _plant.N_DYNPRM)
+        n_drawn = 0
+        for _ in range(nat.nsub):
+            if row[_plant.R_AERO] != 0.0:
+                z = r.normals[i, n_drawn]
+                if _plant.needs_draw(t_d[0], row, ws):
+                    n_drawn += 1
+                _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
+            if row[_plant.R_LAG] != 0.0:
+                _plant.lag_switch(row, ctrl, act, dynprm, _plant.N_DYNPRM)
+            _native._call_vv(nat.step_fn, nat.m_addr[i], d_addr)
+        get_state(r.state, i, t_d, qpos, qvel)
+        for k in range(na):
+            r.act[i, k] = act[k]
+        for k in range(4):
+            r.thrusts[i, k] = ctrl[k]
+        post_row(i, obs, rewards, r, c)
+
+
+@K._jit
+def write_states(idx, state, a_qpos, a_qvel, a_time):
+    """Write the state rows of the envs in ``idx`` into their own MjData (raw addresses)."""
+    for j in range(len(idx)):
+        i = idx[j]
+        t = carray(_native._f64_ptr(a_time[i]), 1)
+        put_state(state, i, t, carray(_native._f64_ptr(a_qpos[i]), 7), carray(_native._f64_ptr(a_qvel[i]), 6))
+
+
+def gust_draws(t0: float, n_substeps: int, row: np.ndarray, wind_state: np.ndarray) -> int:
+    """How many normal triples a Dryden wind consumes in the agent step from time ``t0``: one per
+    physics step, except the first where the gust was already updated at ``t0``."""
+    if row[_plant.R_KIND] != _plant.DRYDEN:
+        return 0
+    return n_substeps - (1 if t0 <= wind_state[3] else 0)
+
+
+def make_rows(n: int, act_dim: int, obs_dim: int, na: int, n_substeps: int) -> Rows:
+    """Zeroed :class:`Rows` for ``n`` envs."""
+    return Rows(
+        state=np.zeros((n, NSTATE)), cmd=np.zeros((n, K.N_CMD)), diag=np.zeros((n, K.N_DIAG)),
+        counters=np.zeros((n, K.N_COUNT)), checked=np.zeros((n, act_dim)), applied=np.zeros((n, act_dim)),
+        clipped=np.zeros(n, dtype=np.int64), line=np.zeros((n, 1, act_dim)), delayed=np.zeros(n, dtype=np.bool_),
+        thrusts=np.zeros((n, 4)), act=np.zeros((n, na)), obs64=np.zeros((n, obs_dim)),
+        scratch=np.zeros((n, 4)), ref=np.zeros((n, 5, 3)), yaw=np.zeros(n), ending=np.zeros(n, dtype=np.int64),
+        tilt=np.zeros(n), effort=np.zeros(n), terms=np.zeros((n, len(REWARD_TERMS))),
+        plant=np.zeros((n, _plant.N_ROW)), wind=np.zeros((n, _plant.N_WIND_STATE)),
+        normals=np.zeros((n, n_substeps, 3)),
+    )  # fmt: skip
+
+
+def shared_of(env) -> Shared:
+    """What the envs of a batch share, from one of them (a bound :class:`~quad_env.env.QuadEnv`)."""
+    layer = env.layer
+    return Shared(prm=layer.ctx.prm, low=layer.box_low, high=layer.box_high, mid=layer.box_mid,
+                  half=layer.box_half, limits=env.task.limits, weights=env.task.packed_weights,
+                  term_on_sat=bool(env.terminate_on_saturation))  # fmt: skip
+
+
+def native_of(envs, n_substeps: int) -> Native | None:
+    """The raw addresses of the native path for ``envs`` (their models and law arrays), or None
+    where this MuJoCo or model cannot take it: ``mj_step`` not found in the loaded library, a
+    model with state beyond (time, qpos, qvel, act), or another layout of ``actuator_dynprm``
+    than the compiled rotor-lag switching assumes."""
+    m = envs[0].model
+    step = _native.mj_step_address()
+    if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != NSTATE + m.na:
+        return None
+    if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
+        return None
+    off = _native.offsets()
+    return Native(
+        step_fn=int(step),
+        m_addr=np.array([e.model._address for e in envs], dtype=np.uint64),
+        dyn_addr=np.array([e.model.actuator_dynprm.ctypes.data for e in envs], dtype=np.uint64),
+        off=np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64),
+        nsub=int(n_substeps),
+        userdata=np.array([e.data.userdata[: _native.N_USERDATA] for e in envs]),
+    )
+
+
+def thread_of(data: mujoco.MjData, body: int, no_act: np.ndarray) -> Thread | None:
+    """A :class:`Thread` stepping on ``data`` (``no_act``: a stand-in array for a model without
+    activations), or None where the data's layout fails the native layer's check."""
+    if not _native.verify(data):
+        return None
+    act = data.act.ctypes.data if data.act.size else no_act.ctypes.data
+    return Thread(data._address, data.xfrc_applied[body].ctypes.data, act)
