@@ -19,8 +19,17 @@ from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
 #: The package's files that define or feed compiled code (helpers are inlined across them).
-SOURCES = ("_kernel.py", "frames.py", "tasks.py", "program.py", "vector.py", "_native.py", "_plant.py", "layers.py",
-           "references.py")
+SOURCES = (
+    "_kernel.py",
+    "frames.py",
+    "tasks.py",
+    "program.py",
+    "vector.py",
+    "_native.py",
+    "_plant.py",
+    "layers.py",
+    "references.py",
+)
 
 
 @functools.cache

@@ -59,6 +59,18 @@ def _load_u64(typingctx, addr):
 
 
 @intrinsic
+def store_u64(typingctx, addr, value):
+    """Write the 64-bit word ``value`` at address ``addr``."""
+    sig = types.void(types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        ptr = builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.uint64)))
+        builder.store(args[1], ptr)
+
+    return sig, codegen
+
+
+@intrinsic
 def _f64_ptr(typingctx, addr):
     sig = types.CPointer(types.float64)(types.uint64)
 
@@ -222,5 +234,18 @@ def mj_step_address() -> int | None:
         with installed_control(cb):
             same = slot.value == ctypes.cast(cb, ctypes.c_void_p).value
         if same and step:
+            _SLOT.append(ctypes.addressof(slot))
             return int(step)
     return None
+
+
+_SLOT: list[int] = []  # the address of that library's ``mjcb_control`` global, once found
+
+
+def control_slot() -> tuple[int, int] | None:
+    """(address of the ``mjcb_control`` global of the library :func:`mj_step_address` found, the
+    native callback's address), or None: compiled code that steps one env alone can install the
+    law itself around its physics steps and restore what was there (no Python per step)."""
+    if mj_step_address() is None or not _SLOT:
+        return None
+    return _SLOT[0], int(ctypes.cast(callback(), ctypes.c_void_p).value)

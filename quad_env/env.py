@@ -17,9 +17,10 @@ from quad_env.layers import ActionLayer, LayerContext, make_layer
 from quad_env.params import QuadParams
 from quad_env.physics import Physics, installed_control
 from quad_env.plant import Effects, Plant
+from quad_env.program import Single
 from quad_env.references import Reference
 from quad_env.scenarios import Scenario, make_scenario
-from quad_env.tasks import REWARD_TERMS, Envelope, RewardWeights, make_task
+from quad_env.tasks import ENDINGS, REWARD_TERMS, Envelope, RewardWeights, make_task
 
 
 class QuadEnv(gym.Env):
@@ -197,6 +198,8 @@ class QuadEnv(gym.Env):
         # listed); asked for without a display, render() says so instead of aborting in GLFW
         modes = [m for m in self.metadata["render_modes"] if m != "human" or has_display() or render_mode == m]
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt), "render_modes": modes}
+        #: The compiled step program (quad_env.program.Single) where the layer allows it, else None.
+        self.program = Single.of(self)
 
     # gymnasium's MuJoCo envs expose these
     @property
@@ -234,11 +237,20 @@ class QuadEnv(gym.Env):
         obs = self.task.observe(self.physics.time, self.physics, self._diag)
         self.task.terms[:] = 0.0
         info = self._info(obs, None, 0, self.physics.tilt(), 0.0)
+        if self.program is not None:
+            self.program.begin(self.fx.action_delay, self.layer.neutral_action())
         return self.apply_noise(obs), info
+
+    def release_program(self) -> None:
+        """Step through Python from now on: the layer's and plant's rows become a batch's (the
+        vector env, which runs the same program over all its envs, calls it)."""
+        self.program = None
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode has terminated)")
+        if self.program is not None and self.program.on:
+            return self._step_program(action)
         checked, n_clipped = self.layer.check(action)
         applied = self._delay(checked)
         self.layer.counters[:] = 0.0
@@ -255,6 +267,24 @@ class QuadEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self.apply_noise(obs), reward, reason is not None, False, info
+
+    def _step_program(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One agent step as the compiled program (:class:`quad_env.program.Single`): the same
+        numbers as the Python path below, one compiled call."""
+        prog = self.program
+        prog.step(action, self.physics.data.time, self.task.reference, self.np_random)
+        r = prog.rows
+        reason = ENDINGS[int(r.ending[0])] or None
+        if reason is not None:
+            self._needs_reset = True
+        info = step_info(time=float(r.state[0, 0]), position=r.state[0, 1:4].copy(),
+                         reference_position=r.ref[0, 0].copy(), velocity=r.state[0, 8:11].copy(), diag=r.diag[0],
+                         counters=r.counters[0], tilt=float(r.tilt[0]), rotor_thrusts=r.thrusts[0].copy(),
+                         virtual_input=self.layer.virtual_input, action_clipped=int(r.clipped[0]),
+                         effort=float(r.effort[0]), termination_reason=reason, terms=r.terms[0])  # fmt: skip
+        if self.render_mode == "human":
+            self.render()
+        return self.apply_noise(prog.obs[0].copy()), float(prog.reward[0]), reason is not None, False, info
 
     def _advance(self) -> None:
         """The physics steps of one agent step.
@@ -365,8 +395,8 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _scalar(a: np.ndarray, k: int) -> float:
-    return float(a[k])
+def _item(a: list, k: int) -> float:
+    return a[k]
 
 
 def _same(a: Any) -> Any:
@@ -391,10 +421,11 @@ def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray
     ``terms`` the reward terms in :data:`~quad_env.tasks.REWARD_TERMS` order.
     """
     d, c = diag, counters
-    if d.ndim == 1:
-        col, own = _scalar, _same
+    if d.ndim == 1:  # one env: the rows as Python floats once (the same doubles, fewer lookups)
+        d, c, terms = d.tolist(), c.tolist(), terms.tolist()
+        col, own = _item, _same
         valid = bool(d[K.D_VALID] > 0 and c[K.K_BAD] == 0)
-        saturation = float(c[K.K_SAT] / max(c[K.K_EVAL], 1.0))
+        saturation = c[K.K_SAT] / max(c[K.K_EVAL], 1.0)
     else:
         col, own = _column, np.copy
         valid = (d[:, K.D_VALID] > 0) & (c[:, K.K_BAD] == 0)
@@ -416,9 +447,12 @@ def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray
         "effort": own(effort),
         "termination_reason": own(termination_reason),
     }
-    for k, name in enumerate(REWARD_TERMS):
-        info[f"reward_{name}"] = col(terms, k)
+    for k, key in enumerate(_REWARD_KEYS):
+        info[key] = col(terms, k)
     return info
+
+
+_REWARD_KEYS = tuple(f"reward_{name}" for name in REWARD_TERMS)
 
 
 _TRAIL = 100  # rendered frames the vehicle's trail keeps

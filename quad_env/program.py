@@ -25,6 +25,8 @@ from quad_env.tasks import REWARD_TERMS, observe_row, score_row
 
 #: State row of one vehicle: (time, qpos[7], qvel[6]).
 NSTATE = 14
+#: ``Rows.ending`` of an env whose action had a NaN or inf: it was not stepped.
+BAD_ACTION = -1
 
 
 @K._inline
@@ -97,6 +99,9 @@ class Native(NamedTuple):
     off: np.ndarray  # (5,) uint64: byte offsets of time, qpos, qvel, ctrl, userdata in struct mjData
     nsub: int  # physics steps per agent step
     userdata: np.ndarray  # (n, N_USERDATA): the addresses of each env's law arrays
+    own: bool  # the thread's MjData is the env's own (a single env): it holds the state, not the rows
+    slot: int  # own: the address of MuJoCo's mjcb_control global, which the chunk sets around its steps
+    law: int  # own: the native law's address (what the chunk installs there)
 
 
 class Thread(NamedTuple):
@@ -174,18 +179,31 @@ def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
     na = r.act.shape[1]
     act = carray(_native._f64_ptr(th.act_addr), na)
     wind = np.empty(3)
+    prev = np.uint64(0)
+    if nat.own:  # one env alone on this thread: install the law here, restore what was there after
+        prev = _native._load_u64(nat.slot)
+        _native.store_u64(nat.slot, nat.law)
     for j in range(lo, hi):
         i = idx[j]
+        finite = True
+        for k in range(actions.shape[1]):
+            finite = finite and np.isfinite(actions[i, k])
+        if not finite:  # refused before anything moves: no NaN reaches the law or MuJoCo
+            r.ending[i] = BAD_ACTION
+            continue
+        if nat.own:  # the env's own MjData is the truth (whatever was written into it since)
+            get_state(r.state, i, t_d, qpos, qvel)
         pre_row(i, actions, r, c)
-        put_state(r.state, i, t_d, qpos, qvel)
-        for k in range(na):
-            act[k] = r.act[i, k]
-        for k in range(4):
-            ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
+        if not nat.own:
+            put_state(r.state, i, t_d, qpos, qvel)
+            for k in range(na):
+                act[k] = r.act[i, k]
+            for k in range(4):
+                ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
+            for k in range(_native.N_USERDATA):
+                ud[k] = nat.userdata[i, k]
         for k in range(6):
             force[k] = 0.0
-        for k in range(_native.N_USERDATA):
-            ud[k] = nat.userdata[i, k]
         row, ws = r.plant[i], r.wind[i]
         dynprm = carray(_native._f64_ptr(nat.dyn_addr[i]), 4 * _plant.N_DYNPRM)
         n_drawn = 0
@@ -204,6 +222,8 @@ def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
         for k in range(4):
             r.thrusts[i, k] = ctrl[k]
         post_row(i, obs, rewards, r, c)
+    if nat.own:
+        _native.store_u64(nat.slot, prev)
 
 
 @K._jit
@@ -245,16 +265,19 @@ def shared_of(env) -> Shared:
                   term_on_sat=bool(env.terminate_on_saturation))  # fmt: skip
 
 
-def native_of(envs, n_substeps: int) -> Native | None:
+def native_of(envs, n_substeps: int, own: bool = False) -> Native | None:
     """The raw addresses of the native path for ``envs`` (their models and law arrays), or None
     where this MuJoCo or model cannot take it: ``mj_step`` not found in the loaded library, a
     model with state beyond (time, qpos, qvel, act), or another layout of ``actuator_dynprm``
-    than the compiled rotor-lag switching assumes."""
+    than the compiled rotor-lag switching assumes. ``own``: one env stepping on its own MjData."""
     m = envs[0].model
     step = _native.mj_step_address()
     if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != NSTATE + m.na:
         return None
     if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
+        return None
+    slot = _native.control_slot()
+    if own and slot is None:
         return None
     off = _native.offsets()
     return Native(
@@ -264,6 +287,9 @@ def native_of(envs, n_substeps: int) -> Native | None:
         off=np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64),
         nsub=int(n_substeps),
         userdata=np.array([e.data.userdata[: _native.N_USERDATA] for e in envs]),
+        own=bool(own),
+        slot=slot[0] if own else 0,
+        law=slot[1] if own else 0,
     )
 
 
@@ -274,3 +300,86 @@ def thread_of(data: mujoco.MjData, body: int, no_act: np.ndarray) -> Thread | No
         return None
     act = data.act.ctypes.data if data.act.size else no_act.ctypes.data
     return Thread(data._address, data.xfrc_applied[body].ctypes.data, act)
+
+
+def _entry_point(dispatcher, args: tuple):
+    """The compiled entry of ``dispatcher`` for exactly these argument types, called without
+    numba's per-call type dispatch (two thirds of a one-env call's overhead); the arguments'
+    types never change (the same arrays every call). The dispatcher itself where that is not had."""
+    import numba
+
+    try:
+        sig = tuple(numba.typeof(a) for a in args)
+        dispatcher.compile(sig)
+        return dispatcher.overloads[sig].entry_point
+    except Exception:  # another numba's internals: the ordinary call, the same results
+        return dispatcher
+
+
+class Single:
+    """The step program of one :class:`~quad_env.env.QuadEnv` on its own ``MjData``: the batch of
+    one, so a single env and the vector env run the same compiled agent step.
+
+    Built by :meth:`of` where the env can take it (the linearising layer's exact law as the native
+    callback, and a MuJoCo whose ``mj_step`` compiled code can call); an episode runs on it when its
+    action delay is at most one step (:meth:`begin`). The env's layer and plant work on its rows.
+    """
+
+    def __init__(self, env, rows: Rows, nat: Native, thread: Thread, no_act: np.ndarray) -> None:
+        self.rows, self.nat, self.thread, self._no_act = rows, nat, thread, no_act
+        self.shared = shared_of(env)
+        self.n_substeps, self.sim_dt = env.n_substeps, float(env.model.opt.timestep)
+        self.shape = env.action_space.shape
+        self.idx = np.zeros(1, dtype=np.int64)
+        self.action = np.zeros((1, *self.shape))
+        self.obs = np.zeros((1, *env.observation_space.shape), dtype=np.float32)
+        self.reward = np.zeros(1)
+        self.on = False  # the current episode runs on the program
+        self._args = (self.idx, 0, 1, self.action, self.obs, self.reward, rows, self.shared, nat, thread)
+        self._chunk = _entry_point(native_chunk, self._args)
+
+    @classmethod
+    def of(cls, env) -> Single | None:
+        """The program of ``env``, or None where it cannot run one (it then steps in Python)."""
+        from quad_env.layers import Linearized
+
+        layer = env.layer
+        if not (isinstance(layer, Linearized) and layer.law == "exact" and layer.native):
+            return None
+        rows = make_rows(1, env.action_space.shape[0], env.observation_space.shape[0], env.model.na, env.n_substeps)
+        no_act = np.zeros(1)
+        thread = thread_of(env.data, env.physics.body_id, no_act)
+        if thread is None:
+            return None
+        layer.use_rows(rows.cmd[0], rows.diag[0], rows.counters[0])
+        env.plant.use_rows(rows.plant[0], rows.wind[0])
+        nat = native_of([env], env.n_substeps, own=True)
+        return None if nat is None else cls(env, rows, nat, thread, no_act)
+
+    def begin(self, delay: int, neutral: np.ndarray) -> None:
+        """A new episode with ``delay`` agent steps of action delay (on the program if <= 1)."""
+        self.on = delay <= 1
+        self.rows.delayed[0] = delay == 1
+        self.rows.line[0, 0] = neutral
+
+    def step(self, action: np.ndarray, t0: float, reference, rng: np.random.Generator) -> None:
+        """One agent step from time ``t0``: the action checked, the reference at the step's end
+        (``reference``: the task's, :meth:`~quad_env.references.Reference.derivatives`), the gust
+        normals from ``rng``, then :func:`native_chunk`; the results are in :attr:`rows`."""
+        if np.shape(action) != self.shape:
+            raise ValueError(f"linearized action must have shape {self.shape}, got {np.shape(action)}")
+        r = self.rows
+        self.action[0] = action
+        t_end = t0
+        for _ in range(self.n_substeps):
+            t_end = t_end + self.sim_dt
+        r.ref[0] = reference.derivatives(t_end)
+        r.yaw[0] = reference.yaw(t_end)
+        n = gust_draws(t0, self.n_substeps, r.plant[0], r.wind[0])
+        if n:
+            r.normals[0, :n] = rng.standard_normal((n, 3))
+        self._chunk(*self._args)  # it installs the law around its physics steps and restores the slot
+        if r.ending[0] == BAD_ACTION:
+            raise ValueError(f"linearized action contains NaN or inf: {self.action[0]}")
+        if r.state[0, 0] != t_end:
+            raise RuntimeError("MuJoCo's time advanced differently than predicted; the reference would be off")

@@ -115,6 +115,8 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             raise ValueError("QuadVectorEnv does not render; render a single QuadEnv")
         self.num_envs = int(num_envs)
         self._envs = [QuadEnv(**copy.deepcopy(kwargs)) for _ in range(self.num_envs)]
+        for e in self._envs:
+            e.release_program()  # the batch runs the program over all of them, on its own rows
         e0 = self._envs[0]
         if not (e0.scenario.random_plant or e0.physics.has_motor_lag):
             for e in self._envs[1:]:  # identical plants, nothing written per step: one MjModel (cache-friendly)

@@ -11,7 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import quad_env
+from quad_env.env import QuadEnv
 from quad_env.params import QuadParams
+from quad_env.scenarios import ActionDelay
 from quad_env.tasks import OBS_DIM, OBS_NAMES, REWARD_TERMS
 
 LAYERS = ["linearized", "wrench", "rotors"]
@@ -405,3 +407,44 @@ def test_check_env_with_its_render_check_runs_headless():
                           timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "error: render_mode='human' needs a display" in proc.stdout
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "hard", "motor_lag+wind_sinusoidal_8.5", "delay", "payload+noise"])
+def test_the_compiled_step_equals_the_python_step_bit_for_bit(scenario):
+    """QuadEnv steps as the compiled program (quad_env.program.Single, the vector env's batch of
+    one) where it can; its twin stepped through Python gives the same observation, reward,
+    ending and every info value, bit for bit, across resets and a state written into the MjData
+    between steps (the env's own data is the truth)."""
+    from quad_env.env import INFO_KEYS
+
+    compiled, python = QuadEnv(scenario=scenario, start="reference"), QuadEnv(scenario=scenario, start="reference")
+    python.release_program()
+    assert compiled.program is not None and python.program is None
+    rng = np.random.default_rng(4)
+    for e in (compiled, python):
+        e.reset(seed=11)
+    assert compiled.program.on
+    ends = 0
+    for k in range(300):
+        a = (rng.uniform(-1, 1, 3) * (40, 40, 4)).astype(np.float32)
+        if k == 50:
+            for e in (compiled, python):
+                e.data.qvel[0] += 0.3  # a push written into the data between steps
+        out = [e.step(a) for e in (compiled, python)]
+        (o1, r1, t1, _, i1), (o2, r2, t2, _, i2) = out
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2 and t1 == t2
+        for key in INFO_KEYS:
+            np.testing.assert_array_equal(np.asarray(i1[key], dtype=object), np.asarray(i2[key], dtype=object), key)
+        if t1:
+            ends += 1
+            for e in (compiled, python):
+                e.reset()
+    assert ends >= 2 and compiled.program.on  # several episodes ended and restarted on the program
+
+
+def test_a_delay_the_program_cannot_run_steps_in_python():
+    env = QuadEnv(scenario=ActionDelay(2))
+    env.reset(seed=0)
+    assert env.program is not None and not env.program.on
+    env.step(np.zeros(3, np.float32))

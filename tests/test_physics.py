@@ -135,3 +135,35 @@ def test_plant_scaling_reaches_the_dynamics_and_restores():
     assert S > 0
     ph.restore_nominal()
     np.testing.assert_allclose(qacc(ph, F), base, rtol=1e-12)
+
+
+def test_another_users_callback_survives_the_compiled_step():
+    """The compiled single-env step installs the law in MuJoCo's global slot around its own physics
+    steps only: another user's callback, installed before, is what runs on their model between and
+    after our steps, and our trajectory is the one without it."""
+    actions = np.random.default_rng(1).uniform(-20, 20, (30, 3)).astype(np.float32)
+    alone = _rollout(gym.make("quad_env/Track-v2"), actions)
+    other = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint name="j" type="slide"/><geom size=".1" mass="1"/></body></worldbody>'
+        '<actuator><motor joint="j"/></actuator></mujoco>'
+    )
+    od = mujoco.MjData(other)
+    calls = []
+
+    def theirs(m, d):
+        calls.append(d.time)
+
+    env = gym.make("quad_env/Track-v2")
+    assert env.unwrapped.program is not None  # the compiled path is the one under test
+    env.reset(seed=3)
+    mujoco.set_mjcb_control(theirs)
+    try:
+        out = []
+        for act in actions:
+            out.append(env.step(act)[0])
+            n = len(calls)
+            mujoco.mj_step(other, od)
+            assert len(calls) > n and mujoco.get_mjcb_control() is theirs
+        np.testing.assert_array_equal(np.array(out), alone)
+    finally:
+        mujoco.set_mjcb_control(None)
