@@ -28,6 +28,8 @@ from quad_env.params import QuadParams
 # cmd layout (world frame): v_x, v_y, the v_z filter state (v_f, v_f') at t0, the commanded
 # v_z, t0, the filter bandwidth (0: v_z held), yaw reference, yaw acceleration feedforward
 C_VX, C_VY, C_VZ0, C_VZD0, C_VZ1, C_T0, C_WF, C_YAW, C_VYAW = range(9)
+#: The command row's virtual input in force, v = (v_x, v_y, v_z) (``info["virtual_input"]``).
+VIRTUAL_INPUT = np.array([C_VX, C_VY, C_VZ1])
 N_CMD = 9
 # prm layout
 (P_M, P_G, P_DX, P_DY, P_DZ, P_JX, P_JY, P_JZ, P_L, P_C, P_FMIN, P_FMAX, P_GAMMA_MAX, P_SMIN, P_KP_YAW,

@@ -273,15 +273,15 @@ class QuadEnv(gym.Env):
         numbers as the Python path below, one compiled call."""
         prog = self.program
         prog.step(action, self.physics.data.time, self.task.reference, self.np_random)
-        r = prog.rows
+        r, st = prog.rows, prog.state.copy()
         reason = ENDINGS[int(r.ending[0])] or None
         if reason is not None:
             self._needs_reset = True
-        info = step_info(time=float(r.state[0, 0]), position=r.state[0, 1:4].copy(),
-                         reference_position=r.ref[0, 0].copy(), velocity=r.state[0, 8:11].copy(), diag=r.diag[0],
-                         counters=r.counters[0], tilt=float(r.tilt[0]), rotor_thrusts=r.thrusts[0].copy(),
-                         virtual_input=self.layer.virtual_input, action_clipped=int(r.clipped[0]),
-                         effort=float(r.effort[0]), termination_reason=reason, terms=r.terms[0])  # fmt: skip
+        info = step_info(time=float(st[0]), position=st[1:4], reference_position=prog.ref0.copy(), velocity=st[8:11],
+                         diag=prog.diag, counters=prog.counters, tilt=float(r.tilt[0]),
+                         rotor_thrusts=prog.thrusts.copy(), virtual_input=prog.cmd[K.VIRTUAL_INPUT],
+                         action_clipped=int(r.clipped[0]), effort=float(r.effort[0]), termination_reason=reason,
+                         terms=prog.terms)  # fmt: skip
         if self.render_mode == "human":
             self.render()
         return self.apply_noise(prog.obs[0].copy()), float(prog.reward[0]), reason is not None, False, info

@@ -255,7 +255,7 @@ class Linearized(ActionLayer):
 
     @property
     def virtual_input(self) -> np.ndarray:
-        return np.array([self.cmd[K.C_VX], self.cmd[K.C_VY], self.cmd[K.C_VZ1]])
+        return self.cmd[K.VIRTUAL_INPUT]
 
 
 class ErrorLawInLoop(ActionLayer):

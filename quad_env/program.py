@@ -335,6 +335,11 @@ class Single:
         self.obs = np.zeros((1, *env.observation_space.shape), dtype=np.float32)
         self.reward = np.zeros(1)
         self.on = False  # the current episode runs on the program
+        self._dryden = False  # the current episode's wind draws gust normals
+        #: Row 0's views the env's info reads (fresh copies are made of the arrays it returns).
+        self.state, self.ref0, self.thrusts = rows.state[0], rows.ref[0, 0], rows.thrusts[0]
+        self.diag, self.counters, self.terms, self.cmd = rows.diag[0], rows.counters[0], rows.terms[0], rows.cmd[0]
+        self._t = np.zeros(1)  # the step's end time, as the reference's argument
         self._args = (self.idx, 0, 1, self.action, self.obs, self.reward, rows, self.shared, nat, thread)
         self._chunk = _entry_point(native_chunk, self._args)
 
@@ -359,6 +364,7 @@ class Single:
     def begin(self, delay: int, neutral: np.ndarray) -> None:
         """A new episode with ``delay`` agent steps of action delay (on the program if <= 1)."""
         self.on = delay <= 1
+        self._dryden = bool(self.rows.plant[0, _plant.R_KIND] == _plant.DRYDEN)
         self.rows.delayed[0] = delay == 1
         self.rows.line[0, 0] = neutral
 
@@ -373,13 +379,16 @@ class Single:
         t_end = t0
         for _ in range(self.n_substeps):
             t_end = t_end + self.sim_dt
-        r.ref[0] = reference.derivatives(t_end)
+        self._t[0] = t_end
+        reference.derivatives_into(self._t, r.ref)
         r.yaw[0] = reference.yaw(t_end)
-        n = gust_draws(t0, self.n_substeps, r.plant[0], r.wind[0])
-        if n:
+        if self._dryden:  # a refused action must not consume the env's random numbers: checked first
+            if not np.isfinite(self.action).all():
+                raise ValueError(f"linearized action contains NaN or inf: {self.action[0]}")
+            n = gust_draws(t0, self.n_substeps, r.plant[0], r.wind[0])
             r.normals[0, :n] = rng.standard_normal((n, 3))
         self._chunk(*self._args)  # it installs the law around its physics steps and restores the slot
-        if r.ending[0] == BAD_ACTION:
+        if r.ending[0] == BAD_ACTION:  # refused inside, before anything moved
             raise ValueError(f"linearized action contains NaN or inf: {self.action[0]}")
         if r.state[0, 0] != t_end:
             raise RuntimeError("MuJoCo's time advanced differently than predicted; the reference would be off")

@@ -39,6 +39,11 @@ class Reference(abc.ABC):
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         """(n, 5, 3) derivatives at the times ``t``."""
 
+    def derivatives_into(self, t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`derivatives_batch` at the times ``t`` (n,) written into ``out`` (n, 5, 3): the
+        compiled step program's buffer, without an array made per call."""
+        out[:] = self.derivatives_batch(t)
+
     def reset(self, rng: np.random.Generator) -> None:  # noqa: B027 - optional hook
         """Draw any random parameters (only seeded references use it)."""
 
@@ -93,6 +98,11 @@ class _Harmonic(Reference):
 
     def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
         return self._eval(np.asarray(t, dtype=np.float64).reshape(-1))
+
+    def derivatives_into(self, t: np.ndarray, out: np.ndarray) -> None:
+        if self._tab is None:
+            self._eval(t)  # builds the coefficient table
+        _harmonics_into(t, self._tab, self._off, out)
 
     def __setattr__(self, name: str, value: Any) -> None:
         # Assigning any field (a, omega, ..., RandomSmooth's drawn terms) drops the cached

@@ -305,7 +305,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             reasons[i] = ENDINGS[int(r.ending[i])]
         return step_info(time=r.state[:, 0], position=r.state[:, 1:4], reference_position=r.ref[:, 0],
                          velocity=r.state[:, 8:11], diag=r.diag, counters=r.counters, tilt=r.tilt,
-                         rotor_thrusts=r.thrusts, virtual_input=r.cmd[:, [K.C_VX, K.C_VY, K.C_VZ1]],
+                         rotor_thrusts=r.thrusts, virtual_input=r.cmd[:, K.VIRTUAL_INPUT],
                          action_clipped=r.clipped, effort=r.effort, termination_reason=reasons,
                          terms=r.terms)  # fmt: skip
 

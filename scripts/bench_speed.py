@@ -61,6 +61,21 @@ def env_step_seconds(env: gym.Env, n: int, repeats: int, policy=None) -> float:
     return statistics.median(times)
 
 
+def single_vs_floor(steps: int, rounds: int) -> dict[str, float]:
+    """Per-round ratios (cost per physics step / bare RK4 ``mj_step``) of the default single env
+    through gymnasium's wrappers, on its compiled step program and on its Python path (a twin
+    whose program is released), interleaved with the floor so all see the same machine state."""
+    envs = {"program": gym.make("quad_env/Track-v2"), "python": gym.make("quad_env/Track-v2")}
+    envs["python"].unwrapped.release_program()
+    model = envs["program"].unwrapped.model
+    out: dict[str, list[float]] = {k: [] for k in envs}
+    for _ in range(rounds):
+        floor = bare_mj_step_seconds(model, 4 * steps, 1)
+        for name, env in envs.items():
+            out[name].append(env_step_seconds(env, steps, 1) / env.unwrapped.n_substeps / floor)
+    return {k: statistics.median(v) for k, v in out.items()}
+
+
 def _start_states(model: mujoco.MjModel, n: int, start: str) -> np.ndarray:
     """(n, nstate) full-physics start states of the floor's rollouts.
 
@@ -341,6 +356,12 @@ def main(argv: list[str] | None = None) -> None:
     sec = env_step_seconds(env, args.steps, args.repeats, policy=LinearErrorController())
     print(f"| Track-v2, default + LinearErrorController.predict per step | {1 / sec:,.0f} | 4 | "
           f"{sec / 4 / rk4:.2f} |")  # fmt: skip
+    ratios = single_vs_floor(args.steps, max(args.repeats, 5))
+    print(
+        f"\nThe single env's step, interleaved with the bare floor (median of per-round ratios, cost per physics "
+        f"step / bare RK4 mj_step): compiled program {ratios['program']:.2f}, Python path "
+        f"{ratios['python']:.2f} (the program is {1 - ratios['program'] / ratios['python']:.0%} faster)"
+    )
     if args.vector:
         print(f"\n| vector env (exact law, {args.threads} threads; round-robin medians) | N | env steps/s | "
               "floor, one rollout call [env steps/s] | ratio | "
