@@ -12,7 +12,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from quad_env import _kernel as K
+from quad_env import kernel as K
 from quad_env.layers import ActionLayer, LayerContext, make_layer
 from quad_env.params import QuadParams
 from quad_env.physics import Physics, installed_control
@@ -417,7 +417,7 @@ def step_info(*, time: Any, position: np.ndarray, reference_position: np.ndarray
     For one env (``diag`` of shape (N_DIAG,)): scalars as Python floats, bools and ints, the
     arrays as given (fresh arrays of the caller's). For a batch (a leading env axis everywhere):
     every value an array over the envs, copied, so the caller may reuse its buffers. ``diag`` and
-    ``counters`` are the law's diagnostics and per-step counters (:mod:`quad_env._kernel`),
+    ``counters`` are the law's diagnostics and per-step counters (:mod:`quad_env.kernel`),
     ``terms`` the reward terms in :data:`~quad_env.tasks.REWARD_TERMS` order.
     """
     d, c = diag, counters

@@ -11,7 +11,7 @@ for world<->NED and for body FLU<->FRD alike. Hence a vector maps by ``T v``, a 
 ``T R T`` and a unit quaternion by rotating its vector part: ``(w, x, y, z) -> (x, -y, -z, w)``.
 
 The scalar functions (``*_s``) take and return plain floats so that the compiled law
-(:mod:`quad_env._kernel`) jit-compiles exactly these definitions; the array functions are the
+(:mod:`quad_env.kernel`) jit-compiles exactly these definitions; the array functions are the
 convenient form for users and tests.
 """
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from quad_env import _kernel as K
+from quad_env import kernel as K
 from quad_env.params import QuadParams
 from quad_env.physics import ControlCallback, FlatStart, Physics
 from quad_env.references import Reference
@@ -29,7 +29,7 @@ from quad_env.references import Reference
 DEFAULT_V_MAX = (100.0, 100.0, 8.0)
 
 
-@K._jit
+@K.jit
 def effort_row(action, mid, half):
     """Squared norm of an action relative to its Box: sum(((a - mid) / half)^2) (0 at the centre)."""
     e = 0.0
@@ -45,7 +45,7 @@ class LayerContext:
 
     physics: Physics
     params: QuadParams  # the model the controller side assumes (nominal)
-    prm: np.ndarray  # packed law parameters (``_kernel.P_*``)
+    prm: np.ndarray  # packed law parameters (``kernel.P_*``)
     ctrl_dt: float
     sim_dt: float
     reference: Reference
@@ -143,7 +143,7 @@ class Linearized(ActionLayer):
         v_max: Half-widths of the action Box (v_x, v_y, v_z) [m/s^4, m/s^4, m/s^2].
         command_yaw: Adds a 4th action component: twist acceleration feedforward [rad/s^2],
             added to the yaw PD law.
-        native: Install the law as a compiled C callback (:mod:`quad_env._native`) where this
+        native: Install the law as a compiled C callback (:mod:`quad_env.native`) where this
             MuJoCo allows it (a ``RuntimeWarning`` says when it does not); False forces the Python
             callback (bit-identical, slower). After binding, the attribute ``native`` is true
             only when the native callback is the one installed.
@@ -215,15 +215,15 @@ class Linearized(ActionLayer):
             self.callback = self._make_callback()
 
     def _make_callback(self) -> ControlCallback:
-        from quad_env import _native
+        from quad_env import native
 
         ph = self.ctx.physics
-        self.native = self.native_requested and _native.available(ph.data)
+        self.native = self.native_requested and native.available(ph.data)
         if self.native:
-            _native.attach(ph.data, self.cmd, self.ctx.prm, self.diag, self.counters)
-            return _native.callback()
+            native.attach(ph.data, self.cmd, self.ctx.prm, self.diag, self.counters)
+            return native.callback()
         if self.native_requested:
-            _native.warn_unavailable()
+            native.warn_unavailable()
         law_stage, qpos, qvel, cmd, prm = K.law_stage, ph.qpos, ph.qvel, self.cmd, self.ctx.prm
         ctrl, diag, counters = ph.ctrl, self.diag, self.counters
 

@@ -2,7 +2,7 @@
 
 Pure NumPy, no MuJoCo: everything here lives in the paper's frames (inertial NED, body FRD,
 vector-first quaternions with q4 >= 0). :mod:`quad_env.frames` converts from MuJoCo. The compiled
-law in :mod:`quad_env._kernel` is an expanded scalar transcription of this module, held equal to it
+law in :mod:`quad_env.kernel` is an expanded scalar transcription of this module, held equal to it
 by ``tests/test_math.py`` (``test_kernel_equals_reference``).
 
 Model (25)-(26), with gamma = 2 q_x^2 + 2 q_y^2 - 1 (= -cos tilt) and a = (-2 q_y q_p, 2 q_x q_p)::

@@ -160,7 +160,7 @@ class Physics:
 
     def tilt(self) -> float:
         """Angle between body +z and world +z [rad]."""
-        from quad_env._kernel import tilt
+        from quad_env.kernel import tilt
 
         return float(tilt(self.qpos))
 

@@ -1,6 +1,6 @@
 """The plant side of a scenario: what an episode's scenarios ask of the plant (:class:`Effects`),
 the wind model, and :class:`Plant`, which applies the effects to the MuJoCo model at reset and
-during the physics steps through the compiled kernels of :mod:`quad_env._plant` (the same kernels
+during the physics steps through the compiled kernels of :mod:`quad_env.plant_kernels` (the same kernels
 the batched vector env calls).
 """
 
@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_env import _plant
+from quad_env import plant_kernels
 from quad_env.physics import Physics
 
 #: Quadratic parasitic drag coefficients [N/(m/s)^2] (RotorPy's Hummingbird c_Dx, c_Dy, c_Dz).
@@ -66,7 +66,7 @@ DRYDEN_LENGTH = (11.9, 11.9, 1.5)
 class WindModel:
     """Wind velocity w(t) in the world frame for one episode.
 
-    Its parameters live in a plant row (:mod:`quad_env._plant`) and its Dryden gust in a wind
+    Its parameters live in a plant row (:mod:`quad_env.plant_kernels`) and its Dryden gust in a wind
     state, both NumPy arrays the compiled physics-step kernels read; :meth:`velocity` evaluates
     the same kernel from Python.
     """
@@ -85,15 +85,15 @@ class WindModel:
         self.sigma = np.array(DRYDEN_INTENSITY) * speed
         self.tau = np.array(DRYDEN_LENGTH) / w
         #: Gust (u, v, w) in the mean-wind frame and the time of its last update.
-        self.state = np.zeros(_plant.N_WIND_STATE)
+        self.state = np.zeros(plant_kernels.N_WIND_STATE)
         if kind == "dryden":
             self.state[0:3] = self.sigma * rng.standard_normal(3)  # stationary start
-        self.row = np.zeros(_plant.N_ROW)
+        self.row = np.zeros(plant_kernels.N_ROW)
         self.pack(self.row)
 
     def pack(self, row: np.ndarray) -> None:
         """Write this wind's parameters into a plant row."""
-        R = _plant
+        R = plant_kernels
         row[R.R_KIND] = R.WIND_KINDS[self.kind]
         row[R.R_SPEED] = self.speed
         row[R.R_DIRX : R.R_DIRZ + 1] = self.direction
@@ -104,12 +104,12 @@ class WindModel:
 
     def draw(self, t: float) -> np.ndarray:
         """The normals the wind at time t consumes (three for a Dryden update, else none)."""
-        return self.rng.standard_normal(3) if _plant.needs_draw(t, self.row, self.state) else _plant.ZERO3
+        return self.rng.standard_normal(3) if plant_kernels.needs_draw(t, self.row, self.state) else plant_kernels.ZERO3
 
     def velocity(self, t: float) -> np.ndarray:
         """Wind at time t; Dryden gusts advance by exact discretisation from the last call."""
         out = np.empty(3)
-        _plant.wind_at(t, self.row, self.state, self.draw(t), out)
+        plant_kernels.wind_at(t, self.row, self.state, self.draw(t), out)
         return out
 
 
@@ -117,7 +117,7 @@ class Plant:
     """Applies an episode's :class:`Effects` to the MuJoCo model and during the physics steps.
 
     What the physics steps need is packed at reset into a plant row and a wind state
-    (:mod:`quad_env._plant`); :meth:`before_substep` runs the compiled kernel on them, and the
+    (:mod:`quad_env.plant_kernels`); :meth:`before_substep` runs the compiled kernel on them, and the
     batched vector env runs the same kernel on the same arrays (:meth:`use_rows`). An episode has
     at most one wind (composing two winds raises at reset).
     """
@@ -127,8 +127,8 @@ class Plant:
         self.drag = np.asarray(drag, dtype=float)
         self.fx = Effects()
         self.per_substep = False
-        self.row = np.zeros(_plant.N_ROW)
-        self.wind_state = np.zeros(_plant.N_WIND_STATE)
+        self.row = np.zeros(plant_kernels.N_ROW)
+        self.wind_state = np.zeros(plant_kernels.N_WIND_STATE)
         self._wind_scratch = np.zeros(3)
         self._wind: WindModel | None = None
 
@@ -156,7 +156,7 @@ class Plant:
             ph.set_motor_lag(fx.motor_lag)
         self.fx = fx
         self.per_substep = fx.aero or fx.motor_lag is not None
-        R, row = _plant, self.row
+        R, row = plant_kernels, self.row
         row[:] = 0.0
         row[R.R_AERO] = float(fx.aero)
         row[R.R_DX : R.R_DZ + 1] = self.drag
@@ -173,11 +173,11 @@ class Plant:
 
     def draw(self, t: float) -> np.ndarray:
         """The normals the physics step at time t consumes from the env's generator."""
-        return self._wind.draw(t) if self._wind is not None else _plant.ZERO3
+        return self._wind.draw(t) if self._wind is not None else plant_kernels.ZERO3
 
     def before_substep(self, t: float) -> None:
         """Aerodynamic force for this physics step (held over it) and lag direction switching:
         -D (v - w) - c ||v - w|| (v - w), of which the -D v part is the slide joints' damping."""
         ph = self.physics
-        _plant.before_substep(t, self.row, self.wind_state, self.draw(t), ph.qvel, ph.force, self._wind_scratch,
+        plant_kernels.before_substep(t, self.row, self.wind_state, self.draw(t), ph.qvel, ph.force, self._wind_scratch,
                               ph.ctrl, ph.data.act, ph.dynprm)  # fmt: skip

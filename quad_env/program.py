@@ -4,7 +4,7 @@ batch of N (:class:`quad_env.vector.QuadVectorEnv`) and for one (:class:`quad_en
 The per-env buffers are named records (:class:`Rows`, what every env shares :class:`Shared`,
 the raw MuJoCo addresses :class:`Native`, a thread's ``MjData`` :class:`Thread`) handed to the
 compiled passes as such. One env's step: :func:`pre_row` (clip, delay line, start the law's
-command), the plant's per-physics-step effects (:mod:`quad_env._plant`) and ``mj_step`` called
+command), the plant's per-physics-step effects (:mod:`quad_env.plant_kernels`) and ``mj_step`` called
 directly with the law as the native ``mjcb_control`` (:func:`native_chunk`), then
 :func:`post_row` (flat outputs, observation, termination and reward with the task's row kernels).
 The reference at the step's end and the gust normals (:func:`gust_draws`) are prepared before.
@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 from numba import carray
 
-from quad_env import _kernel as K
-from quad_env import _native, _plant
+from quad_env import kernel as K
+from quad_env import native, plant_kernels
 from quad_env.layers import effort_row
 from quad_env.tasks import REWARD_TERMS, observe_row, score_row
 
@@ -29,7 +29,7 @@ NSTATE = 14
 BAD_ACTION = -1
 
 
-@K._inline
+@K.inline
 def put_state(state, i, t, qpos, qvel):
     """State row i -> MjData views (time cell, qpos, qvel)."""
     t[0] = state[i, 0]
@@ -39,7 +39,7 @@ def put_state(state, i, t, qpos, qvel):
         qvel[k] = state[i, 8 + k]
 
 
-@K._inline
+@K.inline
 def get_state(state, i, t, qpos, qvel):
     """MjData views (time cell, qpos, qvel) -> state row i."""
     state[i, 0] = t[0]
@@ -72,15 +72,15 @@ class Rows(NamedTuple):
     tilt: np.ndarray  # (n,): tilt after the step [rad]
     effort: np.ndarray  # (n,): the action's effort
     terms: np.ndarray  # (n, len(REWARD_TERMS)): the reward terms
-    plant: np.ndarray  # (n, _plant.N_ROW): the plant's per-substep effects (quad_env._plant)
-    wind: np.ndarray  # (n, _plant.N_WIND_STATE): wind and gust state
+    plant: np.ndarray  # (n, plant_kernels.N_ROW): the plant's per-substep effects (quad_env.plant_kernels)
+    wind: np.ndarray  # (n, plant_kernels.N_WIND_STATE): wind and gust state
     normals: np.ndarray  # (n, n_substeps, 3): the standard normals each env's gust consumes this step
 
 
 class Shared(NamedTuple):
     """What every env of the batch shares (one model, one task, one layer configuration)."""
 
-    prm: np.ndarray  # the law's parameters (_kernel.pack_params)
+    prm: np.ndarray  # the law's parameters (kernel.pack_params)
     low: np.ndarray  # the action Box
     high: np.ndarray
     mid: np.ndarray
@@ -91,7 +91,7 @@ class Shared(NamedTuple):
 
 
 class Native(NamedTuple):
-    """Raw MuJoCo addresses of the native path (quad_env._native): checked at construction."""
+    """Raw MuJoCo addresses of the native path (quad_env.native): checked at construction."""
 
     step_fn: int  # mj_step in the loaded library
     m_addr: np.ndarray  # (n,) uint64: each env's MjModel
@@ -112,7 +112,7 @@ class Thread(NamedTuple):
     act_addr: int
 
 
-@K._inline
+@K.inline
 def pre_row(i, actions, r, c):
     """Env i's agent step up to the physics, with the functions ``QuadEnv.step`` uses: clip the
     action (``ActionLayer.check``), pass it through the one-step delay line where the episode has
@@ -127,7 +127,7 @@ def pre_row(i, actions, r, c):
         r.counters[i, k] = 0.0
 
 
-@K._inline
+@K.inline
 def post_row(i, obs, rewards, r, c):
     """Flat outputs, observation, termination and reward of env i (state row i final) with the
     row kernels ``QuadEnv.step`` uses."""
@@ -146,43 +146,43 @@ def post_row(i, obs, rewards, r, c):
     rewards[i] = reward
 
 
-@K._jit
+@K.jit
 def pre_batch(idx, actions, r, c):
     """:func:`pre_row` for the envs in ``idx``."""
     for j in range(len(idx)):
         pre_row(idx[j], actions, r, c)
 
 
-@K._jit
+@K.jit
 def post_batch(idx, obs, rewards, r, c):
     """:func:`post_row` for the envs in ``idx``."""
     for j in range(len(idx)):
         post_row(idx[j], obs, rewards, r, c)
 
 
-@K._jit
+@K.jit
 def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
     """Envs ``idx[lo:hi]`` through one whole agent step on one thread's MjData (``th``):
     :func:`pre_row`, their state and law arrays into the data, ``nat.nsub`` calls of ``mj_step``
     (the law runs as the native ``mjcb_control``) each after the plant's effects of
-    :mod:`quad_env._plant` (aerodynamic force into the data's ``xfrc_applied`` row, rotor-lag
+    :mod:`quad_env.plant_kernels` (aerodynamic force into the data's ``xfrc_applied`` row, rotor-lag
     switching in env i's model), the final state, rotor activations and rotor thrusts back,
     :func:`post_row`. No GIL, no Python per env.
     """
     d_addr, off = th.d_addr, nat.off
-    t_d = carray(_native._f64_ptr(d_addr + off[0]), 1)
-    qpos = carray(_native._f64_ptr(_native._load_u64(d_addr + off[1])), 7)
-    qvel = carray(_native._f64_ptr(_native._load_u64(d_addr + off[2])), 6)
-    ctrl = carray(_native._f64_ptr(_native._load_u64(d_addr + off[3])), 4)
-    ud = carray(_native._f64_ptr(_native._load_u64(d_addr + off[4])), _native.N_USERDATA)
-    force = carray(_native._f64_ptr(th.f_addr), 6)
+    t_d = carray(native.f64_ptr(d_addr + off[0]), 1)
+    qpos = carray(native.f64_ptr(native.load_u64(d_addr + off[1])), 7)
+    qvel = carray(native.f64_ptr(native.load_u64(d_addr + off[2])), 6)
+    ctrl = carray(native.f64_ptr(native.load_u64(d_addr + off[3])), 4)
+    ud = carray(native.f64_ptr(native.load_u64(d_addr + off[4])), native.N_USERDATA)
+    force = carray(native.f64_ptr(th.f_addr), 6)
     na = r.act.shape[1]
-    act = carray(_native._f64_ptr(th.act_addr), na)
+    act = carray(native.f64_ptr(th.act_addr), na)
     wind = np.empty(3)
     prev = np.uint64(0)
     if nat.own:  # one env alone on this thread: install the law here, restore what was there after
-        prev = _native._load_u64(nat.slot)
-        _native.store_u64(nat.slot, nat.law)
+        prev = native.load_u64(nat.slot)
+        native.store_u64(nat.slot, nat.law)
     for j in range(lo, hi):
         i = idx[j]
         finite = True
@@ -200,22 +200,22 @@ def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
                 act[k] = r.act[i, k]
             for k in range(4):
                 ctrl[k] = r.thrusts[i, k]  # the last command: rotor-lag switching reads it; the law overwrites it
-            for k in range(_native.N_USERDATA):
+            for k in range(native.N_USERDATA):
                 ud[k] = nat.userdata[i, k]
         for k in range(6):
             force[k] = 0.0
         row, ws = r.plant[i], r.wind[i]
-        dynprm = carray(_native._f64_ptr(nat.dyn_addr[i]), 4 * _plant.N_DYNPRM)
+        dynprm = carray(native.f64_ptr(nat.dyn_addr[i]), 4 * plant_kernels.N_DYNPRM)
         n_drawn = 0
         for _ in range(nat.nsub):
-            if row[_plant.R_AERO] != 0.0:
+            if row[plant_kernels.R_AERO] != 0.0:
                 z = r.normals[i, n_drawn]
-                if _plant.needs_draw(t_d[0], row, ws):
+                if plant_kernels.needs_draw(t_d[0], row, ws):
                     n_drawn += 1
-                _plant.aero_force(t_d[0], row, ws, z, qvel, force, wind)
-            if row[_plant.R_LAG] != 0.0:
-                _plant.lag_switch(row, ctrl, act, dynprm, _plant.N_DYNPRM)
-            _native._call_vv(nat.step_fn, nat.m_addr[i], d_addr)
+                plant_kernels.aero_force(t_d[0], row, ws, z, qvel, force, wind)
+            if row[plant_kernels.R_LAG] != 0.0:
+                plant_kernels.lag_switch(row, ctrl, act, dynprm, plant_kernels.N_DYNPRM)
+            native.call_vv(nat.step_fn, nat.m_addr[i], d_addr)
         get_state(r.state, i, t_d, qpos, qvel)
         for k in range(na):
             r.act[i, k] = act[k]
@@ -223,22 +223,22 @@ def native_chunk(idx, lo, hi, actions, obs, rewards, r, c, nat, th):
             r.thrusts[i, k] = ctrl[k]
         post_row(i, obs, rewards, r, c)
     if nat.own:
-        _native.store_u64(nat.slot, prev)
+        native.store_u64(nat.slot, prev)
 
 
-@K._jit
+@K.jit
 def write_states(idx, state, a_qpos, a_qvel, a_time):
     """Write the state rows of the envs in ``idx`` into their own MjData (raw addresses)."""
     for j in range(len(idx)):
         i = idx[j]
-        t = carray(_native._f64_ptr(a_time[i]), 1)
-        put_state(state, i, t, carray(_native._f64_ptr(a_qpos[i]), 7), carray(_native._f64_ptr(a_qvel[i]), 6))
+        t = carray(native.f64_ptr(a_time[i]), 1)
+        put_state(state, i, t, carray(native.f64_ptr(a_qpos[i]), 7), carray(native.f64_ptr(a_qvel[i]), 6))
 
 
 def gust_draws(t0: float, n_substeps: int, row: np.ndarray, wind_state: np.ndarray) -> int:
     """How many normal triples a Dryden wind consumes in the agent step from time ``t0``: one per
     physics step, except the first where the gust was already updated at ``t0``."""
-    if row[_plant.R_KIND] != _plant.DRYDEN:
+    if row[plant_kernels.R_KIND] != plant_kernels.DRYDEN:
         return 0
     return n_substeps - (1 if t0 <= wind_state[3] else 0)
 
@@ -252,7 +252,7 @@ def make_rows(n: int, act_dim: int, obs_dim: int, na: int, n_substeps: int) -> R
         thrusts=np.zeros((n, 4)), act=np.zeros((n, na)), obs64=np.zeros((n, obs_dim)),
         scratch=np.zeros((n, 4)), ref=np.zeros((n, 5, 3)), yaw=np.zeros(n), ending=np.zeros(n, dtype=np.int64),
         tilt=np.zeros(n), effort=np.zeros(n), terms=np.zeros((n, len(REWARD_TERMS))),
-        plant=np.zeros((n, _plant.N_ROW)), wind=np.zeros((n, _plant.N_WIND_STATE)),
+        plant=np.zeros((n, plant_kernels.N_ROW)), wind=np.zeros((n, plant_kernels.N_WIND_STATE)),
         normals=np.zeros((n, n_substeps, 3)),
     )  # fmt: skip
 
@@ -271,22 +271,22 @@ def native_of(envs, n_substeps: int, own: bool = False) -> Native | None:
     model with state beyond (time, qpos, qvel, act), or another layout of ``actuator_dynprm``
     than the compiled rotor-lag switching assumes. ``own``: one env stepping on its own MjData."""
     m = envs[0].model
-    step = _native.mj_step_address()
+    step = native.mj_step_address()
     if step is None or mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS) != NSTATE + m.na:
         return None
-    if m.actuator_dynprm.shape != (4, _plant.N_DYNPRM):
+    if m.actuator_dynprm.shape != (4, plant_kernels.N_DYNPRM):
         return None
-    slot = _native.control_slot()
+    slot = native.control_slot()
     if own and slot is None:
         return None
-    off = _native.offsets()
+    off = native.offsets()
     return Native(
         step_fn=int(step),
         m_addr=np.array([e.model._address for e in envs], dtype=np.uint64),
         dyn_addr=np.array([e.model.actuator_dynprm.ctypes.data for e in envs], dtype=np.uint64),
         off=np.array([off[k] for k in ("time", "qpos", "qvel", "ctrl", "userdata")], dtype=np.uint64),
         nsub=int(n_substeps),
-        userdata=np.array([e.data.userdata[: _native.N_USERDATA] for e in envs]),
+        userdata=np.array([e.data.userdata[: native.N_USERDATA] for e in envs]),
         own=bool(own),
         slot=slot[0] if own else 0,
         law=slot[1] if own else 0,
@@ -296,7 +296,7 @@ def native_of(envs, n_substeps: int, own: bool = False) -> Native | None:
 def thread_of(data: mujoco.MjData, body: int, no_act: np.ndarray) -> Thread | None:
     """A :class:`Thread` stepping on ``data`` (``no_act``: a stand-in array for a model without
     activations), or None where the data's layout fails the native layer's check."""
-    if not _native.verify(data):
+    if not native.verify(data):
         return None
     act = data.act.ctypes.data if data.act.size else no_act.ctypes.data
     return Thread(data._address, data.xfrc_applied[body].ctypes.data, act)
@@ -364,7 +364,7 @@ class Single:
     def begin(self, delay: int, neutral: np.ndarray) -> None:
         """A new episode with ``delay`` agent steps of action delay (on the program if <= 1)."""
         self.on = delay <= 1
-        self._dryden = bool(self.rows.plant[0, _plant.R_KIND] == _plant.DRYDEN)
+        self._dryden = bool(self.rows.plant[0, plant_kernels.R_KIND] == plant_kernels.DRYDEN)
         self.rows.delayed[0] = delay == 1
         self.rows.line[0, 0] = neutral
 

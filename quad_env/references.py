@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_env._kernel import _jit
+from quad_env.kernel import jit
 
 #: Height of the centre of every built-in reference [m].
 DEFAULT_HEIGHT = 1.5
@@ -52,7 +52,7 @@ class Reference(abc.ABC):
         return 0.0
 
 
-@_jit
+@jit
 def _harmonics_into(t, table, offset, out):
     """out[i] = the (5, 3) derivatives 0..4 at t[i] of a sum of sinusoids plus a constant position.
 

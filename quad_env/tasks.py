@@ -57,8 +57,8 @@ from typing import NamedTuple
 import numpy as np
 from gymnasium import spaces
 
-from quad_env import _kernel as K
 from quad_env import frames
+from quad_env import kernel as K
 from quad_env.linearization import flat_state
 from quad_env.physics import FlatStart, Physics
 from quad_env.references import Reference, SetPoint, make_reference
@@ -302,7 +302,7 @@ class TrackingTask:
 
     # -- observation ----------------------------------------------------------------------------
     def observe(self, t: float, physics: Physics, diag: np.ndarray) -> np.ndarray:
-        """Observation at time t from the state and the flat outputs in ``diag`` (``_kernel.D_*``)."""
+        """Observation at time t from the state and the flat outputs in ``diag`` (``kernel.D_*``)."""
         self.last_reference = self.reference.derivatives(t)
         observe_row(physics.qpos, physics.qvel, diag, self.last_reference, self.reference.yaw(t), self._obs)
         return self._obs.astype(np.float32)
@@ -312,7 +312,7 @@ class TrackingTask:
               terminate_on_saturation: bool) -> tuple[str | None, float, float]:  # fmt: skip
         """(termination reason or None, reward, tilt) after an agent step; the reward terms are
         left in :attr:`terms` (order ``REWARD_TERMS``). ``counters`` are the layer's law counters
-        of the step (``_kernel.K_*``)."""
+        of the step (``kernel.K_*``)."""
         code, reward, tilt = score_row(physics.qpos, physics.qvel, obs.astype(np.float64), self.limits,
                                        self.packed_weights, counters, terminate_on_saturation, effort,
                                        self.terms)  # fmt: skip
@@ -326,7 +326,7 @@ ENDINGS = {0: "", 1: "nonfinite_state", 2: "crash", 3: "tilt", 4: "arena", 5: "d
            **{_LAW + code: name for code, name in K.REASON_NAMES.items()}}  # fmt: skip
 
 
-@K._jit
+@K.jit
 def observe_row(qpos, qvel, diag, ref, yaw_ref, out):
     """Fill ``out`` ("flat" or "full" length, :data:`OBS`) from the state, flat outputs and reference."""
     for i in range(3):
@@ -355,12 +355,12 @@ def observe_row(qpos, qvel, diag, ref, yaw_ref, out):
             out[i] = 0.0 if math.isnan(v) else (1e6 if v > 0 else -1e6)
 
 
-@K._inline
+@K.inline
 def _norm3(obs, start):
     return math.sqrt(obs[start] * obs[start] + obs[start + 1] * obs[start + 1] + obs[start + 2] * obs[start + 2])
 
 
-@K._jit
+@K.jit
 def score_row(qpos, qvel, obs, limits, weights, counters, term_on_sat, effort, terms):
     """Ending code (:data:`ENDINGS`), reward and tilt of one vehicle after an agent step.
 

@@ -9,9 +9,9 @@ theirs); a step of the batch is done in bulk, with the single env's own row func
   pass it through the one-step delay line, if the episode has one) and start the law's command
   row, write the env's state (time, qpos, qvel, rotor activations) and its law-array addresses
   into the thread's ``MjData``, then ``n_substeps`` times: the plant's effects of
-  :mod:`quad_env._plant` (wind and aerodynamic force, rotor-lag switching -- the functions
+  :mod:`quad_env.plant_kernels` (wind and aerodynamic force, rotor-lag switching -- the functions
   ``QuadEnv``'s plant calls) and ``mj_step`` called directly (the law runs as the native
-  ``mjcb_control`` of :mod:`quad_env._native`); read the state back, then flat outputs,
+  ``mjcb_control`` of :mod:`quad_env.native`); read the state back, then flat outputs,
   observation, termination and reward with :func:`quad_env.tasks.observe_row` and
   :func:`quad_env.tasks.score_row` -- the functions ``QuadEnv.step`` calls, so the same seeds give
   the same numbers as N single envs (``tests/test_vector.py``, every scenario kind). Dryden gusts
@@ -57,8 +57,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from quad_env import MAX_EPISODE_STEPS, _native, _plant
-from quad_env import _kernel as K
+from quad_env import MAX_EPISODE_STEPS, native, plant_kernels
+from quad_env import kernel as K
 from quad_env import program as P
 from quad_env.env import INFO_KEYS, QuadEnv, step_info
 from quad_env.layers import Linearized
@@ -140,7 +140,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             warnings.warn("QuadVectorEnv: the envs' law does not run as the native callback (unavailable with "
                           "this MuJoCo, or native=False); every env is stepped singly through QuadEnv.step "
                           "(same results, no batch speed)", RuntimeWarning, stacklevel=2)  # fmt: skip
-        self._callback = _native.callback() if self._native else None
+        self._callback = native.callback() if self._native else None
         self._c = P.shared_of(e0)
         # Envs whose batch rows are newer than their own MjData (brought up to date on demand).
         self._stale = np.zeros(n, dtype=bool)
@@ -163,7 +163,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
                 self._pool = cf.ThreadPoolExecutor(workers)  # native: this thread runs a share too
             chunks = np.array_split(np.arange(self.num_envs), self._threads)
             self._chunks = [c for c in chunks if len(c)]
-            off = _native.offsets()["time"]
+            off = native.offsets()["time"]
             self._a_qpos = np.array([e.data.qpos.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_qvel = np.array([e.data.qvel.ctypes.data for e in self._envs], dtype=np.uint64)
             self._a_time = np.array([e.data._address + off for e in self._envs], dtype=np.uint64)
@@ -348,7 +348,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         for _ in range(self.n_substeps):
             t_end = t_end + self._sim_dt
         self._references(idx, t_end)
-        for i in idx[r.plant[idx, _plant.R_KIND] == _plant.DRYDEN]:  # the gusts' normals, drawn in order
+        for i in idx[r.plant[idx, plant_kernels.R_KIND] == plant_kernels.DRYDEN]:  # the gusts' normals, drawn in order
             n = P.gust_draws(r.state[i, 0], self.n_substeps, r.plant[i], r.wind[i])
             r.normals[i, :n] = self._envs[i].np_random.standard_normal((n, 3))
         n_threads = len(self._thread_data)

@@ -266,8 +266,8 @@ def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
     """
     import numba
 
-    from quad_env import _kernel as K
-    from quad_env import _native
+    from quad_env import kernel as K
+    from quad_env import native
     from quad_env.env import QuadEnv
 
     env = QuadEnv()
@@ -297,7 +297,7 @@ def law_costs(n: int, rounds: int = 31) -> tuple[float, float]:
             mujoco.mj_step(env.model, env.data, steps)
         return (time.perf_counter() - t0) / steps * 1e6
 
-    cb = _native.callback()
+    cb = native.callback()
     timed(cb)
     diffs = [timed(cb) - timed(None) for _ in range(rounds)]
     return min(best), statistics.median(diffs)

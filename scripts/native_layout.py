@@ -1,4 +1,4 @@
-"""Print the ``struct mjData`` layout entry of :data:`quad_env._native.LAYOUTS` for a MuJoCo release.
+"""Print the ``struct mjData`` layout entry of :data:`quad_env.native.LAYOUTS` for a MuJoCo release.
 
     quad-env native-layout                       # the installed release's headers
     quad-env native-layout --include DIR --version 4.0.1   # another release's headers

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from quad_env import _kernel as K
 from quad_env import frames as F
+from quad_env import kernel as K
 from quad_env import linearization as L
 from quad_env.params import QuadParams
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import quad_env  # noqa: F401
-from quad_env import _native
+from quad_env import native
 from quad_env.env import INFO_KEYS, QuadEnv
 from quad_env.params import QuadParams
 from quad_env.physics import Physics
@@ -18,12 +18,12 @@ from quad_env.vector import QuadVectorEnv
 def test_native_offsets_are_the_tested_layout_and_verified():
     """The installed MuJoCo is a tested release: its layout is used, and every layout's fields lie
     inside its struct (the checks never read past sizeof(mjData))."""
-    off = _native.offsets()
-    assert off == {k: _native.LAYOUTS[mujoco.__version__][k] for k in _native.FIELDS}
-    for layout in _native.LAYOUTS.values():
-        assert all(layout[k] >= 0 and layout[k] + 8 <= layout["size"] for k in _native.FIELDS)
+    off = native.offsets()
+    assert off == {k: native.LAYOUTS[mujoco.__version__][k] for k in native.FIELDS}
+    for layout in native.LAYOUTS.values():
+        assert all(layout[k] >= 0 and layout[k] + 8 <= layout["size"] for k in native.FIELDS)
     for lag in (False, True):  # models with and without actuator states (different aliasing)
-        assert _native.verify(Physics(QuadParams(), 0.005, lag).data)
+        assert native.verify(Physics(QuadParams(), 0.005, lag).data)
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "hard"])
@@ -31,8 +31,8 @@ def test_native_and_python_callbacks_are_bit_identical(scenario):
     rng = np.random.default_rng(0)
     actions = (rng.uniform(-1, 1, (150, 3)) * [30, 30, 3]).astype(np.float32)
     runs = []
-    for native in (True, False):
-        env = QuadEnv(scenario=scenario, layer_options={"native": native})
+    for use_native in (True, False):
+        env = QuadEnv(scenario=scenario, layer_options={"native": use_native})
         out = [env.reset(seed=4)[0]]
         for a in actions:
             obs, r, terminated, _, _ = env.step(a)
@@ -53,7 +53,7 @@ def test_pyproject_admits_exactly_the_tested_mujoco_releases():
 
     deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
     (spec,) = [Requirement(d).specifier for d in deps["dependencies"] if Requirement(d).name == "mujoco"]
-    assert all(v in spec for v in _native.LAYOUTS), (spec, sorted(_native.LAYOUTS))
+    assert all(v in spec for v in native.LAYOUTS), (spec, sorted(native.LAYOUTS))
     assert mujoco.__version__ in spec
 
 
@@ -240,3 +240,35 @@ def test_next_step_autoreset_is_the_same_stream_and_takes_gymnasium_wrappers():
     assert lengths and all(5 < x < 120 for x in lengths)
     with pytest.raises(ValueError, match="autoreset_mode"):
         QuadVectorEnv(num_envs=1, autoreset_mode="Sometimes")
+
+
+def test_a_scenario_defined_here_runs_in_the_vector_env_unchanged():
+    """A new scenario is one Scenario subclass: it runs in the batched env as in N single envs,
+    bit for bit, with no change to the vector env (here: heavier, laggier, in a side wind)."""
+    from quad_env.plant import WindModel
+    from quad_env.scenarios import Scenario
+
+    class HeavyCrosswind(Scenario):
+        name = "heavy_crosswind"
+        needs_motor_lag = True
+
+        def apply(self, rng, fx):
+            fx.mass_scale *= 1.15
+            fx.motor_lag = (0.02, 0.04)
+            fx.winds.append(WindModel("dryden", 5.0, 0.5 * np.pi, rng))
+
+    n = 3
+    venv = QuadVectorEnv(n, scenario=HeavyCrosswind(), start="reference")
+    singles = [QuadEnv(scenario=HeavyCrosswind(), start="reference") for _ in range(n)]
+    vobs, _ = venv.reset(seed=7)
+    np.testing.assert_array_equal(vobs, np.array([e.reset(seed=7 + i)[0] for i, e in enumerate(singles)]))
+    rng = np.random.default_rng(2)
+    for _ in range(60):
+        a = (rng.uniform(-1, 1, (n, 3)) * (30, 30, 3)).astype(np.float32)
+        vobs, vrew, vterm, _, _ = venv.step(a)
+        for i, e in enumerate(singles):
+            obs, r, term, _, _ = e.step(a[i])
+            if term:
+                obs, _ = e.reset()
+            np.testing.assert_array_equal(vobs[i], obs)
+            assert vrew[i] == r

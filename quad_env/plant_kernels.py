@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from quad_env._kernel import _inline, _jit
+from quad_env.kernel import inline, jit
 
 (R_AERO, R_DX, R_DY, R_DZ, R_CX, R_CY, R_CZ, R_KIND, R_SPEED, R_DIRX, R_DIRY, R_DIRZ, R_PHASE, R_SIGU, R_SIGV,
  R_SIGW, R_TAUU, R_TAUV, R_TAUW, R_LAG, R_RISE, R_FALL, R_AMP, R_OMEGA) = range(24)  # fmt: skip
@@ -39,13 +39,13 @@ DRYDEN = 3.0
 N_DYNPRM = 10
 
 
-@_inline
+@inline
 def needs_draw(t, row, ws):
     """True when the wind at time t advances the Dryden gust (and so consumes three normals)."""
     return row[R_KIND] == DRYDEN and t - ws[3] > 0.0
 
 
-@_inline
+@inline
 def wind_velocity(t, row, ws, z, out):
     """Wind velocity at time t [m/s, world] into ``out``; a Dryden gust advances from its last
     update by exact discretisation of its first-order Gauss-Markov model with the normals ``z``."""
@@ -72,7 +72,7 @@ def wind_velocity(t, row, ws, z, out):
         out[2] = speed * dz + gu * dz + gw
 
 
-@_inline
+@inline
 def aero_force(t, row, ws, z, qvel, force, wind):
     """Scenario force before a physics step: D w - c ||v - w|| (v - w) [N, world] into
     ``force[0:3]`` (``wind``: 3 scratch cells, left holding the wind)."""
@@ -84,7 +84,7 @@ def aero_force(t, row, ws, z, qvel, force, wind):
     force[2] = row[R_DZ] * wind[2] - row[R_CZ] * n * rz
 
 
-@_inline
+@inline
 def lag_switch(row, ctrl, act, dynprm, stride):
     """Rise or fall time constant per rotor from the sign of (command - thrust): ``dynprm[k *
     stride]`` is rotor k's first dynamics parameter (MuJoCo's ``actuator_dynprm`` row-major)."""
@@ -92,13 +92,13 @@ def lag_switch(row, ctrl, act, dynprm, stride):
         dynprm[k * stride] = row[R_RISE] if ctrl[k] > act[k] else row[R_FALL]
 
 
-@_jit
+@jit
 def wind_at(t, row, ws, z, out):
     """:func:`wind_velocity` as a Python-callable entry point."""
     wind_velocity(t, row, ws, z, out)
 
 
-@_jit
+@jit
 def before_substep(t, row, ws, z, qvel, force, wind, ctrl, act, dynprm):
     """What a single env's plant does before one physics step: the aerodynamic force (if any)
     and the rotor-lag switching (if any). ``dynprm``: the model's ``actuator_dynprm`` flattened."""

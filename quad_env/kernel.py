@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from quad_env import frames
-from quad_env._jitcache import CACHE
+from quad_env.jitcache import CACHE
 from quad_env.params import QuadParams
 
 # cmd layout (world frame): v_x, v_y, the v_z filter state (v_f, v_f') at t0, the commanded
@@ -45,16 +45,16 @@ REASON_OK, REASON_TILT, REASON_THRUST, REASON_NONFINITE = 0, 1, 2, 3
 REASON_NAMES = {REASON_TILT: "singular_tilt", REASON_THRUST: "singular_thrust", REASON_NONFINITE: "nonfinite"}
 
 # IEEE semantics (x / 0 -> inf, not an exception): singular states are detected on the result.
-# ``_jit`` compiles the entry points; ``_inline`` the helpers, which Numba inlines into each entry
+# ``jit`` compiles the entry points; ``inline`` the helpers, which Numba inlines into each entry
 # point so that it is one function: a call boundary passing arrays costs reference counting
 # (a large share of one evaluation of the law; README, "Speed").
-_jit = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy")
-_inline = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy", inline="always")
-_vec = _inline(frames.vec_s)
-_quat = _inline(frames.quat_mj_to_paper_s)
+jit = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy")
+inline = numba.njit(cache=CACHE, fastmath=False, nogil=True, error_model="numpy", inline="always")
+_vec = inline(frames.vec_s)
+_quat = inline(frames.quat_mj_to_paper_s)
 
 
-@_inline
+@inline
 def tilt(qpos):
     """Angle [rad] between the body's +z axis and the world's +z, from the MuJoCo pose (x, y, z,
     w, qx, qy, qz): cos = 1 - 2 (qx^2 + qy^2). The one formula the env's info, its termination and
@@ -85,7 +85,7 @@ def pack_params(p: QuadParams, max_tilt: float, min_thrust: float, yaw_gains: tu
     return prm
 
 
-@_inline
+@inline
 def _split(qpos, qvel):
     """Paper-frame split (12)-(16) and thrust-axis rates (18)-(20) from MuJoCo state."""
     q1, q2, q3, q4 = _quat(qpos[3], qpos[4], qpos[5], qpos[6])
@@ -105,7 +105,7 @@ def _split(qpos, qvel):
     return qx, qy, qp, qz, qw, qxd, qyd, c, s, wx, wy, wz, wtx, wty, wtz
 
 
-@_inline
+@inline
 def _thrust_axis(qx, qy, qp, qxd, qyd):
     """gamma, q_p', the horizontal thrust-direction factors a_1 = -2 q_y q_p, a_2 = 2 q_x q_p, their
     rates and gamma': the kinematics the law's first stage and the flat outputs share."""
@@ -118,7 +118,7 @@ def _thrust_axis(qx, qy, qp, qxd, qyd):
     return gamma, qpd, a1, a2, a1d, a2d, gd
 
 
-@_inline
+@inline
 def _horizontal(prm, vxn, vyn, a1, a2, a1d, a2d, S, Sd):
     """x'', y'' and x''', y''' (NED) of model (25) for the thrust S and its rate S'."""
     m, dx, dy = prm[P_M], prm[P_DX], prm[P_DY]
@@ -129,7 +129,7 @@ def _horizontal(prm, vxn, vyn, a1, a2, a1d, a2d, S, Sd):
     return ax, ay, jx, jy
 
 
-@_jit
+@jit
 def flat_outputs(qpos, qvel, thrust, thrust_rate, prm, diag):
     """Flat-output derivatives x'', x''' (world) for a given total thrust S and rate S'.
 
@@ -155,7 +155,7 @@ def flat_outputs(qpos, qvel, thrust, thrust_rate, prm, diag):
     diag[D_YAWRATE] = -(wz - wtz)
 
 
-@_inline
+@inline
 def vz_profile(t, cmd):
     """World-frame z'' demand v_f and its derivatives v_f', v_f'' at time t.
 
@@ -175,7 +175,7 @@ def vz_profile(t, cmd):
     return v1 + e, ed, -w * w * e - 2.0 * w * ed
 
 
-@_inline
+@inline
 def clip_row(action, low, high, out):
     """``out`` = ``action`` clipped to [low, high] entry by entry; returns how many were clipped.
     The first thing of every agent step, in ``QuadEnv`` (``ActionLayer.check``) and the vector env."""
@@ -189,7 +189,7 @@ def clip_row(action, low, high, out):
     return n
 
 
-@_inline
+@inline
 def delay_row(line, action, out):
     """One step of a delay line of ``len(line)`` agent steps (rows oldest first): ``out`` = the
     oldest row, the others move up one, ``action`` becomes the newest."""
@@ -201,7 +201,7 @@ def delay_row(line, action, out):
         line[d - 1, k] = action[k]
 
 
-@_inline
+@inline
 def start_command(t, cmd, action, n_act):
     """Start the law's command row at time t with the action that acts now: the v_z filter's state
     at t, then v held from t (yaw feedforward from the 4th entry where there is one)."""
@@ -212,7 +212,7 @@ def start_command(t, cmd, action, n_act):
     cmd[C_VYAW] = action[3] if n_act > 3 else 0.0
 
 
-@_jit
+@jit
 def law(t, qpos, qvel, cmd, prm, ctrl, diag):
     """Evaluate the linearising law at time t and write saturated rotor thrusts into ``ctrl``.
 
@@ -222,14 +222,14 @@ def law(t, qpos, qvel, cmd, prm, ctrl, diag):
     return _law(t, qpos, qvel, cmd, prm, ctrl, diag)
 
 
-@_inline
+@inline
 def _law(t, qpos, qvel, cmd, prm, ctrl, diag):
     """:func:`law`, inlined into the compiled callers."""
     vz_w, vzd_w, vzdd_w = vz_profile(t, cmd)
     return law_core(qpos, qvel, cmd[C_VX], cmd[C_VY], vz_w, vzd_w, vzdd_w, cmd[C_YAW], cmd[C_VYAW], prm, ctrl, diag)
 
 
-@_inline
+@inline
 def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm, ctrl, diag):
     """The law for explicit world-frame v = (v_x, v_y, v_z), v_z', v_z'', yaw reference and yaw
     acceleration feedforward. See :func:`law`."""
@@ -355,13 +355,13 @@ K_EVAL, K_SAT, K_BAD, K_FIRST_BAD = range(4)
 N_COUNT = 4
 
 
-@_jit
+@jit
 def law_stage(t, qpos, qvel, cmd, prm, ctrl, diag, counters):
     """:func:`law` as called at an RK4 stage: also accumulates ``counters`` (``K_*``)."""
     _count(_law(t, qpos, qvel, cmd, prm, ctrl, diag), diag, counters)
 
 
-@_inline
+@inline
 def _count(ok, diag, counters):
     counters[K_EVAL] += 1.0
     counters[K_SAT] += diag[D_SAT]
@@ -371,7 +371,7 @@ def _count(ok, diag, counters):
         counters[K_BAD] += 1.0
 
 
-@_jit
+@jit
 def error_law_stage(qpos, qvel, ref, gains, yaw_ref, dv, prm, ctrl, diag, counters):
     """The paper's linear error laws (30), (32), (33) evaluated inside the exact loop.
 

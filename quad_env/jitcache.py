@@ -2,8 +2,8 @@
 
 Numba validates a cached function against its own source file only, but the machine code of a
 compiled caller contains the compiled functions it calls from other files: the law of
-``_kernel.py`` is inlined into the vector env's passes in ``vector.py`` and the row kernels of
-``tasks.py``. After an edit or an upgrade that changes ``_kernel.py`` alone, ``vector.py``'s cache
+``kernel.py`` is inlined into the vector env's passes in ``vector.py`` and the row kernels of
+``tasks.py``. After an edit or an upgrade that changes ``kernel.py`` alone, ``vector.py``'s cache
 would still load -- with the old law in it (seen here: a one-ulp thrust mismatch between the
 vector env and the single env, from a stale cache). :func:`install` makes the stamp of every cached
 function defined in this package a hash of all the package's compiled sources, so a change to any
@@ -17,16 +17,16 @@ import functools
 import hashlib
 from pathlib import Path
 
-_PKG = Path(__file__).resolve().parent
+PKG = Path(__file__).resolve().parent
 #: The package's files that define or feed compiled code (helpers are inlined across them).
 SOURCES = (
-    "_kernel.py",
+    "kernel.py",
     "frames.py",
     "tasks.py",
     "program.py",
     "vector.py",
-    "_native.py",
-    "_plant.py",
+    "native.py",
+    "plant_kernels.py",
     "layers.py",
     "references.py",
 )
@@ -38,13 +38,13 @@ def package_stamp() -> bytes:
     h = hashlib.sha256()
     for name in SOURCES:
         h.update(name.encode())
-        h.update((_PKG / name).read_bytes())
+        h.update((PKG / name).read_bytes())
     return h.digest()
 
 
 def _inside(py_file: str) -> bool:
     try:
-        return Path(py_file).resolve().parent == _PKG
+        return Path(py_file).resolve().parent == PKG
     except OSError:
         return False
 

@@ -31,14 +31,14 @@ from llvmlite import ir
 from numba import carray, types
 from numba.extending import intrinsic
 
-from quad_env import _kernel as K
+from quad_env import kernel as K
 from quad_env.physics import installed_control
 
 N_USERDATA = 4  # addresses of cmd, prm, diag, counters
 
 
 @intrinsic
-def _addr(typingctx, p):
+def addr(typingctx, p):
     sig = types.uint64(types.voidptr)
 
     def codegen(context, builder, signature, args):
@@ -48,7 +48,7 @@ def _addr(typingctx, p):
 
 
 @intrinsic
-def _load_u64(typingctx, addr):
+def load_u64(typingctx, addr):
     sig = types.uint64(types.uint64)
 
     def codegen(context, builder, signature, args):
@@ -71,7 +71,7 @@ def store_u64(typingctx, addr, value):
 
 
 @intrinsic
-def _f64_ptr(typingctx, addr):
+def f64_ptr(typingctx, addr):
     sig = types.CPointer(types.float64)(types.uint64)
 
     def codegen(context, builder, signature, args):
@@ -81,7 +81,7 @@ def _f64_ptr(typingctx, addr):
 
 
 @intrinsic
-def _call_vv(typingctx, fn, a, b):
+def call_vv(typingctx, fn, a, b):
     """Call the C function ``void fn(void*, void*)`` at address ``fn`` (e.g. ``mj_step(m, d)``)."""
     sig = types.void(types.uint64, types.uint64, types.uint64)
 
@@ -171,16 +171,16 @@ def _compiled():
 
     @numba.cfunc(types.void(types.voidptr, types.voidptr), error_model="numpy")
     def control(m, d):
-        base = _addr(d)
-        t = carray(_f64_ptr(base + o_time), 1)[0]
-        qpos = carray(_f64_ptr(_load_u64(base + o_qpos)), 7)
-        qvel = carray(_f64_ptr(_load_u64(base + o_qvel)), 6)
-        ctrl = carray(_f64_ptr(_load_u64(base + o_ctrl)), 4)
-        ud = carray(_f64_ptr(_load_u64(base + o_ud)), 4)
-        cmd = carray(_f64_ptr(np.uint64(ud[0])), n_cmd)
-        prm = carray(_f64_ptr(np.uint64(ud[1])), n_prm)
-        diag = carray(_f64_ptr(np.uint64(ud[2])), n_diag)
-        counters = carray(_f64_ptr(np.uint64(ud[3])), n_count)
+        base = addr(d)
+        t = carray(f64_ptr(base + o_time), 1)[0]
+        qpos = carray(f64_ptr(load_u64(base + o_qpos)), 7)
+        qvel = carray(f64_ptr(load_u64(base + o_qvel)), 6)
+        ctrl = carray(f64_ptr(load_u64(base + o_ctrl)), 4)
+        ud = carray(f64_ptr(load_u64(base + o_ud)), 4)
+        cmd = carray(f64_ptr(np.uint64(ud[0])), n_cmd)
+        prm = carray(f64_ptr(np.uint64(ud[1])), n_prm)
+        diag = carray(f64_ptr(np.uint64(ud[2])), n_diag)
+        counters = carray(f64_ptr(np.uint64(ud[3])), n_count)
         law_stage(t, qpos, qvel, cmd, prm, ctrl, diag, counters)
 
     return control
@@ -210,7 +210,7 @@ def attach(data: mujoco.MjData, cmd: np.ndarray, prm: np.ndarray, diag: np.ndarr
 def mj_step_address() -> int | None:
     """Address of ``mj_step`` in the MuJoCo library these bindings use (None if not found).
 
-    Compiled code calls it directly (:func:`_call_vv`), so the vector env can step and evaluate
+    Compiled code calls it directly (:func:`call_vv`), so the vector env can step and evaluate
     its envs in one GIL-free compiled loop per thread. It must be the very library the bindings
     loaded, or ``mjcb_control`` (a global of that library) would not be the one the bindings set:
     the check sets a callback through the bindings and reads it back through this handle.
