@@ -5,7 +5,7 @@ numpy operations per step (no Python per env). Episodes are reported in ``info["
 SB3's ``Monitor``, a finished episode's last observation is ``info["terminal_observation"]``
 (with ``TimeLimit.truncated``) and its termination reason ``info["termination_reason"]``, as SB3
 and the training callbacks expect. The per-env info dicts carry only those keys; the whole step's
-info arrays (the keys of :data:`quad_env.env.INFO_KEYS`) are :attr:`QuadSB3VecEnv.batch_info`,
+info arrays (the keys of :data:`quad_env.info.INFO_KEYS`) are :attr:`QuadSB3VecEnv.batch_info`,
 which :mod:`agents.train`'s logger reads as arrays.
 """
 

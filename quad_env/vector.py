@@ -60,7 +60,8 @@ from gymnasium.vector.utils import batch_space
 from quad_env import MAX_EPISODE_STEPS, native, plant_kernels
 from quad_env import kernel as K
 from quad_env import program as P
-from quad_env.env import INFO_KEYS, QuadEnv, step_info
+from quad_env.env import QuadEnv
+from quad_env.info import INFO_KEYS, step_info
 from quad_env.layers import Linearized
 from quad_env.physics import installed_control
 from quad_env.references import Reference

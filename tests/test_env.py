@@ -415,7 +415,7 @@ def test_the_compiled_step_equals_the_python_step_bit_for_bit(scenario):
     one) where it can; its twin stepped through Python gives the same observation, reward,
     ending and every info value, bit for bit, across resets and a state written into the MjData
     between steps (the env's own data is the truth)."""
-    from quad_env.env import INFO_KEYS
+    from quad_env.info import INFO_KEYS
 
     compiled, python = QuadEnv(scenario=scenario, start="reference"), QuadEnv(scenario=scenario, start="reference")
     python.release_program()

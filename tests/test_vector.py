@@ -9,7 +9,8 @@ import pytest
 
 import quad_env  # noqa: F401
 from quad_env import native
-from quad_env.env import INFO_KEYS, QuadEnv
+from quad_env.env import QuadEnv
+from quad_env.info import INFO_KEYS
 from quad_env.params import QuadParams
 from quad_env.physics import Physics
 from quad_env.vector import QuadVectorEnv
