@@ -230,6 +230,55 @@ def _law(t, qpos, qvel, cmd, prm, ctrl, diag):
 
 
 @inline
+def _rotor_outputs(S, gamma, wdx, wdy, wdz, wx, wy, wz, prm, ctrl):
+    """Torques from Euler's equation (23), rotor thrusts from the mixer inverse of (2)-(5), the
+    envelope's checks and the rotors' limits: (reason, saturated) with ``ctrl`` written (the
+    finite fallback outside the envelope)."""
+    # Euler (23): M = J w' + w x (J w).
+    Jx, Jy, Jz = prm[P_JX], prm[P_JY], prm[P_JZ]
+    Mx = Jx * wdx + (Jz - Jy) * wy * wz
+    My = Jy * wdy + (Jx - Jz) * wz * wx
+    Mz = Jz * wdz + (Jy - Jx) * wx * wy
+    # Mixer inverse of (2)-(5).
+    L, cc = prm[P_L], prm[P_C]
+    A = 0.5 * (S - Mz / cc)  # F1 + F3
+    Bs = 0.5 * (S + Mz / cc)  # F2 + F4
+    F1 = 0.5 * (A + My / L)
+    F3 = 0.5 * (A - My / L)
+    F2 = 0.5 * (Bs + Mx / L)
+    F4 = 0.5 * (Bs - Mx / L)
+
+    reason = REASON_OK
+    if not (gamma < prm[P_GAMMA_MAX]):
+        reason = REASON_TILT
+    elif not (prm[P_SMIN] < S):
+        reason = REASON_THRUST
+    elif not (math.isfinite(F1) and math.isfinite(F2) and math.isfinite(F3) and math.isfinite(F4)):
+        reason = REASON_NONFINITE
+    fmin, fmax = prm[P_FMIN], prm[P_FMAX]
+    sat = 0.0
+    if reason == REASON_OK:
+        F = (F1, F2, F3, F4)
+        for i in range(4):
+            f = F[i]
+            if f < fmin:
+                f = fmin
+                sat = 1.0
+            elif f > fmax:
+                f = fmax
+                sat = 1.0
+            ctrl[i] = f
+    else:
+        # Outside the envelope: a finite fallback (equal share of a clipped S, no torque); the
+        # env ends the episode after this physics step.
+        f = 0.25 * S if math.isfinite(S) else 0.0
+        f = min(max(f, fmin), fmax)
+        for i in range(4):
+            ctrl[i] = f
+    return reason, sat
+
+
+@inline
 def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm, ctrl, diag):
     """The law for explicit world-frame v = (v_x, v_y, v_z), v_z', v_z'', yaw reference and yaw
     acceleration feedforward. See :func:`law`."""
@@ -292,47 +341,7 @@ def law_core(qpos, qvel, vx_w, vy_w, vz_w, vzd_w, vzdd_w, yaw_ref, yaw_acc, prm,
     v_phi = -prm[P_KP_YAW] * err - prm[P_KD_YAW] * phid - yaw_acc
     wtzd = (qyd * wtx + qy * wtdx - qxd * wty - qx * wtdy - wtz * qpd) / qp
     wdz = v_phi + wtzd
-    # Euler (23): M = J w' + w x (J w).
-    Jx, Jy, Jz = prm[P_JX], prm[P_JY], prm[P_JZ]
-    Mx = Jx * wdx + (Jz - Jy) * wy * wz
-    My = Jy * wdy + (Jx - Jz) * wz * wx
-    Mz = Jz * wdz + (Jy - Jx) * wx * wy
-    # Mixer inverse of (2)-(5).
-    L, cc = prm[P_L], prm[P_C]
-    A = 0.5 * (S - Mz / cc)  # F1 + F3
-    Bs = 0.5 * (S + Mz / cc)  # F2 + F4
-    F1 = 0.5 * (A + My / L)
-    F3 = 0.5 * (A - My / L)
-    F2 = 0.5 * (Bs + Mx / L)
-    F4 = 0.5 * (Bs - Mx / L)
-
-    reason = REASON_OK
-    if not (gamma < prm[P_GAMMA_MAX]):
-        reason = REASON_TILT
-    elif not (prm[P_SMIN] < S):
-        reason = REASON_THRUST
-    elif not (math.isfinite(F1) and math.isfinite(F2) and math.isfinite(F3) and math.isfinite(F4)):
-        reason = REASON_NONFINITE
-    fmin, fmax = prm[P_FMIN], prm[P_FMAX]
-    sat = 0.0
-    if reason == REASON_OK:
-        F = (F1, F2, F3, F4)
-        for i in range(4):
-            f = F[i]
-            if f < fmin:
-                f = fmin
-                sat = 1.0
-            elif f > fmax:
-                f = fmax
-                sat = 1.0
-            ctrl[i] = f
-    else:
-        # Outside the envelope: a finite fallback (equal share of a clipped S, no torque); the
-        # env ends the episode after this physics step.
-        f = 0.25 * S if math.isfinite(S) else 0.0
-        f = min(max(f, fmin), fmax)
-        for i in range(4):
-            ctrl[i] = f
+    reason, sat = _rotor_outputs(S, gamma, wdx, wdy, wdz, wx, wy, wz, prm, ctrl)
     diag[D_S] = S
     diag[D_SDOT] = Sd
     diag[D_GAMMA] = gamma
