@@ -252,8 +252,12 @@ class TrainConfig:
 
     @classmethod
     def from_file(cls, path: str | Path, **overrides: Any) -> TrainConfig:
-        """The config in a YAML file (:meth:`from_dict`), with ``overrides`` applied."""
-        return cls.from_dict(yaml.safe_load(Path(path).read_text()), **overrides)
+        """The config in a YAML file (:meth:`from_dict`), with ``overrides`` applied. A recorded
+        experiment (``experiments/agents/*.yaml``) is its kind and the settings it changes, plus
+        its ``result`` row (what it measured: :mod:`agents.records`), which is not a setting."""
+        fields = yaml.safe_load(Path(path).read_text())
+        fields.pop("result", None)
+        return cls.from_dict(fields, **overrides)
 
 
 def apply_override(fields: dict[str, Any], assignment: str) -> None:

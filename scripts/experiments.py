@@ -3,13 +3,14 @@
     quad-env experiments experiments/agents/direct-odd.yaml --seeds 5 --jobs 2
     quad-env experiments experiments/agents/residual-linear.yaml --timesteps 3000000 --set ppo.learning_rate=1e-3
     quad-env experiments --list
+    quad-env experiments --table        # what each recorded configuration measured (docs/agents.md)
 
-A configuration is a resolved :class:`agents.config.TrainConfig` in a YAML file
-(the recorded ones: ``experiments/agents/`` of the repository; ``train --config FILE`` trains
-the same). ``--set key=value`` changes one more
-thing (YAML value; ``ppo.`` and ``env_kwargs.`` reach into those mappings). Each training seed is
-evaluated on the fixed evaluation seeds -- direct agents on the nominal figure-8, residual ones on
-the headline suite, unless ``--scenarios`` says otherwise -- and appended to
+A configuration is a :class:`agents.config.TrainConfig` in a YAML file: an agent kind and the
+settings it changes, and for a recorded one (``experiments/agents/`` of the repository) the
+``result`` row of what it measured (agents.records); ``train --config FILE`` trains the same.
+``--set key=value`` changes one more thing (YAML value; ``ppo.`` and ``env_kwargs.`` reach into
+those mappings). Each training seed is evaluated on the fixed evaluation seeds -- direct agents
+on the nominal figure-8, residual ones on the headline suite, unless ``--scenarios`` says otherwise -- and appended to
 ``<runs-dir>/experiments/<name>.jsonl``; the row printed at the end is the one the docs record.
 """
 
@@ -119,6 +120,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = parser(__doc__)
     ap.add_argument("config", nargs="?", help=f"a configuration file ({EXPERIMENTS}/*.yaml)")
     ap.add_argument("--list", action="store_true", help="list the recorded configurations and exit")
+    ap.add_argument("--table", action="store_true", help="print the recorded configurations' results and exit")
     ap.add_argument("--seeds", type=int, default=1, help="training seeds")
     ap.add_argument("--first-seed", type=int, default=0, help="training seed of the first run")
     ap.add_argument("--timesteps", type=int, default=None, help="PPO timesteps (default: the file's)")
@@ -131,11 +133,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="one more override (YAML value)")
     args = ap.parse_args(argv)
-    if args.list or not args.config:
+    if args.list or args.table or not args.config:
         if not EXPERIMENTS.is_dir():
             ap.error(f"no {EXPERIMENTS}/ here: the recorded configurations are a folder of the repository's root")
-        for p in sorted(EXPERIMENTS.glob("*.yaml")):
-            print(p)
+        from agents.records import experiment_table
+
+        files = sorted(EXPERIMENTS.glob("*.yaml"))
+        print(experiment_table(files) if args.table else "\n".join(map(str, files)))
         return
     check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
     if not Path(args.config).is_file():

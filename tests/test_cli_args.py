@@ -65,6 +65,26 @@ def test_every_recorded_experiment_loads_and_validates(path):
     assert config.kind in ("residual", "residual_general", "direct", "direct_randomized")
 
 
+def test_a_recorded_experiment_is_its_kind_and_what_it_changes_plus_its_result():
+    """Each recorded file names its kind and only the settings it changes from the kind's resolved
+    setting (so a new setting of the kinds touches none of them), and carries its result row;
+    ``quad-env experiments --table`` is built from those rows, one per file."""
+    from agents.config import TrainConfig, resolve
+    from agents.records import RESULT_COLUMNS, experiment_result, experiment_table
+
+    for path in EXPERIMENTS:
+        fields = yaml.safe_load(path.read_text())
+        kind = resolve(TrainConfig(kind=fields["kind"])).to_dict()
+        same = [k for k, v in fields.items() if k not in ("kind", "ppo", "result") and kind.get(k) == v]
+        assert not same, (path.name, same)  # nothing restated that the kind already says
+        same_ppo = [k for k, v in (fields.get("ppo") or {}).items() if kind["ppo"].get(k) == v]
+        assert not same_ppo, (path.name, same_ppo)
+        assert set(experiment_result(path)) == set(RESULT_COLUMNS)
+    table = experiment_table(EXPERIMENTS).splitlines()
+    assert len(table) == 2 + len(EXPERIMENTS)
+    assert all(f"| `{p.stem}` |" in "\n".join(table) for p in EXPERIMENTS)
+
+
 def test_the_archive_is_outside_the_packages():
     """The recorded experiments live in experiments/, not in a package: agents/ ships no YAML but
     its hyperparameter files."""

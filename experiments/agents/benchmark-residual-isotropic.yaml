@@ -1,57 +1,29 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/benchmark-residual-isotropic.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-residual-isotropic.yaml --seeds 5
-env_id: quad_env/Track-v1
 kind: residual
-actor: isotropic
+env_id: quad_env/Track-v1
 scenario: randomized
-reference: figure8
-total_timesteps: 2000000
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
 residual_scale:
 - 576.0
 - 576.0
 - 8.0
-integral: true
 observer_taus:
 - 1.5
 estimate_differences: false
-actor_net: []
-history: 0
-actor_init: zero
 base: linear_error
 residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
 guard: false
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  use_sde: false
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
 log_std_init: -1.5
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+ppo:
+  use_sde: false
+result:
+  what: one x/y + one z gain, 1.5 s
+  base: law
+  seeds: '5'
+  nominal: '0.03'
+  hard: 60.1 ± 0.8 (5/50 failed)
+  result: lost to gSDE on two estimates (wind 3× worse)

@@ -1,21 +1,15 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/benchmark-residual-scheduled.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-residual-scheduled.yaml --seeds 5
-env_id: quad_env/Track-v1
 kind: residual
+env_id: quad_env/Track-v1
 actor: scheduled
 scenario: randomized
-reference: figure8
-total_timesteps: 2000000
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
 residual_scale:
 - 576.0
 - 576.0
 - 8.0
-integral: true
 observer_taus:
 - 0.5
 - 1.5
@@ -24,37 +18,18 @@ actor_net:
 - 64
 - 64
 history: 4
-actor_init: zero
 base: linear_error
 residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
 guard: false
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  use_sde: false
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
 log_std_init: -1.5
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+ppo:
+  use_sde: false
+result:
+  what: gain-scheduled MLP 64×64, 4-step history
+  base: law
+  seeds: '5'
+  nominal: '0.03'
+  hard: 119.1 ± 49.0 (24 % failed)
+  result: scheduled gains crash in wind

@@ -1,54 +1,15 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/direct-isotropic.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-isotropic.yaml --seeds 5
-env_id: quad_env/Track-v1
 kind: direct
-actor: odd_isotropic
-scenario: nominal
-reference: figure8
-total_timesteps: 3000000
-seed: 0
-n_envs: 512
-vec_env: quad
-env_threads: 2
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-integral: false
-observer_taus: []
-estimate_differences: false
-actor_net: []
-history: 0
-actor_init: zero
-base: linear_error
-residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: false
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.01
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
-log_std_init: -1.5
+env_id: quad_env/Track-v1
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+result:
+  what: odd isotropic actor, N 512, bonus 0.01 (Track-v1)
+  base: –
+  seeds: '5'
+  nominal: 1.79 ± 1.76
+  hard: –
+  result: '`direct-nominal` on Track-v1'

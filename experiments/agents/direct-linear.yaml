@@ -1,54 +1,23 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/direct-linear.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-linear.yaml --seeds 5
-env_id: quad_env/Track-v1
 kind: direct
+env_id: quad_env/Track-v1
 actor: all
-scenario: nominal
-reference: figure8
-total_timesteps: 3000000
-seed: 0
+total_timesteps: 3006464
 n_envs: 256
-vec_env: quad
-env_threads: 2
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-integral: false
-observer_taus: []
-estimate_differences: false
-actor_net: []
-history: 0
-actor_init: zero
-base: linear_error
-residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: false
-privileged_critic: false
-env_kwargs: {}
+eval_freq: 0
+checkpoint_freq: 0
 ppo:
-  n_steps: 32
   batch_size: 8192
   n_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.95
   learning_rate: 0.0003
-  clip_range: 0.2
   ent_coef: 0.005
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
-log_std_init: -1.5
-eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
-checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+result:
+  what: linear actor with bias, lr 3e-4, one 8192 batch × 4 epochs
+  base: –
+  seeds: '1'
+  nominal: 254 (10/10 failed)
+  hard: –
+  result: '4 Adam steps/rollout: weights cannot move; diverged'

@@ -1,54 +1,20 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/direct-odd-hover.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-odd-hover.yaml --seeds 5
-env_id: quad_env/Hover-v1
 kind: direct
+env_id: quad_env/Hover-v1
 actor: odd
-scenario: nominal
-reference: figure8
-total_timesteps: 3000000
-seed: 0
+total_timesteps: 3006464
 n_envs: 256
-vec_env: quad
-env_threads: 2
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-integral: false
-observer_taus: []
-estimate_differences: false
-actor_net: []
-history: 0
-actor_init: zero
-base: linear_error
-residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: false
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.005
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
-log_std_init: -1.5
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+ppo:
+  ent_coef: 0.005
+result:
+  what: '`direct-odd` on Hover-v1'
+  base: –
+  seeds: '5'
+  nominal: 1.6 ± 0.7 (Hover)
+  hard: –
+  result: superseded by `direct-isotropic-hover` (1.1 ± 0.5)

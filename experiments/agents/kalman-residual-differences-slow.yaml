@@ -1,59 +1,19 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/kalman-residual-differences-slow.yaml
 # Train and evaluate: quad-env experiments experiments/agents/kalman-residual-differences-slow.yaml --seeds 5
-env_id: quad_env/Track-v2
 kind: residual
-actor: isotropic
-scenario: randomized_sparse
-reference: figure8
 total_timesteps: 507904
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
-residual_scale:
-- 100.0
-- 100.0
-- 8.0
-integral: true
 observer_taus:
 - 0.1
 - 0.3
 - 1.5
-estimate_differences: true
-actor_net: []
-history: 0
-actor_init: zero
-base: kalman_adaptive
-residual_penalty: 1.0
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: true
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  use_sde: true
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
-log_std_init: -2.0
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+result:
+  what: differences against a 1.5 s estimate, 500k
+  base: bank
+  seeds: '1'
+  nominal: '0.01'
+  hard: '11.8'
+  result: steady wind 0.27

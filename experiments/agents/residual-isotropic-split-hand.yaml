@@ -1,58 +1,31 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/residual-isotropic-split-hand.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-isotropic-split-hand.yaml --seeds 5
-env_id: quad_env/Track-v1
 kind: residual
-actor: isotropic
+env_id: quad_env/Track-v1
 scenario: randomized
-reference: figure8
-total_timesteps: 2000000
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
 residual_scale:
 - 576.0
 - 576.0
 - 8.0
-integral: true
 observer_taus:
 - 0.5
 - 1.5
 estimate_differences: false
-actor_net: []
-history: 0
 actor_init: hand_split
 base: linear_error
 residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
 guard: false
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  use_sde: false
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
 log_std_init: -2.5
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+ppo:
+  use_sde: false
+result:
+  what: '`residual-isotropic-two` started at the split observer, log σ₀ −2.5'
+  base: law
+  seeds: '1'
+  nominal: '0.03'
+  hard: 78.9 (2/10 failed)
+  result: z gain rises above 1, loses `hard` seeds (7/100)

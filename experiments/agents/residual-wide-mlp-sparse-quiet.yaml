@@ -1,21 +1,9 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/residual-wide-mlp-sparse-quiet.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-mlp-sparse-quiet.yaml --seeds 5
-env_id: quad_env/Track-v2
 kind: residual
 actor: all
-scenario: randomized_sparse
-reference: figure8
-total_timesteps: 2000000
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
-residual_scale:
-- 100.0
-- 100.0
-- 8.0
-integral: true
 observer_taus:
 - 0.5
 - 1.5
@@ -24,37 +12,17 @@ actor_net:
 - 64
 - 64
 history: 4
-actor_init: zero
 base: linear_error_observer_wide
 residual_penalty: 3.0
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: true
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  use_sde: true
-  learning_rate: 0.0003
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
 log_std_init: -3.0
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+ppo:
+  learning_rate: 0.0003
+result:
+  what: log σ₀ −3
+  base: wide
+  seeds: '1'
+  nominal: '1.67'
+  hard: '20.1'
+  result: does not remove the nominal cost

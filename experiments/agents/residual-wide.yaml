@@ -1,58 +1,25 @@
-# A recorded training configuration, resolved (every setting named; docs/agents.md has its row).
+# A recorded training configuration: its agent kind and the settings it changes (the kind's
+# resolved setting: quad-env train --kind <kind> --print-config); result: what it measured.
 # Train: quad-env train --config experiments/agents/residual-wide.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide.yaml --seeds 5
-env_id: quad_env/Track-v2
 kind: residual
-actor: isotropic
 scenario: randomized
-reference: figure8
-total_timesteps: 2000000
-seed: 0
-n_envs: 256
-vec_env: quad
-env_threads: 2
 residual_scale:
 - 576.0
 - 576.0
 - 8.0
-integral: true
 observer_taus:
 - 0.5
 - 1.5
 estimate_differences: false
-actor_net: []
-history: 0
-actor_init: zero
 base: linear_error_observer_wide
 residual_penalty: 0.1
-tilt_penalty: 0.0
-tilt_margin: 0.8
-guard: true
-privileged_critic: false
-env_kwargs: {}
-ppo:
-  n_steps: 32
-  batch_size: 2048
-  n_epochs: 5
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.001
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  use_sde: true
-  sde_sample_freq: -1
-  policy_kwargs:
-    net_arch:
-      vf:
-      - 128
-      - 128
-log_std_init: -2.0
 eval_freq: 0
-eval_episodes: 3
-eval_scenarios:
-- nominal
-- hard
 checkpoint_freq: 0
-runs_dir: runs
-progress_bar: true
+result:
+  what: law-era settings (576, penalty 0.1, `randomized`) on the wide design
+  base: wide
+  seeds: '2'
+  nominal: –
+  hard: '22.5'
+  result: 'gains wander: one seed flies 8.5 m/s wind at 8.5 cm'
