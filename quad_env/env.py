@@ -199,8 +199,10 @@ class QuadEnv(gym.Env):
         # listed); asked for without a display, render() says so instead of aborting in GLFW
         modes = [m for m in self.metadata["render_modes"] if m != "human" or has_display() or render_mode == m]
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ctrl_dt), "render_modes": modes}
-        #: The compiled step program (quad_env.program.Single) where the layer allows it, else None.
-        self.program = Single.of(self)
+        #: The compiled step program (quad_env.program.Single) where the layer allows it, else None;
+        #: built at the first reset (a vector env's sub-envs never build theirs: release_program).
+        self.program: Single | None = None
+        self._build_program = True
 
     # gymnasium's MuJoCo envs expose these
     @property
@@ -225,6 +227,8 @@ class QuadEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
+        if self._build_program:
+            self.program, self._build_program = Single.of(self), False
         self.fx = self.plant.reset(self.scenario, self.np_random)
         self.physics.ctrl[:] = self.params.hover_thrust / 4.0
         start = self.task.reset(self.np_random, self.physics)
@@ -245,7 +249,7 @@ class QuadEnv(gym.Env):
     def release_program(self) -> None:
         """Step through Python from now on: the layer's and plant's rows become a batch's (the
         vector env, which runs the same program over all its envs, calls it)."""
-        self.program = None
+        self.program, self._build_program = None, False
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._needs_reset:

@@ -419,11 +419,10 @@ def test_the_compiled_step_equals_the_python_step_bit_for_bit(scenario):
 
     compiled, python = QuadEnv(scenario=scenario, start="reference"), QuadEnv(scenario=scenario, start="reference")
     python.release_program()
-    assert compiled.program is not None and python.program is None
     rng = np.random.default_rng(4)
     for e in (compiled, python):
         e.reset(seed=11)
-    assert compiled.program.on
+    assert compiled.program is not None and compiled.program.on and python.program is None
     ends = 0
     for k in range(300):
         a = (rng.uniform(-1, 1, 3) * (40, 40, 4)).astype(np.float32)

@@ -154,8 +154,8 @@ def test_another_users_callback_survives_the_compiled_step():
         calls.append(d.time)
 
     env = gym.make("quad_env/Track-v2")
-    assert env.unwrapped.program is not None  # the compiled path is the one under test
     env.reset(seed=3)
+    assert env.unwrapped.program is not None  # the compiled path is the one under test
     mujoco.set_mjcb_control(theirs)
     try:
         out = []
