@@ -399,7 +399,7 @@ SCENARIOS["wind_sinusoidal_8.5_2.4"] = lambda: Wind("sinusoidal", 8.5, name="win
 SCENARIOS["wind_constant_15.0"] = lambda: Wind("constant", 15.0, name="wind_constant_15.0")
 
 
-_NUMBER = r"(\d+(?:\.\d*)?)"
+_NUMBER = r"(-?\d+(?:\.\d*)?)"  # signed, so a negative magnitude gets its range error
 #: Parametrised names, the ones the scenarios give themselves (so a recorded name makes its scenario).
 _PARAMETRISED = (
     (re.compile(rf"wind_(constant|dryden)_{_NUMBER}"), lambda m: Wind(m[1], float(m[2]), name=m[0])),

@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     for names in (args.scenarios, [args.train_scenario] if args.train_scenario else None):
         if names:
             check_scenarios(ap, names)
-    check_agents(ap, args.agents or [])
+    check_agents(ap, args.agents or None)  # --agents alone: the designs, no agent
     try:  # two saved agents of one kind and seed: said before any work
         saved_agents(args.agents or [])
     except ValueError as e:

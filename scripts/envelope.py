@@ -45,11 +45,11 @@ def main(argv: list[str] | None = None) -> None:
     add_shared(ap, "--agents", "--eval-seeds", "--jobs", "--backend")
     ap.add_argument("--out", default="results/envelope", help="output directory")
     args = ap.parse_args(argv)
+    args.agents = check_agents(ap, args.agents)
     if args.controllers is None:
         args.controllers = [] if args.agents else list(CONTROLLERS)
     check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     check_controllers(ap, args.controllers)
-    check_agents(ap, args.agents)
     specs = [controller_spec(n) for n in args.controllers]
     specs += agent_specs(args.agents)
     if not specs:

@@ -23,6 +23,7 @@ from quad_env.bench.cli import (
     check_positive,
     check_scenarios,
     command_line,
+    episode_seconds,
     parser,
 )
 from quad_env.bench.evaluation import eval_seeds
@@ -50,12 +51,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
     args = ap.parse_args(argv)
+    args.agents = check_agents(ap, args.agents)
+    length = episode_seconds(ap, args.env_id)
+    if not 0.0 <= args.warmup < length:
+        ap.error(f"--warmup must be in [0, {length:g}) s (an episode of {args.env_id}), got {args.warmup:g}")
     if args.controllers is None:
         args.controllers = [] if args.agents else list(DEFAULT_CONTROLLERS)
     check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     args.scenarios = check_scenarios(ap, args.scenarios)
     check_controllers(ap, args.controllers)
-    check_agents(ap, args.agents)
     if not args.controllers and not args.agents:
         ap.error("nothing to evaluate: give --controllers or --agents")
     return args

@@ -117,11 +117,11 @@ def main(argv: list[str] | None = None) -> None:
     if not args.seconds > 0 or args.fps < 1 or min(args.width, args.height) < 16:
         ap.error(f"need --seconds > 0, --fps >= 1 and a frame of at least 16 px, got {args.seconds}, {args.fps}, "
                  f"{args.width}x{args.height}")  # fmt: skip
+    args.agents = check_agents(ap, args.agents)
     if args.controllers is None:
         args.controllers = [] if args.agents else ["linear_error"]
     args.scenarios = check_scenarios(ap, args.scenarios)
     check_controllers(ap, args.controllers)
-    check_agents(ap, args.agents)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

@@ -176,6 +176,10 @@ BAD = [
     ("benchmark", ["--replot", "results/nope"]),
     ("record", ["--seconds", "-1"]),
     ("evaluate", ["--agents", "pyproject.toml"]),  # a file, not an agent's zip
+    ("evaluate", ["--agents"]),  # the flag without a path: not the default baselines silently
+    ("evaluate", ["--warmup", "10"]),  # the whole episode: no RMSE window left
+    ("evaluate", ["--warmup", "-1"]),
+    ("evaluate", ["--scenarios", "payload_-0.5"]),
 ]
 
 

@@ -46,7 +46,7 @@ SHARED: dict[str, dict] = {
                "help": "parallel jobs (default: the machine's cores)"},
     "--backend": {"choices": BACKENDS, "default": "process",
                   "help": "where the jobs run (process: a local pool; serial: this process; ray: a Ray cluster)"},
-    "--agents": {"nargs": "*", "default": [], "metavar": "ZIP", "help": "saved agents (a run's final_model.zip)"},
+    "--agents": {"nargs": "*", "default": None, "metavar": "ZIP", "help": "saved agents (a run's final_model.zip)"},
     "--runs-dir": {"default": "runs", "help": "parent of the training run directories"},
 }  # fmt: skip
 
@@ -91,9 +91,14 @@ def check_controllers(ap: argparse.ArgumentParser, names: Sequence[str]) -> list
     return list(names)
 
 
-def check_agents(ap: argparse.ArgumentParser, paths: Sequence[str]) -> list[str]:
-    """``paths`` if each is a quad_env agent's zip (a file that says its kind), else a usage error
-    naming the first that is not (missing, or another program's zip such as rl-zoo3's)."""
+def check_agents(ap: argparse.ArgumentParser, paths: Sequence[str] | None) -> list[str]:
+    """``paths`` (None: the flag not given, no agents) if each is a quad_env agent's zip (a file
+    that says its kind), else a usage error naming the first that is not (missing, or another
+    program's zip such as rl-zoo3's); ``--agents`` with no path is an error too."""
+    if paths is None:
+        return []
+    if not paths:
+        ap.error("--agents needs at least one saved agent (a run's final_model.zip)")
     missing = [p for p in paths if not Path(p).is_file()]
     if missing:
         ap.error(f"no saved agent at {', '.join(missing)}")
@@ -125,6 +130,20 @@ def agent_labels(paths: Sequence[str]) -> list[str]:
             label, k = f"{base}-{k}", k + 1
         out.append(label)
     return out
+
+
+def episode_seconds(ap: argparse.ArgumentParser, env_id: str) -> float:
+    """The length [s] of an episode of ``env_id`` (its step limit times its agent period); an
+    unknown id is a usage error."""
+    import gymnasium as gym
+
+    import quad_env  # noqa: F401 - registers the ids
+
+    try:
+        env = gym.make(env_id)
+    except gym.error.Error as e:
+        ap.error(f"--env-id: {e}")
+    return env.spec.max_episode_steps * env.unwrapped.ctrl_dt
 
 
 def check_positive(ap: argparse.ArgumentParser, **counts: int | None) -> None:

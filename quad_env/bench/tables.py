@@ -44,7 +44,7 @@ def summary_table(rows: Sequence[SummaryRow]) -> str:
         failed = f"{r.failure_rate:.0%}" + (f" ({r.failures})" if r.failure_rate else "")
         lines.append(
             f"| {r.controller} | {r.scenario} | {r.episodes} | {_pm(r.rmse, r.rmse_ci, 100, 2)} | "
-            f"{_pm(r.max_error, r.max_error_ci, 100, 1)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
+            f"{_pm(r.max_error, r.max_error_ci, 100, 2)} | {r.cvar20_rmse * 100:.2f} | {failed} | "
             f"{r.saturation:.3f} | {r.effort:.3g} |"
         )
     return "\n".join(lines) + "\n"
