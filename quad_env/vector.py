@@ -39,7 +39,7 @@ inside ``step``; its last observation is in ``info["final_obs"]`` and its whole 
 ``info["final_info"]`` (masks ``"_final_obs"``, ``"_final_info"``). ``NEXT_STEP`` (what
 gymnasium's vector observation wrappers, e.g. ``NormalizeObservation``, accept): a finished env
 returns its last observation, and the next ``step`` resets it instead of stepping it (its action
-unused, reward 0, neither terminated nor truncated).
+unused, reward 0, neither terminated nor truncated; its ``info`` entries then describe no step).
 """
 
 from __future__ import annotations

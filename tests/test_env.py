@@ -443,7 +443,15 @@ def test_the_compiled_step_equals_the_python_step_bit_for_bit(scenario):
 
 
 def test_a_delay_the_program_cannot_run_steps_in_python():
-    env = QuadEnv(scenario=ActionDelay(2))
+    """A delay of two steps is the Python path's (the program's delay line holds one step): the
+    env says so and steps exactly as a twin that never had a program."""
+    env, twin = QuadEnv(scenario=ActionDelay(2)), QuadEnv(scenario=ActionDelay(2))
+    twin.release_program()
     env.reset(seed=0)
+    twin.reset(seed=0)
     assert env.program is not None and not env.program.on
-    env.step(np.zeros(3, np.float32))
+    for k in range(20):
+        a = np.array([10.0 * math.sin(k), 5.0, 0.5], np.float32)
+        (o1, r1, *_), (o2, r2, *_) = env.step(a), twin.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
