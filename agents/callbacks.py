@@ -111,24 +111,24 @@ class Progress(BaseCallback):
 
 class PeriodicEval(BaseCallback):
     """Evaluate the current policy through quad_env.bench.evaluation on fixed evaluation seeds every
-    ``config.eval_freq`` timesteps; the best mean RMSE so far is saved as ``best_model.zip``."""
+    ``config.run.eval_freq`` timesteps; the best mean RMSE so far is saved as ``best_model.zip``."""
 
     def __init__(self, config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any,
                  progress: Progress | None) -> None:  # fmt: skip
         super().__init__()
         self.config, self.run_dir, self.meta, self.vecnorm, self.progress = config, run_dir, meta, vecnorm, progress
-        self.next_eval, self.best = config.eval_freq, np.inf
+        self.next_eval, self.best = config.run.eval_freq, np.inf
 
     def _on_step(self) -> bool:
-        if self.config.eval_freq and self.num_timesteps >= self.next_eval:
-            self.next_eval += self.config.eval_freq
+        if self.config.run.eval_freq and self.num_timesteps >= self.next_eval:
+            self.next_eval += self.config.run.eval_freq
             self.evaluate_now()
         return True
 
     def evaluate_now(self) -> None:
         c, vn = self.config, self.vecnorm
         policy = AgentPolicy(self.model, self.meta, vn.obs_rms if vn else None, vn.clip_obs if vn else 10.0)
-        rows = summarize(evaluate(policy, "agent", c.eval_scenarios, c.eval_episodes, c.env_id, c.env_kwargs))
+        rows = summarize(evaluate(policy, "agent", c.run.eval_scenarios, c.run.eval_episodes, c.env.id, c.env.kwargs))
         for r in rows:
             self.logger.record(f"eval/rmse_{r.scenario}", r.rmse)
             self.logger.record(f"eval/failure_rate_{r.scenario}", r.failure_rate)
@@ -166,13 +166,13 @@ def callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> l
     """The callbacks of one training run."""
     from agents.train import LinearSchedule, schedule
 
-    progress = Progress(config.total_timesteps, run_dir.name) if config.progress_bar else None
+    progress = Progress(config.total_timesteps, run_dir.name) if config.run.progress_bar else None
     cbs: list = [InfoLogger(), PeriodicEval(config, run_dir, meta, vecnorm, progress)]
     cbs += [progress] if progress else []
     ent = schedule(config.ppo.get("ent_coef", 0.0))
     if isinstance(ent, LinearSchedule):
         cbs.append(EntropySchedule(ent.value))
-    if config.checkpoint_freq:
-        cbs.append(CheckpointCallback(max(1, config.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
+    if config.run.checkpoint_freq:
+        cbs.append(CheckpointCallback(max(1, config.run.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
                                       save_vecnormalize=True))  # fmt: skip
     return cbs

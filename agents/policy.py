@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import pickle
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -122,7 +123,7 @@ def identity(path: str | Path) -> tuple[str, int | None]:
     what is missing, for a file that is not a quad_env agent (an rl-zoo3 zip, say)."""
     kind = kind_of(path)
     run_dir = run_dir_of(Path(path))
-    seed = config_from_run(run_dir).seed if (run_dir / "config.yaml").exists() else None
+    seed = config_from_run(run_dir).run.seed if (run_dir / "config.yaml").exists() else None
     return kind, seed
 
 
@@ -136,8 +137,10 @@ def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int =
 
     path = Path(path)
     run_dir = run_dir_of(path)
-    config = config_from_run(run_dir, scenario=scenario, n_envs=n_envs, residual_penalty=0.0, vec_env="dummy",
-                             reference="figure8")  # fmt: skip
+    saved = config_from_run(run_dir)
+    residual = None if saved.residual is None else replace(saved.residual, penalty=0.0)
+    config = replace(saved, env=replace(saved.env, scenario=scenario, vec_env="dummy", reference="figure8"),
+                     residual=residual, ppo={**saved.ppo, "n_envs": n_envs})  # fmt: skip
     venv = make_vec_env(config)
     stats = matching_vecnormalize(path, run_dir)
     if stats is None:

@@ -1,4 +1,4 @@
-"""The agent registry: every actor architecture and every default agent kind is one object here.
+"""The agent registry: every actor architecture is one object here, every agent kind one YAML file.
 
 Two tables, looked up by name by :mod:`agents.config` (validation, defaults), :mod:`agents.train`
 (the policy and its normalisation) and :mod:`agents.policy` (loading a saved run):
@@ -7,11 +7,12 @@ Two tables, looked up by name by :mod:`agents.config` (validation, defaults), :m
   normalised. An :class:`Actor` names its SB3 policy class, the columns it reads, the scale of
   those columns and the keyword arguments its policy class needs. Nothing outside this module
   branches on an actor's name.
-* :data:`AGENTS` -- the default agents the benchmark trains, each an :class:`AgentKind`: its mode,
-  every :class:`~agents.config.TrainConfig` setting that is not a run's own, written out, and its
-  default training budget; ``train --kind NAME`` trains one. Any other configuration is a config
-  file (the recorded ones: ``experiments/agents/*.yaml`` in the repository) that ``train --config
-  FILE`` runs.
+* :data:`AGENTS` -- the agent kinds the benchmark trains, one file each in ``agents/kinds/``
+  (:class:`AgentKind`): every key of the configuration's env, actor and residual sections and
+  the PPO part, its training budget included; ``train --kind NAME`` trains one, and a new file
+  there is a new kind (``train --kind path/to/file.yml`` trains a kind file kept elsewhere). Any
+  other configuration is a config file over a kind (the recorded ones:
+  ``experiments/agents/*.yaml`` in the repository) that ``train --config FILE`` runs.
 
 Observation layout the column rules refer to (:class:`agents.wrappers.AgentIO`): the env
 observation, the position-error integral (3, if on), the observer's estimates (3 per time
@@ -21,10 +22,14 @@ privileged block (critic only).
 
 from __future__ import annotations
 
+import copy
 import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 #: Fixed scale of the disturbance-estimate columns in the normalised observation [m/s^2].
 ESTIMATE_SCALE = 2.0
@@ -109,36 +114,6 @@ class Actor:
         return out
 
 
-@dataclass(frozen=True)
-class AgentKind:
-    """A default agent: its mode, every setting of :class:`~agents.config.TrainConfig` that is not a
-    run's own (seed, budget, logging), and its training budget.
-
-    Attributes:
-        name: Registry key; ``train --kind NAME``, the benchmark's label ``ppo_<name>``, the run
-            folder's ``{env}__{kind}__{seed}__{time}``, the ``kind`` column of ``training.csv``.
-        mode: "residual" (v = v_base + scale a) or "direct" (v = v_max a).
-        summary: One line for tables and ``--help``.
-        settings: The kind's value of every field in :data:`KIND_FIELDS` (``ppo``: PPO arguments
-            over the mode's YAML in ``agents/hyperparams``, the one home of PPO's defaults).
-        timesteps: Default PPO timesteps (what ``train`` and the full benchmark run).
-    """
-
-    name: str
-    mode: str
-    summary: str
-    settings: Mapping[str, Any]
-    timesteps: int
-
-    def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
-        if set(self.settings) != set(KIND_FIELDS):
-            raise ValueError(f"kind {self.name!r} must set exactly {sorted(KIND_FIELDS)}; "
-                             f"missing {sorted(set(KIND_FIELDS) - set(self.settings))}, "
-                             f"unknown {sorted(set(self.settings) - set(KIND_FIELDS))}")  # fmt: skip
-
-
 def _actors(*actors: Actor) -> dict[str, Actor]:
     return {a.name: a for a in actors}
 
@@ -164,65 +139,76 @@ ACTORS: dict[str, Actor] = _actors(
 
 #: Agent modes: a residual on a base design, or the whole command.
 MODES = ("residual", "direct")
-#: The TrainConfig fields a kind sets (all of them; the rest say how one run is made).
-KIND_FIELDS = ("scenario", "reference", "n_envs", "vec_env", "env_threads", "actor", "actor_net", "history",
-               "observer_taus", "estimate_differences", "integral", "residual_scale", "residual_penalty", "actor_init",
-               "base", "guard", "privileged_critic", "log_std_init", "ppo")  # fmt: skip
-
-#: The residual kinds' base: the best tuned design (the adaptive Kalman bank, baselines/tuned/).
-RESIDUAL_BASE = "kalman_adaptive"
-#: The residual kinds' estimate time constants [s]: they read the two faster estimates minus the
-#: slowest (``estimate_differences``), which settles within the 3 s warm-up (a 1.5 s estimate
-#: does not: its lag makes a steady wind look like a changing one for seconds).
-RESIDUAL_TAUS = (0.04, 0.12, 0.4)
+#: The folder of the kind files: each ``<name>.yml`` there is a kind of the registry.
+KINDS_DIR = Path(__file__).with_name("kinds")
+#: The sections a kind file sets in full (``residual``: residual kinds only).
+KIND_SECTIONS = ("env", "actor", "residual")
 
 
-#: The default agents (the benchmark's kinds), each setting written out. ``docs/agents.md`` says
-#: why each won.
-AGENTS: dict[str, AgentKind] = {
-    k.name: k
-    for k in (
-        AgentKind("residual", "residual",
-                  "residual PPO on the adaptive Kalman bank: isotropic linear actor on the differences of "
-                  "three estimates, gSDE",
-                  {"scenario": "randomized_sparse", "reference": "figure8", "n_envs": 256, "vec_env": "quad",
-                   "env_threads": 2, "actor": "isotropic", "actor_net": (), "history": 0,
-                   "observer_taus": RESIDUAL_TAUS, "estimate_differences": True, "integral": True,
-                   "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0, "actor_init": "zero",
-                   "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False, "log_std_init": -2.0,
-                   "ppo": {}},
-                  2_000_000),
-        AgentKind("residual_general", "residual",
-                  "residual PPO on the adaptive Kalman bank: a bias-free tanh MLP (64 x 64) of its estimate "
-                  "differences and a 4-step measurement history, trained on the figure-8 at 0.6-1.2 rad/s and "
-                  "random references",
-                  {"scenario": "randomized_sparse", "reference": "training", "n_envs": 256, "vec_env": "quad",
-                   "env_threads": 2, "actor": "disturbance", "actor_net": (64, 64), "history": 4,
-                   "observer_taus": RESIDUAL_TAUS, "estimate_differences": True, "integral": True,
-                   "residual_scale": (100.0, 100.0, 8.0), "residual_penalty": 1.0, "actor_init": "zero",
-                   "base": RESIDUAL_BASE, "guard": True, "privileged_critic": False, "log_std_init": -2.0,
-                   "ppo": {}},
-                  2_000_000),
-        AgentKind("direct", "direct", "direct PPO: isotropic linear actor, trained on the nominal model",
-                  {"scenario": "nominal", "reference": "figure8", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
-                   "actor": "odd_isotropic", "actor_net": (), "history": 0, "observer_taus": (),
-                   "estimate_differences": False, "integral": False, "residual_scale": (576.0, 576.0, 8.0),
-                   "residual_penalty": 0.1,
-                   "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
-                   "log_std_init": -1.5, "ppo": {}},
-                  3_000_000),
-        AgentKind("direct_randomized", "direct",
-                  "direct PPO: isotropic linear actor with the 1.5 s estimate and a 4-step history, trained on "
-                  "domain randomisation",
-                  {"scenario": "randomized", "reference": "figure8", "n_envs": 512, "vec_env": "quad", "env_threads": 2,
-                   "actor": "odd_isotropic", "actor_net": (), "history": 4, "observer_taus": (1.5,),
-                   "estimate_differences": False, "integral": False, "residual_scale": (576.0, 576.0, 8.0),
-                   "residual_penalty": 0.1,
-                   "actor_init": "zero", "base": "linear_error", "guard": False, "privileged_critic": False,
-                   "log_std_init": -1.5, "ppo": {}},
-                  3_000_000),
-    )
-}  # fmt: skip
+@dataclass(frozen=True)
+class AgentKind:
+    """An agent kind: one YAML file (``agents/kinds/<name>.yml``) setting every key of the
+    configuration's ``env``, ``actor`` and, for a residual kind, ``residual`` sections, and its PPO
+    part as rl-baselines3-zoo entries keyed by env id (what ``rl_zoo3.train --conf-file`` reads).
+
+    Attributes:
+        name: Registry key; ``train --kind NAME``, the benchmark's label ``ppo_<name>``, the run
+            folder's ``{env}__{kind}__{seed}__{time}``.
+        summary: One line for tables and ``--help``.
+        settings: The sections (``env``, ``actor``, ``residual`` if residual).
+        ppo: The PPO part by env id (``n_timesteps`` is the kind's training budget).
+        path: The file of a kind given by path (None: a kind of the registry, named by ``name``).
+    """
+
+    name: str
+    summary: str
+    settings: Mapping[str, Any]
+    ppo: Mapping[str, Mapping[str, Any]]
+    path: Path | None = None
+
+    @property
+    def mode(self) -> str:
+        """ "residual" if the kind has a residual section, else "direct"."""
+        return "residual" if "residual" in self.settings else "direct"
+
+    @property
+    def timesteps(self) -> int:
+        """The training budget on the kind's own env id."""
+        return int(self.ppo_for(self.settings["env"]["id"])["n_timesteps"])
+
+    def ppo_for(self, env_id: str) -> Mapping[str, Any]:
+        """The PPO part for ``env_id`` (a clear error for an id the kind has none for)."""
+        if env_id not in self.ppo:
+            raise ValueError(f"kind {self.name!r} has no PPO settings for {env_id!r}; it has {sorted(self.ppo)}")
+        return self.ppo[env_id]
+
+    def mapping(self, env_id: str | None = None) -> dict[str, Any]:
+        """The kind as a configuration mapping (its sections and the PPO part for ``env_id``)."""
+        env_id = env_id or self.settings["env"]["id"]
+        return copy.deepcopy({**self.settings, "ppo": dict(self.ppo_for(env_id))})
+
+
+def load_kind(path: str | Path, registered: bool = False) -> AgentKind:
+    """The kind in a YAML file; top-level keys are ``summary``, the sections and env ids (a clear
+    error for any other, or a section missing)."""
+    path = Path(path)
+    data = yaml.safe_load(path.read_text()) or {}
+    ppo = {k: v for k, v in data.items() if "/" in k}
+    rest = {k: v for k, v in data.items() if "/" not in k}
+    unknown = sorted(set(rest) - {"summary", *KIND_SECTIONS})
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {unknown}; a kind has summary, {list(KIND_SECTIONS)} and its PPO "
+                         "part keyed by env id")  # fmt: skip
+    missing = sorted({"summary", "env", "actor"} - set(rest))
+    if missing or not ppo:
+        raise ValueError(f"{path}: a kind needs summary, env, actor and PPO settings per env id; missing "
+                         f"{missing or ['an env id']}")  # fmt: skip
+    settings = {k: v for k, v in rest.items() if k != "summary"}
+    return AgentKind(path.stem, str(rest["summary"]), settings, ppo, None if registered else path)
+
+
+#: The registry's kinds, one per file of :data:`KINDS_DIR` (``docs/agents.md`` says why each won).
+AGENTS: dict[str, AgentKind] = {p.stem: load_kind(p, registered=True) for p in sorted(KINDS_DIR.glob("*.yml"))}
 
 
 def actor(name: str) -> Actor:
@@ -233,7 +219,11 @@ def actor(name: str) -> Actor:
 
 
 def agent_kind(name: str) -> AgentKind:
-    """The default agent ``name``."""
+    """The kind ``name`` of the registry, or the kind file at ``name`` (a path ending .yml/.yaml)."""
+    if name.endswith((".yml", ".yaml")):
+        if not Path(name).is_file():
+            raise ValueError(f"no kind file {name}")
+        return load_kind(name)
     if name not in AGENTS:
         raise ValueError(f"unknown agent kind {name!r}; the registry has {tuple(AGENTS)}")
     return AGENTS[name]

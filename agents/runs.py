@@ -16,32 +16,35 @@ import gymnasium as gym
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig, upgrade
+from agents.config import TrainConfig
 from agents.wrappers import AgentEnv, AgentIO, TrainingTerms
 
 
 def make_io(config: TrainConfig) -> tuple[AgentIO, dict[str, Any]]:
     """The agent I/O for this config and the metadata that restores it (``agent.yaml``)."""
     env_kwargs = config.flight_env_kwargs()
-    probe = gym.make(config.env_id, **env_kwargs)
+    probe = gym.make(config.env.id, **env_kwargs)
     high = probe.action_space.high.astype(float)
     ctrl_dt = probe.unwrapped.ctrl_dt
     vz_bandwidth = float(getattr(probe.unwrapped.layer, "vz_bandwidth", 20.0))
     env_dim = probe.observation_space.shape[0]
     probe.close()
-    io = AgentIO(config.mode, high, ctrl_dt, config.residual_scale, config.integral,
-                 observer_taus=config.observer_taus, vz_bandwidth=vz_bandwidth, history=config.history,
-                 privileged=config.privileged_critic, guard=config.guard, base=config.base,
-                 estimate_differences=config.estimate_differences)  # fmt: skip
-    meta = {**io.meta(), "kind": config.kind, "env_id": config.env_id, "env_kwargs": env_kwargs,
-            "actor": config.actor, "estimate_columns": list(io.observer_slice(env_dim)), "n_estimates": io.n_estimates,
+    a, r = config.actor, config.residual
+    io = AgentIO(config.mode, high, ctrl_dt, None if r is None else r.scale, a.integral,
+                 observer_taus=a.observer_taus, vz_bandwidth=vz_bandwidth, history=a.history,
+                 privileged=a.privileged_critic, guard=config.env.guard, base=config.base,
+                 estimate_differences=a.estimate_differences)  # fmt: skip
+    meta = {**io.meta(), "kind": config.kind, "env_id": config.env.id, "env_kwargs": env_kwargs,
+            "actor": a.name, "estimate_columns": list(io.observer_slice(env_dim)), "n_estimates": io.n_estimates,
             "obs_dim": io.obs_dim(env_dim), "env_dim": env_dim}  # fmt: skip
     return io, meta
 
 
 def training_terms(config: TrainConfig) -> TrainingTerms:
     """The training-only reward terms of this config."""
-    return TrainingTerms(config.residual_penalty, config.tilt_penalty, config.tilt_margin)
+    tilt = config.env.tilt
+    return TrainingTerms(0.0 if config.residual is None else config.residual.penalty,
+                         0.0 if tilt is None else tilt.penalty, 0.0 if tilt is None else tilt.margin)  # fmt: skip
 
 
 def make_vec_env(config: TrainConfig, scenario: str | None = None):
@@ -50,35 +53,35 @@ def make_vec_env(config: TrainConfig, scenario: str | None = None):
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    if config.vec_env == "quad":
+    if config.env.vec_env == "quad":
         from agents.vec import QuadSB3VecEnv
         from quad_env.vector import QuadVectorEnv
 
-        spec = gym.spec(config.env_id)  # the id's own defaults, as gym.make would apply them
-        kwargs = {**spec.kwargs, **config.all_env_kwargs(), "scenario": scenario or config.scenario}
-        venv = QuadVectorEnv(config.n_envs, threads=config.env_threads, max_episode_steps=spec.max_episode_steps,
+        spec = gym.spec(config.env.id)  # the id's own defaults, as gym.make would apply them
+        kwargs = {**spec.kwargs, **config.all_env_kwargs(), "scenario": scenario or config.env.scenario}
+        venv = QuadVectorEnv(config.n_envs, threads=config.env.threads, max_episode_steps=spec.max_episode_steps,
                              **kwargs)  # fmt: skip
         vec = QuadSB3VecEnv(venv, make_io(config)[0], training_terms(config))
-        vec.seed(config.seed)
+        vec.seed(config.run.seed)
         return vec
 
     def wrap(env: gym.Env) -> gym.Env:
         return AgentEnv(env, make_io(config)[0], training_terms(config))
 
     return sb3_make_vec_env(
-        config.env_id,
+        config.env.id,
         n_envs=config.n_envs,
-        seed=config.seed,
-        env_kwargs={**config.all_env_kwargs(), "scenario": scenario or config.scenario},
+        seed=config.run.seed,
+        env_kwargs={**config.all_env_kwargs(), "scenario": scenario or config.env.scenario},
         wrapper_class=wrap,
-        vec_env_cls=DummyVecEnv if config.vec_env == "dummy" else SubprocVecEnv,
+        vec_env_cls=DummyVecEnv if config.env.vec_env == "dummy" else SubprocVecEnv,
     )
 
 
 def run_dir_for(config: TrainConfig) -> Path:
-    slug = config.env_id.replace("/", "_")
+    slug = config.env.id.replace("/", "_")
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path(config.runs_dir) / f"{slug}__{config.kind}__{config.seed}__{stamp}"
+    return Path(config.run.runs_dir) / f"{slug}__{Path(config.kind).stem}__{config.run.seed}__{stamp}"
 
 
 #: Members a saved model's zip carries besides SB3's own (which SB3's loader ignores), so that the
@@ -126,8 +129,7 @@ def matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
     return cand if cand.exists() else None
 
 
-def config_from_run(run_dir: str | Path, **overrides: Any) -> TrainConfig:
-    """The run's resolved :class:`TrainConfig` (``config.yaml``), with ``overrides`` applied; runs
-    saved by older versions load too (:func:`agents.config.upgrade`)."""
-    saved = yaml.safe_load((Path(run_dir) / "config.yaml").read_text())
-    return TrainConfig.from_dict(upgrade(saved), **overrides)
+def config_from_run(run_dir: str | Path) -> TrainConfig:
+    """The run's :class:`TrainConfig` (``config.yaml``); runs saved by older versions, flat
+    configurations, load too (:func:`agents.config.upgrade`)."""
+    return TrainConfig.from_file(Path(run_dir) / "config.yaml")

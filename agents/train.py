@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig, policy_kwargs, resolve
+from agents.config import TrainConfig
 from agents.registry import actor
 from agents.runs import embed, make_io, make_vec_env, matching_vecnormalize, run_dir_for, run_dir_of
 
@@ -49,8 +49,8 @@ def schedule(value: float | str) -> float | LinearSchedule:
 def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str | None = None) -> tuple[Any, Any]:
     """A fresh PPO model on ``venv`` wrapped in its observation normalisation; returns (model, venv).
 
-    ``config`` must be resolved (:func:`agents.config.resolve`). Residual agents start with a zeroed
-    mean head: before learning, the deterministic agent is its base (the law or a design).
+    Residual agents start with a zeroed mean head: before learning, the deterministic agent is its
+    base (the law or a design).
     """
     import torch
     from stable_baselines3 import PPO
@@ -58,30 +58,37 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
 
     from agents.residual_policy import PartialVecNormalize, hand_design, hand_weights
 
-    ppo = dict(config.ppo)
-    spec = actor(config.actor)
+    ppo = config.ppo_arguments()
+    spec = actor(config.actor.name)
     cols = spec.raw_columns(meta)
     if cols is None:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
     else:
         venv = PartialVecNormalize(venv, cols, spec.raw_scale(), spec.raw_pool(meta), norm_obs=True, norm_reward=True)
-    ppo["policy_kwargs"] = {**policy_kwargs(config), **spec.policy_kwargs(meta, meta["n_estimates"])}
+    ppo["policy_kwargs"] = {**ppo["policy_kwargs"], **spec.policy_kwargs(meta, meta["n_estimates"])}
     for key in ("learning_rate", "clip_range"):
         ppo[key] = schedule(ppo[key]) if key in ppo else ppo.get(key)
     if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it
         ppo["ent_coef"] = schedule(ppo["ent_coef"]).value
     ppo = {k: v for k, v in ppo.items() if v is not None}
     model = PPO(
-        spec.policy_class(), venv, seed=config.seed, device="cpu", tensorboard_log=tensorboard_log, verbose=0, **ppo
+        spec.policy_class(),
+        venv,
+        seed=config.run.seed,
+        device="cpu",
+        tensorboard_log=tensorboard_log,
+        verbose=0,
+        **ppo,
     )
-    if config.mode == "residual":
+    r = config.residual
+    if r is not None:
         with torch.no_grad():
             model.policy.action_net.weight.zero_()
             if model.policy.action_net.bias is not None:
                 model.policy.action_net.bias.zero_()
-            if config.actor_init != "zero":
-                w = hand_weights(model.policy, config.observer_taus, np.asarray(config.residual_scale),
-                                 hand_design(config.actor_init), spec.raw_scale())  # fmt: skip
+            if r.init != "zero":
+                w = hand_weights(model.policy, config.actor.observer_taus, np.asarray(r.scale), hand_design(r.init),
+                                 spec.raw_scale())  # fmt: skip
                 model.policy.action_net.weight.copy_(torch.as_tensor(w))
     return model, venv
 
@@ -93,7 +100,6 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)  # the batched env's threads get the other cores
-    config = resolve(config)
     if resume is not None:
         resume = Path(resume)
         run_dir = run_dir_of(resume)

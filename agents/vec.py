@@ -33,7 +33,7 @@ class QuadSB3VecEnv(VecEnv):
         obs_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         act_space = spaces.Box(-1.0, 1.0, venv.single_action_space.shape, dtype=np.float32)
         super().__init__(venv.num_envs, obs_space, act_space)
-        self.terms = (terms or TrainingTerms()).for_mode(io.mode)
+        self.terms = (terms or TrainingTerms(0.0, 0.0, 0.0)).for_mode(io.mode)
         self._actions: np.ndarray | None = None
         self._ret = np.zeros(self.num_envs)
         self._len = np.zeros(self.num_envs, dtype=np.int64)

@@ -112,7 +112,7 @@ class AgentIO:
         mode: str,
         action_high: np.ndarray,
         ctrl_dt: float,
-        residual_scale: Sequence[float] = (576.0, 576.0, 8.0),
+        residual_scale: Sequence[float] | None = None,
         integral: bool = True,
         i_max: float = 2.0,
         observer_taus: Sequence[float] = (),
@@ -128,8 +128,10 @@ class AgentIO:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.mode = mode
         self.action_high = np.asarray(action_high, dtype=np.float32)
-        self.scale = np.asarray(residual_scale, dtype=np.float32)
-        if self.scale.shape != self.action_high.shape:
+        if (residual_scale is None) != (mode == "direct"):
+            raise ValueError("a residual agent needs residual_scale; a direct agent has none")
+        self.scale = None if residual_scale is None else np.asarray(residual_scale, dtype=np.float32)
+        if self.scale is not None and self.scale.shape != self.action_high.shape:
             raise ValueError(f"residual_scale must have {len(self.action_high)} entries")
         self.ctrl_dt, self.integral, self.i_max = float(ctrl_dt), bool(integral), float(i_max)
         self.guard = bool(guard)
@@ -179,7 +181,8 @@ class AgentIO:
     @classmethod
     def from_meta(cls, meta: dict) -> AgentIO:
         """Rebuild from :meth:`meta` (a run's ``agent.yaml``; older runs lack the observer keys)."""
-        return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], meta["residual_scale"],
+        scale = meta["residual_scale"] if meta["mode"] == "residual" else None  # older direct runs saved one
+        return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], scale,
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
                    privileged=meta.get("privileged", False), guard=meta.get("guard", False),
@@ -192,7 +195,7 @@ class AgentIO:
             "mode": self.mode,
             "action_high": self.action_high.astype(float).tolist(),
             "ctrl_dt": self.ctrl_dt,
-            "residual_scale": self.scale.astype(float).tolist(),
+            "residual_scale": None if self.scale is None else self.scale.astype(float).tolist(),
             "integral": self.integral,
             "observer_taus": list(self.observer_taus),
             "vz_bandwidth": self.vz_bandwidth,
@@ -334,7 +337,7 @@ class TrainingTerms:
     Both are reported in ``info`` (``reward_residual``, ``reward_tilt``) by the single-env wrapper.
     """
 
-    def __init__(self, residual_penalty: float = 0.0, tilt_penalty: float = 0.0, tilt_margin: float = 0.8) -> None:
+    def __init__(self, residual_penalty: float, tilt_penalty: float, tilt_margin: float) -> None:
         for name, value in (("residual_penalty", residual_penalty), ("tilt_penalty", tilt_penalty),
                             ("tilt_margin", tilt_margin)):  # fmt: skip
             if not (np.isfinite(value) and value >= 0):
@@ -369,7 +372,7 @@ class AgentEnv(gym.Wrapper):
     def __init__(self, env: gym.Env, io: AgentIO, terms: TrainingTerms | None = None) -> None:
         super().__init__(env)
         self.io = io
-        self.terms = (terms or TrainingTerms()).for_mode(io.mode)
+        self.terms = (terms or TrainingTerms(0.0, 0.0, 0.0)).for_mode(io.mode)
         dim = io.obs_dim(env.observation_space.shape[0])
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, env.action_space.shape, dtype=np.float32)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 from conftest import require, run
 
 import quad_env  # noqa: F401
-from agents.config import TrainConfig, load_hyperparams, resolve
+from agents.config import FLAT_KEYS, TrainConfig
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
@@ -17,11 +18,20 @@ from quad_env.bench.evaluation import evaluate
 from quad_env.tasks import OBS
 
 
+def _cfg(kind: str = "residual", ppo: dict | None = None, **flat) -> TrainConfig:
+    """``TrainConfig.of`` with its keys named by their flat names (:data:`agents.config.FLAT_KEYS`),
+    ``ppo`` a mapping of PPO arguments; None: the kind's value."""
+    sets = {FLAT_KEYS[k]: list(v) if isinstance(v, tuple) else v for k, v in flat.items() if v is not None}
+    sets.update({f"ppo.{k}": v for k, v in (ppo or {}).items()})
+    return TrainConfig.of(kind, sets)
+
+
 @pytest.mark.parametrize("scenario", ["nominal", "hard"])
 def test_zero_residual_is_the_analytic_controller_bit_for_bit(scenario):
     ref_env, base = gym.make("quad_env/Track-v0", scenario=scenario), LinearErrorController()
     env = AgentEnv(
-        gym.make("quad_env/Track-v0", scenario=scenario), AgentIO("residual", ref_env.action_space.high, 0.02)
+        gym.make("quad_env/Track-v0", scenario=scenario),
+        AgentIO("residual", ref_env.action_space.high, 0.02, (576.0, 576.0, 8.0)),
     )
     o1, _ = ref_env.reset(seed=3)
     o2, _ = env.reset(seed=3)
@@ -53,7 +63,7 @@ def test_fresh_residual_agent_is_the_analytic_controller(tmp_path, actor):
     for guard, baseline, scenarios in ((False, LinearErrorController(), ["nominal", "hard"]),
                                        (True, _GuardedAnalytic(), ["hard"]),
                                        (True, LinearErrorController(), ["nominal"])):  # fmt: skip
-        cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False,
+        cfg = (_cfg(base="linear_error", estimate_differences=False,
                                   n_envs=1, runs_dir=str(tmp_path), actor=actor, observer_taus=taus,
                                   guard=guard))  # fmt: skip
         io, meta = make_io(cfg)
@@ -93,7 +103,7 @@ def test_fresh_residual_on_a_hand_design_is_that_design_bit_for_bit(tmp_path, ba
     from agents.train import new_model
     from baselines import make_controller
 
-    cfg = resolve(TrainConfig(n_envs=1, runs_dir=str(tmp_path), actor=actor, base=base,
+    cfg = (_cfg(n_envs=1, runs_dir=str(tmp_path), actor=actor, base=base,
                               history=4 if actor == "all" else None))  # fmt: skip
     io, meta = make_io(cfg)
     assert meta["env_kwargs"] == make_controller(base).env_kwargs() and meta["base"] == cfg.base
@@ -137,21 +147,21 @@ def test_a_base_restarted_in_some_rows_is_a_fresh_design_there(base):
 
 
 def test_a_base_needs_a_composable_design_its_box_and_a_residual_agent():
-    with pytest.raises(ValueError, match="needs a residual agent"):
-        TrainConfig(kind="direct", base="linear_error_observer_wide")
+    with pytest.raises(ValueError, match="no residual section"):
+        _cfg(kind="direct", base="linear_error_observer_wide")
     with pytest.raises(ValueError, match="a design a residual can ride on"):
-        TrainConfig(base="pid")
+        _cfg(base="pid")
     with pytest.raises(ValueError, match="unknown controller"):
-        TrainConfig(base="no_such_design")
+        _cfg(base="no_such_design")
     with pytest.raises(ValueError, match="its own guards"):
-        TrainConfig(base="linear_error_observer_wide", guard=False)
+        _cfg(base="linear_error_observer_wide", guard=False)
     with pytest.raises(ValueError, match="is one already"):
-        TrainConfig(base="linear_error_observer_wide", actor_init="hand", observer_taus=(1.5,),
+        _cfg(base="linear_error_observer_wide", actor_init="hand", observer_taus=(1.5,),
                     estimate_differences=False)  # fmt: skip
     with pytest.raises(ValueError, match="estimates as levels"):
-        TrainConfig(base="linear_error", actor_init="hand", observer_taus=(0.4, 1.5), estimate_differences=True)
+        _cfg(base="linear_error", actor_init="hand", observer_taus=(0.4, 1.5), estimate_differences=True)
     with pytest.raises(ValueError, match="action Box"):  # an env built without the design's arguments
-        AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(0.5, 1.5),
+        AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, (100.0, 100.0, 8.0), observer_taus=(0.5, 1.5),
                 base="linear_error_observer_wide")  # fmt: skip
 
 
@@ -163,7 +173,7 @@ def test_hand_initialised_agent_is_the_hand_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import LinearErrorObserver
 
-    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
+    cfg = (_cfg(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -184,7 +194,7 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
     from agents.train import new_model
     from baselines import SplitObserver
 
-    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
+    cfg = (_cfg(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor=actor, actor_init="hand_split",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -196,7 +206,7 @@ def test_split_hand_initialised_agent_is_the_split_observer(tmp_path, actor):
         assert abs(a.rmse - b.rmse) < 1e-4 * b.rmse
         np.testing.assert_allclose(a.position, b.position, atol=1e-5)
     with pytest.raises(ValueError, match="hand_split"):
-        TrainConfig(actor="isotropic", actor_init="hand_split", observer_taus=(1.5,), estimate_differences=False)
+        _cfg(actor="isotropic", actor_init="hand_split", observer_taus=(1.5,), estimate_differences=False)
 
 
 def test_history_holds_the_last_measurements_and_applied_inputs():
@@ -232,15 +242,13 @@ def test_any_disturbance_residual_keeps_the_nominal_precision(tmp_path, actor):
     from agents.train import new_model
 
     taus = (0.5, 1.5) if actor == "scheduled" else (1.5,)
-    cfg = resolve(
-        TrainConfig(
-            base="linear_error",
-            estimate_differences=False,
-            n_envs=1,
-            runs_dir=str(tmp_path),
-            actor=actor,
-            observer_taus=taus,
-        )
+    cfg = _cfg(
+        base="linear_error",
+        estimate_differences=False,
+        n_envs=1,
+        runs_dir=str(tmp_path),
+        actor=actor,
+        observer_taus=taus,
     )
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
@@ -271,41 +279,70 @@ def test_direct_mode_rescales_to_the_box():
 
 
 def test_config_validation_and_yaml():
-    hp = load_hyperparams("quad_env/Track-v0")
-    assert hp["policy"] == "MlpPolicy" and isinstance(hp["policy_kwargs"], dict)
-    assert "n_timesteps" not in resolve(TrainConfig()).ppo
+    """Every section's values are checked, the kinds' settings are their files', a typo is an error
+    naming its section, and a config round-trips through its YAML mapping."""
     with pytest.raises(ValueError):
-        TrainConfig(seed=2_000_000)  # evaluation seeds are reserved
-    with pytest.raises(ValueError):
-        TrainConfig(kind="hybrid")
-    with pytest.raises(ValueError):
-        TrainConfig(actor="disturbance", observer_taus=())
-    with pytest.raises(ValueError, match="unknown actor"):
-        TrainConfig(actor="feedback_isotropic")  # an actor no longer in the registry: a clear error
+        _cfg(seed=2_000_000)  # evaluation seeds are reserved
     with pytest.raises(ValueError, match="unknown agent kind"):
-        TrainConfig(kind="residual_guarded")
+        _cfg(kind="hybrid")
+    with pytest.raises(ValueError):
+        _cfg(actor="disturbance", observer_taus=())
+    with pytest.raises(ValueError, match="unknown actor"):
+        _cfg(actor="feedback_isotropic")  # an actor no longer in the registry: a clear error
+    with pytest.raises(ValueError, match="unknown agent kind"):
+        _cfg(kind="residual_guarded")
     with pytest.raises(ValueError, match="serves"):
-        TrainConfig(kind="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
-    assert TrainConfig().actor == "isotropic" and TrainConfig().actor_net == ()  # linear actor
-    with pytest.raises(ValueError, match="actor_init"):
-        TrainConfig(
-            actor="isotropic", actor_init="hand", observer_taus=(0.5,), estimate_differences=False
-        )  # hand gains are on 1.5 s
-    direct = TrainConfig(kind="direct")
-    assert direct.actor == "odd_isotropic" and direct.actor_net == () and direct.vec_env == "quad"
+        _cfg(kind="direct", actor="isotropic")  # an estimate actor cannot fly a direct agent
+    res = _cfg()
+    assert res.actor.name == "isotropic" and res.ppo["policy_kwargs"]["net_arch"]["pi"] == []  # linear actor
+    with pytest.raises(ValueError, match=r"residual\.init"):
+        _cfg(actor="isotropic", actor_init="hand", observer_taus=(0.5,), estimate_differences=False)  # hand: 1.5 s
+    direct = _cfg(kind="direct")
+    assert direct.actor.name == "odd_isotropic" and direct.env.vec_env == "quad" and direct.residual is None
     with pytest.raises(ValueError, match="privileged"):
-        TrainConfig(kind="direct", actor="all", privileged_critic=True)  # that actor would read it
-    assert direct.scenario == "nominal" and TrainConfig().scenario == "randomized_sparse"  # per-kind defaults
-    assert (direct.kind, direct.total_timesteps, TrainConfig().total_timesteps) == ("direct", 3_000_000, 2_000_000)
-    with pytest.raises(TypeError, match="unknown TrainConfig fields"):
-        TrainConfig.from_dict({"kind": "direct", "n_env": 4})  # a typo in a config file is an error
+        _cfg(kind="direct", actor="all", privileged_critic=True)  # that actor would read it
+    assert direct.env.scenario == "nominal" and res.env.scenario == "randomized_sparse"  # per-kind values
+    assert (direct.kind, direct.mode, res.mode) == ("direct", "direct", "residual")
+    assert (direct.total_timesteps, res.total_timesteps) == (3_014_656, 2_007_040)  # whole rollouts of 3M, 2M
+    with pytest.raises(TypeError, match=r"unknown keys \['env.n_env'\]"):
+        TrainConfig.from_dict({"kind": "direct", "env": {"n_env": 4}})  # a typo in a config file is an error
+    with pytest.raises(TypeError, match="unknown configuration keys"):
+        TrainConfig.from_dict({"kind": "direct", "n_envs": 4})  # a flat key of a section
+    with pytest.raises(ValueError, match=r"is not section\.key"):
+        TrainConfig.of("direct", {"n_envs": 4})
+    with pytest.raises(ValueError, match="no residual section"):
+        _cfg(kind="direct", residual_scale=(1.0, 1.0, 1.0))  # a direct agent has nothing to scale
+    with pytest.raises(ValueError, match=r"ppo\.policy: quad-env builds"):
+        TrainConfig.of("direct", {"ppo.policy": "MlpPolicy"})  # a key one side would ignore
+    with pytest.raises(ValueError, match=r"env\.guard must be true or false"):
+        TrainConfig.of("direct", {"env.guard": "yes"})
+    assert TrainConfig.from_dict(res.to_dict()) == res and TrainConfig.from_dict(direct.to_dict()) == direct
+
+
+def test_a_new_kind_is_one_yaml_file(tmp_path):
+    """A kind file anywhere trains by its path (``train --kind FILE``), and the registry is the files
+    of agents/kinds/: each is a kind of the benchmark, read as it stands (no value beside it)."""
+    from agents.registry import AGENTS, KINDS_DIR, agent_kind
+    from quad_env.bench.presets import KINDS
+
+    assert set(AGENTS) == {p.stem for p in KINDS_DIR.glob("*.yml")} == set(KINDS)
+    text = (KINDS_DIR / "residual.yml").read_text().replace("history: 0", "history: 4")
+    path = tmp_path / "residual_history.yml"
+    path.write_text(text)
+    kind = agent_kind(str(path))
+    assert kind.name == "residual_history" and kind.mode == "residual"
+    cfg = TrainConfig.of(str(path))
+    assert cfg.actor.history == 4 and cfg.to_dict()["actor"] == {**_cfg().to_dict()["actor"], "history": 4}
+    path.write_text(text.replace("summary:", "sumary:"))
+    with pytest.raises(ValueError, match="unknown keys"):
+        agent_kind(str(path))
 
 
 @pytest.mark.slow
 def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     runs = tmp_path / "runs"
-    run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--set", "eval_episodes=1",
-        "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--set", f"vec_env={vec_env}",
+    run("scripts/train.py", "--timesteps", "2048", "--n-envs", "2", "--eval-freq", "1024", "--set",
+        "run.eval_episodes=1", "--checkpoint-freq", "1024", "--runs-dir", str(runs), "--set", f"env.vec_env={vec_env}",
         "--no-progress")  # fmt: skip
     (run_dir,) = runs.iterdir()
     for name in ("config.yaml", "command.txt", "agent.yaml", "final_model.zip", "vecnormalize.pkl", "train_time.txt"):
@@ -314,7 +351,7 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
     started_with = (run_dir / "config.yaml").read_text()
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",
-        "--runs-dir", str(runs), "--set", f"vec_env={vec_env}", "--no-progress")  # fmt: skip
+        "--runs-dir", str(runs), "--set", f"env.vec_env={vec_env}", "--no-progress")  # fmt: skip
     if vec_env == "quad":  # a run with no checkpoint inside it leaves no checkpoints/ folder
         run("scripts/train.py", "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0", "--checkpoint-freq",
             "100000", "--runs-dir", str(tmp_path / "short"), "--no-progress")  # fmt: skip
@@ -340,7 +377,7 @@ def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
 
     from agents.train import train
 
-    cfg = TrainConfig(total_timesteps=1024, n_envs=1, eval_freq=0, checkpoint_freq=0, progress_bar=False,
+    cfg = _cfg(total_timesteps=1024, n_envs=1, eval_freq=0, checkpoint_freq=0, progress_bar=False,
                       runs_dir=str(tmp_path), ppo={"n_steps": 512, "batch_size": 256})  # fmt: skip
     run_dir = train(cfg, command=["test"])
     venv = make_eval_vec_env(run_dir / "final_model.zip")
@@ -351,10 +388,13 @@ def test_sb3_evaluate_policy_on_a_saved_agent(tmp_path):
 @pytest.mark.slow
 def test_rl_zoo_trains_by_id(tmp_path):
     require("rl_zoo3")
-    run("-m", "rl_zoo3.train", "--algo", "ppo", "--env", "quad_env/Track-v0", "--gym-packages", "quad_env",
-        "--conf-file", "agents/hyperparams/ppo.yml", "-n", "1024", "--log-folder", str(tmp_path),
-        "--eval-freq", "-1")  # fmt: skip
-    assert list(tmp_path.rglob("quad_env-Track-v0.zip"))
+    run("-m", "rl_zoo3.train", "--algo", "ppo", "--env", "quad_env/Track-v2", "--gym-packages", "quad_env",
+        "--conf-file", "agents/kinds/direct.yml", "-n", "1024", "--log-folder", str(tmp_path), "--eval-freq", "-1",
+        "--hyperparams", "policy:'MlpPolicy'", "normalize:True", "n_envs:2", "n_steps:256",
+        "batch_size:256")  # fmt: skip
+    (saved,) = tmp_path.rglob("quad_env-Track-v2/config.yml")  # what the zoo read: the kind's PPO values
+    read = dict(yaml.load(saved.read_text(), Loader=yaml.Loader))  # the zoo writes an OrderedDict
+    assert read["gamma"] == 0.99 and read["ent_coef"] == 0.01 and read["n_timesteps"] == 3_000_000
 
 
 def test_batched_adapter_answers_sb3s_vecenv_queries():
@@ -388,8 +428,8 @@ def test_batched_adapter_equals_single_agent_envs(base):
     law = base == "linear_error"
 
     def io():
-        return AgentIO("residual", high, 0.02, observer_taus=(0.5, 1.5), history=3, base=base, guard=not law,
-                       estimate_differences=not law)  # fmt: skip
+        return AgentIO("residual", high, 0.02, (576.0, 576.0, 8.0), observer_taus=(0.5, 1.5), history=3, base=base,
+                       guard=not law, estimate_differences=not law)  # fmt: skip
 
     def same(a, b):
         if law:
@@ -428,8 +468,16 @@ def test_estimate_differences_are_each_faster_estimate_minus_the_slowest():
     slowest left out wherever it stands), the history's measurements minus the slowest estimate;
     needs two estimates."""
     high = np.array([100.0, 100.0, 8.0])
-    lv = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5, 0.12))
-    df = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5, 0.12), estimate_differences=True)
+    lv = AgentIO("residual", high, 0.02, (576.0, 576.0, 8.0), integral=False, observer_taus=(0.04, 1.5, 0.12))
+    df = AgentIO(
+        "residual",
+        high,
+        0.02,
+        (576.0, 576.0, 8.0),
+        integral=False,
+        observer_taus=(0.04, 1.5, 0.12),
+        estimate_differences=True,
+    )
     assert df.obs_dim(23) == lv.obs_dim(23) - 3 == 23 + 6 and df.observer_slice(23) == (23, 29)
     assert AgentIO.from_meta(df.meta()).estimate_differences
     env = gym.make("quad_env/Track-v1", scenario="wind_sinusoidal_8.5")
@@ -443,7 +491,16 @@ def test_estimate_differences_are_each_faster_estimate_minus_the_slowest():
     d = a[0, 23:]
     np.testing.assert_allclose(b[0, 23:], np.concatenate([d[0:3] - d[3:6], d[6:9] - d[3:6]]), rtol=1e-5, atol=1e-6)
     assert np.abs(b[0, 23:]).max() > 0.01
-    h = AgentIO("residual", high, 0.02, integral=False, observer_taus=(0.04, 1.5), history=2, estimate_differences=True)
+    h = AgentIO(
+        "residual",
+        high,
+        0.02,
+        (576.0, 576.0, 8.0),
+        integral=False,
+        observer_taus=(0.04, 1.5),
+        history=2,
+        estimate_differences=True,
+    )
     c = h.reset(obs[None])
     for _ in range(3):
         obs, *_ = env.step(h.action(np.zeros((1, 3)))[0])
@@ -451,9 +508,9 @@ def test_estimate_differences_are_each_faster_estimate_minus_the_slowest():
     slow, raw = h.observer.d_hat[0, 3:6], h.observer.d_raw[0]
     np.testing.assert_allclose(c[0, 26:29], raw - slow, rtol=1e-5, atol=1e-6)  # newest measurement, minus the slowest
     with pytest.raises(ValueError, match="two observer_taus"):
-        AgentIO("residual", high, 0.02, observer_taus=(0.4,), estimate_differences=True)
+        AgentIO("residual", high, 0.02, (576.0, 576.0, 8.0), observer_taus=(0.4,), estimate_differences=True)
     with pytest.raises(ValueError, match="two observer_taus"):
-        TrainConfig(observer_taus=(0.4,))
+        _cfg(observer_taus=(0.4,))
 
 
 @pytest.mark.parametrize("actor", ["odd", "odd_isotropic"])
@@ -465,7 +522,7 @@ def test_direct_odd_actor_gives_zero_snap_for_zero_error(tmp_path, actor):
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor=actor))
+    cfg = _cfg(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor=actor)
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -495,7 +552,7 @@ def test_isotropic_direct_actor_commutes_with_rotations_about_the_vertical(tmp_p
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
-    cfg = resolve(TrainConfig(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor="odd_isotropic"))
+    cfg = _cfg(kind="direct", n_envs=4, runs_dir=str(tmp_path), actor="odd_isotropic")
     io, meta = make_io(cfg)
     model, venv = new_model(cfg, make_vec_env(cfg), meta)
     venv.reset()
@@ -526,7 +583,7 @@ def test_entropy_bonus_schedule(tmp_path):
     """ppo.ent_coef = "lin_<value>": the bonus starts at value and decays linearly to 0."""
     from agents.train import train
 
-    cfg = TrainConfig(kind="direct", n_envs=8, total_timesteps=1024, runs_dir=str(tmp_path), eval_freq=0,
+    cfg = _cfg(kind="direct", n_envs=8, total_timesteps=1024, runs_dir=str(tmp_path), eval_freq=0,
                       checkpoint_freq=0, progress_bar=False, ppo={"ent_coef": "lin_0.01", "n_steps": 32,
                                                                   "batch_size": 128})  # fmt: skip
     run = train(cfg)
@@ -555,7 +612,7 @@ def test_batched_evaluation_of_an_agent_matches_episode_by_episode(tmp_path):
     from agents.train import new_model
     from quad_env.bench.evaluation import eval_seeds, make_env, run_episode, run_episodes
 
-    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
+    cfg = (_cfg(base="linear_error", estimate_differences=False, residual_scale=(576.0, 576.0, 8.0),
                               n_envs=1, runs_dir=str(tmp_path), actor="scheduled", actor_init="hand",
                               observer_taus=(0.5, 1.5)))  # fmt: skip
     io, meta = make_io(cfg)
@@ -599,7 +656,7 @@ def test_privileged_critic_columns_carry_the_plant_and_reach_no_actor(tmp_path):
     from quad_env.plant import PRIVILEGED
 
     p = len(PRIVILEGED)
-    cfg = resolve(TrainConfig(base="linear_error", estimate_differences=False, n_envs=3, runs_dir=str(tmp_path),
+    cfg = (_cfg(base="linear_error", estimate_differences=False, n_envs=3, runs_dir=str(tmp_path),
                               actor="scheduled", observer_taus=(0.5, 1.5), privileged_critic=True))  # fmt: skip
     io, meta = make_io(cfg)
     vec = make_vec_env(cfg)
@@ -643,15 +700,15 @@ def test_the_training_reference_shapes_the_training_envs_not_the_agent():
     from agents.runs import make_io
     from baselines import make_controller
 
-    cfg = TrainConfig(kind="residual_general", n_envs=2)
-    assert cfg.reference == "training" and cfg.all_env_kwargs()["reference"] == "training"
+    cfg = _cfg(kind="residual_general", n_envs=2)
+    assert cfg.env.reference == "training" and cfg.all_env_kwargs()["reference"] == "training"
     _, meta = make_io(cfg)
     assert meta["env_kwargs"] == make_controller(cfg.base).env_kwargs() and "reference" not in meta["env_kwargs"]
-    assert "reference" not in TrainConfig(kind="residual").all_env_kwargs()  # the figure-8: the env's default
-    with pytest.raises(ValueError, match="reference field"):
-        TrainConfig(env_kwargs={"reference": "circle"})
+    assert "reference" not in _cfg(kind="residual").all_env_kwargs()  # the figure-8: the env's default
+    with pytest.raises(ValueError, match=r"env\.reference"):
+        _cfg(env_kwargs={"reference": "circle"})
     with pytest.raises(ValueError, match="unknown reference"):
-        TrainConfig(reference="spiral")
+        _cfg(reference="spiral")
 
 
 def test_a_saved_residual_refuses_a_base_at_another_tuned_setting_and_retired_kinds_load():
@@ -662,7 +719,9 @@ def test_a_saved_residual_refuses_a_base_at_another_tuned_setting_and_retired_ki
     from agents.wrappers import base_env_kwargs, base_setting
 
     high = np.array(base_env_kwargs("kalman_adaptive")["layer_options"]["v_max"])
-    io = AgentIO("residual", high, 0.02, observer_taus=(0.04, 0.4), base="kalman_adaptive", guard=True)
+    io = AgentIO(
+        "residual", high, 0.02, (576.0, 576.0, 8.0), observer_taus=(0.04, 0.4), base="kalman_adaptive", guard=True
+    )
     meta = io.meta()
     assert meta["base_kwargs"] == base_setting("kalman_adaptive") and meta["base_kwargs"]["window"] > 0
     AgentIO.from_meta(meta)  # the shipped setting: loads

@@ -99,14 +99,20 @@ def test_plots_hold_at_most_eight_series(tmp_path: Path):
 
 
 def test_the_training_cache_key_is_the_configuration_it_trains():
-    """The benchmark's training cache key: a field held at the value its absence meant
-    (agents.config.LEGACY_DEFAULTS) leaves the key as it was before the field existed; a residual
-    on a re-tuned base is another configuration, a direct agent has no base."""
+    """The benchmark's training cache key is the configuration without its folder: another folder is
+    the same run, another seed, budget or kind file value another; a residual on a re-tuned base is
+    another configuration, a direct agent has no base."""
     from unittest import mock
 
     direct, res = TrainTask("direct", 0, 3_014_656, None, "runs"), TrainTask("residual", 0, 2_007_040, None, "runs")
     keys = train_key(direct), train_key(res)
-    with mock.patch("agents.config.LEGACY_DEFAULTS", {}):  # the fields would enter the key
+    assert train_key(TrainTask("direct", 0, 3_014_656, None, "elsewhere")) == keys[0]
+    assert train_key(TrainTask("direct", 1, 3_014_656, None, "runs")) != keys[0]
+    assert train_key(TrainTask("direct", 0, 3_014_656, "randomized", "runs")) != keys[0]
+    from agents.registry import AGENTS
+
+    gamma = {**AGENTS["direct"].ppo["quad_env/Track-v2"], "gamma": 0.995}
+    with mock.patch.dict(AGENTS["direct"].ppo, {"quad_env/Track-v2": gamma}):  # an edited kind file
         assert train_key(direct) != keys[0]
     with mock.patch("agents.wrappers.base_setting", lambda base: {"window": 2.0}):
         assert train_key(res) != keys[1] and train_key(direct) == keys[0]

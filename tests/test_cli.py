@@ -142,12 +142,12 @@ def test_experiments_cli_tiny(tmp_path):
     import json
 
     proc = quad_env_command("experiments", "experiments/agents/direct-isotropic.yaml", "--timesteps", "1024",
-               "--eval-seeds", "1", "--set", "n_envs=8", "--set", "ppo.batch_size=256",
+               "--eval-seeds", "1", "--set", "ppo.n_envs=8", "--set", "ppo.batch_size=256",
                "--runs-dir", str(tmp_path))  # fmt: skip
-    assert "| direct-isotropic n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
+    assert "| direct-isotropic ppo.n_envs=8 ppo.batch_size=256 | 1,024 |" in proc.stdout
     (row,) = [json.loads(x) for x in (tmp_path / "experiments" / "direct-isotropic.jsonl").read_text().splitlines()]
     cfg = yaml_load(Path(row["run_dir"]) / "config.yaml")
-    assert (row["seed"], row["timesteps"], cfg["n_envs"], cfg["ppo"]["batch_size"]) == (0, 1024, 8, 256)
+    assert (row["seed"], row["timesteps"], cfg["ppo"]["n_envs"], cfg["ppo"]["batch_size"]) == (0, 1024, 8, 256)
     assert len(row["rmse_cm"]) == 1 and row["scenarios"]["nominal"]["failed"] == int(row["failed"][0])
     listed = quad_env_command("experiments", "--list").stdout.split()
     assert "experiments/agents/direct-isotropic.yaml" in listed and len(listed) >= 50
@@ -171,7 +171,7 @@ def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, k
     ``command.txt`` is a command that, run as it stands, trains the same configuration again."""
     import yaml
 
-    from agents.config import TrainConfig, resolve
+    from agents.config import TrainConfig
 
     runs = tmp_path / "runs"
     proc = quad_env_command("train", "--kind", kind, "--timesteps", "1000", "--runs-dir", str(runs), "--no-progress",
@@ -179,13 +179,13 @@ def test_train_cli_trains_the_default_kind_and_its_command_reruns_it(tmp_path, k
     (run_dir,) = runs.iterdir()
     assert f"__{kind}__0__" in run_dir.name
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
-    want = resolve(TrainConfig(kind=kind)).to_dict()
-    differ = {k for k in want if saved[k] != want[k]}
-    assert differ == {"total_timesteps", "runs_dir", "progress_bar", "eval_freq", "checkpoint_freq"}, differ
-    rollout = saved["ppo"]["n_steps"] * saved["n_envs"]
-    assert saved["total_timesteps"] == rollout  # 1000 asked: one whole rollout
+    want = TrainConfig.of(kind).to_dict()
+    differ = {f"{s}.{k}" for s in want if s != "kind" for k in want[s] if saved[s][k] != want[s][k]}
+    assert differ == {"ppo.n_timesteps", "run.runs_dir", "run.progress_bar", "run.eval_freq", "run.checkpoint_freq"}
+    rollout = saved["ppo"]["n_steps"] * saved["ppo"]["n_envs"]
+    assert saved["ppo"]["n_timesteps"] == rollout  # 1000 asked: one whole rollout
     assert "--timesteps 1,000: PPO trains whole rollouts" in proc.stdout and f"{rollout:,} timesteps" in proc.stdout
-    assert want["total_timesteps"] >= PRESETS["full"].timesteps[kind]
+    assert want["ppo"]["n_timesteps"] >= PRESETS["full"].timesteps[kind]
     command = shlex.split((run_dir / "command.txt").read_text())
     assert command[:2] == ["quad-env", "train"]
     quad_env_command(*command[1:])
@@ -204,7 +204,7 @@ def test_a_saved_zip_loads_on_its_own_and_outputs_are_named_by_run(tmp_path):
 
     runs = tmp_path / "runs"
     quad_env_command("train", "--kind", "direct", "--timesteps", "1", "--runs-dir", str(runs), "--no-progress",
-                     "--checkpoint-freq", "0", "--eval-freq", "0", "--set", "n_envs=8")  # fmt: skip
+                     "--checkpoint-freq", "0", "--eval-freq", "0", "--set", "ppo.n_envs=8")  # fmt: skip
     (a,) = runs.iterdir()
     b = shutil.copytree(a, runs / f"{a.name}-2")  # a second run of the same kind
     alone = tmp_path / "elsewhere" / "mine.zip"
@@ -263,9 +263,10 @@ TINY = {
     "envelope.py": ["--axes", "delay", "--eval-seeds", "1", "--refine", "0"],
     "benchmark.py": ["--timesteps", "1024", "--seeds", "1", "--eval-seeds", "1", "--scenarios", "nominal",
                      "--crash-seeds", "0", "--no-envelope", "--kinds", "direct"],
-    "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "n_envs=8", "--seeds", "1"],
+    "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "ppo.n_envs=8", "--seeds", "1"],
     "tune.py": ["--trials", "2", "--tune-seeds", "1", "--jobs", "1"],
-    "rl_zoo3.ppo": ["-n", "512", "--eval-freq", "-1", "--hyperparams", "n_envs:2", "n_steps:256", "batch_size:256"],
+    # the README's PPO line ends in its --hyperparams (the zoo's stand-in policy): these continue that list
+    "rl_zoo3.ppo": ["n_envs:2", "n_steps:256", "batch_size:256", "-n", "512", "--eval-freq", "-1"],
     "rl_zoo3.sac": ["-n", "150", "--eval-freq", "-1", "--hyperparams", "learning_starts:100"],
 }  # fmt: skip
 
@@ -348,7 +349,7 @@ def test_a_wheel_carries_the_console_script_the_commands_and_no_experiments(tmp_
     for module in ("cli", "train", "benchmark", "evaluate", "record", "envelope"):
         assert f"quad_env_scripts/{module}.py" in names
     assert not [n for n in names if n.startswith(("experiments/", "agents/configs/"))]  # the archive stays out
-    assert "agents/hyperparams/ppo.yml" in names and "baselines/tuned/kalman_adaptive.json" in names
+    assert "agents/kinds/residual.yml" in names and "baselines/tuned/kalman_adaptive.json" in names
 
 
 def test_the_readme_python_example_runs_and_prints_what_it_says():

@@ -58,27 +58,32 @@ def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch)
 def test_every_recorded_experiment_loads_and_validates(path):
     """Each file under experiments/agents is a config ``train --config`` runs: it loads, resolves
     and passes every check a run makes before it starts."""
-    from agents.config import TrainConfig, check, resolve
+    from agents.config import TrainConfig, check
+    from agents.registry import AGENTS
 
-    config = resolve(TrainConfig.from_file(path))
+    config = TrainConfig.from_file(path)
     check(config)
-    assert config.kind in ("residual", "residual_general", "direct", "direct_randomized")
+    assert config.kind in AGENTS
 
 
 def test_a_recorded_experiment_is_its_kind_and_what_it_changes_plus_its_result():
     """Each recorded file names its kind and only the settings it changes from the kind's resolved
     setting (so a new setting of the kinds touches none of them), and carries its result row;
     ``quad-env experiments --table`` is built from those rows, one per file."""
-    from agents.config import TrainConfig, resolve
     from agents.records import RESULT_COLUMNS, experiment_result, experiment_table
+    from agents.registry import agent_kind
+
+    def leaves(d: dict, prefix: str = ""):
+        for k, v in d.items():
+            yield from leaves(v, f"{prefix}{k}.") if isinstance(v, dict) and v else [(f"{prefix}{k}", v)]
 
     for path in EXPERIMENTS:
         fields = yaml.safe_load(path.read_text())
-        kind = resolve(TrainConfig(kind=fields["kind"])).to_dict()
-        same = [k for k, v in fields.items() if k not in ("kind", "ppo", "result") and kind.get(k) == v]
+        assert set(fields) <= {"kind", "env", "actor", "residual", "ppo", "run", "result"}, path.name
+        kind = dict(leaves(agent_kind(fields["kind"]).mapping((fields.get("env") or {}).get("id"))))
+        changed = {k: v for k, v in leaves(fields) if not k.startswith(("kind", "result.", "run."))}
+        same = [k for k, v in changed.items() if kind.get(k, object()) == v]
         assert not same, (path.name, same)  # nothing restated that the kind already says
-        same_ppo = [k for k, v in (fields.get("ppo") or {}).items() if kind["ppo"].get(k) == v]
-        assert not same_ppo, (path.name, same_ppo)
         assert set(experiment_result(path)) == set(RESULT_COLUMNS)
     table = experiment_table(EXPERIMENTS).splitlines()
     assert len(table) == 2 + len(EXPERIMENTS)
@@ -87,10 +92,10 @@ def test_a_recorded_experiment_is_its_kind_and_what_it_changes_plus_its_result()
 
 def test_the_archive_is_outside_the_packages():
     """The recorded experiments live in experiments/, not in a package: agents/ ships no YAML but
-    its hyperparameter files."""
+    its kind files and the zoo's SAC starting point."""
     assert len(EXPERIMENTS) >= 50
     shipped = [p.relative_to(ROOT / "agents") for p in (ROOT / "agents").rglob("*.y*ml")]
-    assert shipped and all(p.parts[0] == "hyperparams" for p in shipped), shipped
+    assert shipped and all(p.parts[0] in ("kinds", "hyperparams") for p in shipped), shipped
 
 
 def test_another_programs_zip_is_refused_before_any_job(tmp_path, capsys):
@@ -113,18 +118,16 @@ def test_another_programs_zip_is_refused_before_any_job(tmp_path, capsys):
 
 @pytest.mark.parametrize("kind", ["residual", "residual_general", "direct", "direct_randomized"])
 def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, tmp_path):
-    """``train --kind K --print-config`` prints the kind's resolved setting; that file, given to
-    ``train --config``, is the same configuration (every value stated once: no copy of the policy's
-    log std or actor widths inside ``ppo``)."""
-    from agents.config import TrainConfig, resolve
+    """``train --kind K --print-config`` prints the kind's configuration in its sections; that file,
+    given to ``train --config``, is the same configuration; a direct kind has no residual section."""
+    from agents.config import TrainConfig
 
     train = script("train")
     train.main(["--kind", kind, "--print-config"])
     printed = yaml.safe_load(capsys.readouterr().out)
-    assert printed == resolve(TrainConfig(kind=kind)).to_dict()
-    assert "log_std_init" not in printed["ppo"]["policy_kwargs"] and "pi" not in printed["ppo"]["policy_kwargs"].get(
-        "net_arch", {}
-    )
+    assert printed == TrainConfig.of(kind).to_dict()
+    assert list(printed) == ["kind", "env", "actor", *(["residual"] if kind.startswith("residual") else []), "ppo",
+                             "run"]  # fmt: skip
     path = tmp_path / "mine.yaml"
     path.write_text(yaml.safe_dump(printed))
     train.main(["--config", str(path), "--print-config"])
@@ -132,19 +135,20 @@ def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, 
 
 
 def test_timesteps_are_whole_rollouts():
-    from agents.config import TrainConfig, resolve
+    from agents.config import TrainConfig
 
-    assert resolve(TrainConfig(kind="direct", total_timesteps=8192)).total_timesteps == 16_384  # 32 x 512
-    assert resolve(TrainConfig(kind="residual", total_timesteps=8192)).total_timesteps == 8192  # 32 x 256
-    assert resolve(TrainConfig(kind="residual")).total_timesteps == 2_007_040  # what PPO always trained
+    assert TrainConfig.of("direct", {"ppo.n_timesteps": 8192}).total_timesteps == 16_384  # 32 x 512
+    assert TrainConfig.of("residual", {"ppo.n_timesteps": 8192}).total_timesteps == 8192  # 32 x 256
+    assert TrainConfig.of("residual").total_timesteps == 2_007_040  # what PPO always trained
 
 
 #: (command, arguments) that must fail before any work: argparse's exit 2, no folder left behind.
 BAD = [
     ("train", ["--set", "ppo.gama=0.9"]),
-    ("train", ["--set", "n_env=4"]),
+    ("train", ["--set", "ppo.n_env=4"]),
+    ("train", ["--set", "n_envs=4"]),
     ("train", ["--train-scenario", "windy"]),
-    ("train", ["--set", "env_kwargs.foo=1"]),
+    ("train", ["--set", "env.kwargs.foo=1"]),
     ("train", ["--set", "kind=residual_guarded"]),
     ("train", ["--env-id", "quad_env/Nope-v0"]),
     ("evaluate", ["--controllers", "lqr"]),
@@ -161,7 +165,7 @@ BAD = [
     ("tune", ["--controllers", "lqr"]),
     ("train", ["--set", "ppo.gamma=abc"]),
     ("train", ["--set", "ppo.n_steps=0"]),
-    ("train", ["--set", "n_envs=abc"]),
+    ("train", ["--set", "ppo.n_envs=abc"]),
     ("train", ["--config", "nofile.yaml"]),
     ("train", ["--resume", "runs/nope/final_model.zip"]),
     ("evaluate", ["--eval-seeds", "0"]),
@@ -229,19 +233,35 @@ def test_agent_labels_are_distinct_and_name_the_run():
     assert agent_labels(paths) == ["a", "b", "a-2", "mine", "mine-2", "a-3"]
 
 
-def test_an_older_runs_config_upgrades_to_its_kind():
-    """A config.yaml written before kinds had one name (``agent`` and ``mode``), with the policy's
-    log std and actor widths copied into ``ppo``: it loads as today's fields, the same agent."""
-    from agents.config import TrainConfig, policy_kwargs, resolve, upgrade
+#: A direct agent's config.yaml as the version before the sections wrote it (flat, every field).
+FLAT_DIRECT = {
+    "actor": "odd_isotropic", "actor_init": "zero", "actor_net": [], "base": "linear_error", "checkpoint_freq": 100000,
+    "env_id": "quad_env/Track-v2", "env_kwargs": {}, "env_threads": 2, "estimate_differences": False,
+    "eval_episodes": 3, "eval_freq": 50000, "eval_scenarios": ["nominal", "hard"], "guard": False, "history": 0,
+    "integral": False, "kind": "direct", "log_std_init": -1.5, "n_envs": 512, "observer_taus": [],
+    "ppo": {"batch_size": 2048, "clip_range": 0.2, "ent_coef": 0.01, "gae_lambda": 0.95, "gamma": 0.99,
+            "learning_rate": 0.001, "max_grad_norm": 0.5, "n_epochs": 5, "n_steps": 32,
+            "policy_kwargs": {"net_arch": {"vf": [128, 128]}}},
+    "privileged_critic": False, "progress_bar": True, "reference": "figure8", "residual_penalty": 0.1,
+    "residual_scale": [576.0, 576.0, 8.0], "runs_dir": "runs", "scenario": "nominal", "seed": 0, "tilt_margin": 0.8,
+    "tilt_penalty": 0.0, "total_timesteps": 3014656, "vec_env": "quad",
+}  # fmt: skip
 
-    today = resolve(TrainConfig(kind="direct"))
-    old = today.to_dict()
-    del old["kind"]
+
+def test_an_older_runs_config_upgrades_to_its_kind(tmp_path):
+    """Old run folders still load: a flat config.yaml (the residual keys a direct agent carried and
+    that did nothing dropped), and one written before kinds had one name (``agent`` and ``mode``)
+    with the policy's log std and actor widths inside ``ppo``, load as today's direct kind."""
+    from agents.config import TrainConfig, upgrade
+    from agents.runs import config_from_run
+
+    today = TrainConfig.of("direct")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(FLAT_DIRECT))
+    assert config_from_run(tmp_path) == today
+    old = {k: v for k, v in FLAT_DIRECT.items() if k not in ("kind", "log_std_init", "actor_net")}
     old.update(agent="direct", mode="direct", normalize_reward=True)
-    old["ppo"]["policy_kwargs"] = {**old["ppo"]["policy_kwargs"], "log_std_init": -1.5,
-                                   "net_arch": {"pi": [], "vf": [128, 128]}}  # fmt: skip
-    back = TrainConfig.from_dict(upgrade(old))
-    assert back.to_dict() == today.to_dict() and policy_kwargs(back) == policy_kwargs(today)
+    old["ppo"] = {**old["ppo"], "policy_kwargs": {"log_std_init": -1.5, "net_arch": {"pi": [], "vf": [128, 128]}}}
+    assert TrainConfig.from_dict(upgrade(old)) == today
     older = {k: v for k, v in old.items() if k not in ("agent", "guard", "base")}  # before kinds and guards
     assert TrainConfig.from_dict(upgrade(older)).kind == "direct"
 

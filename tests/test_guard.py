@@ -94,7 +94,7 @@ def test_observer_is_told_the_guarded_input():
     v = ctl.act(obs)
     assert v[0, 2] == pytest.approx(vz_floor(obs, GUARD_TILT)[0], abs=1e-12)
     assert ctl.observer.last_input[0, 2] == v[0, 2]
-    io = AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, observer_taus=(1.5,), guard=True)
+    io = AgentIO("residual", np.array([100.0, 100.0, 8.0]), 0.02, (100.0, 100.0, 8.0), observer_taus=(1.5,), guard=True)
     io.reset(obs)
     v = io.action(np.array([[0.0, 0.0, -1.0]]))
     assert v[0, 2] == pytest.approx(vz_floor(obs, GUARD_TILT)[0], rel=1e-6)

@@ -3,17 +3,20 @@
 # Train: quad-env train --config experiments/agents/benchmark-direct-randomized.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-direct-randomized.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-actor: odd
-scenario: randomized
-total_timesteps: 5005312
-n_envs: 256
-observer_taus:
-- 1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+actor:
+  name: odd
+  observer_taus:
+  - 1.5
 ppo:
   ent_coef: 0.005
+  n_timesteps: 5005312
+  n_envs: 256
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: odd actor + 1.5 s estimate, 5M
   base: –

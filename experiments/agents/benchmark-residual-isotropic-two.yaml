@@ -3,21 +3,25 @@
 # Train: quad-env train --config experiments/agents/benchmark-residual-isotropic-two.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-residual-isotropic-two.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-scenario: randomized_hard
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-base: linear_error
-residual_penalty: 0.1
-guard: false
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized_hard
+  guard: false
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  base: linear_error
+  penalty: 0.1
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: gSDE 0.5 + 1.5 s, `randomized_hard`
   base: law

@@ -3,23 +3,28 @@
 # Train: quad-env train --config experiments/agents/benchmark-residual-isotropic.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-residual-isotropic.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-scenario: randomized
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 1.5
-estimate_differences: false
-base: linear_error
-residual_penalty: 0.1
-guard: false
-log_std_init: -1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+  guard: false
+actor:
+  observer_taus:
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  base: linear_error
+  penalty: 0.1
 ppo:
   use_sde: false
+  policy_kwargs:
+    log_std_init: -1.5
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: one x/y + one z gain, 1.5 s
   base: law

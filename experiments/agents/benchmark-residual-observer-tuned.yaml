@@ -3,14 +3,17 @@
 # Train: quad-env train --config experiments/agents/benchmark-residual-observer-tuned.yaml
 # Train and evaluate: quad-env experiments experiments/agents/benchmark-residual-observer-tuned.yaml --seeds 5
 kind: residual
-observer_taus:
-- 0.3187057191397035
-- 0.12293779423689993
-- 1.5
-estimate_differences: false
-base: linear_error_observer_tuned
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  observer_taus:
+  - 0.3187057191397035
+  - 0.12293779423689993
+  - 1.5
+  estimate_differences: false
+residual:
+  base: linear_error_observer_tuned
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: isotropic on the design's estimates + a 1.5 s one
   base: obs

@@ -3,9 +3,11 @@
 # Train: quad-env train --config experiments/agents/direct-isotropic-hover.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-isotropic-hover.yaml --seeds 5
 kind: direct
-env_id: quad_env/Hover-v1
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Hover-v1
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`direct-isotropic` on Hover-v1'
   base: –

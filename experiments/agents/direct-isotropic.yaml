@@ -3,9 +3,11 @@
 # Train: quad-env train --config experiments/agents/direct-isotropic.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-isotropic.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: odd isotropic actor, N 512, bonus 0.01 (Track-v1)
   base: –

@@ -3,14 +3,17 @@
 # Train: quad-env train --config experiments/agents/direct-linear-lr.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-linear-lr.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-actor: all
-total_timesteps: 3006464
-n_envs: 256
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+actor:
+  name: all
 ppo:
   ent_coef: 0.005
+  n_timesteps: 3006464
+  n_envs: 256
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: 4 minibatches × 5 epochs, lr 1e-3
   base: –

@@ -3,17 +3,20 @@
 # Train: quad-env train --config experiments/agents/direct-linear.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-linear.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-actor: all
-total_timesteps: 3006464
-n_envs: 256
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+actor:
+  name: all
 ppo:
   batch_size: 8192
   n_epochs: 4
   learning_rate: 0.0003
   ent_coef: 0.005
+  n_timesteps: 3006464
+  n_envs: 256
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: linear actor with bias, lr 3e-4, one 8192 batch × 4 epochs
   base: –

@@ -3,20 +3,25 @@
 # Train: quad-env train --config experiments/agents/direct-mlp.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-mlp.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-actor: all
-total_timesteps: 3006464
-n_envs: 256
-actor_net:
-- 128
-- 128
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+actor:
+  name: all
 ppo:
   batch_size: 8192
   n_epochs: 4
   learning_rate: 0.0003
   ent_coef: 0.005
+  n_timesteps: 3006464
+  n_envs: 256
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 128
+      - 128
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`direct-linear` with a 128×128 MLP actor'
   base: –

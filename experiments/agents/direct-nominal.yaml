@@ -3,8 +3,9 @@
 # Train: quad-env train --config experiments/agents/direct-nominal.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-nominal.yaml --seeds 5
 kind: direct
-eval_freq: 0
-checkpoint_freq: 0
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`direct-isotropic` on Track-v2'
   base: –

@@ -3,13 +3,15 @@
 # Train: quad-env train --config experiments/agents/direct-odd-isotropic.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-odd-isotropic.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-total_timesteps: 3006464
-n_envs: 256
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
 ppo:
   ent_coef: 0.005
+  n_timesteps: 3006464
+  n_envs: 256
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`direct-odd` with the isotropic actor (14 weights, not 69), N 256'
   base: –

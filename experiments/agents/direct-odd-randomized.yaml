@@ -3,17 +3,20 @@
 # Train: quad-env train --config experiments/agents/direct-odd-randomized.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-odd-randomized.yaml --seeds 5
 kind: direct
-env_id: quad_env/Track-v1
-actor: odd
-scenario: randomized
-total_timesteps: 6004736
-n_envs: 256
-observer_taus:
-- 1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+actor:
+  name: odd
+  observer_taus:
+  - 1.5
 ppo:
   ent_coef: 0.005
+  n_timesteps: 6004736
+  n_envs: 256
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`direct-odd` on `randomized` + the 1.5 s estimate, 6M'
   base: –

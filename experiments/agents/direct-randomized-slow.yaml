@@ -3,9 +3,11 @@
 # Train: quad-env train --config experiments/agents/direct-randomized-slow.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-randomized-slow.yaml --seeds 5
 kind: direct_randomized
-history: 0
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  history: 0
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: isotropic direct actor, `randomized`, the 1.5 s estimate
   base: –

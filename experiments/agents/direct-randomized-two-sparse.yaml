@@ -3,13 +3,16 @@
 # Train: quad-env train --config experiments/agents/direct-randomized-two-sparse.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-randomized-two-sparse.yaml --seeds 5
 kind: direct_randomized
-scenario: randomized_sparse
-observer_taus:
-- 0.5
-- 1.5
-history: 0
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  scenario: randomized_sparse
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  history: 0
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: and `randomized_sparse`
   base: –

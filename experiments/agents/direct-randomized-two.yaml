@@ -3,12 +3,14 @@
 # Train: quad-env train --config experiments/agents/direct-randomized-two.yaml
 # Train and evaluate: quad-env experiments experiments/agents/direct-randomized-two.yaml --seeds 5
 kind: direct_randomized
-observer_taus:
-- 0.5
-- 1.5
-history: 0
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  history: 0
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: adds a 0.5 s estimate
   base: –

@@ -3,9 +3,11 @@
 # Train: quad-env train --config experiments/agents/kalman-residual-differences-short.yaml
 # Train and evaluate: quad-env experiments experiments/agents/kalman-residual-differences-short.yaml --seeds 5
 kind: residual
-total_timesteps: 507904
-eval_freq: 0
-checkpoint_freq: 0
+ppo:
+  n_timesteps: 507904
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: the `residual` kind at 500k
   base: bank

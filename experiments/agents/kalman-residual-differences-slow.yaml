@@ -3,13 +3,16 @@
 # Train: quad-env train --config experiments/agents/kalman-residual-differences-slow.yaml
 # Train and evaluate: quad-env experiments experiments/agents/kalman-residual-differences-slow.yaml --seeds 5
 kind: residual
-total_timesteps: 507904
-observer_taus:
-- 0.1
-- 0.3
-- 1.5
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  observer_taus:
+  - 0.1
+  - 0.3
+  - 1.5
+ppo:
+  n_timesteps: 507904
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: differences against a 1.5 s estimate, 500k
   base: bank

@@ -3,14 +3,17 @@
 # Train: quad-env train --config experiments/agents/kalman-residual-levels.yaml
 # Train and evaluate: quad-env experiments experiments/agents/kalman-residual-levels.yaml --seeds 5
 kind: residual
-total_timesteps: 507904
-observer_taus:
-- 0.1
-- 0.3
-- 1.5
-estimate_differences: false
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  observer_taus:
+  - 0.1
+  - 0.3
+  - 1.5
+  estimate_differences: false
+ppo:
+  n_timesteps: 507904
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: estimate levels (0.1, 0.3, 1.5 s), 500k
   base: bank

@@ -3,25 +3,30 @@
 # Train: quad-env train --config experiments/agents/residual-isotropic-two-mixture-gamma.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-isotropic-two-mixture-gamma.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-scenario: randomized_hard
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-base: linear_error
-residual_penalty: 0.1
-guard: false
-log_std_init: -1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized_hard
+  guard: false
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  base: linear_error
+  penalty: 0.1
 ppo:
   gamma: 0.99
   use_sde: false
+  policy_kwargs:
+    log_std_init: -1.5
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`residual-isotropic-two-mixture`, γ 0.99'
   base: law

@@ -3,22 +3,26 @@
 # Train: quad-env train --config experiments/agents/residual-isotropic-two-sde-split-hand.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-isotropic-two-sde-split-hand.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-scenario: randomized
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-actor_init: hand_split
-base: linear_error
-residual_penalty: 0.1
-guard: false
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+  guard: false
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  init: hand_split
+  base: linear_error
+  penalty: 0.1
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`residual-isotropic-two-sde` started at the split observer'
   base: law

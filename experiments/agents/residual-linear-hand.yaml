@@ -3,25 +3,30 @@
 # Train: quad-env train --config experiments/agents/residual-linear-hand.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-linear-hand.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-scenario: randomized
-total_timesteps: 507904
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 1.5
-estimate_differences: false
-actor_init: hand
-base: linear_error
-residual_penalty: 0.1
-guard: false
-log_std_init: -1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+  guard: false
+actor:
+  observer_taus:
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  init: hand
+  base: linear_error
+  penalty: 0.1
 ppo:
   use_sde: false
+  n_timesteps: 507904
+  policy_kwargs:
+    log_std_init: -1.5
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`residual-linear` started at the hand observer''s gains'
   base: law

@@ -3,31 +3,37 @@
 # Train: quad-env train --config experiments/agents/residual-scheduled-hand.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-scheduled-hand.yaml --seeds 5
 kind: residual
-env_id: quad_env/Track-v1
-actor: scheduled
-scenario: randomized
-total_timesteps: 507904
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-actor_net:
-- 64
-- 64
-history: 4
-actor_init: hand
-base: linear_error
-residual_penalty: 0.1
-guard: false
-log_std_init: -1.5
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  id: quad_env/Track-v1
+  scenario: randomized
+  guard: false
+actor:
+  name: scheduled
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+  history: 4
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  init: hand
+  base: linear_error
+  penalty: 0.1
 ppo:
   use_sde: false
+  n_timesteps: 507904
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 64
+      - 64
+    log_std_init: -1.5
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: '`residual-scheduled` from the hand observer'
   base: law

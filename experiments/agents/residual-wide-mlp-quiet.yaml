@@ -3,27 +3,33 @@
 # Train: quad-env train --config experiments/agents/residual-wide-mlp-quiet.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-mlp-quiet.yaml --seeds 5
 kind: residual
-actor: all
-scenario: randomized
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-actor_net:
-- 64
-- 64
-history: 4
-base: linear_error_observer_wide
-log_std_init: -3.0
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  scenario: randomized
+actor:
+  name: all
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+  history: 4
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  base: linear_error_observer_wide
 ppo:
   learning_rate: 0.0003
   use_sde: false
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 64
+      - 64
+    log_std_init: -3.0
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: log σ₀ −3, penalty 1, lr 3e-4
   base: wide

@@ -3,21 +3,26 @@
 # Train: quad-env train --config experiments/agents/residual-wide-mlp-sparse-10.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-mlp-sparse-10.yaml --seeds 5
 kind: residual
-actor: all
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-actor_net:
-- 64
-- 64
-history: 4
-base: linear_error_observer_wide
-residual_penalty: 10.0
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  name: all
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+  history: 4
+residual:
+  base: linear_error_observer_wide
+  penalty: 10.0
 ppo:
   learning_rate: 0.0003
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 64
+      - 64
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: penalty 10
   base: wide

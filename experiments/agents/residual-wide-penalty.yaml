@@ -3,18 +3,22 @@
 # Train: quad-env train --config experiments/agents/residual-wide-penalty.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-penalty.yaml --seeds 5
 kind: residual
-scenario: randomized
-residual_scale:
-- 576.0
-- 576.0
-- 8.0
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-base: linear_error_observer_wide
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  scenario: randomized
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  scale:
+  - 576.0
+  - 576.0
+  - 8.0
+  base: linear_error_observer_wide
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: residual penalty 1
   base: wide

@@ -3,14 +3,18 @@
 # Train: quad-env train --config experiments/agents/residual-wide-small.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-small.yaml --seeds 5
 kind: residual
-scenario: randomized
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-base: linear_error_observer_wide
-eval_freq: 0
-checkpoint_freq: 0
+env:
+  scenario: randomized
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  base: linear_error_observer_wide
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: and the x/y half-range 100 m/s⁴
   base: wide

@@ -3,13 +3,16 @@
 # Train: quad-env train --config experiments/agents/residual-wide-sparse.yaml
 # Train and evaluate: quad-env experiments experiments/agents/residual-wide-sparse.yaml --seeds 5
 kind: residual
-observer_taus:
-- 0.5
-- 1.5
-estimate_differences: false
-base: linear_error_observer_wide
-eval_freq: 0
-checkpoint_freq: 0
+actor:
+  observer_taus:
+  - 0.5
+  - 1.5
+  estimate_differences: false
+residual:
+  base: linear_error_observer_wide
+run:
+  eval_freq: 0
+  checkpoint_freq: 0
 result:
   what: and `randomized_sparse` (2M row)
   base: wide

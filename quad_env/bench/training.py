@@ -30,12 +30,15 @@ class TrainTask:
     scenario: str | None
     runs_dir: str
 
-    def config(self, **kwargs: Any) -> Any:
-        """The run's :class:`~agents.config.TrainConfig` (``kwargs``: bookkeeping fields)."""
+    def config(self, run: Mapping[str, Any] | None = None) -> Any:
+        """The run's :class:`~agents.config.TrainConfig` (``run``: bookkeeping keys of its run section)."""
         from agents.config import TrainConfig
 
-        fields = {} if self.scenario is None else {"scenario": self.scenario}
-        return TrainConfig(kind=self.kind, seed=self.seed, total_timesteps=self.timesteps, **fields, **kwargs)
+        sets = {"run.seed": self.seed, "ppo.n_timesteps": self.timesteps}
+        sets.update({f"run.{k}": v for k, v in (run or {}).items()})
+        if self.scenario is not None:
+            sets["env.scenario"] = self.scenario
+        return TrainConfig.of(self.kind, sets)
 
     def command(self) -> list[str]:
         """The ``quad-env train`` command that reruns this run alone."""
@@ -60,16 +63,14 @@ def agent_spec(run: Trained) -> PolicySpec:
 
 
 def train_key(task: TrainTask) -> str:
-    """The cache key of a training run: its resolved configuration (hyperparameter files included),
-    without ``runs_dir`` and without the fields that hold the value their absence meant
-    (``agents.config.LEGACY_DEFAULTS``), with a residual's base at its tuned setting
-    (``agents.wrappers.base_setting``: a re-tuned base is another run)."""
-    from agents.config import LEGACY_DEFAULTS, resolve
+    """The cache key of a training run: its configuration (the kind file's values included) without
+    ``run.runs_dir``, with a residual's base at its tuned setting (``agents.wrappers.base_setting``:
+    a re-tuned base is another run)."""
     from agents.wrappers import base_setting
 
-    cfg = resolve(task.config())
-    config = {k: v for k, v in cfg.to_dict().items()
-              if k != "runs_dir" and not (k in LEGACY_DEFAULTS and v == LEGACY_DEFAULTS[k])}  # fmt: skip
+    cfg = task.config()
+    config = cfg.to_dict()
+    config["run"].pop("runs_dir")
     if cfg.mode == "residual" and base_setting(cfg.base):
         config["base_kwargs"] = base_setting(cfg.base)
     return key(config)
@@ -80,7 +81,7 @@ def _train_one(task: TrainTask) -> Trained:
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.train import train
 
-    cfg = task.config(runs_dir=task.runs_dir, progress_bar=True, eval_freq=0, checkpoint_freq=0)
+    cfg = task.config({"runs_dir": task.runs_dir, "progress_bar": True, "eval_freq": 0, "checkpoint_freq": 0})
     t0 = time.perf_counter()
     run_dir = train(cfg, command=task.command())
     return Trained(task.kind, task.seed, str(run_dir / "final_model.zip"), time.perf_counter() - t0)
