@@ -13,38 +13,10 @@ evaluation episodes; agents' CIs are over training seeds.
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from quad_env.bench.benchmark import Options, run, saved_agents
+from quad_env.bench import benchmark as bench
 from quad_env.bench.cli import add_shared, check_agents, check_positive, check_scenarios, command_line, parser
 from quad_env.bench.envelope import AXES
-from quad_env.bench.presets import KINDS, README_ROWS, TABLE_ROWS, expand_scenarios
-
-
-def table(ap, dirs: list[str], scenarios: list[str] | None, short: bool) -> None:
-    """Print the main table of finished runs (a later DIR's record of a policy, scenario and seed wins)."""
-    from quad_env.bench.reports import read_records
-    from quad_env.bench.tables import combined_table
-
-    missing = [d for d in dirs if not (Path(d) / "episodes.csv").is_file()]
-    if missing:
-        ap.error(f"no episodes.csv in {', '.join(missing)} (a finished benchmark's results folder has one)")
-    merged = {(r.controller, r.scenario, r.seed): r for d in dirs for r in read_records(Path(d) / "episodes.csv")}
-    records = list(merged.values())
-    names = expand_scenarios(scenarios) if scenarios else list(dict.fromkeys(r.scenario for r in records))
-    print(combined_table(records, names, README_ROWS if short else TABLE_ROWS))
-
-
-def replot(ap, out: Path) -> None:
-    """Redraw a finished run's summary plot from its ``episodes.csv``."""
-    from quad_env.bench.reports import read_records
-    from quad_env.bench.tables import summary_plot
-
-    if not (out / "episodes.csv").is_file():
-        ap.error(f"no episodes.csv in {out} (a finished benchmark's results folder has one)")
-    records = read_records(out / "episodes.csv")
-    summary_plot(records, list(dict.fromkeys(r.scenario for r in records)), out / "rmse_summary.png")
-    print(f"wrote {out / 'rmse_summary.png'}")
+from quad_env.bench.presets import KINDS
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -52,19 +24,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--full", action="store_true", help="the full preset (about an hour on 2 cores)")
     ap.add_argument("--seeds", type=int, help="training seeds per kind (default: the preset's, quick 1, full 5)")
     ap.add_argument("--timesteps", type=int, help="PPO timesteps per agent (default: the preset's per kind)")
-    ap.add_argument("--eval-seeds", type=int, help="evaluation seeds per scenario (default: the preset's, quick 3, "
-                    "full 10)")  # fmt: skip
-    ap.add_argument("--crash-seeds", type=int, help="also run `hard` over this many evaluation seeds and report its "
-                    "failure rates (default: the preset's, full 100, quick 0)")  # fmt: skip
+    ap.add_argument("--eval-seeds", type=int, help="evaluation seeds per scenario (default: the preset's)")
+    ap.add_argument("--crash-seeds", type=int, help="also run `hard` over this many evaluation seeds (default: the "
+                    "preset's, full 100, quick 0)")  # fmt: skip
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep")
     ap.add_argument("--no-generalization", action="store_true", help="skip the held-out cells (full preset)")
-    ap.add_argument("--envelope-axes", nargs="+", choices=list(AXES), metavar="AXIS",
-                    help="sweep only these envelope axes (default: all)")  # fmt: skip
-    ap.add_argument("--train-scenario", help="training scenario (default: each kind's, agents.registry.AGENTS)")
+    ap.add_argument("--envelope-axes", nargs="+", choices=list(AXES), metavar="AXIS", help="sweep only these axes")
+    ap.add_argument("--train-scenario", help="training scenario (default: each kind's, agents/kinds/)")
     ap.add_argument("--kinds", nargs="+", choices=KINDS, help="agent kinds to train (default: the preset's)")
-    ap.add_argument("--agents", nargs="*", help="evaluate these saved agents instead of training (labelled by their "
-                    "kind and training seed)")  # fmt: skip
+    ap.add_argument("--agents", nargs="*", help="evaluate these saved agents instead of training")
     add_shared(ap, "--jobs", "--backend", "--runs-dir")
     ap.add_argument("--out", help="results directory (default: results/benchmark_<preset>)")
     ap.add_argument("--table", nargs="+", metavar="DIR", help="only print the main table of DIR/episodes.csv")
@@ -72,28 +41,25 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--short", action="store_true", help="with --table: only the README's rows")
     args = ap.parse_args(argv)
     check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
-    if args.table:
-        return table(ap, args.table, args.scenarios, args.short)
-    if args.replot:
-        return replot(ap, Path(args.replot))
-    for names in (args.scenarios, [args.train_scenario] if args.train_scenario else None):
-        if names:
-            check_scenarios(ap, names)
-    check_agents(ap, args.agents or None)  # --agents alone: the designs, no agent
-    try:  # two saved agents of one kind and seed: said before any work
-        saved_agents(args.agents or [])
-    except ValueError as e:
+    try:
+        if args.table or args.replot:
+            print(bench.finished_table(args.table, args.scenarios, args.short) if args.table
+                  else f"wrote {bench.replot(args.replot)}")  # fmt: skip
+            return
+        for names in (args.scenarios, [args.train_scenario] if args.train_scenario else None):
+            check_scenarios(ap, names or [])
+        check_agents(ap, args.agents or None)  # --agents alone: the designs, no agent
+        bench.saved_agents(args.agents or [])  # two saved agents of one kind and seed: said before any work
+    except (FileNotFoundError, ValueError) as e:
         ap.error(str(e))
-    options = Options(
+    options = bench.Options(
         preset="full" if args.full else "quick", seeds=args.seeds, timesteps=args.timesteps,
-        eval_seeds=args.eval_seeds, crash_seeds=args.crash_seeds,
-        scenarios=tuple(args.scenarios) if args.scenarios else None, kinds=tuple(args.kinds) if args.kinds else None,
-        train_scenario=args.train_scenario, agents=None if args.agents is None else tuple(args.agents),
-        envelope=not args.no_envelope, generalization=not args.no_generalization,
-        envelope_axes=tuple(args.envelope_axes) if args.envelope_axes else None, jobs=args.jobs,
-        backend=args.backend, runs_dir=args.runs_dir, out=args.out,
-    )  # fmt: skip
-    run(options, command_line("benchmark", argv))
+        eval_seeds=args.eval_seeds, crash_seeds=args.crash_seeds, scenarios=tuple(args.scenarios or ()) or None,
+        kinds=tuple(args.kinds or ()) or None, train_scenario=args.train_scenario,
+        agents=None if args.agents is None else tuple(args.agents), envelope=not args.no_envelope,
+        generalization=not args.no_generalization, envelope_axes=tuple(args.envelope_axes or ()) or None,
+        jobs=args.jobs, backend=args.backend, runs_dir=args.runs_dir, out=args.out)  # fmt: skip
+    bench.run(options, command_line("benchmark", argv))
 
 
 if __name__ == "__main__":

@@ -12,71 +12,47 @@ errors_*.png, rmse_by_scenario.png and command.txt.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from quad_env.bench.cli import (
-    add_shared,
-    agent_labels,
-    check_agents,
-    check_controllers,
-    check_positive,
-    check_scenarios,
-    command_line,
-    episode_seconds,
-    parser,
-)
+from quad_env.bench import cli
 from quad_env.bench.evaluation import eval_seeds
-from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
+from quad_env.bench.jobs import Job, named_specs, run_jobs
 from quad_env.bench.presets import SUITES
 from quad_env.bench.reports import write_results
 from quad_env.bench.tables import summary_table
-from quad_env.scenarios import SCENARIOS
 
 #: The baselines evaluated when neither --controllers nor --agents is given.
 DEFAULT_CONTROLLERS = ("linear_error", "linear_error_in_loop", "kalman_adaptive", "se3", "pid")
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    ap = parser(__doc__)
+def main(argv: list[str] | None = None) -> None:
+    ap = cli.parser(__doc__)
     ap.add_argument("--controllers", nargs="*", default=None, metavar="NAME",
                     help=f"baselines (baselines.CONTROLLERS; default: {' '.join(DEFAULT_CONTROLLERS)} without "
                          "--agents, none with them)")  # fmt: skip
-    names = ", ".join(sorted(SCENARIOS))
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
-                    help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full); all: {names}")  # fmt: skip
+                    help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full; quad_env.scenarios)")  # fmt: skip
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
-    add_shared(ap, "--agents", "--eval-seeds", "--backend", "--jobs")
+    cli.add_shared(ap, "--agents", "--eval-seeds", "--backend", "--jobs")
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
     args = ap.parse_args(argv)
-    args.agents = check_agents(ap, args.agents)
-    length = episode_seconds(ap, args.env_id)
+    agents, length = cli.check_agents(ap, args.agents), cli.episode_seconds(ap, args.env_id)
     if not 0.0 <= args.warmup < length:
         ap.error(f"--warmup must be in [0, {length:g}) s (an episode of {args.env_id}), got {args.warmup:g}")
-    if args.controllers is None:
-        args.controllers = [] if args.agents else list(DEFAULT_CONTROLLERS)
-    check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
-    args.scenarios = check_scenarios(ap, args.scenarios)
-    check_controllers(ap, args.controllers)
-    if not args.controllers and not args.agents:
+    controllers = ([] if agents else list(DEFAULT_CONTROLLERS)) if args.controllers is None else args.controllers
+    cli.check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
+    scenarios = cli.check_scenarios(ap, args.scenarios)
+    cli.check_controllers(ap, controllers)
+    if not controllers and not agents:
         ap.error("nothing to evaluate: give --controllers or --agents")
-    return args
-
-
-def main(argv: list[str] | None = None) -> None:
-    args = parse_args(argv)
-    scenarios = args.scenarios
-    print(f"evaluating {' '.join(args.controllers + args.agents)} on {' '.join(scenarios)}", flush=True)
-    specs = [controller_spec(name) for name in args.controllers]
-    for label, path in zip(agent_labels(args.agents), args.agents, strict=True):
-        specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
+    print(f"evaluating {' '.join(controllers + agents)} on {' '.join(scenarios)}", flush=True)
     seeds = tuple(eval_seeds(args.eval_seeds))
-    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in specs for s in scenarios]
-    records = run_jobs(jobs, backend=args.backend, workers=args.jobs)
-    rows = write_results(records, args.out, plots=not args.no_plots)
-    Path(args.out, "command.txt").write_text(command_line("evaluate", argv) + "\n")
+    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in named_specs(controllers, agents)
+            for s in scenarios]  # fmt: skip
+    rows = write_results(run_jobs(jobs, backend=args.backend, workers=args.jobs), args.out, plots=not args.no_plots)
+    Path(args.out, "command.txt").write_text(cli.command_line("evaluate", argv) + "\n")
     print(summary_table(rows))
     print(f"wrote {args.out}/")
 

@@ -29,22 +29,13 @@ def main(argv: list[str] | None = None) -> None:
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--kind", help="an agent kind of agents/kinds/ or a kind file (default: residual)")
     src.add_argument("--config", metavar="FILE", help="train the configuration in FILE")
-    src.add_argument(
-        "--resume",
-        metavar="ZIP",
-        help="continue a run from this model or checkpoint, in its own "
-        "folder with its config.yaml (--timesteps: how many more)",
-    )
+    src.add_argument("--resume", metavar="ZIP", help="continue a run from this model or checkpoint, in its "
+                     "folder with its config.yaml (--timesteps: how many more)")  # fmt: skip
     for flag, key in FLAG_KEYS.items():
         ap.add_argument(f"--{flag.replace('_', '-')}", type=str if key.startswith("env.") or flag == "runs_dir"
                         else int, help=f"sets {key} (default: the kind's or the file's)")  # fmt: skip
-    ap.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="any other key (a YAML value), e.g. ppo.gamma=0.995; may be repeated",
-    )
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="any other key (a YAML value), e.g. ppo.gamma=0.995; may be repeated")  # fmt: skip
     ap.add_argument("--no-progress", action="store_true", help="no progress lines")
     ap.add_argument("--print-config", action="store_true", help="print the configuration (YAML) and exit")
     args = ap.parse_args(argv)

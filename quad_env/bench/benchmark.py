@@ -97,7 +97,7 @@ def plan(options: Options) -> Plan:
     one it will run (each rounding said in ``Plan.lines``)."""
     import os
 
-    from agents.config import TrainConfig, resolve
+    from agents.config import TrainConfig
     from agents.registry import AGENTS
     from quad_env.bench.presets import expand_scenarios
 
@@ -108,7 +108,7 @@ def plan(options: Options) -> Plan:
         timesteps = {}
         for k in kinds:
             asked = options.timesteps or preset.timesteps.get(k, AGENTS[k].timesteps)
-            timesteps[k] = resolve(TrainConfig(kind=k, total_timesteps=asked)).total_timesteps
+            timesteps[k] = TrainConfig.of(k, {"ppo.n_timesteps": asked}).total_timesteps
             if timesteps[k] != asked:
                 lines.append(f"{k}: {asked:,} timesteps asked, {timesteps[k]:,} run (whole PPO rollouts)")
     scenarios = expand_scenarios(options.scenarios) if options.scenarios else list(preset.scenarios)
@@ -170,7 +170,8 @@ def verdict_section(p: Plan, records: Sequence[EpisodeRecord], hard_all: Sequenc
         design_rows = [wide.get(r.controller, r) if r.scenario == "hard" else r for r in design_rows]
         agents = {kind: [agent_rows(hard_all, f"ppo_{kind}", ["hard"])[0] if x["scenario"] == "hard" else x
                          for x in rows] for kind, rows in agents.items()}  # fmt: skip
-    bases = {kind: AGENTS[kind].settings.get("base") for kind in p.kinds if kind in AGENTS}
+    bases = {kind: AGENTS[kind].settings["residual"]["base"] for kind in p.kinds
+             if kind in AGENTS and AGENTS[kind].mode == "residual"}  # fmt: skip
     over = f" `hard` over its {p.crash_seeds} evaluation seeds (the table's first {p.episodes})." if hard_all else ""
     return ["## Verdict", "", rule() + over, "", *verdict(design_rows, agents, bases), ""]
 
@@ -213,8 +214,8 @@ def header(p: Plan, trained: Sequence[Trained], wall_s: float) -> list[str]:
     from agents.registry import AGENTS
 
     if p.timesteps is not None:
-        how = ", ".join(f"{k} {p.timesteps[k]:,} timesteps on "
-                        f"`{p.options.train_scenario or AGENTS[k].settings['scenario']}`" for k in p.kinds)  # fmt: skip
+        scenario = {k: p.options.train_scenario or AGENTS[k].settings["env"]["scenario"] for k in p.kinds}
+        how = ", ".join(f"{k} {p.timesteps[k]:,} timesteps on `{scenario[k]}`" for k in p.kinds)
         agents = f"Agents: PPO ({how}), {p.seeds} training seed(s) per kind; "
     else:
         agents = f"Agents: {len(trained)} saved runs ({', '.join(p.kinds)}); "
@@ -283,3 +284,34 @@ def run(options: Options, command: str) -> Path:
     print("\n".join(md))
     print(f"\nwrote {p.out}/")
     return p.out
+
+
+def finished_table(dirs: Sequence[str | Path], scenarios: Sequence[str] | None = None, short: bool = False) -> str:
+    """The main table of finished runs (``DIR/episodes.csv``; a later DIR's record of a policy,
+    scenario and seed wins); ``short``: only the README's rows. FileNotFoundError names a DIR
+    without its ``episodes.csv``."""
+    from quad_env.bench.presets import README_ROWS, TABLE_ROWS, expand_scenarios
+    from quad_env.bench.reports import read_records
+    from quad_env.bench.tables import combined_table
+
+    missing = [str(d) for d in dirs if not (Path(d) / "episodes.csv").is_file()]
+    if missing:
+        raise FileNotFoundError(f"no episodes.csv in {', '.join(missing)} (a finished benchmark's results folder "
+                                "has one)")  # fmt: skip
+    merged = {(r.controller, r.scenario, r.seed): r for d in dirs for r in read_records(Path(d) / "episodes.csv")}
+    records = list(merged.values())
+    names = expand_scenarios(scenarios) if scenarios else list(dict.fromkeys(r.scenario for r in records))
+    return combined_table(records, names, README_ROWS if short else TABLE_ROWS)
+
+
+def replot(out: str | Path) -> Path:
+    """Redraw a finished run's summary plot from its ``episodes.csv``; returns the plot's path."""
+    from quad_env.bench.reports import read_records
+    from quad_env.bench.tables import summary_plot
+
+    out = Path(out)
+    if not (out / "episodes.csv").is_file():
+        raise FileNotFoundError(f"no episodes.csv in {out} (a finished benchmark's results folder has one)")
+    records = read_records(out / "episodes.csv")
+    summary_plot(records, list(dict.fromkeys(r.scenario for r in records)), out / "rmse_summary.png")
+    return out / "rmse_summary.png"

@@ -46,6 +46,17 @@ def controller_spec(name: str) -> PolicySpec:
     return PolicySpec(name, "baselines:make_controller", (("name", name),), depends)
 
 
+def named_specs(controllers: Sequence[str], agents: Sequence[str]) -> list[PolicySpec]:
+    """The recipes of baselines by name and saved agents by path, each agent labelled by its run
+    (:func:`quad_env.bench.cli.agent_labels`: no two share a label)."""
+    from quad_env.bench.cli import agent_labels
+
+    specs = [controller_spec(name) for name in controllers]
+    for label, path in zip(agent_labels(agents), agents, strict=True):
+        specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
+    return specs
+
+
 @dataclass(frozen=True)
 class Job:
     """One evaluation job: a policy on a scenario (a name of :func:`quad_env.scenarios.make_scenario`,

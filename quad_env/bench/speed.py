@@ -217,7 +217,7 @@ def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None, 
     """PPO timesteps/s end to end per configuration, with the shares of collection and update."""
     import torch
 
-    from agents.config import TrainConfig, resolve
+    from agents.config import TrainConfig
     from agents.runs import make_io, make_vec_env
     from agents.train import new_model
 
@@ -228,8 +228,9 @@ def ppo_rows(timesteps: int, mode: str = "direct", configs: list | None = None, 
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
     for kind, n, n_steps, batch, epochs, env_threads, torch_threads in configs or PPO_CONFIGS:
         torch.set_num_threads(torch_threads)
-        cfg = resolve(TrainConfig(kind=mode, n_envs=n, vec_env=kind, scenario=scenario, env_threads=env_threads,
-                                  ppo={"n_steps": n_steps, "batch_size": batch, "n_epochs": epochs}))  # fmt: skip
+        cfg = TrainConfig.of(mode, {"ppo.n_envs": n, "env.vec_env": kind, "env.scenario": scenario,
+                                    "env.threads": env_threads, "ppo.n_steps": n_steps, "ppo.batch_size": batch,
+                                    "ppo.n_epochs": epochs})  # fmt: skip
         _, meta = make_io(cfg)
         model, venv = new_model(cfg, make_vec_env(cfg), meta)
         spent = {"collect_rollouts": 0.0, "train": 0.0}
@@ -371,3 +372,53 @@ def physics_share(n: int, threads: int, steps: int = 40) -> tuple[str, float]:
     inside = sum(v[3] for k, v in stats.items() if key in k[2])
     total = sum(v[3] for k, v in stats.items() if k[2] == "step" and k[0].endswith("vector.py"))
     return path, inside / total
+
+
+def vector_table(sizes: list[int], threads: int, repeats: int, budget: int) -> None:
+    """Print the vector env against its floors per N, and the physics share at the largest N."""
+    print(
+        f"\n| vector env (exact law, {threads} threads; round-robin medians) | N | env steps/s | "
+        "floor, one rollout call [env steps/s] | ratio | floor, one call per env step [env steps/s] | ratio |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    rest = []
+    for n in sizes:
+        r = vector_vs_floor(n, threads, repeats, budget)
+        print(f"| QuadVectorEnv | {n} | {r['vec']:,.0f} | {r['long']:,.0f} | {r['ratio_long']:.0%} | "
+              f"{r['per_step']:,.0f} | {r['ratio_per_step']:.0%} |")  # fmt: skip
+        rest.append(f"N = {n}: {r['per_step_rest']:,.0f} ({r['ratio_per_step_rest']:.0%})")
+    print("\nfloors start from the env's reset states; the per-step floor started at exact rest (hover, zero "
+          "rates; cheaper for MuJoCo) and the env's ratio to it: " + ", ".join(rest))  # fmt: skip
+    path, share = physics_share(max(sizes), threads)
+    print(f"\nQuadVectorEnv N = {max(sizes)}: physics path {path!r}; {share:.0%} of step time in its physics section "
+          "(cProfile, 40 steps); the rest is the Python around it (info, endings, autoreset)")  # fmt: skip
+
+
+def run_peers(python: str, repeats: int) -> list[tuple[str, int, float]]:
+    """Rows (name, N, env steps/s) of ``quad-env bench-peers`` run by another Python (one with the
+    peers and quad_env installed: :mod:`quad_env.bench.peers`)."""
+    import subprocess
+
+    code = "from quad_env_scripts.bench_peers import main; main()"
+    proc = subprocess.run([python, "-c", code, "--repeats", str(repeats)], capture_output=True, text=True,
+                          check=False)  # fmt: skip
+    rows = []
+    for line in proc.stdout.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[1].isdigit():
+            rows.append((cells[0], int(cells[1]), float(cells[2].replace(",", ""))))
+        elif line and not line.startswith("|") and "warp" not in line:  # crazyflow's optional GPU backend
+            print(f"peers: {line}")
+    if proc.returncode != 0:
+        print(f"peers: {python} exited {proc.returncode}: {proc.stderr[-500:]}")
+    return rows
+
+
+def peer_table(peers: list[tuple[str, int, float]], single: float) -> None:
+    """Print the peers' rates beside quad_env's single env (``single`` env steps/s)."""
+    print("\n| peer, measured in this run | N | env steps/s | quad_env Track-v2 default (N = 1) / peer |")
+    print("|---|---:|---:|---:|")
+    for name, n, rate in peers:
+        print(
+            f"| {name} | {n} | {rate:,.0f} | {single / rate:.1f}x |" if n == 1 else f"| {name} | {n} | {rate:,.0f} | |"
+        )

@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -214,3 +214,52 @@ def write(result: StudyResult, record: Mapping[str, Any], directory: str | Path 
     with atomic_open(path) as f:
         f.write(json.dumps(record, indent=1) + "\n")
     return path
+
+
+def run_studies(names: Sequence[str], trials: int, episodes: int, jobs: int, backend: str, sampler_seed: int,
+                screen: bool, tuned_dir: str | Path, out: str | Path, command: str) -> list[Path]:  # fmt: skip
+    """A study per design of ``names`` (:func:`study`): its setting written to ``tuned_dir``
+    (:func:`write`), every trial to ``<out>/<name>/trials.csv``, a line of progress every 10
+    trials and one of the outcome; returns the settings' files."""
+    import csv
+
+    paths = []
+    for name in names:
+
+        def progress(number: int, params: dict, res: TrialResult, name: str = name) -> None:
+            if number % 10 == 0 or number == trials - 1:
+                print(f"{name}: trial {number + 1}/{trials} {100 * res.rmse:.2f} cm ({res.failures} failed; "
+                      f"screen failed: {' '.join(res.stress_failed) or 'none'})", flush=True)  # fmt: skip
+
+        result = study(name, trials, episodes, jobs, backend, sampler_seed, progress, screen)
+        path = write(result, result.record(command, episodes, jobs, backend, sampler_seed, screen), tuned_dir)
+        folder = Path(out) / name
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / "trials.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(result.trials[0]))
+            w.writeheader()
+            w.writerows(result.trials)
+        print(f"{name}: objective {100 * result.objective:.2f} cm (RMSE {100 * result.best.rmse:.2f} cm, screen "
+              f"failed: {' '.join(result.best.stress_failed) or 'none'}; hand setting "
+              f"{100 * result.start_objective:.2f} cm) in {result.wall_s:.0f} s, {result.env_steps:,} env steps; "
+              f"{result.params} -> {path}")  # fmt: skip
+        paths.append(path)
+    return paths
+
+
+def summary(names: Sequence[str], directory: str | Path) -> str:
+    """Markdown: per tuned design its objective at the hand setting and tuned, the budget, the
+    parameters (hand -> tuned)."""
+    from baselines.tuning import SPACES, load
+
+    lines = ["| design | objective, hand setting [cm] | objective, tuned [cm] | RMSE, tuned [cm] | screen failed | "
+             "trials x episodes | env steps | wall [s] | parameters (hand -> tuned) |",
+             "|---|---:|---:|---:|---|---:|---:|---:|---|"]  # fmt: skip
+    for name in names:
+        r, sp = load(name, directory), SPACES[name]
+        b = r["budget"]
+        params = ", ".join(f"{k} {sp.start[k]:.4g} -> {v:.4g}" for k, v in r["params"].items())
+        lines.append(f"| `{name}` (`{r['base']}`) | {r['start_objective_cm']:.2f} | {r['objective_cm']:.2f} | "
+                     f"{r['rmse_cm']:.2f} | {' '.join(r['stress_failed']) or 'none'} | {b['trials']} x "
+                     f"{b['episodes_per_trial']} | {b['env_steps']:,} | {b['wall_s']:.0f} | {params} |")  # fmt: skip
+    return "\n".join(lines)
