@@ -8,7 +8,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.config import TrainConfig, apply_override, check, file_fields
+from agents.checks import check
+from agents.config import TrainConfig, apply_override, file_fields
 
 #: The convenience flags of ``quad-env train`` and the configuration key each sets.
 FLAG_KEYS = {"env_id": "env.id", "timesteps": "ppo.n_timesteps", "seed": "run.seed",
@@ -21,7 +22,7 @@ def configure(kind: str | None = None, config: str | None = None, resume: str | 
     """The configuration of a run: the kind (``kind``, a name or a kind file), a configuration file
     (``config``) or the run of a saved model (``resume``), then ``flags`` (:data:`FLAG_KEYS` names,
     None: not given) and ``sets`` (``section.key=value``). Raises ValueError/TypeError for anything
-    a run would fail on (:func:`agents.config.check`)."""
+    a run would fail on (:func:`agents.checks.check`)."""
     if sum(x is not None for x in (kind, config, resume)) > 1:
         raise ValueError("give one of --kind, --config and --resume")
     if resume is not None:

@@ -131,5 +131,5 @@ def matching_vecnormalize(path: Path, run_dir: Path) -> Path | None:
 
 def config_from_run(run_dir: str | Path) -> TrainConfig:
     """The run's :class:`TrainConfig` (``config.yaml``); runs saved by older versions, flat
-    configurations, load too (:func:`agents.config.upgrade`)."""
+    configurations, load too (:func:`agents.legacy.upgrade`)."""
     return TrainConfig.from_file(Path(run_dir) / "config.yaml")

@@ -9,7 +9,8 @@ import yaml
 from conftest import require, run
 
 import quad_env  # noqa: F401
-from agents.config import FLAT_KEYS, TrainConfig
+from agents.config import TrainConfig
+from agents.legacy import FLAT_KEYS
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
 from baselines import LinearErrorController
@@ -19,7 +20,7 @@ from quad_env.tasks import OBS
 
 
 def _cfg(kind: str = "residual", ppo: dict | None = None, **flat) -> TrainConfig:
-    """``TrainConfig.of`` with its keys named by their flat names (:data:`agents.config.FLAT_KEYS`),
+    """``TrainConfig.of`` with its keys named by their flat names (:data:`agents.legacy.FLAT_KEYS`),
     ``ppo`` a mapping of PPO arguments; None: the kind's value."""
     sets = {FLAT_KEYS[k]: list(v) if isinstance(v, tuple) else v for k, v in flat.items() if v is not None}
     sets.update({f"ppo.{k}": v for k, v in (ppo or {}).items()})
@@ -715,7 +716,7 @@ def test_a_saved_residual_refuses_a_base_at_another_tuned_setting_and_retired_ki
     """agent.yaml records the base's tuned setting; loading it onto another raises (a re-tuned
     baselines/tuned/ file would otherwise swap the base under the agent). A saved config of a
     retired kind loads as the live kind of its mode (a resolved config names every kind field)."""
-    from agents.config import upgrade
+    from agents.legacy import upgrade
     from agents.wrappers import base_env_kwargs, base_setting
 
     high = np.array(base_env_kwargs("kalman_adaptive")["layer_options"]["v_max"])

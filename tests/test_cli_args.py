@@ -58,7 +58,8 @@ def test_every_cli_documents_every_option_and_shares_the_vocabulary(monkeypatch)
 def test_every_recorded_experiment_loads_and_validates(path):
     """Each file under experiments/agents is a config ``train --config`` runs: it loads, resolves
     and passes every check a run makes before it starts."""
-    from agents.config import TrainConfig, check
+    from agents.checks import check
+    from agents.config import TrainConfig
     from agents.registry import AGENTS
 
     config = TrainConfig.from_file(path)
@@ -252,7 +253,8 @@ def test_an_older_runs_config_upgrades_to_its_kind(tmp_path):
     """Old run folders still load: a flat config.yaml (the residual keys a direct agent carried and
     that did nothing dropped), and one written before kinds had one name (``agent`` and ``mode``)
     with the policy's log std and actor widths inside ``ppo``, load as today's direct kind."""
-    from agents.config import TrainConfig, upgrade
+    from agents.config import TrainConfig
+    from agents.legacy import upgrade
     from agents.runs import config_from_run
 
     today = TrainConfig.of("direct")

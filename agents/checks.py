@@ -1,0 +1,167 @@
+"""The checks of a training configuration: each value's type, PPO's section, the values that must
+agree with each other and with the registries (:func:`validate`, run at construction), and what only
+the env and PPO can tell (:func:`check`, run by the CLIs before any folder exists)."""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from agents.registry import actor
+
+if TYPE_CHECKING:
+    from agents.config import ActorConfig, ResidualConfig, TrainConfig
+
+#: Output-layer starts of the residual actors and the estimates (time constants [s]) each needs:
+#: zero (the base bit for bit), "hand" (:class:`baselines.LinearErrorObserver`), "hand_split"
+#: (:class:`baselines.SplitObserver`: fast x/y, slow z).
+ACTOR_INITS: dict[str, tuple[float, ...]] = {"zero": (), "hand": (1.5,), "hand_split": (0.5, 1.5)}
+VEC_ENVS = ("dummy", "subproc", "quad")
+#: The ppo section's keys besides PPO's own arguments (rl-zoo3's, which quad-env reads too).
+ZOO_KEYS = ("n_timesteps", "n_envs")
+#: rl-zoo3 keys a kind may not hold: quad-env builds the actor (``actor.name``) and its
+#: normalisation itself, so these would be values one side ignores.
+ZOO_ONLY = ("policy", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "env_kwargs",
+            "monitor_kwargs")  # fmt: skip
+#: PPO arguments ``quad-env train`` sets itself (never in ``ppo``).
+PPO_OWN = ("_init_setup_model", "seed", "device", "tensorboard_log", "verbose", "policy", "env")
+
+
+def typed(name: str, value: Any, typ: type) -> Any:
+    """``value`` as ``typ``, or a ValueError naming the key (no NaN, inf or bool for a number)."""
+    if typ in (bool, str, dict):
+        if not isinstance(value, typ):
+            raise ValueError(f"{name} must be {({bool: 'true or false', str: 'a string', dict: 'a mapping'})[typ]}, "
+                             f"got {value!r}")  # fmt: skip
+        return dict(value) if typ is dict else value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if typ is int:
+        if value != int(value):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        return int(value)
+    return float(value)
+
+
+def check_ppo(ppo: Mapping[str, Any]) -> dict[str, Any]:
+    """The ppo section checked: its zoo keys present, no zoo-only key, PPO's numbers in range."""
+    ppo = copy.deepcopy(dict(ppo))
+    held = sorted(set(ppo) & set(ZOO_ONLY))
+    if held:
+        raise ValueError(f"ppo.{held[0]}: quad-env builds the kind's actor and its normalisation itself "
+                         "(actor.name); rl-zoo3 takes policy and normalize on its command line")  # fmt: skip
+    for key in ZOO_KEYS:
+        if key not in ppo:
+            raise ValueError(f"ppo lacks {key}")
+        ppo[key] = typed(f"ppo.{key}", ppo[key], int)
+        if ppo[key] <= 0:
+            raise ValueError(f"ppo.{key} must be positive, got {ppo[key]}")
+    for key in ("n_steps", "batch_size", "n_epochs"):
+        if key in ppo and typed(f"ppo.{key}", ppo[key], int) < 1:
+            raise ValueError(f"ppo.{key} must be >= 1, got {ppo[key]!r}")
+    if "n_steps" not in ppo:
+        raise ValueError("ppo lacks n_steps")
+    for key in ("gamma", "gae_lambda"):
+        if key in ppo and not 0.0 < typed(f"ppo.{key}", ppo[key], float) <= 1.0:
+            raise ValueError(f"ppo.{key} must lie in (0, 1], got {ppo[key]!r}")
+    for key in ("learning_rate", "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):
+        value = ppo.get(key)
+        if isinstance(value, str) and value.startswith("lin_"):  # rl-zoo3's linear schedule
+            value = value[4:]
+            with contextlib.suppress(ValueError):
+                value = float(value)
+        if value is not None and typed(f"ppo.{key}", value, float) < 0.0:
+            raise ValueError(f"ppo.{key} must be >= 0, got {ppo[key]!r}")
+    kw = ppo.setdefault("policy_kwargs", {})
+    arch = kw.get("net_arch")
+    if not (isinstance(arch, Mapping) and set(arch) == {"pi", "vf"}):
+        raise ValueError("ppo.policy_kwargs.net_arch must be {pi: [actor widths], vf: [critic widths]}, got "
+                         f"{arch!r}")  # fmt: skip
+    kw["net_arch"] = {k: [typed(f"ppo.policy_kwargs.net_arch.{k}", w, int) for w in arch[k]] for k in ("pi", "vf")}
+    if "log_std_init" in kw:
+        kw["log_std_init"] = typed("ppo.policy_kwargs.log_std_init", kw["log_std_init"], float)
+    return ppo
+
+
+def validate(c: TrainConfig) -> None:
+    """Raise ValueError for values that disagree with each other or with the registries."""
+    import gymnasium as gym
+
+    import quad_env  # noqa: F401 - registers the ids
+    from quad_env.bench.evaluation import EVAL_SEED_BASE
+    from quad_env.references import REFERENCES
+
+    if c.env.id not in gym.registry:
+        ids = sorted(k for k in gym.registry if k.startswith("quad_env/"))
+        raise ValueError(f"unknown env id {c.env.id!r}; registered: {ids}")
+    if not 0 <= c.run.seed < EVAL_SEED_BASE:
+        raise ValueError(f"training seeds must lie in [0, {EVAL_SEED_BASE}) (evaluation uses the rest)")
+    if c.env.vec_env not in VEC_ENVS:
+        raise ValueError(f"env.vec_env must be one of {VEC_ENVS}, got {c.env.vec_env!r}")
+    if c.env.reference not in REFERENCES:
+        raise ValueError(f"unknown reference {c.env.reference!r}; choose one of {sorted(REFERENCES)}")
+    if "reference" in c.env.kwargs:
+        raise ValueError("the training reference is env.reference, not an env.kwargs entry")
+    if c.env.tilt is not None and not (c.env.tilt.penalty >= 0 and c.env.tilt.margin >= 0):
+        raise ValueError(f"env.tilt's penalty and margin must be >= 0, got {c.env.tilt}")
+    a, spec = c.actor, actor(c.actor.name)
+    if c.mode not in spec.modes:
+        raise ValueError(f"actor {a.name!r} serves {spec.modes} agents, not a {c.mode} one")
+    if spec.needs_observer and not a.observer_taus:
+        raise ValueError(f"actor {a.name!r} needs actor.observer_taus")
+    if a.privileged_critic and spec.reads == "everything":
+        raise ValueError(f"actor.privileged_critic needs an actor that does not read everything (not {a.name!r})")
+    if a.estimate_differences and len(a.observer_taus) < 2:
+        raise ValueError("estimate_differences needs at least two observer_taus (the others are taken against the "
+                         "slowest)")  # fmt: skip
+    if c.residual is not None:
+        validate_residual(c.residual, a, spec.hand_start, c.env.guard)
+
+
+def validate_residual(r: ResidualConfig, a: ActorConfig, hand_start: bool, guard: bool) -> None:
+    if len(r.scale) != 3 or min(r.scale) <= 0:
+        raise ValueError(f"residual.scale must be three positive half-ranges, got {r.scale}")
+    if r.penalty < 0:
+        raise ValueError(f"residual.penalty must be >= 0, got {r.penalty}")
+    if r.init not in ACTOR_INITS:
+        raise ValueError(f"residual.init must be one of {tuple(ACTOR_INITS)}, got {r.init!r}")
+    needs = ACTOR_INITS[r.init]
+    if r.init != "zero" and not (set(needs) <= set(a.observer_taus) and hand_start and not a.estimate_differences):
+        raise ValueError(f"residual.init={r.init!r} needs an actor that can start at a hand design, {needs} among "
+                         "observer_taus and the estimates as levels")  # fmt: skip
+    if r.base != "linear_error":
+        from agents.wrappers import base_design
+
+        if not guard:
+            raise ValueError(f"base {r.base!r} flies with its own guards (part of the design): env.guard must be true")
+        if r.init != "zero":
+            raise ValueError(f"residual.init={r.init!r} starts the residual at a hand observer on the paper's law; "
+                             f"base {r.base!r} is one already (use init: zero)")  # fmt: skip
+        base_design(r.base)  # raises for a controller a residual cannot ride on
+
+
+def check(config: TrainConfig) -> None:
+    """Raise ValueError for anything of ``config`` that would fail only once training has started:
+    an unknown training or evaluation scenario, env arguments the env does not take, PPO arguments
+    PPO does not take. The CLIs call it before any folder exists."""
+    import inspect
+
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from quad_env.bench.presets import expand_scenarios
+    from quad_env.scenarios import make_scenario
+
+    for name in (config.env.scenario, *expand_scenarios(config.run.eval_scenarios)):
+        make_scenario(name)
+    accepted = set(inspect.signature(PPO.__init__).parameters) - {"self", *PPO_OWN}
+    unknown = sorted(set(config.ppo_arguments()) - accepted)
+    if unknown:
+        raise ValueError(f"unknown PPO arguments {unknown} (ppo.<arg>); PPO takes {sorted(accepted)}")
+    try:
+        gym.make(config.env.id, **config.all_env_kwargs()).close()
+    except TypeError as e:
+        raise ValueError(f"env.kwargs: {e}") from None
