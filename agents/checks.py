@@ -26,12 +26,18 @@ ZOO_KEYS = ("n_timesteps", "n_envs")
 #: normalisation itself, so these would be values one side ignores.
 ZOO_ONLY = ("policy", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "env_kwargs",
             "monitor_kwargs")  # fmt: skip
+#: The keys of ``ppo.policy_kwargs`` (what every actor's policy class reads).
+POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init")
 #: PPO arguments ``quad-env train`` sets itself (never in ``ppo``).
 PPO_OWN = ("_init_setup_model", "seed", "device", "tensorboard_log", "verbose", "policy", "env")
 
 
 def typed(name: str, value: Any, typ: type) -> Any:
-    """``value`` as ``typ``, or a ValueError naming the key (no NaN, inf or bool for a number)."""
+    """``value`` as ``typ``, or a ValueError naming the key (no NaN, inf or bool for a number). A
+    number may be a string (YAML 1.1 reads ``3e-4`` as one: ``!!float 3e-4`` is its number)."""
+    if isinstance(value, str) and typ in (int, float):
+        with contextlib.suppress(ValueError):
+            value = float(value)
     if typ in (bool, str, dict):
         if not isinstance(value, typ):
             raise ValueError(f"{name} must be {({bool: 'true or false', str: 'a string', dict: 'a mapping'})[typ]}, "
@@ -60,22 +66,30 @@ def check_ppo(ppo: Mapping[str, Any]) -> dict[str, Any]:
         if ppo[key] <= 0:
             raise ValueError(f"ppo.{key} must be positive, got {ppo[key]}")
     for key in ("n_steps", "batch_size", "n_epochs"):
-        if key in ppo and typed(f"ppo.{key}", ppo[key], int) < 1:
-            raise ValueError(f"ppo.{key} must be >= 1, got {ppo[key]!r}")
+        if key in ppo:
+            ppo[key] = typed(f"ppo.{key}", ppo[key], int)
+            if ppo[key] < 1:
+                raise ValueError(f"ppo.{key} must be >= 1, got {ppo[key]!r}")
     if "n_steps" not in ppo:
         raise ValueError("ppo lacks n_steps")
     for key in ("gamma", "gae_lambda"):
-        if key in ppo and not 0.0 < typed(f"ppo.{key}", ppo[key], float) <= 1.0:
-            raise ValueError(f"ppo.{key} must lie in (0, 1], got {ppo[key]!r}")
+        if key in ppo:
+            ppo[key] = typed(f"ppo.{key}", ppo[key], float)
+            if not 0.0 < ppo[key] <= 1.0:
+                raise ValueError(f"ppo.{key} must lie in (0, 1], got {ppo[key]!r}")
     for key in ("learning_rate", "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):
         value = ppo.get(key)
-        if isinstance(value, str) and value.startswith("lin_"):  # rl-zoo3's linear schedule
-            value = value[4:]
-            with contextlib.suppress(ValueError):
-                value = float(value)
-        if value is not None and typed(f"ppo.{key}", value, float) < 0.0:
-            raise ValueError(f"ppo.{key} must be >= 0, got {ppo[key]!r}")
+        if value is None:
+            continue
+        schedule = isinstance(value, str) and value.startswith("lin_")  # rl-zoo3's linear schedule
+        number = typed(f"ppo.{key}", value[4:] if schedule else value, float)
+        if number < 0.0:
+            raise ValueError(f"ppo.{key} must be >= 0, got {value!r}")
+        ppo[key] = f"lin_{number!r}" if schedule else number
     kw = ppo.setdefault("policy_kwargs", {})
+    if not isinstance(kw, Mapping) or set(kw) - set(POLICY_KWARGS):
+        raise ValueError(f"ppo.policy_kwargs takes {list(POLICY_KWARGS)} (the actor's class sets the rest), got "
+                         f"{kw!r}")  # fmt: skip
     arch = kw.get("net_arch")
     if not (isinstance(arch, Mapping) and set(arch) == {"pi", "vf"}):
         raise ValueError("ppo.policy_kwargs.net_arch must be {pi: [actor widths], vf: [critic widths]}, got "
@@ -114,6 +128,10 @@ def validate(c: TrainConfig) -> None:
         raise ValueError(f"actor {a.name!r} needs actor.observer_taus")
     if a.privileged_critic and spec.reads == "everything":
         raise ValueError(f"actor.privileged_critic needs an actor that does not read everything (not {a.name!r})")
+    if any(t <= 0 for t in a.observer_taus):
+        raise ValueError(f"actor.observer_taus must be positive time constants [s], got {list(a.observer_taus)}")
+    if a.history < 0 or (a.history and not a.observer_taus):
+        raise ValueError(f"actor.history must be >= 0 and needs the observer (actor.observer_taus), got {a.history}")
     if a.estimate_differences and len(a.observer_taus) < 2:
         raise ValueError("estimate_differences needs at least two observer_taus (the others are taken against the "
                          "slowest)")  # fmt: skip

@@ -240,18 +240,33 @@ class TrainConfig:
         kind's (``kind`` absent: "residual"). Unknown keys raise, naming the section."""
         unknown = set(fields) - {"kind", *SECTIONS}
         if unknown:
-            raise TypeError(f"unknown configuration keys {sorted(unknown)}; a configuration has kind and "
-                            f"the sections {list(SECTIONS)}")  # fmt: skip
-        kind = agent_kind(str(fields.get("kind", "residual")))
-        env_id = (fields.get("env") or {}).get("id", kind.settings["env"]["id"])
-        merged = merge(kind.mapping(env_id), {k: v for k, v in fields.items() if k != "kind"})
-        if kind.mode == "direct" and merged.get("residual") is not None:
-            raise ValueError(f"kind {kind.name!r} is a direct agent: it has no residual section")
+            hint = " (this looks like a kind file: give it to --kind)" if any("/" in str(k) for k in unknown) else ""
+            raise TypeError(f"unknown configuration keys {sorted(map(str, unknown))}; a configuration has kind and "
+                            f"the sections {list(SECTIONS)}{hint}")  # fmt: skip
+        for name in SECTIONS:
+            if fields.get(name) is not None and not isinstance(fields[name], Mapping):
+                raise ValueError(f"{name} must be a mapping of its keys, got {fields[name]!r}")
+        kind_name = str(fields.get("kind", "residual"))
+        try:
+            kind = agent_kind(kind_name)
+        except ValueError:
+            if not _complete(fields):
+                raise
+            kind = None  # a whole configuration (a run's config.yaml) stands alone when its kind file is gone
+        if kind is None:
+            mode, merged = ("residual" if fields.get("residual") else "direct"), copy.deepcopy(dict(fields))
+        else:
+            for entry in kind.ppo.values():  # every env id's PPO part of the kind, not only the one used
+                check_ppo(entry)
+            env_id = (fields.get("env") or {}).get("id", kind.settings["env"]["id"])
+            mode, merged = kind.mode, merge(kind.mapping(env_id), {k: v for k, v in fields.items() if k != "kind"})
+            kind_name = kind.name if kind.path is None else str(kind.path)
+        if mode == "direct" and merged.get("residual") is not None:
+            raise ValueError(f"kind {kind_name!r} is a direct agent: it has no residual section")
         sections = {name: _section(cls_, merged.get(name) or {}, name)
                     for name, cls_ in (("env", EnvConfig), ("actor", ActorConfig), ("run", RunConfig))}  # fmt: skip
-        residual = None if kind.mode == "direct" else _section(ResidualConfig, merged["residual"], "residual")
-        return cls(kind=kind.name if kind.path is None else str(kind.path), residual=residual,
-                   ppo=check_ppo(merged["ppo"]), **sections)  # fmt: skip
+        residual = None if mode == "direct" else _section(ResidualConfig, merged["residual"], "residual")
+        return cls(kind=kind_name, residual=residual, ppo=check_ppo(merged["ppo"]), **sections)
 
     @classmethod
     def of(cls, kind: str = "residual", sets: Mapping[str, Any] | None = None) -> TrainConfig:
@@ -272,10 +287,24 @@ class TrainConfig:
 def file_fields(path: str | Path) -> dict[str, Any]:
     """A configuration file's mapping, without its ``result`` row (an old flat file upgraded)."""
     from agents.legacy import upgrade
+    from agents.registry import read_yaml
 
-    fields = yaml.safe_load(Path(path).read_text()) or {}
+    fields = read_yaml(path) or {}
+    if not isinstance(fields, Mapping):
+        raise ValueError(f"{path}: a configuration file is a mapping (kind and the sections {list(SECTIONS)})")
+    fields = dict(fields)
     fields.pop("result", None)
     return upgrade(fields)
+
+
+def _complete(fields: Mapping[str, Any]) -> bool:
+    """Whether ``fields`` gives every key of every section (a run's whole ``config.yaml``)."""
+    need = {"env": EnvConfig, "actor": ActorConfig, "run": RunConfig}
+    if fields.get("residual") is not None:
+        need["residual"] = ResidualConfig
+    return isinstance(fields.get("ppo"), Mapping) and all(
+        isinstance(fields.get(name), Mapping) and set(_TYPES[c]) <= set(fields[name]) for name, c in need.items()
+    )
 
 
 def apply_override(fields: dict[str, Any], assignment: str) -> None:
@@ -294,7 +323,7 @@ def apply_override(fields: dict[str, Any], assignment: str) -> None:
 def assign(fields: dict[str, Any], key: str, value: Any) -> None:
     """Set the dotted ``key`` (``section.key...``) of a configuration mapping to ``value``."""
     parts = key.split(".")
-    if parts[0] != "kind" and (parts[0] not in SECTIONS or len(parts) < 2):
+    if parts[0] not in SECTIONS or len(parts) < 2:
         raise ValueError(f"{key!r} is not section.key (sections: {list(SECTIONS)}), e.g. env.scenario")
     target = fields
     for p in parts[:-1]:

@@ -61,7 +61,7 @@ class Actor:
         schedules: The policy takes ``gain_columns`` (the estimate columns its scheduled gains
             multiply; the history after them reaches it only through its MLP).
         hand_start: A linear map on the estimates reaches the output layer unchanged, so the
-            residual can start at a hand design (``TrainConfig.actor_init``).
+            residual can start at a hand design (``residual.init``).
         needs_observer: The actor is useless without the observer's estimates.
     """
 
@@ -188,17 +188,39 @@ class AgentKind:
         return copy.deepcopy({**self.settings, "ppo": dict(self.ppo_for(env_id))})
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a mapping that names a key twice (which YAML keeps the last of)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        keys = [self.construct_object(k, deep=deep) for k, _ in node.value]
+        twice = sorted({str(k) for k in keys if keys.count(k) > 1})
+        if twice:
+            raise yaml.constructor.ConstructorError(None, None, f"the key {twice[0]!r} is given twice", node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """A YAML file's content; a syntax error or a key given twice is a ValueError naming the file."""
+    try:
+        return yaml.load(Path(path).read_text(), Loader=_UniqueKeyLoader)
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not valid YAML ({' '.join(str(e).split())})") from None
+
+
 def load_kind(path: str | Path, registered: bool = False) -> AgentKind:
     """The kind in a YAML file; top-level keys are ``summary``, the sections and env ids (a clear
     error for any other, or a section missing)."""
-    path = Path(path)
-    data = yaml.safe_load(path.read_text()) or {}
-    ppo = {k: v for k, v in data.items() if "/" in k}
-    rest = {k: v for k, v in data.items() if "/" not in k}
+    path = Path(path).resolve()
+    data = read_yaml(path) or {}
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path}: a kind file is a mapping (summary, env, actor, residual, PPO per env id)")
+    ppo = {k: v for k, v in data.items() if "/" in str(k)}
+    rest = {k: v for k, v in data.items() if "/" not in str(k)}
     unknown = sorted(set(rest) - {"summary", *KIND_SECTIONS})
     if unknown:
+        hint = " (this looks like a configuration file: give it to --config)" if "kind" in rest else ""
         raise ValueError(f"{path}: unknown keys {unknown}; a kind has summary, {list(KIND_SECTIONS)} and its PPO "
-                         "part keyed by env id")  # fmt: skip
+                         f"part keyed by env id{hint}")  # fmt: skip
     missing = sorted({"summary", "env", "actor"} - set(rest))
     if missing or not ppo:
         raise ValueError(f"{path}: a kind needs summary, env, actor and PPO settings per env id; missing "

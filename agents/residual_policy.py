@@ -194,7 +194,10 @@ def hand_weights(policy: DisturbanceResidualPolicy, taus: tuple[float, ...], res
     block must agree.
     """
     if any(isinstance(m, nn.Linear) for m in policy.mlp_extractor.policy_net):
-        raise ValueError("hand initialisation needs a linear map on the estimates (actor_net=() for 'disturbance')")
+        raise ValueError(
+            "hand initialisation needs a linear map on the estimates "
+            "(ppo.policy_kwargs.net_arch.pi: [] for 'disturbance')"
+        )
     head = policy.action_net
     taus = [float(t) for t in taus]
     missing = [t for t in gains if float(t) not in taus]

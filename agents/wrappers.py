@@ -34,8 +34,8 @@ trained.
   bit (tested). The agent records the design's tuned setting (:func:`base_setting`) and refuses to
   load onto another one.
 
-* ``guard=True`` applies both guards of :mod:`baselines.guard` (on a design as base its
-  own guards act instead, and :class:`agents.config.TrainConfig` requires ``guard=True``): the
+* ``guard=True`` (a config's ``env.guard``) applies both guards of :mod:`baselines.guard` (on a
+  design as base its own guards act instead, and a configuration requires ``env.guard: true``): the
   analytic controller of a residual agent runs with the setpoint limits (``SETPOINT_LIMITS``),
   and the final v_z is lifted to the tilt guard's floor (``GUARD_TILT``) before the env and the
   observer see it. Both are inactive on the nominal figure-8, so the untrained residual agent is

@@ -17,7 +17,7 @@ import os
 
 from agents.command import configure
 from agents.experiment import recorded_folder, run
-from quad_env.bench.cli import add_shared, check_positive, parser
+from quad_env.bench.cli import add_shared, check_positive, check_scenarios, parser
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -36,7 +36,8 @@ def main(argv: list[str] | None = None) -> None:
         default=None,
         help="evaluation scenarios or suites (default: nominal for direct, headline for residual)",
     )
-    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="one more override")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="change one more key (a YAML value, e.g. ppo.gamma=0.995); may be repeated")  # fmt: skip
     args = ap.parse_args(argv)
     if args.list or args.table or not args.config:
         if not folder.is_dir():
@@ -47,6 +48,8 @@ def main(argv: list[str] | None = None) -> None:
         print(experiment_table(files) if args.table else "\n".join(map(str, files)))
         return
     check_positive(ap, seeds=args.seeds, eval_seeds=args.eval_seeds, jobs=args.jobs, timesteps=args.timesteps)
+    if args.scenarios:
+        check_scenarios(ap, args.scenarios)
     jobs = min(args.jobs or os.cpu_count() or 1, args.seeds)  # training seeds at a time
     try:
         configure(config=args.config, flags={"timesteps": args.timesteps}, sets=args.set)

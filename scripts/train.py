@@ -8,7 +8,9 @@
     quad-env train --resume runs/<run>/checkpoints/rl_model_100000_steps.zip --timesteps 100000
 
 Options left unset take the kind's (or the file's) values; ``--set section.key=value`` changes any
-key of the sections env, actor, residual, ppo, run (agents/config.py). Everything is checked before
+key of the sections env, actor, residual, ppo, run (docs/agents.md): a kind file sets the first four
+in full, a configuration file (--config; what --print-config prints) is a kind and the keys it
+changes. Everything is checked before
 anything is built. ``--timesteps`` is rounded up to whole PPO rollouts (n_steps x n_envs), and the
 run says so. A run writes runs/{env}__{kind}__{seed}__{time}/ (layout: agents/train.py).
 """
@@ -20,6 +22,7 @@ import sys
 import yaml
 
 from agents.command import FLAG_KEYS, configure, rounding_note
+from agents.config import RunConfig
 from agents.train import train
 from quad_env.bench.cli import parser
 
@@ -31,9 +34,11 @@ def main(argv: list[str] | None = None) -> None:
     src.add_argument("--config", metavar="FILE", help="train the configuration in FILE")
     src.add_argument("--resume", metavar="ZIP", help="continue a run from this model or checkpoint, in its "
                      "folder with its config.yaml (--timesteps: how many more)")  # fmt: skip
+    run = RunConfig()
     for flag, key in FLAG_KEYS.items():
+        own = f"{getattr(run, key[4:])}, a run's own" if key.startswith("run.") else "the kind's"
         ap.add_argument(f"--{flag.replace('_', '-')}", type=str if key.startswith("env.") or flag == "runs_dir"
-                        else int, help=f"sets {key} (default: the kind's or the file's)")  # fmt: skip
+                        else int, help=f"sets {key} (default: the file's, else {own})")  # fmt: skip
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="any other key (a YAML value), e.g. ppo.gamma=0.995; may be repeated")  # fmt: skip
     ap.add_argument("--no-progress", action="store_true", help="no progress lines")

@@ -337,6 +337,30 @@ def test_a_new_kind_is_one_yaml_file(tmp_path):
     path.write_text(text.replace("summary:", "sumary:"))
     with pytest.raises(ValueError, match="unknown keys"):
         agent_kind(str(path))
+    for broken, message in ((text.replace("  gamma: 0.98", "  gamma: 0.98\n  gamma: 0.5"), "given twice"),
+                            (text.replace("[0.04, 0.12, 0.4]", "[0.04, 0.12"), "not valid YAML"),
+                            ("- a\n- list\n", "a kind file is a mapping")):  # fmt: skip
+        path.write_text(broken)
+        with pytest.raises(ValueError, match=message):
+            agent_kind(str(path))
+    path.write_text(text.replace("learning_rate: 0.001", "learning_rate: 1e-3"))  # YAML 1.1's string: a number
+    assert TrainConfig.of(str(path)).ppo["learning_rate"] == 0.001
+
+
+def test_a_run_of_a_kind_file_stands_alone(tmp_path, monkeypatch):
+    """A kind given by a relative path is recorded by its absolute path, and a run's whole
+    config.yaml loads without the kind file (moved, or deleted) as the same configuration."""
+    from agents.registry import KINDS_DIR
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine.yml").write_text((KINDS_DIR / "direct.yml").read_text())
+    cfg = TrainConfig.of("mine.yml")
+    assert cfg.kind == str(tmp_path / "mine.yml")
+    saved = cfg.to_dict()
+    (tmp_path / "mine.yml").unlink()
+    assert TrainConfig.from_dict(saved) == cfg
+    with pytest.raises(ValueError, match="no kind file"):
+        TrainConfig.of(str(tmp_path / "mine.yml"))  # only a whole configuration stands alone
 
 
 @pytest.mark.slow

@@ -185,6 +185,11 @@ BAD = [
     ("evaluate", ["--warmup", "10"]),  # the whole episode: no RMSE window left
     ("evaluate", ["--warmup", "-1"]),
     ("evaluate", ["--scenarios", "payload_-0.5"]),
+    ("train", ["--kind", "direct", "--set", "actor.history=4"]),  # a history needs the observer
+    ("train", ["--set", "actor.observer_taus=[-1]"]),
+    ("train", ["--set", "ppo.policy_kwargs.activation_fn=relu"]),  # a key no actor reads
+    ("train", ["--kind", "nope.yml"]),
+    ("experiments", ["experiments/agents/direct-odd.yaml", "--scenarios", "windy"]),
 ]
 
 
@@ -221,6 +226,9 @@ def test_a_bad_argument_fails_before_any_work(command, args, tmp_path, capsys, m
         "60.3 m/s",
         "seconds",
         "pyproject.toml",
+        "history",
+        "observer_taus",
+        "activation_fn",
     ):
         if any(word in a for a in args):
             assert word in err  # the message names what was wrong

@@ -1,6 +1,6 @@
 # SAC on the quad_env ids, in rl-baselines3-zoo's format: SB3's SAC defaults with the zoo's
 # observation normalisation, a starting point for other SB3 algorithms (untuned; the benchmark's
-# agents are PPO, agents/hyperparams/ppo.yml):
+# agents are PPO, agents/kinds/*.yml):
 #   python -m rl_zoo3.train --algo sac --env quad_env/Track-v2 --gym-packages quad_env \
 #       --conf-file agents/hyperparams/sac.yml
 quad_env/Track-v2: &sac

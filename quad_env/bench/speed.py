@@ -191,12 +191,12 @@ PPO_CONFIGS = [
     ("quad", 512, 32, 16384, 4, 2, 2),
     ("quad", 512, 32, 16384, 4, 2, 1),
     ("quad", 256, 32, 2048, 5, 2, 1),
-    ("quad", 512, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/hyperparams/ppo_direct.yml)
+    ("quad", 512, 32, 2048, 5, 2, 1),  # the direct agents' default (agents/kinds/direct.yml)
 ]
 #: The same for residual agents on domain randomisation (wind, lag, drag, noise, delay per episode).
 RESIDUAL_PPO_CONFIGS = [
     ("dummy", 4, 1024, 512, 10, 1, 1),  # one process, four envs stepped one by one
-    ("quad", 256, 32, 2048, 5, 2, 1),  # the residual agents' default (agents/hyperparams/ppo.yml)
+    ("quad", 256, 32, 2048, 5, 2, 1),  # the residual agents' default (agents/kinds/residual.yml)
 ]
 
 
