@@ -38,6 +38,8 @@ How each compares, with the commands that measure it: ``docs/benchmark.md``.
   its tuned gains.
 
 A tuned id reads its setting from ``baselines/tuned/<id>.json`` (``quad-env tune`` writes it).
+``<family>_no_<switch>`` (:data:`SWITCHES`) is a tuned family with one of the features every design
+has turned off: the known drag's feedforward, the guard, the Kalman designs' bias rate.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ from baselines.linear_error import (
 )
 from baselines.pid import CascadedPID
 from baselines.se3 import SE3Controller
-from baselines.tuning import tuned
+from baselines.tuning import switched, tuned
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "linear_error": LinearErrorController,
@@ -93,6 +95,17 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "pid": tuned(CascadedPID, "pid", "The cascaded PID at its tuned gains (baselines/tuned/pid.json)."),
     "pid_px4": CascadedPID,
 }
+#: The parity switches: each tuned family with one structural feature off (the ablation table shows
+#: what each is worth): the known drag's feedforward, the guard, the Kalman bias rate and the
+#: dynamic cancellation of d' and d''.
+SWITCHES: dict[str, dict[str, Any]] = {
+    **{f"{f}_no_drag_feedforward": {"drag_feedforward": False} for f in ("se3", "indi", "l1", "pid")},
+    **{f"{f}_no_guard": {"guard": False} for f in ("se3", "indi", "l1", "pid")},
+    **{f"{f}_no_rate": {"rate_state": False, "dynamic_cancellation": False} for f in ("kalman", "kalman_adaptive")},
+}
+CONTROLLERS.update({name: switched(CONTROLLERS[name.partition("_no_")[0]], name,
+                                   f"{name.partition('_no_')[0]} with {fixed} (a parity switch off).", **fixed)
+                    for name, fixed in SWITCHES.items()})  # fmt: skip
 
 
 def make_controller(name: str, **kwargs: Any) -> Controller:
@@ -105,6 +118,7 @@ def make_controller(name: str, **kwargs: Any) -> Controller:
 
 __all__ = [
     "CONTROLLERS",
+    "SWITCHES",
     "AdaptiveKalmanDesign",
     "CascadedPID",
     "Controller",

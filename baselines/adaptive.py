@@ -1,8 +1,9 @@
 r"""The field's adaptive position loops on SE(3)'s attitude law (wrench layer): INDI and L1.
 
 Both replace only the force demand F_d of :class:`~baselines.se3.SE3Controller`; thrust, attitude
-law and the jerk's rate feedforward are SE(3)'s. World frame, z up; the vehicle's translational
-model is x'' = (S / m) b_3 - g e_3 - (D / m) x' + d, d what the model does not know.
+law, the jerk's rate feedforward, the known drag's feedforward and the guard on F_d are SE(3)'s.
+World frame, z up; the vehicle's translational model is x'' = (S / m) b_3 - g e_3 - (D / m) x' + d,
+d what the model does not know.
 
 **INDI** (incremental nonlinear dynamic inversion of the acceleration; Smeur, Chu & de Croon,
 "Adaptive incremental nonlinear dynamic inversion for attitude control of micro air vehicles",
@@ -19,9 +20,19 @@ acceleration command asks for:
 
     a_c = p_r'' - k_p e_p - k_d e_v,      f_c = f_f + (a_c - a_f),      F_d = m f_c.
 
-Everything the model would have to know about -- drag, wind, payload, thrust-coefficient error --
-sits in a_f - f_f and is cancelled to the filter's bandwidth (the known equivalence of INDI and a
-disturbance observer with the filter H). No rotor-speed measurement: the rotor lag is not in f.
+Everything the model does not know about -- wind, payload, thrust-coefficient error -- sits in
+a_f - f_f and is cancelled to the filter's bandwidth (the known equivalence of INDI and a
+disturbance observer with the filter H). The known drag need not wait for the filter: with
+``drag_feedforward`` (the default) INDI acts on the unknown part only,
+
+    d_hat = a_f - f_f + g e_3 + H (D v / m),     f_c = a_c + g e_3 + D v / m - d_hat,
+
+which is the increment above with the filtered drag H (D v / m) replaced by the drag itself (the
+two agree in steady flight). No rotor-speed measurement: the thrust the rotors produce is not in
+f. Smeur, Chu & de Croon (2016) synchronise the two increments instead: the commanded thrust
+passes the actuator model before H, here a delay of ``actuator_delay`` agent steps and a first-order
+lag ``actuator_tau`` [s] (the env's own models of delay and rotor lag, ``quad_env.scenarios``;
+zero and zero: the nominal plant), so that f_f is the thrust that produced a_f.
 
 **L1 adaptive** augmentation (Hovakimyan & Cao, "L1 Adaptive Control Theory", SIAM 2010; for
 quadrotors Wu et al., "L1Quad: L1 adaptive augmentation of geometric control for agile quadrotors
@@ -37,7 +48,9 @@ v_hat - v = -Phi d for a constant d). The cancelling input takes that error's es
 sigma / e^{-a_s T} = -(v_hat - v) / Phi: the law's own sigma is e^{-a_s T} d (10 % low at
 a_s = 5 rad/s and T = 20 ms), a factor that vanishes only as T -> 0. Through the low-pass
 C(s) = w_c / (s + w_c): F_d = F_SE3 + m u_ad, u_ad = -C(s) d_hat. The baseline F_SE3 is SE(3)'s
-PD with feedforward.
+PD with feedforward, the known drag D v included (``drag_feedforward``): what the predictor
+treats as known, the baseline cancels, so sigma is the unknown part alone (without it nothing
+cancels the drag, and L1 at L1's gains flies as SE(3) without its drag term).
 """
 
 from __future__ import annotations
@@ -72,18 +85,30 @@ class INDIController(_MeasuredLoop):
     Args:
         filter_bandwidth: w_f of the second-order low-pass on acceleration and thrust [rad/s].
         hold_dt: The agent step T [s].
+        actuator_tau: Time constant of the actuator model's first-order lag [s] (0: none).
+        actuator_delay: The actuator model's delay [agent steps].
         **kwargs: :class:`~baselines.se3.SE3Controller` arguments (kp, kd: the acceleration
             command's gains; kR, kw: the attitude law).
     """
 
     name = "indi_hand"
 
-    def __init__(self, filter_bandwidth: float = 20.0, hold_dt: float = 0.02, **kwargs: Any) -> None:
+    def __init__(self, filter_bandwidth: float = 20.0, hold_dt: float = 0.02, actuator_tau: float = 0.0,
+                 actuator_delay: int = 0, **kwargs: Any) -> None:  # fmt: skip
         for key, value in (("filter_bandwidth", filter_bandwidth), ("hold_dt", hold_dt)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{key} must be finite and > 0, got {value!r}")
+        if (
+            not (math.isfinite(actuator_tau) and actuator_tau >= 0)
+            or int(actuator_delay) != actuator_delay
+            or actuator_delay < 0
+        ):
+            raise ValueError(f"actuator_tau must be >= 0 and actuator_delay a whole number of steps >= 0, got "
+                             f"{actuator_tau!r}, {actuator_delay!r}")  # fmt: skip
         super().__init__(**kwargs)
         self.T, self.w_f = float(hold_dt), float(filter_bandwidth)
+        self.actuator_delay = int(actuator_delay)
+        self._lag = math.exp(-self.T / actuator_tau) if actuator_tau > 0 else 0.0
         from scipy.linalg import expm
 
         w = self.w_f  # (y, y') of y'' = w^2 (u - y) - 2 w y', u held over T: exact discretisation
@@ -95,9 +120,22 @@ class INDIController(_MeasuredLoop):
         super().reset()
         self._prev: tuple[np.ndarray, np.ndarray] | None = None  # velocity, b_3 at the last step
         self._state: np.ndarray | None = None  # (3, n, 2, 3): filter (y, y') of (a, f, D v / m)
+        self._queue: list[np.ndarray] = []  # the actuator model's delayed thrusts, oldest first
+        self._produced: np.ndarray | None = None  # its lagged thrust (n,)
         #: What the increment cancels, a_f - f_f + g e_3 + H(D v / m) (n, 3) [m/s^2]: the filtered
         #: unmodelled acceleration (None before the second observation).
         self.d_hat: np.ndarray | None = None
+
+    def produced(self, applied: np.ndarray) -> np.ndarray:
+        """The thrust per unit mass the actuator model says the rotors produced over the last step,
+        from the one the layer applied (``applied``, n): delayed, then lagged."""
+        self._queue.append(applied)
+        x = self._queue.pop(0) if len(self._queue) > self.actuator_delay else self._queue[0]
+        if self._produced is None or len(self._produced) != len(x) or self._lag == 0.0:
+            self._produced = x.copy()
+        else:
+            self._produced = self._lag * self._produced + (1.0 - self._lag) * x
+        return self._produced
 
     def force(self, obs: np.ndarray) -> np.ndarray:
         m, g = self.params.mass, self.params.gravity
@@ -106,11 +144,12 @@ class INDIController(_MeasuredLoop):
         b3 = rotations_mj(obs[:, OBS.quat])[:, :, 2]
         a_c = obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v]
         if self._prev is None or self.applied is None or len(self._prev[0]) != len(obs):
-            self._state = None
+            self._state, self._queue, self._produced = None, [], None
             f_c = a_c + np.array([0.0, 0.0, g]) + drag * vel  # no measurement yet: the model's inversion
         else:
             vel0, b30 = self._prev
-            raw = np.stack([(vel - vel0) / self.T, self.applied[:, None] * 0.5 * (b30 + b3), drag * 0.5 * (vel0 + vel)])
+            thrust = self.produced(self.applied)[:, None] * 0.5 * (b30 + b3)
+            raw = np.stack([(vel - vel0) / self.T, thrust, drag * 0.5 * (vel0 + vel)])
             if self._state is None:
                 self._state = np.stack([raw, np.zeros_like(raw)], axis=2)  # start at the first measurement
             else:
@@ -119,8 +158,9 @@ class INDIController(_MeasuredLoop):
                 self._state = np.stack([A[0, 0] * y + A[0, 1] * yd + b[0] * raw,
                                         A[1, 0] * y + A[1, 1] * yd + b[1] * raw], axis=2)  # fmt: skip
             a_f, f_f, drag_f = self._state[0, :, 0], self._state[1, :, 0], self._state[2, :, 0]
-            f_c = f_f + (a_c - a_f)
             self.d_hat = a_f - f_f + np.array([0.0, 0.0, g]) + drag_f
+            known = self.known_drag(obs) if self.drag_feedforward else drag_f  # off: the classic increment
+            f_c = a_c + np.array([0.0, 0.0, g]) + known - self.d_hat
         self._prev = (vel, b3)
         return m * f_c
 

@@ -53,6 +53,11 @@ from quad_env.tasks import FULL_OBS_DIM, OBS
 
 #: Default guard tilt theta_max [rad] (60 deg, 10 deg inside the 70 deg termination).
 GUARD_TILT = math.radians(60.0)
+#: The designs' guard, one for every family: the thrust axis within 65 deg (a steady 35 m/s wind
+#: alone needs ~58 deg) and the collective thrust above 0.4 m g -- on v for the linearised designs
+#: (:func:`guard_tilt`), on the commanded force for the wrench designs (:func:`guard_force`).
+DESIGN_TILT = math.radians(65.0)
+DESIGN_MIN_THRUST = 0.4
 #: Default setpoint limits (velocity, acceleration, jerk error) [m/s, m/s^2, m/s^3].
 SETPOINT_LIMITS = (2.0, 6.0, 60.0)
 _PARAMS = QuadParams()  # the model's parameters, read once (vz_floor runs every agent step)
@@ -88,6 +93,20 @@ def guard_tilt(v: np.ndarray, obs: np.ndarray, max_tilt: float, min_thrust: floa
     if min_thrust > 0.0:
         np.maximum(v[:, 2], -(1.0 - min_thrust) * _GRAVITY, out=v[:, 2])
     return v
+
+
+def guard_force(F: np.ndarray, max_tilt: float, min_thrust: float, weight: float) -> np.ndarray:
+    """The tilt guard and thrust floor of :func:`guard_tilt` on force demands ``F`` (n, 3) [N,
+    world, z up] (in place): F_z raised to |F_xy| / tan(max_tilt) and to ``min_thrust`` times
+    ``weight`` (m g). As on v, attitude comes before height: the lateral demand is kept, and the
+    vertical one lifted until the thrust axis it asks for lies within the angle. Returns ``F``."""
+    if not (0.0 < max_tilt < math.pi / 2):
+        raise ValueError(f"max_tilt must be in (0, pi/2) rad, got {max_tilt!r}")
+    if not (0.0 <= min_thrust < 1.0):
+        raise ValueError(f"min_thrust must be in [0, 1), got {min_thrust!r}")
+    floor = np.maximum(np.hypot(F[:, 0], F[:, 1]) / math.tan(max_tilt), min_thrust * weight)
+    np.maximum(F[:, 2], floor, out=F[:, 2])
+    return F
 
 
 def limit_setpoints(v: np.ndarray, obs: np.ndarray, b: Sequence[float], limits: Sequence[float]) -> np.ndarray:

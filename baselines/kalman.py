@@ -22,6 +22,10 @@ gust g (Dryden), d = b + g:
     b' = w_b,  E[w_b w_b] = q_b = d_0^2 / T_ep      (drifts by its scale d_0 over an episode)
     g' = -g / tau_g + w_g,  E[g^2] = sigma_g^2       (tau_g = L / W, sigma_g = delta sigma_gust)
 
+and, with ``rate_state`` (the default), the bias has a rate: b' = r + w_b, r' = w_r, E[w_r w_r] =
+q_r = r_0^2 / T_r, its scale r_0 the sinusoidal wind's (amplitude W / 2, period P = 5 s:
+r_0 = delta W pi / P; vertically a payload's d_0 per episode) reached within T_r (``rate_time``,
+default one agent step: nothing is assumed of how the rate changes, only that it persists) --
 from the env's own disturbance models (``quad_env.scenarios``) at the suite's wind W = 8.5 m/s:
 MIL-F-8785C low altitude, L_u = 11.9 m and sigma_u = 0.2 W horizontally, L_w = 1.5 m and sigma_w =
 0.1 W vertically; d_0 = delta W horizontally (that wind's steady push) and 0.3 g vertically (the
@@ -41,7 +45,13 @@ zero to rounding, so the design flies as the paper's law.
 Control (certainty equivalence): the paper's law (30), (32), (33) on the filtered errors, minus
 G d_hat with the cancelling gains of ``disturbance_gains`` (x/y b_2 - b_3 delta + delta^2, z the
 v_z filter inversion's 1 + 2 a_1 / w + a_0 / w^2 = 2.29: the exact cancellation, where the wide
-design's hand setting takes 1 in z), on the wide design's layer and guards
+design's hand setting takes 1 in z), and with ``dynamic_cancellation`` (the default) minus
+G_1 d'_hat + G_2 d''_hat (``disturbance_rate_gains``: x/y (b_3 - delta) and 1, z 2/w + a_1/w^2 and
+1/w^2), which keeps the error at zero for a disturbance that changes, where G d alone holds it
+only for a constant one. d'_hat is the rate state r and d''_hat = 0 (what the rate's random walk
+expects); the gust's expected decay -g / tau_g is left out: the split of d_hat between b and g is
+the filter's least certain quantity (with it, steady 8.5 m/s wind: 0.52 cm against 0.15). On the
+wide design's layer and guards
 (``baselines.linear_error.WideSplitObserver``: poles, Box, setpoint limits, tilt guard and thrust
 floor, twist gains).
 
@@ -63,7 +73,7 @@ from typing import Any
 import numpy as np
 
 from baselines.base import ResidualBase
-from baselines.linear_error import WideSplitObserver, disturbance_gains
+from baselines.linear_error import WideSplitObserver, disturbance_gains, disturbance_rate_gains
 from quad_env.params import QuadParams
 from quad_env.plant import DRYDEN_INTENSITY, DRYDEN_LENGTH
 from quad_env.tasks import OBS
@@ -75,6 +85,11 @@ EPISODE = 10.0
 #: The measured columns per axis and their noise std (``quad_env.scenarios.NOISE_BY_BLOCK``).
 BLOCKS = ("e_p", "e_v", "e_a", "e_j")
 N_STATE, N_INPUT = 6, 5  # (e_p, e_v, e_a, e_j, b, g); (v, a_ref, j_ref, s_ref, ds_ref)
+#: The bias-rate state's index (with ``rate``: state 6, b' = r).
+RATE = 6
+#: The sinusoidal wind of the env's model (``quad_env.scenarios.Wind``): amplitude half the mean
+#: speed, period 5 s -- the bias rate's scale: its push changes by delta W / 2 at 2 pi / 5 rad/s.
+WIND_PERIOD = 5.0
 
 
 def noise_std() -> np.ndarray:
@@ -95,15 +110,18 @@ class AxisModel:
 
 
 def axis_model(T: float, vertical: bool, delta: float, bandwidth: float, tau_g: float, sigma_g: float, q_b: float,
-               q_a: float, q_j: float) -> AxisModel:  # fmt: skip
-    """The exact discretisation of one axis (module docstring) over the agent step ``T``."""
+               q_a: float, q_j: float, q_r: float | None = None) -> AxisModel:  # fmt: skip
+    """The exact discretisation of one axis (module docstring) over the agent step ``T``; with
+    ``q_r`` the bias has a rate state r (b' = r + w_b, r' = w_r, E[w_r^2] = q_r): state 6."""
     from scipy.linalg import expm
 
-    n, m = N_STATE, N_INPUT
+    n, m = N_STATE + (q_r is not None), N_INPUT
     A = np.zeros((n + m, n + m))  # the plant and its known inputs: v held, a_ref' = j_ref, ..., ds' = 0
     A[0, 1] = A[1, 2] = A[2, 3] = 1.0
     A[1, 4] = A[1, 5] = 1.0
     A[5, 5] = -1.0 / tau_g
+    if q_r is not None:
+        A[4, RATE] = 1.0
     v, a_r, j_r, s_r, ds = range(n, n + m)
     A[a_r, j_r] = A[j_r, s_r] = A[s_r, ds] = 1.0
     if vertical:
@@ -116,7 +134,7 @@ def axis_model(T: float, vertical: bool, delta: float, bandwidth: float, tau_g: 
         A[3, v], A[3, s_r] = 1.0, -1.0
     E = expm(A * T)
     Ac = A[:n, :n]
-    Qc = np.diag([0.0, 0.0, q_a, q_j, q_b, 2.0 * sigma_g**2 / tau_g])
+    Qc = np.diag([0.0, 0.0, q_a, q_j, q_b, 2.0 * sigma_g**2 / tau_g, *(() if q_r is None else (q_r,))])
     F = expm(np.block([[-Ac, Qc], [np.zeros((n, n)), Ac.T]]) * T)  # Van Loan
     Phi = E[:n, :n]
     Q = Phi @ F[:n, n:]
@@ -141,7 +159,7 @@ def actual_covariance(model: AxisModel, K: np.ndarray, Q_true: np.ndarray, R_tru
     P = (I - K H)(Phi P Phi^T + Q)(I - K H)^T + K R K^T, a discrete Lyapunov equation."""
     from scipy.linalg import solve_discrete_lyapunov
 
-    IKH = np.eye(N_STATE) - K @ model.H
+    IKH = np.eye(len(K)) - K @ model.H
     A = IKH @ model.Phi
     return solve_discrete_lyapunov(A, IKH @ Q_true @ IKH.T + K @ R_true @ K.T)
 
@@ -165,11 +183,15 @@ class KalmanBank:
         wind: The wind speed W the gust model is built for [m/s].
         payload: The vertical bias scale, a fraction of g.
         v_max: The env's action half-widths (the filter's input is the clipped v).
+        rate: Give the bias a rate state (module docstring), so the filter estimates d' too.
+        rate_time: The time [s] within which the rate may change by its scale (None: the agent
+            step T -- nothing is assumed about how the rate changes, only that it persists).
     """
 
     def __init__(self, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0, noise_scales: Sequence[float] = (1.0,),
                  window: float = 1.0, params: QuadParams | None = None, wind: float = MODEL_WIND,
-                 payload: float = 0.3, v_max: Sequence[float] = (1e9, 1e9, 1e9)) -> None:  # fmt: skip
+                 payload: float = 0.3, v_max: Sequence[float] = (1e9, 1e9, 1e9),
+                 rate: bool = False, rate_time: float | None = None) -> None:  # fmt: skip
         scales = np.asarray(noise_scales, dtype=float)
         for name, value in (("ctrl_dt", ctrl_dt), ("vz_bandwidth", vz_bandwidth), ("window", window),
                             ("wind", wind), ("payload", payload), *(("noise scale", s) for s in scales)):  # fmt: skip
@@ -182,13 +204,20 @@ class KalmanBank:
         sigma = noise_std()
         delta = np.asarray(p.drag) / p.mass
         self.models: list[AxisModel] = []
+        self.rate = bool(rate)
+        self.rate_time = self.T if rate_time is None else float(rate_time)
         for axis in range(3):
             vertical = axis == 2
             L, s = DRYDEN_LENGTH[axis], DRYDEN_INTENSITY[axis]  # the env's own gust model
             d0 = payload * p.gravity if vertical else delta[axis] * wind
             gust = (L / wind, delta[axis] * s * wind)  # tau_g, sigma_g
             q = (d0 * d0 / EPISODE, sigma[2] ** 2 / self.T, sigma[3] ** 2 / self.T)  # q_b, q_a, q_j
-            self.models.append(axis_model(self.T, vertical, delta[axis], vz_bandwidth, *gust, *q))
+            # the rate's scale: the sinusoidal wind's 2 pi/P d0/2 in x/y; in z (no vertical wind in the
+            # env's models) a payload's d0 per episode; it may change by that scale within rate_time
+            r0 = d0 / EPISODE if vertical else math.pi / WIND_PERIOD * d0
+            q_r = r0 * r0 / self.rate_time if self.rate else None
+            self.models.append(axis_model(self.T, vertical, delta[axis], vz_bandwidth, *gust, *q, q_r=q_r))
+        self.n_state = N_STATE + self.rate
         self.R = np.diag(sigma**2)
         K, S_inv, logdet = [], [], []
         for s in scales:
@@ -211,7 +240,7 @@ class KalmanBank:
         self._prev: np.ndarray | None = None
         self._v: np.ndarray | None = None
 
-    def restart(self, rows: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def restart(self, rows: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Start new episodes in the batch rows ``rows`` (first observations ``obs``), after the
         :meth:`update` of the step that ended them: their filters start at the measurement with zero
         disturbance and equal likelihoods, as after :meth:`reset`. Returns those rows' estimates
@@ -232,14 +261,16 @@ class KalmanBank:
         """Record the virtual input commanded after the last observation (clipped like the env)."""
         self._v = np.clip(np.asarray(v, dtype=np.float64)[:, :3], -self.v_max, self.v_max)
 
-    def update(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fold in an observation batch (n, >= OBS_DIM); returns the filtered (e_p, e_v, e_a, e_j)
-        per axis (n, 3, 4) and the disturbance estimate d_hat = b + g (n, 3) [m/s^2]."""
+        per axis (n, 3, 4), the disturbance estimate d_hat = b + g (n, 3) [m/s^2] and its first and
+        second derivatives as the cancellation reads them (n, 2, 3): the rate r and 0 (without the
+        rate state both 0)."""
         obs = np.array(obs, dtype=np.float64)  # a copy: kept as the next step's previous observation
         y = obs[:, self.cols]  # (n, 3, 4)
         M, n = len(self.scales), len(obs)
         if self.x is None or self.x.shape[1] != n or self._prev is None or self._v is None:
-            self.x = np.zeros((M, n, 3, N_STATE))
+            self.x = np.zeros((M, n, 3, self.n_state))
             self.x[..., :4] = y
             self.loglik = np.zeros((M, n))
         else:
@@ -257,11 +288,12 @@ class KalmanBank:
         self._prev, self._v = obs, None
         return self._blend(self.x, self.loglik)
 
-    def _blend(self, x: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The bank's (e_p, e_v, e_a, e_j) and d_hat from its filters' states ``x`` (M, n, 3, 6),
-        weighted by the likelihoods ``loglik`` (M, n)."""
+    def _blend(self, x: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The bank's (e_p, e_v, e_a, e_j), d_hat and its derivatives from its filters' states ``x``
+        (M, n, 3, 6 or 7), weighted by the likelihoods ``loglik`` (M, n)."""
         x = np.einsum("mn,mnai->nai", _posterior(loglik), x) if len(self.scales) > 1 else x[0]
-        return x[..., :4], x[..., 4] + x[..., 5]
+        rate = x[..., RATE] if self.rate else np.zeros_like(x[..., 4])
+        return x[..., :4], x[..., 4] + x[..., 5], np.stack([rate, np.zeros_like(rate)], axis=1)
 
 
 class KalmanDesign(ResidualBase):
@@ -274,6 +306,10 @@ class KalmanDesign(ResidualBase):
         wind: The wind speed the gust model is built for [m/s].
         payload: The vertical bias scale, a fraction of g.
         params: The model's parameters.
+        rate_state: The filter's bias has a rate state, so it estimates d' (module docstring).
+        rate_time: :class:`KalmanBank`'s ``rate_time`` (None: one agent step).
+        dynamic_cancellation: Cancel the estimated d' and d'' too (G_1 d' + G_2 d'',
+            :func:`~baselines.linear_error.disturbance_rate_gains`), not only the steady G d.
         **kwargs: :class:`~baselines.linear_error.WideSplitObserver` arguments (the law's poles,
             guards, Box; its estimate's arguments are not used).
     """
@@ -282,15 +318,20 @@ class KalmanDesign(ResidualBase):
     observation = "full"
 
     def __init__(self, noise_scales: Sequence[float] = (1.0,), window: float = 1.0, wind: float = MODEL_WIND,
-                 payload: float = 0.3, params: QuadParams | None = None, **kwargs: Any) -> None:  # fmt: skip
+                 payload: float = 0.3, params: QuadParams | None = None, rate_state: bool = True,
+                 dynamic_cancellation: bool = True, rate_time: float | None = None,
+                 **kwargs: Any) -> None:  # fmt: skip
         self.design = WideSplitObserver(params=params, **kwargs)
         self.law = self.design.law
         self.gains = disturbance_gains(self.law, params)
+        self.rate_gains = disturbance_rate_gains(self.law, params) if dynamic_cancellation else np.zeros((2, 3))
         self.filter = KalmanBank(self.law.hold_dt or 0.02, self.law.vz_bandwidth, noise_scales, window, params, wind,
-                                 payload, self.design.v_max)  # fmt: skip
+                                 payload, self.design.v_max, rate_state, rate_time)  # fmt: skip
         self._cols = self.filter.cols.ravel()
         #: The last step's disturbance estimate d_hat (n, 3) [m/s^2] (None before the first).
         self.d_hat: np.ndarray | None = None
+        #: Its expected derivatives (d', d'') (n, 2, 3) [m/s^3, m/s^4].
+        self.d_rates: np.ndarray | None = None
         self._filtered: np.ndarray | None = None  # the observation with the filter's estimates in
 
     def env_kwargs(self) -> dict[str, Any]:
@@ -298,23 +339,24 @@ class KalmanDesign(ResidualBase):
 
     def reset(self) -> None:
         self.filter.reset()
-        self.d_hat = None
+        self.d_hat = self.d_rates = None
         self._filtered = None
 
     def observe(self, obs: np.ndarray) -> None:
-        est, self.d_hat = self.filter.update(obs)
+        est, self.d_hat, self.d_rates = self.filter.update(obs)
         self._filtered = np.array(obs, dtype=np.float64)
         self._filtered[:, self._cols] = est.reshape(len(obs), -1)
 
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
-        est, self.d_hat[rows] = self.filter.restart(rows, obs)
+        est, self.d_hat[rows], self.d_rates[rows] = self.filter.restart(rows, obs)
         self._filtered[rows] = obs
         self._filtered[np.ix_(rows, self._cols)] = est.reshape(len(rows), -1)
 
     def command(self, obs: np.ndarray) -> np.ndarray:
         """The law on the filtered errors minus the cancelled estimate (``obs`` is the batch just
         observed: the filter's estimates stand in for its measured columns)."""
-        return self.law.act(self._filtered) - self.gains * self.d_hat
+        dynamic = np.einsum("ka,nka->na", self.rate_gains, self.d_rates)
+        return self.law.act(self._filtered) - self.gains * self.d_hat - dynamic
 
     def finish(self, v: np.ndarray, obs: np.ndarray) -> np.ndarray:
         self.design.guard(v, self._filtered)

@@ -24,14 +24,13 @@ Two ways to run it:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from baselines.base import Controller, ResidualBase
-from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints
+from baselines.guard import DESIGN_MIN_THRUST, DESIGN_TILT, GUARD_TILT, SETPOINT_LIMITS, guard_tilt, limit_setpoints
 from quad_env.layers import DEFAULT_V_MAX, ErrorLawInLoop
 from quad_env.params import QuadParams
 from quad_env.tasks import OBS
@@ -357,11 +356,13 @@ WIDE_V_MAX = (1000.0, 1000.0, 20.0)
 #: m/s^3]: the default's velocity limit; acceleration and jerk limits that a steady disturbance
 #: of up to ~15 m/s^2 (30 m/s of wind) can be held with, where the default's 6 m/s^2 clips it.
 WIDE_LIMITS = (2.0, 15.0, 150.0)
-#: Thrust floor of :class:`WideSplitObserver`'s tilt guard, a fraction of m g.
-WIDE_MIN_THRUST = 0.4
-#: :class:`WideSplitObserver`'s guard tilt [rad] (65 deg): a steady 35 m/s wind alone needs ~58 deg
-#: of tilt, which the default 60 deg (the hand designs') caps.
-WIDE_TILT = math.radians(65.0)
+#: Thrust floor of :class:`WideSplitObserver`'s tilt guard, a fraction of m g (every design's:
+#: :data:`baselines.guard.DESIGN_MIN_THRUST`).
+WIDE_MIN_THRUST = DESIGN_MIN_THRUST
+#: :class:`WideSplitObserver`'s guard tilt [rad] (65 deg, every design's:
+#: :data:`baselines.guard.DESIGN_TILT`): the default 60 deg (the hand designs') caps a steady 35
+#: m/s wind's ~58 deg.
+WIDE_TILT = DESIGN_TILT
 #: The layer's twist PD gains (k_p [1/s^2], k_d [1/s]) for :class:`WideSplitObserver`: critically
 #: damped at 3 rad/s (the default (25, 10): at 5 rad/s).
 WIDE_YAW_GAINS = (9.0, 6.0)
@@ -436,3 +437,23 @@ def disturbance_gains(law: LinearErrorController, params: QuadParams | None = No
     w = law.vz_bandwidth
     gz = 1.0 + 2.0 * a1 / w + a0 / (w * w) if w > 0 else 1.0
     return np.array([*(b2 - b3 * delta + delta * delta), gz])
+
+
+def disturbance_rate_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
+    r"""Per-axis gains (G_1, G_2) (2, 3) with which dv = -G d - G_1 d' - G_2 d'' cancels a
+    disturbance d that changes, exactly (the error stays zero if it starts there).
+
+    x/y: with e_p = e_v = 0 the chain e_v' = e_a + d, e_a' = e_j - delta d, e_j' = v - s_r + delta^2 d
+    holds only with e_a = -d, e_j = delta d - d' and v = s_r - delta^2 d + delta d' - d''; the law
+    gives s_r - b_3 e_j - b_2 e_a + dv, so dv = -(b_2 - b_3 delta + delta^2) d - (b_3 - delta) d' - d''.
+    z: e_a = -d, e_j = -d' in the filter e_j' = w^2 (v_z - e_a - a_r) - 2 w (e_j + j_r) - s_r, and the
+    law's filter inversion reads them through a_1 (2/w) and (a_1, a_0)/w^2: G_1 = 2/w + a_1/w^2,
+    G_2 = 1/w^2.
+    """
+    p = params or QuadParams()
+    b3 = law.b[3]
+    a1 = law.a[1]
+    delta = np.asarray(p.drag[:2], dtype=float) / p.mass
+    w = law.vz_bandwidth
+    g1z, g2z = (2.0 / w + a1 / (w * w), 1.0 / (w * w)) if w > 0 else (0.0, 0.0)
+    return np.array([[*(b3 - delta), g1z], [1.0, 1.0, g2z]])

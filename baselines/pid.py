@@ -2,7 +2,7 @@
 
     position P      v_sp = p_r' + K_p (p_r - p)                         (MPC_XY_P, MPC_Z_P)
     velocity PID    a_sp = p_r'' + K_v e_v + K_i int e_v + K_d d/dt e_v  (MPC_*_VEL_*_ACC)
-    thrust vector   F = m (a_sp + g e_3),  S = F . b_3,  b_3d = F / |F|, yaw from the reference
+    thrust vector   F = m (a_sp + g e_3) + D v,  S = F . b_3,  b_3d = F / |F|, yaw from the reference
     attitude P      w_sp = K_att 2 sign(q_e,w) q_e,vec  (quaternion error q_e = q^-1 q_d)
     rate PID        M = J (K_w (w_sp - w) + K_wi int (w_sp - w)) + w x J w
 
@@ -10,7 +10,10 @@ Position and velocity gains are PX4's defaults (MPC_XY_P 0.95, MPC_Z_P 1.0, MPC_
 _I_ACC 0.4, _D_ACC 0.2, MPC_Z_VEL_P_ACC 4.0, _I_ACC 2.0; MC_ROLL_P/MC_PITCH_P 6.5, MC_YAW_P 2.8).
 PX4's rate gains act on normalised actuator outputs at 400+ Hz, so the rate loop here is retuned
 per unit inertia for this airframe at the agent rate (K_w = 20 1/s, K_wi = 5 1/s^2). Integrators
-are clamped (anti-windup) and cleared by :meth:`reset`. Needs ``observation="full"``.
+are clamped (anti-windup) and cleared by :meth:`reset`. Needs ``observation="full"``. As every
+design, it feeds the model's known drag D v forward (``drag_feedforward``) and guards the force
+demand (``guard``: :func:`baselines.guard.guard_force`, the linearised designs' tilt guard and thrust
+floor on F); PX4 has neither (its drag is left to the velocity loop's integrator).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from baselines.base import Controller
+from baselines.guard import DESIGN_MIN_THRUST, DESIGN_TILT, guard_force
 from baselines.se3 import desired_attitude
 from quad_env.frames import rotations_mj
 from quad_env.params import QuadParams
@@ -32,6 +36,8 @@ class CascadedPID(Controller):
     Args:
         params: Model the controller assumes.
         hold_dt: Controller period (the env's ctrl_dt) for integrators and derivatives [s].
+        drag_feedforward: Add the model's drag D v to the force demand.
+        guard: Apply the designs' guard to the force demand.
     """
 
     action_layer = "wrench"
@@ -50,6 +56,8 @@ class CascadedPID(Controller):
         k_rate: float = 20.0,
         k_rate_i: float = 5.0,
         i_limit: float = 2.0,
+        drag_feedforward: bool = True,
+        guard: bool = True,
     ) -> None:
         self.params = params or QuadParams()
         self.dt = float(hold_dt)
@@ -58,6 +66,7 @@ class CascadedPID(Controller):
         self.k_att = np.asarray(k_att, float)
         self.k_rate, self.k_rate_i, self.i_limit = float(k_rate), float(k_rate_i), float(i_limit)
         self.J = np.asarray(self.params.inertia)
+        self.drag_feedforward, self.guard = bool(drag_feedforward), bool(guard)
         self.reset()
 
     def reset(self) -> None:
@@ -83,6 +92,10 @@ class CascadedPID(Controller):
         self._prev_ev = ev
         a_sp = ref_acc + self.k_vel * ev + self.k_vel_i * self._i_vel + self.k_vel_d * d_ev
         F = m * (a_sp + np.array([0.0, 0.0, g]))
+        if self.drag_feedforward:
+            F += np.asarray(self.params.drag) * vel
+        if self.guard:
+            guard_force(F, DESIGN_TILT, DESIGN_MIN_THRUST, m * g)
         R = rotations_mj(q)
         S = np.einsum("ij,ij->i", F, R[:, :, 2])
         Rd = desired_attitude(F, R, e_yaw)

@@ -5,9 +5,15 @@ RotorPy's Hummingbird gains: k_p = (6.5, 6.5, 15) 1/s^2, k_d = (4, 4, 9) 1/s, at
 k_R = 544 1/s^2, k_w = 46.64 1/s), with the reference's feedforward: the acceleration in the
 force, and the angular velocity the reference's jerk demands (Mellinger & Kumar 2011,
 h_w = (m / u_1) (j_r - (b_3d . j_r) b_3d), w_d = (-h_w . b_2d, h_w . b_1d, 0)). No integral
-action (as RotorPy's); the drag D is not compensated (as RotorPy's).
+action (as RotorPy's).
 
-    F_d = m (p_r'' - k_p e_p - k_d e_v + g e_3),  u_1 = F_d . b_3
+Two features every design has, each a switch (the ablation rows show what they are worth), where
+RotorPy's controller has neither: the model's known linear drag D fed forward (``drag_feedforward``:
+the + D v term below; INDI and L1 inherit it and adapt to the unknown part only), and the designs'
+one guard on the commanded force (``guard``: :func:`baselines.guard.guard_force`, the tilt guard and
+thrust floor the linearised designs apply to v, at the same 65 deg and 0.4 m g).
+
+    F_d = m (p_r'' - k_p e_p - k_d e_v + g e_3) + D v,  u_1 = F_d . b_3
     b_3d = F_d / |F_d|,  b_2d = b_3d x c_1d / |b_3d x c_1d|,  b_1d = b_2d x b_3d
     e_R = vee(R_d^T R - R^T R_d) / 2,  e_w = w - R^T R_d w_d
     M = J (-k_R e_R - k_w e_w) + w x J w
@@ -23,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from baselines.base import Controller
+from baselines.guard import DESIGN_MIN_THRUST, DESIGN_TILT, guard_force
 from quad_env.frames import rotations_mj
 from quad_env.params import QuadParams
 from quad_env.tasks import FULL_OBS_DIM, OBS
@@ -52,6 +59,11 @@ class SE3Controller(Controller):
         kp, kd: Position and velocity gains per unit mass (per axis).
         kR, kw: Attitude and rate gains per unit inertia.
         feedforward_rates: Use the reference jerk for the desired angular velocity (else w_d = 0).
+        drag_feedforward: Add the model's drag D v to the force demand.
+        guard: Apply the designs' guard to the force demand (tilt within ``tilt_guard``, thrust
+            above ``min_thrust`` m g).
+        tilt_guard: The guard's angle [rad].
+        min_thrust: The guard's thrust floor, a fraction of m g.
     """
 
     action_layer = "wrench"
@@ -66,25 +78,41 @@ class SE3Controller(Controller):
         kR: float = 544.0,
         kw: float = 46.64,
         feedforward_rates: bool = True,
+        drag_feedforward: bool = True,
+        guard: bool = True,
+        tilt_guard: float = DESIGN_TILT,
+        min_thrust: float = DESIGN_MIN_THRUST,
     ) -> None:
         self.params = params or QuadParams()
         self.kp, self.kd = np.asarray(kp, float), np.asarray(kd, float)
         self.kR, self.kw = float(kR), float(kw)
         self.feedforward_rates = bool(feedforward_rates)
+        self.drag_feedforward, self.guard = bool(drag_feedforward), bool(guard)
+        self.tilt_guard, self.min_thrust = float(tilt_guard), float(min_thrust)
+        guard_force(np.zeros((0, 3)), self.tilt_guard, self.min_thrust, 1.0)  # the guard's arguments checked
         self.J = np.asarray(self.params.inertia)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if obs.shape[1] < FULL_OBS_DIM:
             raise ValueError(f"{type(self).__name__} needs observation='full' ({FULL_OBS_DIM} entries)")
-        return self.wrench(obs, self.force(obs))
+        F = self.force(obs)
+        if self.guard:
+            guard_force(F, self.tilt_guard, self.min_thrust, self.params.mass * self.params.gravity)
+        return self.wrench(obs, F)
+
+    def known_drag(self, obs: np.ndarray) -> np.ndarray:
+        """The model's drag per unit mass (D / m) v (n, 3) [m/s^2] at the observed velocity, or zeros
+        without ``drag_feedforward``."""
+        if not self.drag_feedforward:
+            return np.zeros((len(obs), 3))
+        return np.asarray(self.params.drag) / self.params.mass * (obs[:, OBS.e_v] + obs[:, OBS.ref_vel])
 
     def force(self, obs: np.ndarray) -> np.ndarray:
         """The force demand F_d (n, 3) [N, world]: PD on the position error with the reference's
-        acceleration and gravity as feedforward."""
+        acceleration, gravity and the known drag as feedforward."""
         m, g = self.params.mass, self.params.gravity
-        return m * (
-            obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v] + np.array([0.0, 0.0, g])
-        )
+        pd = obs[:, OBS.ref_acc] - self.kp * obs[:, OBS.e_p] - self.kd * obs[:, OBS.e_v]
+        return m * (pd + np.array([0.0, 0.0, g]) + self.known_drag(obs))
 
     def wrench(self, obs: np.ndarray, F: np.ndarray) -> np.ndarray:
         """(S, M) (n, 4) that realise the force demand ``F`` (n, 3): the thrust along the current

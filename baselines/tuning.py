@@ -69,11 +69,12 @@ def _se3(p: Mapping[str, float]) -> dict[str, Any]:
 
 
 def _kalman(p: Mapping[str, float]) -> dict[str, Any]:
-    return {"poles_xy": (p["pole_xy"],) * 4, "poles_z": (p["pole_z"],) * 2, "window": p["window"], "wind": p["wind"]}
+    return {"poles_xy": (p["pole_xy"],) * 4, "poles_z": (p["pole_z"],) * 2, "window": p["window"], "wind": p["wind"],
+            "rate_time": p["rate_time"]}  # fmt: skip
 
 
 def _indi(p: Mapping[str, float]) -> dict[str, Any]:
-    return {**_se3(p), "filter_bandwidth": p["filter_bandwidth"]}
+    return {**_se3(p), "filter_bandwidth": p["filter_bandwidth"], "actuator_tau": p["actuator_tau"]}
 
 
 def _l1(p: Mapping[str, float]) -> dict[str, Any]:
@@ -113,17 +114,19 @@ SPACES: dict[str, Space] = {
     "kalman_adaptive": Space(
         "kalman_adaptive_hand",
         (Param("pole_xy", -10.0, -2.0), Param("pole_z", -15.0, -3.0), Param("window", 0.1, 5.0, log=True),
-         Param("wind", 2.0, 20.0, log=True)),
-        {"pole_xy": -4.0, "pole_z": -6.0, "window": 1.0, "wind": 8.5},
+         Param("wind", 2.0, 20.0, log=True), Param("rate_time", 0.005, 2.0, log=True)),
+        {"pole_xy": -4.0, "pole_z": -6.0, "window": 1.0, "wind": 8.5, "rate_time": 0.02},
         _kalman,
         "the adaptive Kalman bank: the law's poles, the likelihoods' forgetting time, the wind speed its gust "
-        "and bias model is built for",
+        "and bias model is built for, the time its bias rate may change within",
     ),
     "se3": Space("se3_rotorpy", _SE3, _SE3_START, _se3, "SE(3): position and velocity gains (x/y shared, z), attitude "
                  "and rate gains"),
-    "indi": Space("indi_hand", (*_SE3, Param("filter_bandwidth", 3.0, 150.0, log=True)),
-                  {**_SE3_START, "filter_bandwidth": 20.0}, _indi,
-                  "INDI: the acceleration command's gains, the attitude law's, the low-pass bandwidth"),
+    "indi": Space("indi_hand", (*_SE3, Param("filter_bandwidth", 3.0, 150.0, log=True),
+                                Param("actuator_tau", 0.0, 0.1)),
+                  {**_SE3_START, "filter_bandwidth": 20.0, "actuator_tau": 0.0}, _indi,
+                  "INDI: the acceleration command's gains, the attitude law's, the low-pass bandwidth, the "
+                  "actuator model's lag"),
     "l1": Space("l1_hand", (*_SE3, Param("a_s", 1.0, 40.0, log=True), Param("cutoff", 1.0, 50.0, log=True)),
                 {**_SE3_START, "a_s": 5.0, "cutoff": 10.0}, _l1,
                 "L1 on SE(3): the baseline's gains, the predictor's pole, the low-pass bandwidth"),
@@ -164,6 +167,17 @@ def load(name: str, directory: str | Path | None = None) -> dict[str, Any]:
 def tuned_kwargs(name: str) -> dict[str, Any]:
     """The base controller's keyword arguments at the tuned setting of ``name`` (from :data:`TUNED_DIR`)."""
     return space(name).kwargs(load(name)["params"])
+
+
+def switched(cls: type, name: str, doc: str, **fixed: Any) -> type:
+    """A subclass of ``cls`` named ``name`` with the keyword arguments ``fixed`` set (a parity
+    switch turned off on a tuned design, for the ablation table); others given pass through."""
+
+    def init(self: Any, **kwargs: Any) -> None:
+        cls.__init__(self, **{**kwargs, **fixed})
+
+    return type(f"{cls.__name__}_{name}", (cls,), {"__init__": init, "name": name, "__doc__": doc,
+                                                  "__module__": __name__})  # fmt: skip
 
 
 def tuned(cls: type, name: str, doc: str) -> type:

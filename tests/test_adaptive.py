@@ -94,7 +94,8 @@ def test_noise_error_matches_the_filters_predicted_covariance():
             assert not terminated
     for key, i in (("p", 0), ("v", 1)):
         measured = np.array(errs[key]).std(axis=0)
-        predicted = [np.sqrt(actual_covariance(bank.models[a], bank.K[0, a], np.zeros((6, 6)), bank.R)[i, i])
+        n = bank.n_state
+        predicted = [np.sqrt(actual_covariance(bank.models[a], bank.K[0, a], np.zeros((n, n)), bank.R)[i, i])
                      for a in range(3)]  # fmt: skip
         np.testing.assert_allclose(measured, predicted, rtol=0.15, err_msg=key)
         # and well below the raw observation's noise (5 mm, 2 cm/s)
@@ -109,8 +110,8 @@ def test_constant_wind_is_estimated_within_the_predicted_settling_time():
     bank = ctrl.filter
     steps = []
     for a in (0, 2):
-        A = (np.eye(6) - bank.K[0, a] @ bank.models[a].H) @ bank.models[a].Phi
-        e = np.zeros(6)
+        A = (np.eye(bank.n_state) - bank.K[0, a] @ bank.models[a].H) @ bank.models[a].Phi
+        e = np.zeros(bank.n_state)
         e[4] = 1.0
         k = 0
         while abs(e[4] + e[5]) > 0.02 or k < 5:
@@ -188,3 +189,57 @@ def test_applied_thrust_is_what_the_wrench_layer_applies():
         env.step(np.asarray(wrench, np.float32))
         rotors = env.unwrapped.physics.ctrl
         assert applied_thrust(p, np.asarray([wrench], np.float32))[0] == pytest.approx(rotors.sum(), rel=1e-6)
+
+
+@pytest.mark.parametrize("axis", [0, 2])
+def test_the_dynamic_cancellation_is_exact_on_the_chain(axis):
+    """disturbance_rate_gains: on the linearised chain of an axis (module docstring of
+    baselines.kalman) driven by d(t) = A sin(w t) + c, the paper's law (the real controller's act)
+    with dv = -G d - G_1 d' - G_2 d'' holds an error that starts at the cancelled equilibrium at zero
+    (to the integrator's tolerance); with the steady G d alone it reaches millimetres to centimetres (6.5 mm in z)."""
+    from scipy.integrate import solve_ivp
+
+    from baselines.linear_error import LinearErrorController, disturbance_gains, disturbance_rate_gains
+    from quad_env.tasks import OBS, OBS_DIM
+
+    law = LinearErrorController(hold_dt=0.0)
+    p = QuadParams()
+    delta = p.drag[axis] / p.mass
+    G, (G1, G2) = disturbance_gains(law)[axis], disturbance_rate_gains(law)[:, axis]
+    w, amp, c = 2.0 * np.pi / 5.0, 1.5, 0.7
+    d = [lambda t: amp * np.sin(w * t) + c, lambda t: amp * w * np.cos(w * t), lambda t: -amp * w * w * np.sin(w * t)]
+
+    def rhs(t, e, dynamic):
+        obs = np.zeros((1, OBS_DIM))
+        for k, block in enumerate(("e_p", "e_v", "e_a", "e_j")):
+            obs[0, getattr(OBS, block).start + axis] = e[k]
+        v = law.act(obs)[0, axis] - G * d[0](t) - dynamic * (G1 * d[1](t) + G2 * d[2](t))
+        if axis == 2:
+            wz = law.vz_bandwidth
+            return [e[1], e[2] + d[0](t), e[3], wz * wz * (v - e[2]) - 2.0 * wz * e[3]]
+        return [e[1], e[2] + d[0](t), e[3] - delta * d[0](t), v + delta * delta * d[0](t)]
+
+    e0 = [0.0, 0.0, -d[0](0.0), (delta if axis < 2 else 0.0) * d[0](0.0) - d[1](0.0)]
+    worst = {}
+    for dynamic in (1.0, 0.0):
+        sol = solve_ivp(rhs, (0.0, 10.0), e0, args=(dynamic,), rtol=1e-11, atol=1e-12, max_step=0.01)
+        worst[dynamic] = np.abs(sol.y[0]).max()
+    assert worst[1.0] < 1e-9 and worst[0.0] > 3e-3, worst
+
+
+def test_indi_actuator_model_delays_then_lags_the_applied_thrust():
+    """INDI's actuator model (Smeur et al.'s synchronisation): with a delay of one step the thrust
+    produced is the one applied a step before; with a lag tau it approaches a held thrust as
+    1 - exp(-k T / tau); a negative or fractional delay, or a negative tau, is refused."""
+    from baselines.adaptive import INDIController
+
+    delayed = INDIController(actuator_delay=1)
+    seq = [np.array([1.0]), np.array([2.0]), np.array([3.0])]
+    assert [delayed.produced(x)[0] for x in seq] == [1.0, 1.0, 2.0]
+    lagged = INDIController(actuator_tau=0.05)
+    lagged.produced(np.array([0.0]))
+    out = [lagged.produced(np.array([1.0]))[0] for _ in range(3)]
+    np.testing.assert_allclose(out, 1.0 - np.exp(-0.02 * np.arange(1, 4) / 0.05), rtol=1e-12)
+    for bad in ({"actuator_delay": -1}, {"actuator_delay": 0.5}, {"actuator_tau": -0.1}):
+        with pytest.raises(ValueError, match="actuator"):
+            INDIController(**bad)

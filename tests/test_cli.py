@@ -361,4 +361,4 @@ def test_the_readme_python_example_runs_and_prints_what_it_says():
                           timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     error, reason = proc.stdout.split()
-    assert 0.01 < float(error) < 0.04 and reason == "None"  # the README: about 0.02 m (0.024), no failure
+    assert 0.004 < float(error) < 0.02 and reason == "None"  # the README: about 0.01 m (0.0087), no failure

@@ -150,7 +150,8 @@ BAD = [
     ("train", ["--set", "n_envs=4"]),
     ("train", ["--train-scenario", "windy"]),
     ("train", ["--set", "env.kwargs.foo=1"]),
-    ("train", ["--set", "kind=residual_guarded"]),
+    ("train", ["--kind", "residual_guarded"]),
+    ("train", ["--set", "kind=residual"]),  # the kind is no section key
     ("train", ["--env-id", "quad_env/Nope-v0"]),
     ("evaluate", ["--controllers", "lqr"]),
     ("evaluate", ["--agents", "runs/nope/final_model.zip"]),

@@ -122,7 +122,7 @@ def test_summarize_prints_the_cli_table_in_cm_and_keeps_si_rows():
     assert text == rows.to_markdown() == summary_table(rows)
     assert text.splitlines()[0].startswith("| controller | scenario | episodes | RMSE [cm] |")
     (row,) = rows
-    assert f"| pid | payload | 2 | {100 * row.rmse:.2f} ± " in text and 0.05 < row.rmse < 0.3  # metres in the row
+    assert f"| pid | payload | 2 | {100 * row.rmse:.2f} ± " in text and 0.02 < row.rmse < 0.3  # metres in the row
 
 
 def test_a_scenario_object_is_recorded_and_summarised_by_its_name():

@@ -164,3 +164,44 @@ def test_thrust_floor_keeps_the_collective_thrust_above_its_fraction():
         guard_tilt(v.copy(), obs, GUARD_TILT, min_thrust=1.0)
     with pytest.raises(ValueError, match="min_thrust"):
         LinearErrorObserver(min_thrust=0.4)  # a floor without the guard it belongs to
+
+
+def test_the_force_guard_is_the_tilt_guard_on_the_force():
+    """guard_force: a demand inside the angle and above the floor is left as it is; one outside
+    has its vertical part raised to exactly the angle (the lateral part kept), and to the floor."""
+    from baselines.guard import DESIGN_MIN_THRUST, DESIGN_TILT, guard_force
+
+    w = 9.81
+    F = np.array([[1.0, 0.0, w], [30.0, 40.0, 5.0], [0.0, 0.1, 0.5], [30.0, 0.0, -4.0]])
+    out = guard_force(F.copy(), DESIGN_TILT, DESIGN_MIN_THRUST, w)
+    np.testing.assert_array_equal(out[0], F[0])
+    np.testing.assert_array_equal(out[:, :2], F[:, :2])  # the lateral demand is never touched
+    assert np.degrees(np.arctan2(np.hypot(*out[1, :2]), out[1, 2])) == pytest.approx(65.0)
+    assert out[2, 2] == pytest.approx(DESIGN_MIN_THRUST * w) and out[3, 2] == pytest.approx(
+        30.0 / math.tan(DESIGN_TILT)
+    )
+    with pytest.raises(ValueError, match="max_tilt"):
+        guard_force(F, math.pi / 2, 0.1, w)
+
+
+@pytest.mark.parametrize("name", ["se3", "indi", "l1", "pid"])
+def test_every_wrench_design_has_the_guard_and_the_drag_feedforward(name):
+    """The parity switches exist on every wrench design (default on) and do what they say: off, the
+    force demand loses the drag term D v (SE(3)'s force law; PID's) or the guard stops acting."""
+    from baselines import make_controller
+
+    on, no_drag, no_guard = (make_controller(name, **kw) for kw in ({}, {"drag_feedforward": False},
+                                                                     {"guard": False}))  # fmt: skip
+    assert on.drag_feedforward and on.guard and not no_drag.drag_feedforward and not no_guard.guard
+    env = __import__("gymnasium").make("quad_env/Track-v2", **on.env_kwargs())
+    obs, _ = env.reset(seed=0)
+    o = obs[None].astype(np.float64)
+    o[0, OBS.ref_vel] += np.array([3.0, -2.0, 1.0])  # a velocity the drag acts on
+    on.act(o.copy()), no_drag.act(o.copy())  # INDI's first step inverts the model, drag included, either way
+    o[0, OBS.ref_vel] += 1.0  # then the drag of a changed velocity: fed forward, or through INDI's filter
+    a, b = on.act(o.copy()), no_drag.act(o.copy())
+    assert not np.allclose(a, b)  # the drag term changes the wrench
+    o[0, OBS.e_p] = np.array([40.0, 0.0, 0.0])  # a start offset that asks for a horizontal force
+    for ctrl in (on, no_guard):
+        ctrl.reset()
+    assert on.act(o.copy())[0, 0] > no_guard.act(o.copy())[0, 0]  # the guard lifts the thrust

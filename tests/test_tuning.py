@@ -56,7 +56,10 @@ def test_tuned_id_loads_its_shipped_setting(name):
     budget = record["budget"]
     assert budget["trials"] * budget["episodes_per_trial"] * 500 <= AGENTS["residual"].timesteps
     assert budget["env_steps"] <= budget["trials"] * budget["episodes_per_trial"] * 500
-    assert record["objective_cm"] <= record["start_objective_cm"]
+    # the one rule: never fewer screen points passed than the hand setting, and no worse RMSE at as many
+    rank, start = (len(record["stress_failed"]), record["rmse_cm"]), (len(record["start_stress_failed"]),
+                                                                        record["start_rmse_cm"])  # fmt: skip
+    assert rank <= start, (rank, start)
     assert record["command"].startswith("quad-env tune")
     assert record["seeds"][1] <= EVAL_SEED_BASE  # tuning episodes never use an evaluation seed
 
@@ -88,19 +91,20 @@ def test_task_pool_returns_every_tag(backend):
         TaskPool("threads")
 
 
-def test_trial_objective_is_the_benchmark_statistic_plus_the_screen():
+def test_a_trial_is_the_benchmark_statistic_and_the_screen_ranked_by_one_rule():
     """A trial's RMSE is the mean of run_episodes' per-episode RMSE (failures charged) on the
-    tuning seeds; each screen axis it fails adds the penalty (the hand PID fails SE(3)'s wind and
-    payload points, the observer design none)."""
+    tuning seeds, its screen the axes it fails; trials rank by the one rule -- fewer failed screen
+    points first, then the lower RMSE -- whatever the RMSEs (the hand PID fails a point, the
+    observer design none)."""
     seeds = (tuning.TUNE_SEED_BASE, tuning.TUNE_SEED_BASE + 1)
     res = tuning.run_trial(tuning.Trial("pid_px4", (), seeds))
     records = run_episodes(make_controller("pid_px4"), tuning.TUNE_SCENARIO, seeds)
     assert res.rmse == pytest.approx(np.mean([r.rmse for r in records]), rel=1e-12)
-    assert res.stress_failed == ("wind", "payload")
-    assert res.objective == pytest.approx(res.rmse + 2 * tuning.STRESS_PENALTY)
-    assert res.env_steps >= sum(r.steps for r in records) + 500
+    assert res.stress_failed and res.env_steps >= sum(r.steps for r in records) + 500
     screened = tuning.run_trial(tuning.Trial("linear_error_observer_wide", (), seeds[:1]))
-    assert screened.stress_failed == () and screened.objective == screened.rmse
+    assert screened.stress_failed == () and screened.rank < res.rank
+    worse = tuning.TrialResult(10.0, 0, 0, ())
+    assert worse.rank < res.rank  # passing every point outranks any RMSE at fewer
 
 
 @pytest.mark.slow
@@ -117,7 +121,9 @@ def test_tune_cli_writes_a_file_the_design_loads(tmp_path, monkeypatch):
     assert record["budget"]["trials"] == 3 and record["budget"]["episodes_per_trial"] == 1 + len(tuning.STRESS)
     assert record["command"].startswith("quad-env tune --controllers pid")
     start = tuning.run_trial(tuning.Trial("pid_px4", (), (tuning.TUNE_SEED_BASE,)))
-    assert record["start_objective_cm"] == pytest.approx(100 * start.objective, abs=1e-4)
+    assert record["start_rmse_cm"] == pytest.approx(100 * start.rmse, abs=1e-4)
+    assert record["start_stress_failed"] == list(start.stress_failed)
+    assert (tmp_path / "out" / "pid" / "pareto.png").is_file()
     monkeypatch.setattr(spaces, "TUNED_DIR", tmp_path / "tuned")
     ctrl = make_controller("pid")
     assert ctrl.k_rate == pytest.approx(record["params"]["k_rate"])
@@ -148,6 +154,6 @@ def test_a_study_without_the_screen_flies_only_the_tuning_episodes():
     result = tuning.study("linear_error_observer_tuned", trials=2, episodes=1, workers=1, backend="serial",
                           screen=False)  # fmt: skip
     assert [t["env_steps"] for t in result.trials] == [500, 500]
-    assert all(t["stress_failed"] == "" and t["objective"] == t["rmse"] for t in result.trials)
+    assert all(t["stress_failed"] == "" for t in result.trials)
     record = result.record("quad-env tune --no-screen", 1, 1, "serial", 0, screen=False)
     assert record["budget"]["episodes_per_trial"] == 1 and record["stress"] == {}

@@ -10,6 +10,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from agents.registry import AGENTS
+from baselines import SWITCHES
 
 #: Named evaluation suites, the one list the CLIs (``--scenarios <suite>``; "suite" = "full"), the
 #: presets and the README's results table ("headline") draw from. "full": nominal, every single
@@ -45,7 +46,7 @@ FAMILIES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_ada
 ABLATION = ("linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
             "linear_error_observer_guarded", "linear_error_observer_split_guarded", "linear_error_observer_wide",
             "linear_error_integral", "kalman_adaptive_hand", "indi_hand", "l1_hand", "se3_rotorpy",
-            "pid_px4")  # fmt: skip
+            "pid_px4", *SWITCHES)  # fmt: skip
 #: The hand settings whose breaking points are the tuning's robustness screen
 #: (:data:`quad_env.bench.tuning.STRESS`): the full envelope sweeps them beside the families.
 SCREEN_REFERENCES = ("pid_px4", "se3_rotorpy")

@@ -9,14 +9,20 @@ for every design:
   combination or none) on ``Track-v2``, episodes from the tuning seeds :data:`TUNE_SEED_BASE` + i,
   disjoint from the evaluation seeds (``quad_env.bench.evaluation.EVAL_SEED_BASE`` + i) and the same
   for every trial (common random numbers: two trials differ by their parameters, not their draws).
-* **Objective**: the benchmark's own statistic, the mean over those episodes of the position RMSE
-  after the 3 s warm-up with a failed episode's rest charged at the divergence bound
-  (:func:`quad_env.bench.evaluation.run_episodes`, the very function the benchmark's records come from),
-  plus :data:`STRESS_PENALTY` for each failed episode of the robustness screen.
+* **One rule** for every design: minimise the tuning RMSE -- the benchmark's own statistic, the mean
+  over those episodes of the position RMSE after the 3 s warm-up with a failed episode's rest
+  charged at the divergence bound (:func:`quad_env.bench.evaluation.run_episodes`, the very function
+  the benchmark's records come from) -- subject to the robustness screen. Optuna's TPE searches the
+  problem in its penalty form, the RMSE plus :data:`STRESS_PENALTY` per failed screen point (a
+  point outweighs any setting's RMSE; Optuna's constrained TPE, tried on the same budget, ended L1's
+  study at 75.0 cm with three points failed where this form reaches 2.75 cm with one); the setting
+  taken is the least RMSE among the trials that fail the
+  fewest screen points, and the points even that trial fails -- the points no setting of the
+  design passed with the others -- are reported as failed (``stress_failed``), not tuned around.
 * **Robustness screen**: one episode at each envelope axis' :data:`STRESS` magnitude (the farther
-  of the hand PID's and SE(3)'s breaking points), so that tuning cannot buy the table with the
-  envelope: a setting that breaks where the classic controllers still fly pays more than any
-  setting's RMSE. CVaR does not enter; the full envelope is measured after tuning, in the benchmark.
+  of the hand PID's and SE(3)'s breaking points), the same points for every design, so that tuning
+  cannot buy the table with the envelope. CVaR does not enter; the full envelope is measured after
+  tuning, in the benchmark.
 * **Budget**: ``trials x (episodes + 7)`` episodes of 500 env steps; the default, 148 trials of
   20 + 7 episodes, is 1,998,000 env steps, within the residual agents' training budget
   (``agents.registry.AGENTS``): a design gets no more env steps than an agent's training.
@@ -51,7 +57,7 @@ TRIALS, EPISODES = 148, 20
 #: measures them (``docs/envelope.md``). Each trial flies one episode at each.
 STRESS = {"speed": 1.75, "rotor_lag": 0.0675, "wind": 36.2, "payload": 1.0, "offset": 6.62, "noise": 18.0,
           "delay": 2.0}  # fmt: skip
-#: What a failed screen episode adds to the objective [m] (more than any design's whole RMSE).
+#: The penalty form's price of a failed screen point [m] (more than any setting's tuning RMSE).
 STRESS_PENALTY = 1.0
 #: Screen episode of axis k uses env seed STRESS_SEED_BASE + k.
 STRESS_SEED_BASE = TUNE_SEED_BASE + 10_000
@@ -71,15 +77,24 @@ class Trial:
 
 @dataclass
 class TrialResult:
-    """A trial's objective [m] (the tuning episodes' mean RMSE ``rmse`` plus the screen's
-    penalties), its env steps, its failed tuning episodes and the screen's failed axes."""
+    """A trial's tuning RMSE [m] (the tuning episodes' mean), its env steps, its failed tuning
+    episodes and the screen's failed axes; :attr:`rank` orders trials by the one rule."""
 
-    objective: float
     rmse: float
     env_steps: int
     failures: int
     stress_failed: tuple[str, ...] = ()
     wall_s: float = 0.0
+
+    @property
+    def penalised(self) -> float:
+        """What the search minimises: the RMSE plus :data:`STRESS_PENALTY` per failed screen point."""
+        return (self.rmse if math.isfinite(self.rmse) else 1e9) + STRESS_PENALTY * len(self.stress_failed)
+
+    @property
+    def rank(self) -> tuple[int, float]:
+        """The one rule's order: fewer failed screen points first, then the lower RMSE."""
+        return len(self.stress_failed), self.rmse if math.isfinite(self.rmse) else math.inf
 
 
 def run_trial(trial: Trial) -> TrialResult:
@@ -100,19 +115,18 @@ def run_trial(trial: Trial) -> TrialResult:
         steps += rec.steps
         if rec.failed:
             failed.append(axis)
-    return TrialResult(rmse + STRESS_PENALTY * len(failed), rmse, steps, sum(r.failed for r in records),
-                       tuple(failed), time.perf_counter() - t0)  # fmt: skip
+    return TrialResult(rmse, steps, sum(r.failed for r in records), tuple(failed), time.perf_counter() - t0)
 
 
 @dataclass
 class StudyResult:
-    """What a study found: the best parameters, its objective, the start's objective, the budget."""
+    """What a study found: the parameters of the trial first by the one rule, that trial, the
+    start's (the hand setting's) trial, every trial and the budget."""
 
     name: str
     params: dict[str, float]
-    objective: float
-    start_objective: float
     best: TrialResult | None = None
+    start: TrialResult | None = None
     trials: list[dict[str, Any]] = field(default_factory=list)
     env_steps: int = 0
     wall_s: float = 0.0
@@ -125,12 +139,13 @@ class StudyResult:
             "controller": self.name,
             "base": sp.base,
             "params": self.params,
-            "objective_cm": round(100 * self.objective, 4),
             "rmse_cm": round(100 * self.best.rmse, 4),
             "stress_failed": list(self.best.stress_failed),
-            "start_objective_cm": round(100 * self.start_objective, 4),
+            "start_rmse_cm": round(100 * self.start.rmse, 4),
+            "start_stress_failed": list(self.start.stress_failed),
             "statistic": "mean over the tuning episodes of the position RMSE after 3 s, a failed episode's rest "
-                         f"charged at 3 m, plus {STRESS_PENALTY:g} m per failed screen episode",
+                         "charged at 3 m",
+            "rule": "the least RMSE among the trials that fail the fewest screen points",
             "scenario": TUNE_SCENARIO,
             "seeds": [TUNE_SEED_BASE, TUNE_SEED_BASE + episodes],
             "stress": dict(STRESS) if screen else {},
@@ -172,7 +187,7 @@ def study(
     opt.enqueue_trial(dict(sp.start))
     dists = {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in sp.params}
     t0 = time.perf_counter()
-    out = StudyResult(name, {}, math.inf, math.nan)
+    out = StudyResult(name, {})
     with TaskPool(backend, workers) as pool:
         asked = 0
 
@@ -187,15 +202,15 @@ def study(
             ask()
         while len(pool):
             (t, params), res = pool.next_done()
-            opt.tell(t, res.objective if math.isfinite(res.objective) else 1e9)
+            opt.tell(t, res.penalised)
             out.env_steps += res.env_steps
-            out.trials.append({"number": t.number, **params, "objective": res.objective, "rmse": res.rmse,
+            out.trials.append({"number": t.number, **params, "rmse": res.rmse,
                                "failures": res.failures, "stress_failed": " ".join(res.stress_failed),
                                "env_steps": res.env_steps, "wall_s": round(res.wall_s, 2)})  # fmt: skip
             if t.number == 0:
-                out.start_objective = res.objective
-            if res.objective < out.objective:
-                out.objective, out.params, out.best = res.objective, params, res
+                out.start = res
+            if out.best is None or res.rank < out.best.rank:
+                out.params, out.best = params, res
             if on_trial is not None:
                 on_trial(t.number, params, res)
             if asked < trials:
@@ -239,10 +254,11 @@ def run_studies(names: Sequence[str], trials: int, episodes: int, jobs: int, bac
             w = csv.DictWriter(f, fieldnames=list(result.trials[0]))
             w.writeheader()
             w.writerows(result.trials)
-        print(f"{name}: objective {100 * result.objective:.2f} cm (RMSE {100 * result.best.rmse:.2f} cm, screen "
-              f"failed: {' '.join(result.best.stress_failed) or 'none'}; hand setting "
-              f"{100 * result.start_objective:.2f} cm) in {result.wall_s:.0f} s, {result.env_steps:,} env steps; "
-              f"{result.params} -> {path}")  # fmt: skip
+        print(f"{name}: RMSE {100 * result.best.rmse:.2f} cm, screen failed: "
+              f"{' '.join(result.best.stress_failed) or 'none'} (hand setting {100 * result.start.rmse:.2f} cm, "
+              f"{' '.join(result.start.stress_failed) or 'none'}) in {result.wall_s:.0f} s, {result.env_steps:,} env "
+              f"steps; {result.params} -> {path}")  # fmt: skip
+        pareto_plot(result, folder / "pareto.png")
         paths.append(path)
     return paths
 
@@ -252,14 +268,47 @@ def summary(names: Sequence[str], directory: str | Path) -> str:
     parameters (hand -> tuned)."""
     from baselines.tuning import SPACES, load
 
-    lines = ["| design | objective, hand setting [cm] | objective, tuned [cm] | RMSE, tuned [cm] | screen failed | "
+    lines = ["| design | RMSE, hand setting [cm] | screen failed, hand | RMSE, tuned [cm] | screen failed, tuned | "
              "trials x episodes | env steps | wall [s] | parameters (hand -> tuned) |",
-             "|---|---:|---:|---:|---|---:|---:|---:|---|"]  # fmt: skip
+             "|---|---:|---|---:|---|---:|---:|---:|---|"]  # fmt: skip
     for name in names:
         r, sp = load(name, directory), SPACES[name]
         b = r["budget"]
         params = ", ".join(f"{k} {sp.start[k]:.4g} -> {v:.4g}" for k, v in r["params"].items())
-        lines.append(f"| `{name}` (`{r['base']}`) | {r['start_objective_cm']:.2f} | {r['objective_cm']:.2f} | "
+        lines.append(f"| `{name}` (`{r['base']}`) | {r['start_rmse_cm']:.2f} | "
+                     f"{' '.join(r['start_stress_failed']) or 'none'} | "
                      f"{r['rmse_cm']:.2f} | {' '.join(r['stress_failed']) or 'none'} | {b['trials']} x "
                      f"{b['episodes_per_trial']} | {b['env_steps']:,} | {b['wall_s']:.0f} | {params} |")  # fmt: skip
     return "\n".join(lines)
+
+
+def pareto_plot(result: StudyResult, path: str | Path) -> Path:
+    """Every trial of a study as (screen points passed, tuning RMSE), the front of the trade the
+    design offers (the least RMSE at each number of points passed, where no more points cost less)
+    and the setting the one rule took."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    n = len(STRESS)
+    passed = np.array([n - len(t["stress_failed"].split()) for t in result.trials])
+    rmse = np.array([100 * t["rmse"] for t in result.trials])
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    ax.scatter(passed, rmse, s=10, alpha=0.4, label="trials")
+    front, best = [], np.inf
+    for k in range(n, -1, -1):  # the front: fewer points only where they buy a lower RMSE
+        at = rmse[passed == k]
+        if len(at) and at.min() < best:
+            best = at.min()
+            front.append((k, best))
+    ax.plot(*zip(*front, strict=True), "k.-", label="front")
+    ax.plot([n - len(result.best.stress_failed)], [100 * result.best.rmse], "r*", ms=12, label="taken (one rule)")
+    ax.set(yscale="log", xlabel=f"screen points passed (of {n})", ylabel="tuning RMSE [cm]", title=result.name)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
