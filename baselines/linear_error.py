@@ -356,13 +356,8 @@ WIDE_V_MAX = (1000.0, 1000.0, 20.0)
 #: m/s^3]: the default's velocity limit; acceleration and jerk limits that a steady disturbance
 #: of up to ~15 m/s^2 (30 m/s of wind) can be held with, where the default's 6 m/s^2 clips it.
 WIDE_LIMITS = (2.0, 15.0, 150.0)
-#: Thrust floor of :class:`WideSplitObserver`'s tilt guard, a fraction of m g (every design's:
-#: :data:`baselines.guard.DESIGN_MIN_THRUST`).
-WIDE_MIN_THRUST = DESIGN_MIN_THRUST
-#: :class:`WideSplitObserver`'s guard tilt [rad] (65 deg, every design's:
-#: :data:`baselines.guard.DESIGN_TILT`): the default 60 deg (the hand designs') caps a steady 35
-#: m/s wind's ~58 deg.
-WIDE_TILT = DESIGN_TILT
+#: :class:`WideSplitObserver`'s guard: every design's thrust floor and tilt (baselines.guard).
+WIDE_MIN_THRUST, WIDE_TILT = DESIGN_MIN_THRUST, DESIGN_TILT
 #: The layer's twist PD gains (k_p [1/s^2], k_d [1/s]) for :class:`WideSplitObserver`: critically
 #: damped at 3 rad/s (the default (25, 10): at 5 rad/s).
 WIDE_YAW_GAINS = (9.0, 6.0)
@@ -440,15 +435,10 @@ def disturbance_gains(law: LinearErrorController, params: QuadParams | None = No
 
 
 def disturbance_rate_gains(law: LinearErrorController, params: QuadParams | None = None) -> np.ndarray:
-    r"""Per-axis gains (G_1, G_2) (2, 3) with which dv = -G d - G_1 d' - G_2 d'' cancels a
-    disturbance d that changes, exactly (the error stays zero if it starts there).
-
-    x/y: with e_p = e_v = 0 the chain e_v' = e_a + d, e_a' = e_j - delta d, e_j' = v - s_r + delta^2 d
-    holds only with e_a = -d, e_j = delta d - d' and v = s_r - delta^2 d + delta d' - d''; the law
-    gives s_r - b_3 e_j - b_2 e_a + dv, so dv = -(b_2 - b_3 delta + delta^2) d - (b_3 - delta) d' - d''.
-    z: e_a = -d, e_j = -d' in the filter e_j' = w^2 (v_z - e_a - a_r) - 2 w (e_j + j_r) - s_r, and the
-    law's filter inversion reads them through a_1 (2/w) and (a_1, a_0)/w^2: G_1 = 2/w + a_1/w^2,
-    G_2 = 1/w^2.
+    r"""Per-axis gains (G_1, G_2) (2, 3) with which dv = -G d - G_1 d' - G_2 d'' cancels a changing d
+    exactly. x/y: e_p = e_v = 0 needs e_a = -d, e_j = delta d - d', v = s_r - delta^2 d + delta d' - d'';
+    the law gives s_r - b_3 e_j - b_2 e_a + dv: G_1 = b_3 - delta, G_2 = 1. z, through the law's v_z
+    filter inversion (e_a = -d, e_j = -d'): G_1 = 2/w + a_1/w^2, G_2 = 1/w^2.
     """
     p = params or QuadParams()
     b3 = law.b[3]
