@@ -42,6 +42,16 @@ steady-state gain from the discrete algebraic Riccati equation (scipy). Per step
 three batched 6-state updates; on the nominal model with a clean observation its innovations are
 zero to rounding, so the design flies as the paper's law.
 
+An episode starts with the errors measured and the disturbance unknown, so each filter starts at
+the measurement with the a-posteriori covariance diag(R, d_0^2, sigma_g^2, r_0^2) (the scales
+above) and runs the Riccati recursion's time-varying gain until it is within 1e-3 of the
+steady state's (``start_gains``: the covariance depends on the step count only, so one table per
+hypothesis serves every episode and batch row). With the steady-state gain from the first step
+(``start_prior=False``) a disturbance already acting at the start -- ``hard``'s wind and payload act
+from t = 0 -- is read as a rate: the rate state jumps, the dynamic cancellation G_1 r asks for
+several hundred m/s^4, and the tilt runs past the envelope within 1.5 s (4 of the bank's 5 failures
+of ``hard`` over 100 seeds at its earlier setting; ``docs/review.md``).
+
 Control (certainty equivalence): the paper's law (30), (32), (33) on the filtered errors, minus
 G d_hat with the cancelling gains of ``disturbance_gains`` (x/y b_2 - b_3 delta + delta^2, z the
 v_z filter inversion's 1 + 2 a_1 / w + a_0 / w^2 = 2.29: the exact cancellation, where the wide
@@ -165,6 +175,36 @@ def steady_state(model: AxisModel, R: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return K, P, S
 
 
+def start_gains(
+    models: Sequence[AxisModel], R: np.ndarray, P0: np.ndarray, tol: float = 1e-3, max_steps: int = 500
+) -> tuple[np.ndarray, np.ndarray]:
+    """The time-varying gains K_k and innovation covariances S_k (k = 1, 2, ...) of filters started
+    at the a-posteriori covariances ``P0`` (B, n, n) for the ``models`` (B,) and noise ``R`` (B, 4,
+    4): the Riccati recursion P_k^- = Phi P_{k-1} Phi^T + Q, S_k = H P_k^- H^T + R, K_k = P_k^- H^T
+    S_k^-1, P_k = (I - K_k H) P_k^-, each filter's up to the first step whose gain is within ``tol``
+    (relative, max norm) of its steady state's, which follows from there. Returns (K (B, L, n, 4),
+    S (B, L, 4, 4)), the last entry the steady state for every filter (``max_steps`` = 0: it alone).
+    The covariance depends on the step count alone (the model is linear and time invariant), so
+    one table serves every episode and batch row."""
+    steady = [steady_state(m, r) for m, r in zip(models, R, strict=True)]
+    K_ss, S_ss = np.array([k for k, _, _ in steady]), np.array([S for _, _, S in steady])
+    Phi, Q, H = np.array([m.Phi for m in models]), np.array([m.Q for m in models]), models[0].H
+    scale = np.abs(K_ss).max(axis=(1, 2))
+    P, done, gains, innov = np.array(P0, dtype=float), np.zeros(len(models), dtype=bool), [], []
+    for _ in range(max_steps):
+        P_prior = Phi @ P @ Phi.swapaxes(1, 2) + Q
+        S = H @ P_prior @ H.T + R
+        K = P_prior @ H.T @ np.linalg.inv(S)
+        done |= np.abs(K - K_ss).max(axis=(1, 2)) <= tol * scale
+        if done.all():
+            break
+        gains.append(np.where(done[:, None, None], K_ss, K))
+        innov.append(np.where(done[:, None, None], S_ss, S))
+        IKH = np.eye(K.shape[1]) - K @ H
+        P = IKH @ P_prior @ IKH.swapaxes(1, 2) + K @ R @ K.swapaxes(1, 2)  # Joseph form: symmetric
+    return np.stack([*gains, K_ss], axis=1), np.stack([*innov, S_ss], axis=1)
+
+
 def actual_covariance(model: AxisModel, K: np.ndarray, Q_true: np.ndarray, R_true: np.ndarray) -> np.ndarray:
     """The a-posteriori error covariance the fixed gain ``K`` reaches when the true process noise is
     ``Q_true`` and the true measurement noise ``R_true`` (a mismatched filter's real accuracy):
@@ -199,12 +239,16 @@ class KalmanBank:
         rate_time: The time [s] within which the rate may change by its scale (None: the agent
             step T -- nothing is assumed about how the rate changes, only that it persists).
         delays: The input delays [agent steps, 0 or 1] the bank's hypotheses cover.
+        start_prior: Start each episode's filters from the prior covariance of a disturbance nobody
+            has measured yet (module docstring) and run the Riccati recursion's time-varying gain
+            to the steady state; False: the steady-state gain from the first step.
     """
 
     def __init__(self, ctrl_dt: float = 0.02, vz_bandwidth: float = 20.0, noise_scales: Sequence[float] = (1.0,),
                  window: float = 1.0, params: QuadParams | None = None, wind: float = MODEL_WIND,
                  payload: float = 0.3, v_max: Sequence[float] = (1e9, 1e9, 1e9),
-                 rate: bool = False, rate_time: float | None = None, delays: Sequence[int] = (0,)) -> None:  # fmt: skip
+                 rate: bool = False, rate_time: float | None = None, delays: Sequence[int] = (0,),
+                 start_prior: bool = True) -> None:  # fmt: skip
         scales = np.asarray(noise_scales, dtype=float)
         for name, value in (("ctrl_dt", ctrl_dt), ("vz_bandwidth", vz_bandwidth), ("window", window),
                             ("wind", wind), ("payload", payload), *(("noise scale", s) for s in scales)):  # fmt: skip
@@ -219,6 +263,7 @@ class KalmanBank:
         sigma = noise_std()
         delta = np.asarray(p.drag) / p.mass
         self.models: list[AxisModel] = []
+        priors: list[np.ndarray] = []  # per axis: the prior variances of (b, g[, r]) at an episode's start
         self.rate = bool(rate)
         self.rate_time = self.T if rate_time is None else float(rate_time)
         for axis in range(3):
@@ -232,19 +277,23 @@ class KalmanBank:
             r0 = d0 / EPISODE if vertical else math.pi / WIND_PERIOD * d0
             q_r = r0 * r0 / self.rate_time if self.rate else None
             self.models.append(axis_model(self.T, vertical, delta[axis], vz_bandwidth, *gust, *q, q_r=q_r))
+            priors.append(np.array([d0 * d0, gust[1] ** 2, *((r0 * r0,) if self.rate else ())]))
         self.n_state = N_STATE + self.rate
         self.R = np.diag(sigma**2)
         #: The hypotheses (noise scale, input delay), every combination.
         self.hypotheses = [(float(sc), int(d)) for sc in scales for d in delays]
         self.delay = np.array([d for _, d in self.hypotheses])  # (M,)
-        K, S_inv, logdet = [], [], []
-        for s, _ in self.hypotheses:
-            per_axis = [steady_state(m, s * s * self.R) for m in self.models]
-            K.append([k for k, _, _ in per_axis])
-            S_inv.append([np.linalg.inv(S) for _, _, S in per_axis])
-            logdet.append([np.linalg.slogdet(S)[1] for _, _, S in per_axis])
-        self.K = np.array(K)  # (M, 3, 6, 4)
-        self.S_inv, self.logdet = np.array(S_inv), np.array(logdet)  # (M, 3, 4, 4), (M, 3)
+        self.start_prior = bool(start_prior)
+        # every (hypothesis, axis) filter: the errors measured (covariance R), the disturbance unknown
+        M, R = len(self.hypotheses), np.array([sc * sc * self.R for sc, _ in self.hypotheses])
+        P0 = [np.diag([*np.diag(r), *prior]) for r in R for prior in priors]
+        K, S = start_gains(self.models * M, np.repeat(R, 3, axis=0), np.array(P0),
+                           max_steps=500 if self.start_prior else 0)  # fmt: skip
+        #: Steps from an episode's start after which every filter runs at its steady-state gain.
+        self.n_start = K.shape[1] - 1
+        self.K = K.reshape(M, 3, *K.shape[1:]).swapaxes(1, 2)  # (M, L, 3, n_state, 4)
+        S = S.reshape(M, 3, *S.shape[1:]).swapaxes(1, 2)  # (M, L, 3, 4, 4)
+        self.S_inv, self.logdet = np.linalg.inv(S), np.linalg.slogdet(S)[1]  # (M, L, 3, 4, 4), (M, L, 3)
         self.Phi = np.array([m.Phi for m in self.models])  # (3, 6, 6)
         self.Gamma = np.array([m.Gamma for m in self.models])  # (3, 6, 5)
         #: Observation columns of (e_p, e_v, e_a, e_j) per axis (3, 4).
@@ -258,6 +307,7 @@ class KalmanBank:
         self._prev: np.ndarray | None = None
         self._v: np.ndarray | None = None
         self._v_prev: np.ndarray | None = None  # the input one step before (the delay's)
+        self._age: np.ndarray | None = None  # (n,) steps since each row's episode started
 
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Start new episodes in the batch rows ``rows`` (first observations ``obs``), after the
@@ -270,6 +320,7 @@ class KalmanBank:
         self.loglik[:, rows] = 0.0
         self._prev[rows] = obs
         self._v_prev[rows] = 0.0  # the env's delay line starts on the neutral v = 0
+        self._age[rows] = 0
         return self._blend(self.x[:, rows], self.loglik[:, rows])
 
     @property
@@ -294,6 +345,7 @@ class KalmanBank:
             self.x[..., :4] = y
             self.loglik = np.zeros((M, n))
             self._v_prev = np.zeros((n, 3))
+            self._age = np.zeros(n, dtype=np.int64)
         else:
             o0 = self._prev
             u = np.empty((2, n, 3, N_INPUT))  # the input without and with the one-step delay
@@ -304,10 +356,16 @@ class KalmanBank:
             prior = (self.Phi @ self.x[..., None])[..., 0] + forced[self.delay]
             nu = y - prior[..., :4]  # (M, n, 3, 4)
             self._v_prev = self._v
-            self.x = prior + (self.K[:, None] @ nu[..., None])[..., 0]
+            if self._age.min() >= self.n_start:  # every row at the steady state
+                K, S_inv, logdet = self.K[:, -1, None], self.S_inv[:, -1, None], self.logdet[:, -1, None]
+            else:
+                k = np.minimum(self._age, self.n_start)
+                K, S_inv, logdet = self.K[:, k], self.S_inv[:, k], self.logdet[:, k]  # (M, n, 3, ...)
+            self._age += 1
+            self.x = prior + (K @ nu[..., None])[..., 0]
             if M > 1:
-                nis = np.einsum("mnai,maij,mnaj->mn", nu, self.S_inv, nu)
-                self.loglik = self.lam * self.loglik - 0.5 * (nis + self.logdet.sum(axis=1)[:, None])
+                nis = np.einsum("mnai,mnaij,mnaj->mn", nu, S_inv, nu)
+                self.loglik = self.lam * self.loglik - 0.5 * (nis + logdet.sum(axis=2))
         self._prev, self._v = obs, None
         return self._blend(self.x, self.loglik)
 
@@ -334,6 +392,8 @@ class KalmanDesign(ResidualBase):
         dynamic_cancellation: Cancel the estimated d' and d'' too (G_1 d' + G_2 d'',
             :func:`~baselines.linear_error.disturbance_rate_gains`), not only the steady G d.
         delays: The bank's input-delay hypotheses (:class:`KalmanBank`).
+        start_prior: Start each episode from the disturbance's prior covariance, not the steady
+            state (:class:`KalmanBank`).
         **kwargs: :class:`~baselines.linear_error.WideSplitObserver` arguments (the law's poles,
             guards, Box; its estimate's arguments are not used).
     """
@@ -344,13 +404,13 @@ class KalmanDesign(ResidualBase):
     def __init__(self, noise_scales: Sequence[float] = (1.0,), window: float = 1.0, wind: float = MODEL_WIND,
                  payload: float = 0.3, params: QuadParams | None = None, rate_state: bool = True,
                  dynamic_cancellation: bool = True, rate_time: float | None = None, delays: Sequence[int] = (0,),
-                 **kwargs: Any) -> None:  # fmt: skip
+                 start_prior: bool = True, **kwargs: Any) -> None:  # fmt: skip
         self.design = WideSplitObserver(params=params, **kwargs)
         self.law = self.design.law
         self.gains = disturbance_gains(self.law, params)
         self.rate_gains = disturbance_rate_gains(self.law, params) if dynamic_cancellation else np.zeros((2, 3))
         self.filter = KalmanBank(self.law.hold_dt or 0.02, self.law.vz_bandwidth, noise_scales, window, params, wind,
-                                 payload, self.design.v_max, rate_state, rate_time, delays)  # fmt: skip
+                                 payload, self.design.v_max, rate_state, rate_time, delays, start_prior)  # fmt: skip
         self._cols = self.filter.cols.ravel()
         #: The last step's disturbance estimate d_hat (n, 3) [m/s^2] (None before the first).
         self.d_hat: np.ndarray | None = None

@@ -10,12 +10,12 @@ import pytest
 
 import quad_env  # noqa: F401
 from baselines import make_controller
-from baselines.kalman import KalmanBank, KalmanDesign, actual_covariance, axis_model
+from baselines.kalman import KalmanBank, KalmanDesign, actual_covariance, axis_model, start_gains, steady_state
 from baselines.linear_error import WideSplitObserver
 from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.params import QuadParams
 from quad_env.scenarios import ObservationNoise
-from quad_env.tasks import OBS
+from quad_env.tasks import FULL_OBS_DIM, OBS
 
 T = 0.02
 
@@ -95,7 +95,7 @@ def test_noise_error_matches_the_filters_predicted_covariance():
     for key, i in (("p", 0), ("v", 1)):
         measured = np.array(errs[key]).std(axis=0)
         n = bank.n_state
-        predicted = [np.sqrt(actual_covariance(bank.models[a], bank.K[0, a], np.zeros((n, n)), bank.R)[i, i])
+        predicted = [np.sqrt(actual_covariance(bank.models[a], bank.K[0, -1, a], np.zeros((n, n)), bank.R)[i, i])
                      for a in range(3)]  # fmt: skip
         np.testing.assert_allclose(measured, predicted, rtol=0.15, err_msg=key)
         # and well below the raw observation's noise (5 mm, 2 cm/s)
@@ -110,7 +110,7 @@ def test_constant_wind_is_estimated_within_the_predicted_settling_time():
     bank = ctrl.filter
     steps = []
     for a in (0, 2):
-        A = (np.eye(bank.n_state) - bank.K[0, a] @ bank.models[a].H) @ bank.models[a].Phi
+        A = (np.eye(bank.n_state) - bank.K[0, -1, a] @ bank.models[a].H) @ bank.models[a].Phi
         e = np.zeros(bank.n_state)
         e[4] = 1.0
         k = 0
@@ -130,6 +130,51 @@ def test_constant_wind_is_estimated_within_the_predicted_settling_time():
     d = _wind_disturbance(env)
     after = np.array(hist[settle + 1 :])
     assert np.abs(after - d).max() < 0.02 * np.linalg.norm(d)
+
+
+def test_start_gains_run_the_riccati_recursion_to_the_steady_state():
+    """Started at the steady state's own a-posteriori covariance the recursion is at its fixed
+    point (the table is the steady-state gain alone); started from the disturbance's prior it has
+    larger gains first and ends on the steady state's, in every filter of a batch."""
+    bank = KalmanBank(rate=True, start_prior=False)
+    R = np.array([bank.R] * 3)
+    steady = [steady_state(m, bank.R) for m in bank.models]
+    P_post = [(np.eye(len(K)) - K @ m.H) @ P for m, (K, P, _) in zip(bank.models, steady, strict=True)]
+    K, S = start_gains(bank.models, R, np.array(P_post))
+    assert K.shape[1] == 1
+    np.testing.assert_allclose(K[:, 0], [k for k, _, _ in steady], atol=1e-12)
+    np.testing.assert_allclose(S[:, 0], [s for _, _, s in steady], rtol=1e-12)
+    prior = np.diag([*np.diag(bank.R), 25.0, 1.0, 10.0])
+    K, _ = start_gains(bank.models, R, np.array([prior] * 3))
+    assert K.shape[1] > 5
+    for a, (k_ss, _, _) in enumerate(steady):
+        assert np.array_equal(K[a, -1], k_ss)
+        assert np.abs(K[a, 0, 4]).max() > np.abs(k_ss[4]).max()  # the bias is learnt faster at first
+
+
+@pytest.mark.parametrize("start_prior", [True, False])
+def test_a_bias_present_from_the_start_is_read_as_a_bias(start_prior):
+    """A 1 m/s^2 bias acting from the first step on the exact discrete x chain (no noise, v = 0):
+    from the prior the filter reads it as a bias -- its rate estimate peaks at 0.054 m/s^3 and
+    d_hat is within 1 % after 5 steps (measured 0.999) -- while the steady-state gain from the
+    first step reads the step as a rate (peak 5.9 m/s^3, d_hat 1.19 after 5 steps), which the
+    dynamic cancellation turns into a snap command of hundreds of m/s^4."""
+    bank = KalmanBank(rate=True, start_prior=start_prior)
+    model, s = bank.models[0], np.zeros(bank.n_state)
+    s[4] = 1.0
+    peak, d_hat = 0.0, []
+    for _ in range(50):
+        obs = np.zeros((1, FULL_OBS_DIM))
+        obs[0, bank.cols[0]] = s[:4]
+        _, d, rates = bank.update(obs)
+        bank.applied(np.zeros((1, 3)))
+        peak, s = max(peak, abs(rates[0, 0, 0])), model.Phi @ s
+        d_hat.append(d[0, 0])
+    if start_prior:
+        assert peak < 0.06 and abs(d_hat[5] - 1.0) < 0.01
+    else:
+        assert peak > 5.0 and d_hat[5] > 1.15
+    assert abs(d_hat[-1] - 1.0) < 0.01
 
 
 def test_adaptive_bank_identifies_the_noise_level():
