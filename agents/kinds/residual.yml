@@ -1,7 +1,7 @@
-# The default residual agent: PPO on the adaptive Kalman bank, an isotropic linear actor on the
+# The default residual agent: PPO on the Kalman design (`kalman`), an isotropic linear actor on the
 # differences of three disturbance estimates, gSDE exploration. Why each setting: docs/agents.md.
 # The env-id mappings at the end are its PPO part in rl-baselines3-zoo's format (agents.config).
-summary: "residual PPO on the adaptive Kalman bank: isotropic linear actor on the differences of three estimates, gSDE"
+summary: "residual PPO on the Kalman design: isotropic linear actor on the differences of three estimates, gSDE"
 env:
   id: quad_env/Track-v2
   scenario: randomized_sparse
@@ -19,7 +19,7 @@ actor:
   history: 0
   privileged_critic: false
 residual:
-  base: kalman_adaptive
+  base: kalman
   scale: [100.0, 100.0, 8.0]
   penalty: 1.0
   init: zero

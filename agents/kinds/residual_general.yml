@@ -1,8 +1,8 @@
-# The general residual agent: PPO on the adaptive Kalman bank, a bias-free tanh MLP (64 x 64) of
+# The general residual agent: PPO on the Kalman design (`kalman`), a bias-free tanh MLP (64 x 64) of
 # its estimate differences and a 4-step measurement history, trained on the figure-8 at 0.6-1.2
 # rad/s and random references, gSDE exploration. Why each setting: docs/agents.md.
 # The env-id mappings at the end are its PPO part in rl-baselines3-zoo's format (agents.config).
-summary: "residual PPO on the adaptive Kalman bank: a bias-free tanh MLP (64 x 64) of its estimate differences and a 4-step measurement history, trained on the figure-8 at 0.6-1.2 rad/s and random references"
+summary: "residual PPO on the Kalman design: a bias-free tanh MLP (64 x 64) of its estimate differences and a 4-step measurement history, trained on the figure-8 at 0.6-1.2 rad/s and random references"
 env:
   id: quad_env/Track-v2
   scenario: randomized_sparse
@@ -20,7 +20,7 @@ actor:
   history: 4
   privileged_critic: false
 residual:
-  base: kalman_adaptive
+  base: kalman
   scale: [100.0, 100.0, 8.0]
   penalty: 1.0
   init: zero
