@@ -65,9 +65,9 @@ def _screen_failed(spec: str | tuple[str, tuple]) -> int:
 
 
 #: The families that do not yet hold the floor, and what they miss (docs/review.md).
-SHORT = {"kalman_adaptive": "fails 5 of 100 hard episodes (singular tilt) at its tuned setting"}
-#: The families a few-line variant still beats, and where (none: the test holds for every family).
-BEATEN: dict[str, str] = {}
+SHORT = {"kalman_adaptive": "fails 1 of 100 hard episodes (singular tilt at 7.5 s) at its tuned setting"}
+#: The families a few-line variant still beats, and where.
+BEATEN = {"kalman_adaptive": "its no-rate and no-delay variants fly hard at 15.6 and 17.1 cm against 22.1"}
 
 
 def _family(family: str, expected: dict[str, str]) -> pytest.param:
