@@ -10,7 +10,8 @@ import pytest
 
 import quad_env  # noqa: F401
 from baselines import make_controller
-from baselines.kalman import KalmanBank, KalmanDesign, actual_covariance, axis_model, start_gains, steady_state
+from baselines.kalman import KalmanBank, KalmanDesign
+from baselines.kalman_axis import actual_covariance, axis_model, start_gains, steady_state
 from baselines.linear_error import WideSplitObserver
 from quad_env.chain import chain_matrices, z_filter_matrices
 from quad_env.params import QuadParams
