@@ -35,7 +35,10 @@ How each compares, with the commands that measure it: ``docs/benchmark.md``.
 * ``se3_rotorpy`` -- Lee et al.'s geometric controller on the attitude layer at RotorPy's gains;
   ``se3`` the same at its tuned gains;
 * ``pid_px4`` -- a PX4-style cascaded PID on the attitude layer at PX4's gains; ``pid`` the same at
-  its tuned gains.
+  its tuned gains;
+* ``privileged`` -- the bound, not a design: the ``kalman`` design's law on the true errors, the
+  true disturbance of the last step and the true delay, read from the env it flies
+  (:mod:`baselines.privileged`); it never enters the verdict.
 
 A tuned id reads its setting from ``baselines/tuned/<id>.json`` (``quad-env tune`` writes it).
 ``<family>_no_<switch>`` (:data:`SWITCHES`) is a tuned family with one of the features every design
@@ -63,6 +66,7 @@ from baselines.linear_error import (
     WideSplitObserver,
 )
 from baselines.pid import CascadedPID
+from baselines.privileged import PrivilegedBound
 from baselines.se3 import SE3Controller
 from baselines.tuning import sensed, switched, tuned
 
@@ -96,6 +100,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "se3_rotorpy": SE3Controller,
     "pid": tuned(CascadedPID, "pid", "The cascaded PID at its tuned gains (baselines/tuned/pid.json)."),
     "pid_px4": CascadedPID,
+    "privileged": PrivilegedBound,
 }
 #: The parity switches: each tuned family with one structural feature off (the ablation table shows
 #: what each is worth): the known drag's feedforward, the guard, the in-loop attitude law (off: the
@@ -147,6 +152,7 @@ __all__ = [
     "LinearErrorController",
     "LinearErrorIntegral",
     "LinearErrorObserver",
+    "PrivilegedBound",
     "SE3Controller",
     "SplitObserver",
     "WideSplitObserver",

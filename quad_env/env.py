@@ -193,6 +193,7 @@ class QuadEnv(gym.Env):
         self._trail: list[np.ndarray] = []  # vehicle positions of the frames rendered
         self._diag = np.zeros(K.N_DIAG)
         self._line = np.zeros((0, self.action_space.shape[0]))  # the action delay line, oldest first
+        self._true_obs: np.ndarray | None = None  # the last observation before the noise
         self.fx = Effects()
         self._needs_reset = True
         # "human" is offered only where a window can open (gymnasium's check_env renders every mode
@@ -245,7 +246,16 @@ class QuadEnv(gym.Env):
         info = self._info(obs, None, 0, self.physics.tilt(), 0.0)
         if self.program is not None:
             self.program.begin(self.fx.action_delay, self.layer.neutral_action())
+        self._true_obs = obs
         return self.apply_noise(obs), info
+
+    def true_observation(self) -> np.ndarray:
+        """The last observation without the scenario's noise (a copy): privileged information
+        that no real controller has, for a design that declares it reads the truth (the benchmark's
+        privileged bound, :mod:`baselines.privileged`) and never for an agent's observation."""
+        if self._true_obs is None:
+            raise RuntimeError("call reset() before true_observation()")
+        return np.array(self._true_obs, dtype=np.float64)
 
     def release_program(self) -> None:
         """Step through Python from now on: the layer's and plant's rows become a batch's (the
@@ -272,6 +282,7 @@ class QuadEnv(gym.Env):
         info = self._info(obs, reason, n_clipped, tilt, effort)
         if self.render_mode == "human":
             self.render()
+        self._true_obs = obs
         return self.apply_noise(obs), reward, reason is not None, False, info
 
     def _step_program(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -290,7 +301,8 @@ class QuadEnv(gym.Env):
                          terms=prog.terms)  # fmt: skip
         if self.render_mode == "human":
             self.render()
-        return self.apply_noise(prog.obs[0].copy()), float(prog.reward[0]), reason is not None, False, info
+        self._true_obs = prog.obs[0].copy()
+        return self.apply_noise(self._true_obs), float(prog.reward[0]), reason is not None, False, info
 
     def _advance(self) -> None:
         """The physics steps of one agent step.

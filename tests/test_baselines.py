@@ -73,10 +73,16 @@ def test_conformance_interface_and_hover(name):
     ctrl = make_controller(name)
     env = env_for(ctrl)
     obs, _ = env.reset(seed=0)
+    if getattr(ctrl, "privileged", False):  # the bound reads one env's truth: bound to it, no batch
+        ctrl.bind(env)
     action, state = ctrl.predict(obs, deterministic=True)
     assert state is None and action.shape == env.action_space.shape and action.dtype == np.float32
-    batch, _ = ctrl.predict(np.stack([obs, obs]))
-    np.testing.assert_array_equal(batch[0], action)
+    if ctrl.batched:
+        batch, _ = ctrl.predict(np.stack([obs, obs]))
+        np.testing.assert_array_equal(batch[0], action)
+    else:
+        with pytest.raises(ValueError, match="one env at a time"):
+            ctrl.predict(np.stack([obs, obs]))
     ctrl.reset()
     _, _, terminated, _, info = env.step(action)
     assert not terminated

@@ -19,6 +19,7 @@ from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
 from quad_env.bench.presets import (
     ABLATION,
+    BOUNDS,
     CELL_DESIGNS,
     CELLS,
     FAMILIES,
@@ -40,7 +41,7 @@ from quad_env.bench.tables import (
     summary_plot,
 )
 from quad_env.bench.training import Trained, agent_spec, train_agents
-from quad_env.bench.verdict import rule, verdict
+from quad_env.bench.verdict import gap_table, rule, verdict
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,7 @@ def crash_section(p: Plan, specs: Sequence[PolicySpec], records: Sequence[Episod
     the table's seeds): every record of those policies in ``hard``, or [] where the plan has none."""
     if "hard" not in p.scenarios or p.crash_seeds <= p.episodes:
         return []
-    wanted = [s for s in specs if s.name in FAMILIES or "/" in s.name]
+    wanted = [s for s in specs if s.name in (*FAMILIES, *BOUNDS) or "/" in s.name]
     more = [Job(spec, "hard", tuple(eval_seeds(p.crash_seeds)[p.episodes :])) for spec in wanted]
     names = {s.name for s in wanted}
     return [r for r in records if r.scenario == "hard" and r.controller in names] + p.run_jobs(more)
@@ -183,7 +184,15 @@ def verdict_section(p: Plan, records: Sequence[EpisodeRecord], hard_all: Sequenc
     bases = {kind: AGENTS[kind].settings["residual"]["base"] for kind in p.kinds
              if kind in AGENTS and AGENTS[kind].mode == "residual"}  # fmt: skip
     over = f" `hard` over its {p.crash_seeds} evaluation seeds (the table's first {p.episodes})." if hard_all else ""
-    return ["## Verdict", "", rule() + over, "", *verdict(design_rows, agents, bases), ""]
+    md = ["## Verdict", "", rule() + over, "", *verdict(design_rows, agents, bases), ""]
+    for bound in BOUNDS:
+        gap = gap_table(design_rows, agents, bound)
+        if gap:
+            md += [f"## The gap to the privileged bound `{bound}`", "",
+                   "The share of the gap between the best tuned hand design and the bound (which reads the true "
+                   "state, disturbance and delay; baselines/privileged.py) that each row closes: 0 % as the best "
+                   "design, 100 % at the bound, negative worse than the best design.", "", *gap, ""]  # fmt: skip
+    return md
 
 
 def generalization_section(p: Plan, specs: Sequence[PolicySpec]) -> list[str]:

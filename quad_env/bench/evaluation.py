@@ -79,6 +79,8 @@ def run_episode(
 ) -> EpisodeRecord:
     """Run one episode of ``policy`` on ``env`` from ``env.reset(seed=seed)``."""
     obs, info = env.reset(seed=seed)
+    if hasattr(policy, "bind"):  # a privileged design reads this env's truth (baselines.privileged)
+        policy.bind(env)
     if hasattr(policy, "reset"):
         policy.reset()
     dt = env.unwrapped.ctrl_dt

@@ -42,6 +42,9 @@ def expand_scenarios(names: Iterable[str]) -> list[str]:
 #: bound).
 FAMILIES = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "l1", "se3", "pid",
             "linear_error_in_loop")  # fmt: skip
+#: The privileged bound (:mod:`baselines.privileged`): reads the truth no real controller has,
+#: gives every scenario a bound and never enters the verdict.
+BOUNDS = ("privileged",)
 #: The variants and hand settings behind the families (the ablation table).
 ABLATION = ("linear_error_observer", "linear_error_observer_fast", "linear_error_observer_split",
             "linear_error_observer_guarded", "linear_error_observer_split_guarded", "linear_error_observer_wide",
@@ -58,8 +61,8 @@ SCREEN_REFERENCES = ("pid_px4", "se3_rotorpy")
 PHYSICS_RATE = ("linear_error_in_loop",)
 #: The agent kinds (:data:`agents.registry.AGENTS`); an agent's rows are labelled ``ppo_<kind>``.
 KINDS = tuple(AGENTS)
-#: The main table's rows: the design families at their tuned settings, then the agent kinds.
-TABLE_ROWS = (*FAMILIES, *(f"ppo_{k}" for k in KINDS))
+#: The main table's rows: the design families at their tuned settings, the bound, the agent kinds.
+TABLE_ROWS = (*FAMILIES, *BOUNDS, *(f"ppo_{k}" for k in KINDS))
 #: The README's rows: the paper's law, the tuned designs, the classic controllers, the agent kinds.
 README_ROWS = ("linear_error", "linear_error_observer_tuned", "kalman", "kalman_adaptive", "indi", "se3", "pid",
                *(f"ppo_{k}" for k in KINDS if k != "direct"))  # fmt: skip
@@ -130,12 +133,12 @@ class Preset:
 #: trains them.
 PRESETS: dict[str, Preset] = {
     "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_general": 500_000},
-                    scenarios=SUITES["quick"], episodes=3, designs=FAMILIES,
+                    scenarios=SUITES["quick"], episodes=3, designs=FAMILIES + BOUNDS,
                     envelope=EnvelopeSweep(1, 1, ("linear_error", "kalman_adaptive", "se3", "pid"), COARSE_GRIDS)),
     # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)
     "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS},
                    scenarios=tuple(dict.fromkeys(SUITES["full"] + SUITES["neural_fly"])), episodes=10,
-                   designs=FAMILIES + ABLATION + tuple(f"{f}_imu" for f in SENSED), crash_seeds=100,
+                   designs=FAMILIES + BOUNDS + ABLATION + tuple(f"{f}_imu" for f in SENSED), crash_seeds=100,
                    generalization=True,
                    envelope=EnvelopeSweep(5, 3, (*FAMILIES, *SCREEN_REFERENCES))),
 }  # fmt: skip

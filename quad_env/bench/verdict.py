@@ -88,3 +88,34 @@ def verdict(design_rows: Sequence[SummaryRow], agents: Mapping[str, list[dict]],
                              f"level in {', '.join(level) or 'none'}, worse in {', '.join(worse) or 'none'} "
                              f"of {len(rows)}{fail_text}. " + "; ".join(cells))  # fmt: skip
     return lines
+
+
+def gap_table(design_rows: Sequence[SummaryRow], agents: Mapping[str, list[dict]], bound: str) -> list[str]:
+    """Markdown lines: per scenario the best tuned hand design (:func:`best_designs`), the
+    privileged bound ``bound``'s RMSE, and the share of the gap between the two that each family
+    and agent kind closes, 100 (best - x) / (best - bound) % (0: as the best design, 100: at the
+    bound, negative: worse than the best design; below -100 % written "< -100 %", worse than the best
+    design by more than the whole gap); "–" where the gap is below the verdict's floor
+    (:data:`MIN_DIFFERENCE`), so there is nothing to close. [] without the bound's rows."""
+    best = best_designs(design_rows)
+    ref = {r.scenario: r for r in design_rows if r.controller == bound}
+    scenarios = [s for s in best if s in ref]
+    if not scenarios:
+        return []
+    rel, floor = MIN_DIFFERENCE
+    gap = {s: best[s].rmse - ref[s].rmse for s in scenarios}
+    failed = {s: f" ({ref[s].failure_rate:.0%} failed)" if ref[s].failure_rate else "" for s in scenarios}
+    lines = ["| | " + " | ".join(scenarios) + " |", "|---|" + "---:|" * len(scenarios),
+             "| best hand design [cm] | " + " | ".join(f"`{best[s].controller}` {100 * best[s].rmse:.2f}"
+                                                   for s in scenarios) + " |",
+             f"| `{bound}` [cm] | " + " | ".join(f"{100 * ref[s].rmse:.2f}{failed[s]}"
+                                                for s in scenarios) + " |"]  # fmt: skip
+    rows = {r.controller: {x.scenario: x.rmse for x in design_rows if x.controller == r.controller}
+            for r in design_rows if r.controller in FAMILIES and r.controller not in PHYSICS_RATE}  # fmt: skip
+    rows.update({f"ppo_{kind}": {x["scenario"]: x["rmse"] for x in xs} for kind, xs in agents.items() if xs})
+    for name, rmse in rows.items():
+        share = {s: 100 * (best[s].rmse - rmse[s]) / gap[s] for s in scenarios if s in rmse}
+        cells = ["–" if s not in rmse or gap[s] < max(rel * best[s].rmse, floor)
+                 else "< -100 %" if share[s] < -100 else f"{share[s]:.0f} %" for s in scenarios]  # fmt: skip
+        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    return lines
