@@ -22,14 +22,17 @@ this benchmark knows, on exactly the law, layer and guards of the ``kalman`` des
 * **The delay**: with the episode's delay of k agent steps, the errors and the disturbance are
   predicted k steps ahead through the chain's own exact discretisation
   (:mod:`baselines.kalman_axis`) with the k inputs already in the delay line, and the reference's
-  derivatives advanced by Taylor series -- a Smith predictor with the true delay.
+  derivatives advanced by Taylor series -- a Smith predictor with the true delay. ``delay`` over 3
+  evaluation seeds: 0.00 cm with it, 0.08 without; ``hard`` over 10: 4.18 cm with it, 6 failed
+  without (the fast poles need it).
 
 * **The plant**: its law is scheduled on the episode's true parameters
   (:meth:`quad_env.plant.Effects.privileged`). Without rotor lag, fast poles (:data:`FAST`); with
   it, slower poles and rate (:data:`LAG_SAFE`): the lag's effect reaches d_bar within a step of
   the command that caused it, so cancelling it closes a loop through the lag that fast poles make
-  unstable. ``hard`` over 100 seeds: every episode failed at -8 / -10, one at -6.25 / -7.5
-  (seed 1,000,034), none at -6 (4.03 cm) and -5.5 (4.32 cm, the margin taken).
+  unstable. ``hard``: each of 10 seeds failed at -8 / -10; over 100 seeds one failed at -6.25 /
+  -7.5 (seed 1,000,034, rate over 1 s), none at -6 (4.03 cm) and at -5.5 with the rate over 0.5 s
+  (4.32 cm: the margin taken).
 
 What it does not read: the future gusts and the rotors' lag states (both reach it only through
 d_bar, one step late). The benchmark reports it as a bound per scenario and the share of the gap

@@ -75,7 +75,7 @@ def test_it_flies_only_bound_and_one_env_at_a_time():
 
 
 def test_the_smith_predictor_removes_the_delay():
-    """docs/benchmark.md: the bound flies ``delay`` at 0.00 cm with its prediction, 0.08 without."""
+    """baselines/privileged.py: the bound flies ``delay`` at 0.00 cm with its prediction, 0.08 without."""
     seeds = eval_seeds(3)
     with_, without = (np.mean([r.rmse for r in run_seeds(make_controller("privileged", predict_delay=p), "delay",
                                                          seeds, "quad_env/Track-v2", None, 3.0, "b")])

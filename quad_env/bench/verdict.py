@@ -116,6 +116,6 @@ def gap_table(design_rows: Sequence[SummaryRow], agents: Mapping[str, list[dict]
     for name, rmse in rows.items():
         share = {s: 100 * (best[s].rmse - rmse[s]) / gap[s] for s in scenarios if s in rmse}
         cells = ["–" if s not in rmse or gap[s] < max(rel * best[s].rmse, floor)
-                 else "< -100 %" if share[s] < -100 else f"{share[s]:.0f} %" for s in scenarios]  # fmt: skip
+                 else "< -100 %" if share[s] < -100 else f"{round(share[s])} %" for s in scenarios]  # fmt: skip
         lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
     return lines
