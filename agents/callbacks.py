@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import csv
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -110,14 +111,23 @@ class Progress(BaseCallback):
 
 
 class PeriodicEval(BaseCallback):
-    """Evaluate the current policy through quad_env.bench.evaluation on fixed evaluation seeds every
-    ``config.run.eval_freq`` timesteps; the best mean RMSE so far is saved as ``best_model.zip``."""
+    """Evaluate the current policy through quad_env.bench.evaluation on fixed evaluation seeds at
+    the start, every ``config.run.eval_freq`` timesteps and at the end; the best mean RMSE so far is saved as
+    ``best_model.zip``, and every evaluation is a row of the run's ``eval.csv`` (:data:`CURVE_COLUMNS`:
+    the learning curve, against timesteps and the training's wall time without the evaluations)."""
 
     def __init__(self, config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any,
                  progress: Progress | None) -> None:  # fmt: skip
         super().__init__()
         self.config, self.run_dir, self.meta, self.vecnorm, self.progress = config, run_dir, meta, vecnorm, progress
         self.next_eval, self.best = config.run.eval_freq, np.inf
+        self._t0, self._eval_s, self._last = 0.0, 0.0, -1
+
+    def _on_training_start(self) -> None:
+        self._t0, self._eval_s = time.perf_counter(), 0.0
+        if self.config.run.eval_freq:
+            self.next_eval = self.num_timesteps + self.config.run.eval_freq
+            self.evaluate_now()
 
     def _on_step(self) -> bool:
         if self.config.run.eval_freq and self.num_timesteps >= self.next_eval:
@@ -125,10 +135,17 @@ class PeriodicEval(BaseCallback):
             self.evaluate_now()
         return True
 
+    def _on_training_end(self) -> None:
+        if self.config.run.eval_freq and self._last != self.num_timesteps:  # the final policy's point
+            self.evaluate_now()
+
     def evaluate_now(self) -> None:
         c, vn = self.config, self.vecnorm
+        t_start, self._last = time.perf_counter(), self.num_timesteps
         policy = AgentPolicy(self.model, self.meta, vn.obs_rms if vn else None, vn.clip_obs if vn else 10.0)
         rows = summarize(evaluate(policy, "agent", c.run.eval_scenarios, c.run.eval_episodes, c.env.id, c.env.kwargs))
+        write_curve(self.run_dir / "eval.csv", self.num_timesteps, t_start - self._t0 - self._eval_s, rows)
+        self._eval_s += time.perf_counter() - t_start
         for r in rows:
             self.logger.record(f"eval/rmse_{r.scenario}", r.rmse)
             self.logger.record(f"eval/failure_rate_{r.scenario}", r.failure_rate)
@@ -144,6 +161,21 @@ class PeriodicEval(BaseCallback):
                 vn.save(str(self.run_dir / "best_vecnormalize.pkl"))
                 stats = self.run_dir / "best_vecnormalize.pkl"
             embed(self.run_dir / "best_model.zip", self.meta, stats)
+
+
+#: The columns of a run's ``eval.csv``: one row per evaluation and scenario.
+CURVE_COLUMNS = ("timesteps", "train_wall_s", "scenario", "rmse", "failure_rate")
+
+
+def write_curve(path: Path, timesteps: int, wall_s: float, rows: Any) -> None:
+    """Append one evaluation's rows (:class:`~quad_env.bench.stats.SummaryRow`) to ``path``."""
+    new = not path.exists()
+    with open(path, "a", newline="") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(CURVE_COLUMNS)
+        for r in rows:
+            w.writerow([timesteps, f"{wall_s:.2f}", r.scenario, f"{r.rmse:.6g}", f"{r.failure_rate:.6g}"])
 
 
 class EntropySchedule(BaseCallback):

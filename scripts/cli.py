@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "envelope": ("envelope", "sweep each disturbance to where each controller breaks"),
     "experiments": ("experiments", "train and evaluate a recorded configuration over several seeds"),
     "generalization": ("generalization", "saved agents on references and a wind they never trained on"),
+    "curves": ("curves", "learning curves of training runs beside hand designs on the same seeds"),
     "exactness": ("measure_exactness", "measure how exactly the env reproduces the linearised plant"),
     "bench-speed": ("bench_speed", "env steps/s and PPO timesteps/s against bare MuJoCo"),
     "bench-peers": ("bench_peers", "time the peer quadrotor envs (RotorPy, crazyflow) where they install"),

@@ -10,6 +10,7 @@ from conftest import require, run
 
 import quad_env  # noqa: F401
 from agents.config import TrainConfig
+from agents.curves import read_curve
 from agents.legacy import FLAT_KEYS
 from agents.policy import AgentPolicy, load_policy, make_eval_vec_env
 from agents.wrappers import AgentEnv, AgentIO
@@ -373,6 +374,16 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     for name in ("config.yaml", "command.txt", "agent.yaml", "final_model.zip", "vecnormalize.pkl", "train_time.txt"):
         assert (run_dir / name).exists(), name
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
+    # the learning curve: evaluated at the start, every 1024 timesteps and at the end, training time only
+    curve = read_curve(run_dir)
+    total = int((run_dir / "train_time.txt").read_text().split()[0])
+    assert curve.kind == "residual" and curve.timesteps[0] == 0 and curve.timesteps[-1] == total
+    assert len(curve.timesteps) == 3 and set(curve.rmse) == {"nominal", "hard"}
+    assert curve.wall_s[0] == 0.0 and np.all(np.diff(curve.wall_s) > 0)
+    assert curve.wall_s[-1] < float((run_dir / "train_time.txt").read_text().split()[2])
+    run("scripts/curves.py", str(run_dir), "--designs", "kalman", "--out", str(tmp_path / "curves"))
+    rows = (tmp_path / "curves" / "curves.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 2 and (tmp_path / "curves" / "curves.png").stat().st_size > 10_000
     ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
     started_with = (run_dir / "config.yaml").read_text()
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",

@@ -116,3 +116,28 @@ def test_the_training_cache_key_is_the_configuration_it_trains():
         assert train_key(direct) != keys[0]
     with mock.patch("agents.wrappers.base_setting", lambda base: {"window": 2.0}):
         assert train_key(res) != keys[1] and train_key(direct) == keys[0]
+
+
+def test_the_full_presets_learning_curves_are_plotted_beside_the_designs(tmp_path):
+    """A run with an ``eval.csv`` (what PeriodicEval writes) becomes a curve of its kind; the
+    designs are evaluated on the same 3 seeds (cached like every job) and the section links the
+    files it wrote. The quick preset has no curves (its trainings do not evaluate themselves)."""
+    from agents.curves import CURVE_DESIGNS, read_curve
+    from quad_env.bench.benchmark import Options, curves_section, plan
+
+    run = tmp_path / "runs" / "quad_env_Track-v2__residual__0__x"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text("kind: residual\n")
+    rows = ["timesteps,train_wall_s,scenario,rmse,failure_rate"]
+    rows += [f"{k * 1000},{k * 2.0:.2f},{s},{0.1 / (k + 1)},0" for k in range(3) for s in ("nominal", "hard")]
+    (run / "eval.csv").write_text("\n".join(rows) + "\n")
+    curve = read_curve(run)
+    np.testing.assert_array_equal(curve.timesteps, [0, 1000, 2000])
+    np.testing.assert_allclose(curve.rmse["hard"], [0.1, 0.05, 0.1 / 3])
+    p = plan(Options(preset="full", out=str(tmp_path / "out"), jobs=1, backend="serial"))
+    assert p.preset.curve_freq == 200_000 and plan(Options(preset="quick")).preset.curve_freq == 0
+    trained = [Trained("residual", 0, str(run / "final_model.zip"), 1.0)]
+    (line,) = [x for x in curves_section(p, trained) if "curves.png" in x]
+    assert all(d in line for d in CURVE_DESIGNS) and "every 200,000 timesteps" in line
+    assert (p.out / "curves.png").stat().st_size > 10_000
+    assert len((p.out / "curves.csv").read_text().splitlines()) == 1 + 6

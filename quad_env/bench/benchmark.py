@@ -195,6 +195,30 @@ def verdict_section(p: Plan, records: Sequence[EpisodeRecord], hard_all: Sequenc
     return md
 
 
+def curves_section(p: Plan, trained: Sequence[Trained]) -> list[str]:
+    """The learning curves of the runs trained here with their evaluations (the preset's
+    ``curve_freq``), beside :data:`agents.curves.CURVE_DESIGNS` on the same seeds, written to
+    ``<out>/curves.png`` and ``curves.csv``; [] where no run has them."""
+    from agents.curves import CURVE_DESIGNS, plot_curves, read_curve, write_curves_csv
+    from quad_env.bench.stats import summarize
+
+    runs = [Path(t.model).parent for t in trained if (Path(t.model).parent / "eval.csv").exists()]
+    if not runs or not p.preset.curve_freq:
+        return []
+    curves = [read_curve(r) for r in runs]
+    scenarios = sorted({s for c in curves for s in c.rmse})
+    seeds = tuple(eval_seeds(3))  # agents.config.RunConfig.eval_episodes: the runs' evaluation seeds
+    jobs = [Job(controller_spec(d), s, seeds) for d in CURVE_DESIGNS for s in scenarios]
+    lines: dict[str, dict[str, float]] = {}
+    for r in summarize(p.run_jobs(jobs)):
+        lines.setdefault(r.controller, {})[r.scenario] = r.rmse
+    plot_curves(curves, lines, p.out / "curves.png")
+    write_curves_csv(curves, p.out / "curves.csv")
+    return ["## Learning curves", "", f"Each run evaluated every {p.preset.curve_freq:,} timesteps on 3 evaluation "
+            f"seeds ({', '.join(scenarios)}), beside {', '.join(CURVE_DESIGNS)} on the same seeds: "
+            "[curves.png](curves.png), [curves.csv](curves.csv).", ""]  # fmt: skip
+
+
 def generalization_section(p: Plan, specs: Sequence[PolicySpec]) -> list[str]:
     """The held-out cells (:data:`~quad_env.bench.presets.CELLS`) for the cells' designs and every
     agent, written to ``<out>/generalization/``; [] where the plan has none."""
@@ -283,7 +307,7 @@ def run(options: Options, command: str) -> Path:
     p.out.mkdir(parents=True, exist_ok=True)
     if options.agents is None:
         trained = train_agents(p.kinds, p.seeds, p.timesteps, options.train_scenario, options.runs_dir, p.workers,
-                               options.backend, p.cache)  # fmt: skip
+                               options.backend, p.cache, p.preset.curve_freq)  # fmt: skip
     else:
         p.kinds = list(dict.fromkeys(t.kind for t in trained))  # the header names these, not a preset's
     write_training(trained, p.timesteps, p.out / "training.csv")
@@ -294,7 +318,8 @@ def run(options: Options, command: str) -> Path:
     hard_all = crash_section(p, specs, records)
     summary_plot(records, p.scenarios, p.out / "rmse_summary.png")
     md = [*verdict_section(p, records, hard_all), *results_sections(p, records, trained, hard_all),
-          *generalization_section(p, specs), *envelope_section(p, specs, trained, command)]  # fmt: skip
+          *curves_section(p, trained), *generalization_section(p, specs),
+          *envelope_section(p, specs, trained, command)]  # fmt: skip
     agents = {kind: agent_rows(records, f"ppo_{kind}", p.scenarios) for kind in p.kinds}
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "", *agent_table(agents), "",
            "## Designs (95 % CI over evaluation episodes)", "", design_rows.to_markdown(),

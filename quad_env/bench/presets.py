@@ -114,6 +114,7 @@ class Preset:
         crash_seeds: ``hard`` also over this many evaluation seeds, for its failure rates (0: not).
         generalization: Also evaluate the held-out cells (:data:`CELLS`).
         envelope: The envelope sweep, or None.
+        curve_freq: Timesteps between a training run's evaluations for its learning curve (0: none).
     """
 
     seeds: int
@@ -124,6 +125,7 @@ class Preset:
     crash_seeds: int = 0
     generalization: bool = False
     envelope: EnvelopeSweep | None = field(default=None)
+    curve_freq: int = 0
 
 
 #: The presets ``quad-env benchmark`` runs (``--preset NAME``). The quick preset trains the
@@ -139,6 +141,6 @@ PRESETS: dict[str, Preset] = {
     "full": Preset(seeds=5, timesteps={k: AGENTS[k].timesteps for k in KINDS},
                    scenarios=tuple(dict.fromkeys(SUITES["full"] + SUITES["neural_fly"])), episodes=10,
                    designs=FAMILIES + BOUNDS + ABLATION + tuple(f"{f}_imu" for f in SENSED), crash_seeds=100,
-                   generalization=True,
-                   envelope=EnvelopeSweep(5, 3, (*FAMILIES, *SCREEN_REFERENCES))),
+                   generalization=True, envelope=EnvelopeSweep(5, 3, (*FAMILIES, *SCREEN_REFERENCES)),
+                   curve_freq=200_000),
 }  # fmt: skip

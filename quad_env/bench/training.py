@@ -29,12 +29,13 @@ class TrainTask:
     timesteps: int
     scenario: str | None
     runs_dir: str
+    eval_freq: int = 0  # timesteps between the run's evaluations for its learning curve (0: none)
 
     def config(self, run: Mapping[str, Any] | None = None) -> Any:
         """The run's :class:`~agents.config.TrainConfig` (``run``: bookkeeping keys of its run section)."""
         from agents.config import TrainConfig
 
-        sets = {"run.seed": self.seed, "ppo.n_timesteps": self.timesteps}
+        sets = {"run.seed": self.seed, "ppo.n_timesteps": self.timesteps, "run.eval_freq": self.eval_freq}
         sets.update({f"run.{k}": v for k, v in (run or {}).items()})
         if self.scenario is not None:
             sets["env.scenario"] = self.scenario
@@ -43,7 +44,8 @@ class TrainTask:
     def command(self) -> list[str]:
         """The ``quad-env train`` command that reruns this run alone."""
         return ["quad-env", "train", "--kind", self.kind, "--seed", str(self.seed), "--timesteps",
-                str(self.timesteps), "--runs-dir", self.runs_dir, "--eval-freq", "0", "--checkpoint-freq", "0",
+                str(self.timesteps), "--runs-dir", self.runs_dir, "--eval-freq", str(self.eval_freq),
+                "--checkpoint-freq", "0",
                 *(["--train-scenario", self.scenario] if self.scenario else [])]  # fmt: skip
 
 
@@ -81,22 +83,29 @@ def _train_one(task: TrainTask) -> Trained:
     os.environ["OMP_NUM_THREADS"] = "1"
     from agents.train import train
 
-    cfg = task.config({"runs_dir": task.runs_dir, "progress_bar": True, "eval_freq": 0, "checkpoint_freq": 0})
+    cfg = task.config({"runs_dir": task.runs_dir, "progress_bar": True, "checkpoint_freq": 0})
     t0 = time.perf_counter()
     run_dir = train(cfg, command=task.command())
-    return Trained(task.kind, task.seed, str(run_dir / "final_model.zip"), time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if task.eval_freq:  # the training's own time: the learning curve's evaluations are not training
+        from agents.curves import read_curve
+
+        wall = float(read_curve(run_dir).wall_s[-1])
+    return Trained(task.kind, task.seed, str(run_dir / "final_model.zip"), wall)
 
 
 def train_agents(kinds: Sequence[str], seeds: int, timesteps: Mapping[str, int], scenario: str | None,
                  runs_dir: str, workers: int, backend: str = "process",
-                 cache_dir: str | Path | None = None) -> list[Trained]:  # fmt: skip
+                 cache_dir: str | Path | None = None, eval_freq: int = 0) -> list[Trained]:  # fmt: skip
     """Train ``seeds`` x ``kinds`` agents as parallel tasks (local processes or Ray), the longest
-    first; ``timesteps`` per kind; ``scenario`` None: each kind's own. Each run prints its progress.
+    first; ``timesteps`` per kind; ``scenario`` None: each kind's own. Each run prints its progress;
+    with ``eval_freq`` it evaluates itself that many timesteps apart (its learning curve).
 
     With ``cache_dir`` a finished run is recorded there as it finishes (:func:`train_key`); a rerun
     reuses the runs whose model is still on disk and says so. Returns the runs by kind, then seed.
     """
-    tasks = [TrainTask(kind, seed, timesteps[kind], scenario, runs_dir) for seed in range(seeds) for kind in kinds]
+    tasks = [TrainTask(kind, seed, timesteps[kind], scenario, runs_dir, eval_freq) for seed in range(seeds)
+             for kind in kinds]  # fmt: skip
     cache = Cache(cache_dir)
     keys = [train_key(t) for t in tasks] if cache_dir is not None else [""] * len(tasks)
     out: list[Trained | None] = []
