@@ -27,7 +27,7 @@ ZOO_KEYS = ("n_timesteps", "n_envs")
 ZOO_ONLY = ("policy", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "env_kwargs",
             "monitor_kwargs")  # fmt: skip
 #: The keys of ``ppo.policy_kwargs`` (what every actor's policy class reads).
-POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init")
+POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "lstm_hidden_size")
 #: PPO arguments ``quad-env train`` sets itself (never in ``ppo``).
 PPO_OWN = ("_init_setup_model", "seed", "device", "tensorboard_log", "verbose", "policy", "env")
 
@@ -126,6 +126,10 @@ def validate(c: TrainConfig) -> None:
         raise ValueError(f"actor {a.name!r} serves {spec.modes} agents, not a {c.mode} one")
     if spec.needs_observer and not a.observer_taus:
         raise ValueError(f"actor {a.name!r} needs actor.observer_taus")
+    width = c.ppo.get("policy_kwargs", {}).get("lstm_hidden_size")
+    if width is not None and not (spec.recurrent and isinstance(width, int) and width >= 1):
+        raise ValueError(f"ppo.policy_kwargs.lstm_hidden_size is a recurrent actor's LSTM width (an integer >= 1); "
+                         f"got {width!r} for actor {a.name!r}")  # fmt: skip
     if a.privileged_critic and spec.reads == "everything":
         raise ValueError(f"actor.privileged_critic needs an actor that does not read everything (not {a.name!r})")
     if any(t <= 0 for t in a.observer_taus):
@@ -168,17 +172,17 @@ def check(config: TrainConfig) -> None:
     import inspect
 
     import gymnasium as gym
-    from stable_baselines3 import PPO
 
     from quad_env.bench.presets import expand_scenarios
     from quad_env.scenarios import make_scenario
 
     for name in (config.env.scenario, *expand_scenarios(config.run.eval_scenarios)):
         make_scenario(name)
-    accepted = set(inspect.signature(PPO.__init__).parameters) - {"self", *PPO_OWN}
+    algo = actor(config.actor.name).algorithm()
+    accepted = set(inspect.signature(algo.__init__).parameters) - {"self", *PPO_OWN}
     unknown = sorted(set(config.ppo_arguments()) - accepted)
     if unknown:
-        raise ValueError(f"unknown PPO arguments {unknown} (ppo.<arg>); PPO takes {sorted(accepted)}")
+        raise ValueError(f"unknown PPO arguments {unknown} (ppo.<arg>); {algo.__name__} takes {sorted(accepted)}")
     try:
         gym.make(config.env.id, **config.all_env_kwargs()).close()
     except TypeError as e:

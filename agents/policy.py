@@ -43,12 +43,14 @@ class AgentPolicy:
         self.clip_obs, self.epsilon, self.name = clip_obs, epsilon, name
         self._env_kwargs = dict(meta.get("env_kwargs") or {})
         self._fresh = True
+        #: A recurrent actor's LSTM state (None: zero, an episode's start).
+        self.recurrent, self._state = spec.recurrent, None
 
     def env_kwargs(self) -> dict:
         return dict(self._env_kwargs)
 
     def reset(self) -> None:
-        self._fresh = True
+        self._fresh, self._state = True, None
 
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
@@ -63,9 +65,14 @@ class AgentPolicy:
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
         batch = obs[None] if single else obs
-        aug = self.io.reset(batch) if self._fresh else self.io.observe(batch)
-        self._fresh = False
-        a, _ = self.model.predict(self._normalize(aug), deterministic=deterministic)
+        fresh, self._fresh = self._fresh, False
+        aug = self.io.reset(batch) if fresh else self.io.observe(batch)
+        if self.recurrent:  # its memory from the episode's start (an SB3 model's predict carries it)
+            starts = np.full(len(batch), fresh)
+            a, self._state = self.model.predict(self._normalize(aug), state=self._state, episode_start=starts,
+                                                deterministic=deterministic)  # fmt: skip
+        else:
+            a, _ = self.model.predict(self._normalize(aug), deterministic=deterministic)
         v = self.io.action(a).astype(np.float32)
         return (v[0] if single else v), None
 
@@ -93,10 +100,9 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
             with open(stats, "rb") as f:
                 vn = pickle.load(f)
     import torch
-    from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
-    model = PPO.load(path, device="cpu")
+    model = actor_of(meta).algorithm().load(path, device="cpu")
     obs_rms, clip_obs = (None, 10.0) if vn is None else (vn.obs_rms, vn.clip_obs)
     default = run_dir.name if (run_dir / "config.yaml").exists() else path.stem
     return AgentPolicy(model, meta, obs_rms, clip_obs, name or default)

@@ -63,6 +63,7 @@ class Actor:
         hand_start: A linear map on the estimates reaches the output layer unchanged, so the
             residual can start at a hand design (``residual.init``).
         needs_observer: The actor is useless without the observer's estimates.
+        recurrent: The policy carries an LSTM state (sb3-contrib's ``RecurrentPPO`` trains it).
     """
 
     name: str
@@ -73,10 +74,21 @@ class Actor:
     schedules: bool = False
     hand_start: bool = False
     needs_observer: bool = False
+    recurrent: bool = False
 
     def __post_init__(self) -> None:
         if self.reads not in READS:
             raise ValueError(f"reads must be one of {READS}, got {self.reads!r}")
+
+    def algorithm(self) -> Any:
+        """The SB3 algorithm class that trains and loads this actor's policy."""
+        if self.recurrent:
+            from sb3_contrib import RecurrentPPO
+
+            return RecurrentPPO
+        from stable_baselines3 import PPO
+
+        return PPO
 
     def policy_class(self) -> Any:
         """The SB3 policy (a class, or the string ``"MlpPolicy"``)."""
@@ -129,6 +141,9 @@ ACTORS: dict[str, Actor] = _actors(
     # gains on the estimates scheduled by a tanh MLP of the whole observation and a 4-step history
     Actor("scheduled", "agents.residual_policy:ScheduledResidualPolicy", "estimates", modes=("residual",),
           schedules=True, hand_start=True, needs_observer=True),
+    # a bias-free LSTM on the estimates (RecurrentPPO): memory, still zero on the nominal model
+    Actor("recurrent", "agents.recurrent_policy:RecurrentResidualPolicy", "estimates", modes=("residual",),
+          needs_observer=True, recurrent=True),
     # the default direct actor: bias-free, one x/y gain and one z gain per observation block
     Actor("odd_isotropic", "agents.residual_policy:IsotropicDirectPolicy", "observation", isotropic_blocks=True),
     # bias-free linear map of the RMS-scaled observation

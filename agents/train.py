@@ -53,7 +53,6 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     base (the law or a design).
     """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.residual_policy import PartialVecNormalize, hand_design, hand_weights
@@ -71,7 +70,7 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     if isinstance(ppo.get("ent_coef"), str):  # "lin_<value>": starts at value, EntropySchedule decays it
         ppo["ent_coef"] = schedule(ppo["ent_coef"]).value
     ppo = {k: v for k, v in ppo.items() if v is not None}
-    model = PPO(
+    model = spec.algorithm()(
         spec.policy_class(),
         venv,
         seed=config.run.seed,
@@ -96,7 +95,6 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
 def train(config: TrainConfig, resume: str | Path | None = None, command: list[str] | None = None) -> Path:
     """Train (or resume) one agent; returns its run directory."""
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)  # the batched env's threads get the other cores
@@ -125,7 +123,11 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     if resume is not None:
         stats = matching_vecnormalize(resume, run_dir)
         venv = VecNormalize.load(str(stats), venv) if stats else VecNormalize(venv)
-        model = PPO.load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
+        model = (
+            actor(config.actor.name)
+            .algorithm()
+            .load(resume, env=venv, device="cpu", tensorboard_log=str(run_dir / "tb"))
+        )
     else:
         model, venv = new_model(config, venv, meta, str(run_dir / "tb"))
     from agents.callbacks import callbacks
