@@ -65,7 +65,6 @@ class RecurrentResidualPolicy(RecurrentActorCriticPolicy):
         # the actor: the estimate columns, a bias-free LSTM, a bias-free head
         self.pi_features_extractor = self.features_extractor = ColumnsExtractor(self.observation_space, start, stop)
         n_layers = self.lstm_actor.num_layers
-        self.lstm_kwargs = {"bias": False}
         self.lstm_actor = nn.LSTM(stop - start, lstm_hidden_size, num_layers=n_layers, bias=False)
         self.optimizer = self.optimizer_class(self.parameters(), lr=self._lr, **self.optimizer_kwargs)
 
@@ -80,4 +79,6 @@ class RecurrentResidualPolicy(RecurrentActorCriticPolicy):
         data = super()._get_constructor_parameters()
         data["actor_columns"] = self.actor_columns
         data["critic_only"] = self.critic_only
+        data["lstm_hidden_size"] = self.lstm_actor.hidden_size
+        data["n_lstm_layers"] = self.lstm_actor.num_layers
         return data

@@ -13,9 +13,11 @@ this benchmark knows, on exactly the law, layer and guards of the ``kalman`` des
       d_bar = (e_v(t_k) - e_v(t_{k-1})) / T - mean(e_a),
       mean(e_a) = (e_a(t_{k-1}) + e_a(t_k)) / 2 + T (e_j(t_{k-1}) - e_j(t_k)) / 12
 
-  (the cubic Hermite rule: exact on the nominal chain, whose e_a is a polynomial of degree 2 over
-  a step). It is the disturbance of the step that ended (wind, gusts, drag, payload, rotor lag,
-  everything the model does not know), half a step old: the estimate now is d_bar + (T / 2) d',
+  (the cubic Hermite rule: exact on the nominal chain, whose e_a is a cubic over a step; in x/y,
+  where e_a' = e_j - delta d, exact for a d constant over the step, else off by
+  T delta (d(t_k) - d(t_{k-1})) / 12, 7e-4 of the step's change of d). It is the disturbance of
+  the step that ended (wind, gusts, drag, payload, rotor lag, everything the model does not know),
+  half a step old: the estimate now is d_bar + (T / 2) d',
   d' the backward difference of d_bar smoothed over ``rate_smoothing`` (a gust is a
   white-noise-driven process: its raw difference is noise the cancellation G_1 d' would amplify),
   cancelled with the design's gains (G d + G_1 d').
@@ -156,4 +158,5 @@ class PrivilegedBound(Controller):
             full[OBS.ref_acc] = acc + T * jerk + 0.5 * T * T * snap + T**3 / 6.0 * snap_rate
             full[OBS.ref_jerk] = jerk + T * snap + 0.5 * T * T * snap_rate
             full[OBS.ref_snap] = snap + T * snap_rate
+            full[OBS.ref_vel] += T * acc + 0.5 * T * T * jerk + T**3 / 6.0 * snap + T**4 / 24.0 * snap_rate
         return x, full
