@@ -30,6 +30,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep")
     ap.add_argument("--no-generalization", action="store_true", help="skip the held-out cells (full preset)")
+    ap.add_argument("--no-curves", action="store_true",
+                    help="train without the learning curves' evaluations (full preset)")  # fmt: skip
     ap.add_argument("--envelope-axes", nargs="+", choices=list(AXES), metavar="AXIS", help="sweep only these axes")
     ap.add_argument("--train-scenario", help="training scenario (default: each kind's, agents/kinds/)")
     ap.add_argument("--kinds", nargs="+", choices=KINDS, help="agent kinds to train (default: the preset's)")
@@ -57,7 +59,8 @@ def main(argv: list[str] | None = None) -> None:
         eval_seeds=args.eval_seeds, crash_seeds=args.crash_seeds, scenarios=tuple(args.scenarios or ()) or None,
         kinds=tuple(args.kinds or ()) or None, train_scenario=args.train_scenario,
         agents=None if args.agents is None else tuple(args.agents), envelope=not args.no_envelope,
-        generalization=not args.no_generalization, envelope_axes=tuple(args.envelope_axes or ()) or None,
+        generalization=not args.no_generalization, curves=not args.no_curves,
+        envelope_axes=tuple(args.envelope_axes or ()) or None,
         jobs=args.jobs, backend=args.backend, runs_dir=args.runs_dir, out=args.out)  # fmt: skip
     bench.run(options, command_line("benchmark", argv))
 

@@ -259,7 +259,7 @@ TINY = {
     "record.py": ["--seconds", "0.2", "--width", "96", "--height", "72"],
     "envelope.py": ["--axes", "delay", "--eval-seeds", "1", "--refine", "0"],
     "benchmark.py": ["--timesteps", "1024", "--seeds", "1", "--eval-seeds", "1", "--scenarios", "nominal",
-                     "--crash-seeds", "0", "--no-envelope", "--no-generalization", "--kinds", "direct"],
+                     "--crash-seeds", "0", "--no-envelope", "--no-generalization", "--no-curves", "--kinds", "direct"],
     "experiments.py": ["--timesteps", "1024", "--eval-seeds", "1", "--set", "ppo.n_envs=8", "--seeds", "1"],
     "tune.py": ["--trials", "2", "--tune-seeds", "1", "--jobs", "1"],
     # the README's PPO line ends in its --hyperparams (the zoo's stand-in policy): these continue that list

@@ -53,7 +53,8 @@ class Options:
         seeds, timesteps, eval_seeds, crash_seeds, scenarios, kinds: Override the preset's.
         train_scenario: Every kind's training scenario (None: each kind's own).
         agents: Saved agents to evaluate instead of training (None: train).
-        envelope, generalization: Run these parts where the preset has them.
+        envelope, generalization, curves: Run these parts where the preset has them (curves:
+            the training runs' evaluations for their learning curves).
         envelope_axes: Sweep only these axes (None: all).
         jobs, backend: Parallel jobs and where they run (:class:`quad_env.bench.jobs.TaskPool`).
         runs_dir: Parent of the training run folders.
@@ -71,6 +72,7 @@ class Options:
     agents: tuple[str, ...] | None = None
     envelope: bool = True
     generalization: bool = True
+    curves: bool = True
     envelope_axes: tuple[str, ...] | None = None
     jobs: int | None = None
     backend: str = "process"
@@ -203,7 +205,7 @@ def curves_section(p: Plan, trained: Sequence[Trained]) -> list[str]:
     from quad_env.bench.stats import summarize
 
     runs = [Path(t.model).parent for t in trained if (Path(t.model).parent / "eval.csv").exists()]
-    if not runs or not p.preset.curve_freq:
+    if not runs or not (p.preset.curve_freq and p.options.curves):
         return []
     curves = [read_curve(r) for r in runs]
     scenarios = sorted({s for c in curves for s in c.rmse})
@@ -307,7 +309,7 @@ def run(options: Options, command: str) -> Path:
     p.out.mkdir(parents=True, exist_ok=True)
     if options.agents is None:
         trained = train_agents(p.kinds, p.seeds, p.timesteps, options.train_scenario, options.runs_dir, p.workers,
-                               options.backend, p.cache, p.preset.curve_freq)  # fmt: skip
+                               options.backend, p.cache, p.preset.curve_freq if options.curves else 0)  # fmt: skip
     else:
         p.kinds = list(dict.fromkeys(t.kind for t in trained))  # the header names these, not a preset's
     write_training(trained, p.timesteps, p.out / "training.csv")
