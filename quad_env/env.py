@@ -127,6 +127,12 @@ class QuadEnv(gym.Env):
     ``action_clipped``, ``effort`` (squared action / Box half-width), ``termination_reason``,
     ``reward_<term>``.
 
+    ## Privileged information
+    Not in the observation or ``info``: :meth:`true_observation` (the last observation before the
+    scenario's noise) and ``fx`` (the episode's plant effects, :class:`quad_env.plant.Effects`), read
+    only by the benchmark's privileged bound (:mod:`baselines.privileged`) and the critic's
+    privileged block.
+
     ## Version History
     * v2 (``Track-v2``): starts on the reference (``start="reference"``); reward, observation,
       termination and dynamics as v1. The at-rest start stays reachable:
