@@ -34,6 +34,10 @@ def read_curve(run_dir: str | Path) -> Curve:
     """The learning curve of the training run in ``run_dir`` (its ``config.yaml`` and ``eval.csv``)."""
     run_dir = Path(run_dir)
     path = run_dir / "eval.csv"
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"no such run folder {run_dir}")
+    if not path.exists() and any(p.is_dir() and (p / "eval.csv").exists() for p in run_dir.iterdir()):
+        raise FileNotFoundError(f"{run_dir} holds run folders, it is none: give them ({run_dir}/*)")
     if not path.exists():
         raise FileNotFoundError(f"{path}: the run has no periodic evaluations (run.eval_freq 0?)")
     kind = yaml.safe_load((run_dir / "config.yaml").read_text())["kind"]
@@ -73,6 +77,7 @@ def plot_curves(curves: Sequence[Curve], lines: Mapping[str, Mapping[str, float]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     from quad_env.bench.reports import save_figure, series_style
 
@@ -90,11 +95,14 @@ def plot_curves(curves: Sequence[Curve], lines: Mapping[str, Mapping[str, float]
                 n = min(len(c.timesteps) for c in runs)
                 mean_x = np.mean([x_of(c)[:n] for c in runs], axis=0)
                 mean_y = np.nanmean([100 * c.rmse[scen][:n] for c in runs], axis=0)
-                ax.plot(mean_x, mean_y, lw=2, label=f"ppo_{kind} ({len(runs)} runs)", **style)
-            for j, (name, by) in enumerate(lines.items()):
+                runs_text = "1 run" if len(runs) == 1 else f"{len(runs)} runs"
+                ax.plot(mean_x, mean_y, lw=2, label=f"ppo_{kind} ({runs_text})", **style)
+            for j, (name, by) in enumerate(sorted(lines.items())):  # a design's colour by its name's rank
                 if scen in by:
                     ax.axhline(100 * by[scen], ls="--", lw=1, color=f"C{(j + len(kinds)) % 10}", label=name)
             ax.set_yscale("log")
+            ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))  # plain centimetres, not 10^k
+            ax.yaxis.set_minor_formatter(FuncFormatter(lambda y, _: f"{y:g}" if f"{y:.1g}"[0] in "25" else ""))
             ax.set_xlabel("training timesteps" if col == 0 else "training wall time [s] (evaluations excluded)")
             ax.set_ylabel(f"{scen}: RMSE [cm]")
             ax.grid(True, which="both", alpha=0.3)
@@ -106,12 +114,16 @@ def plot_curves(curves: Sequence[Curve], lines: Mapping[str, Mapping[str, float]
     return path
 
 
-def write_curves_csv(curves: Sequence[Curve], path: str | Path) -> None:
-    """Every run's evaluations in one table: kind, run, timesteps, wall time, scenario, RMSE [m]."""
+def write_curves_csv(curves: Sequence[Curve], lines: Mapping[str, Mapping[str, float]], path: str | Path) -> None:
+    """Every run's evaluations in one table (kind, run, timesteps, wall time, scenario, RMSE [m]),
+    then the designs' lines (kind ``design``, run its name, no timesteps)."""
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["kind", "run", "timesteps", "train_wall_s", "scenario", "rmse"])
+        w.writerow(["kind", "run", "timesteps", "train_wall_s", "scenario", "rmse_m"])
         for c in curves:
             for s, values in c.rmse.items():
                 for k, v in enumerate(values):
                     w.writerow([c.kind, c.run, int(c.timesteps[k]), f"{c.wall_s[k]:.2f}", s, f"{v:.6g}"])
+        for name, by in lines.items():
+            for s, v in by.items():
+                w.writerow(["design", name, "", "", s, f"{v:.6g}"])

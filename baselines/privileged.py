@@ -60,7 +60,9 @@ LAG_SAFE = {"poles_xy": (-5.5,) * 4, "poles_z": (-7.5,) * 2, "rate_smoothing": 0
 
 class PrivilegedBound(Controller):
     """The ``kalman`` design's law on the true errors, the true disturbance of the last step and
-    the true delay, scheduled on the plant's true lag (module docstring). Flies one env at a time.
+    the true delay, scheduled on the plant's true lag (module docstring). Flies one env at a time,
+    the one :meth:`bind` names: ``ctrl.bind(env)`` after ``gym.make``, ``ctrl.reset()`` at every
+    episode's start (``quad_env.bench.evaluate`` does both).
 
     Args:
         fast: The law's arguments without rotor lag (:class:`~baselines.kalman.KalmanDesign`'s
@@ -107,7 +109,10 @@ class PrivilegedBound(Controller):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.env is None:
-            raise RuntimeError("the privileged bound reads its env's truth: bind(env) first")
+            raise RuntimeError(
+                "the privileged bound reads its env's truth: call bind(env) with the env it flies "
+                "(the gym.make env, before its reset; quad_env.bench.evaluate does this)"
+            )
         if len(obs) != 1:
             raise ValueError(f"the privileged bound flies one env at a time, got a batch of {len(obs)}")
         fx = self.env.fx

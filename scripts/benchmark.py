@@ -31,7 +31,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep")
     ap.add_argument("--no-generalization", action="store_true", help="skip the held-out cells (full preset)")
     ap.add_argument("--no-curves", action="store_true",
-                    help="train without the learning curves' evaluations (full preset)")  # fmt: skip
+                    help="skip the training runs' periodic evaluations for the learning curves (--full only; part of "
+                         "the training cache key, so runs cached with the other choice train again)")  # fmt: skip
     ap.add_argument("--envelope-axes", nargs="+", choices=list(AXES), metavar="AXIS", help="sweep only these axes")
     ap.add_argument("--train-scenario", help="training scenario (default: each kind's, agents/kinds/)")
     ap.add_argument("--kinds", nargs="+", choices=KINDS, help="agent kinds to train (default: the preset's)")

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     lines = design_lines(args.designs, curves, episodes.pop())
     plot_curves(curves, lines, out / "curves.png")
-    write_curves_csv(curves, out / "curves.csv")
+    write_curves_csv(curves, lines, out / "curves.csv")
     with atomic_open(out / "command.txt") as f:
         f.write(command_line("curves", argv) + "\n")
     print(f"wrote {out}/curves.png, curves.csv")

@@ -383,7 +383,7 @@ def test_train_save_load_resume_evaluate_cli(tmp_path, vec_env="quad"):
     assert curve.wall_s[-1] < float((run_dir / "train_time.txt").read_text().split()[2])
     run("scripts/curves.py", str(run_dir), "--designs", "kalman", "--out", str(tmp_path / "curves"))
     rows = (tmp_path / "curves" / "curves.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * 2 and (tmp_path / "curves" / "curves.png").stat().st_size > 10_000
+    assert len(rows) == 1 + 3 * 2 + 2 and (tmp_path / "curves" / "curves.png").stat().st_size > 10_000
     ckpt = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
     started_with = (run_dir / "config.yaml").read_text()
     run("scripts/train.py", "--resume", str(ckpt), "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "0",

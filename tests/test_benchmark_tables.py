@@ -140,4 +140,4 @@ def test_the_full_presets_learning_curves_are_plotted_beside_the_designs(tmp_pat
     (line,) = [x for x in curves_section(p, trained) if "curves.png" in x]
     assert all(d in line for d in CURVE_DESIGNS) and "every 200,000 timesteps" in line
     assert (p.out / "curves.png").stat().st_size > 10_000
-    assert len((p.out / "curves.csv").read_text().splitlines()) == 1 + 6
+    assert len((p.out / "curves.csv").read_text().splitlines()) == 1 + 6 + 2 * len(CURVE_DESIGNS)

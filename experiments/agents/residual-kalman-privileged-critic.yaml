@@ -11,4 +11,4 @@ result:
   seeds: '1'
   nominal: '0.01'
   hard: '8.41'
-  result: 'lost: worse than the plain critic''s same seed (0) in every disturbed scenario (hard 8.41 against 8.11, sinusoidal 3.10 against 2.42, Neural-Fly 1.24 against 0.92)'
+  result: 'lost: worse than the plain critic at the same training seed (seed 0) in every disturbed scenario (hard 8.41 against 8.11, sinusoidal 3.10 against 2.42, Neural-Fly 1.24 against 0.92)'

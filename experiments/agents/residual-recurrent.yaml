@@ -15,4 +15,4 @@ result:
   seeds: '1'
   nominal: '0.01'
   hard: '8.29'
-  result: 'lost: level with the base in `hard` (8.01), worse than it and than the memoryless residual''s same seed (0) in the time-varying winds (sinusoidal 3.24 against 2.53 and 2.42, Neural-Fly 1.35 against 0.97 and 0.92); 3,779 timesteps/s against PPO''s 5,815'
+  result: 'lost: level with the base in `hard` (8.29 against 8.01, CIs overlapping), worse than it and than the memoryless residual at the same training seed (seed 0) in the time-varying winds (sinusoidal 3.24 against 2.53 and 2.42, Neural-Fly 1.35 against 0.97 and 0.92); 3,779 timesteps/s against PPO''s 5,815'

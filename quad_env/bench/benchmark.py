@@ -215,7 +215,7 @@ def curves_section(p: Plan, trained: Sequence[Trained]) -> list[str]:
     for r in summarize(p.run_jobs(jobs)):
         lines.setdefault(r.controller, {})[r.scenario] = r.rmse
     plot_curves(curves, lines, p.out / "curves.png")
-    write_curves_csv(curves, p.out / "curves.csv")
+    write_curves_csv(curves, lines, p.out / "curves.csv")
     return ["## Learning curves", "", f"Each run evaluated every {p.preset.curve_freq:,} timesteps on 3 evaluation "
             f"seeds ({', '.join(scenarios)}), beside {', '.join(CURVE_DESIGNS)} on the same seeds: "
             "[curves.png](curves.png), [curves.csv](curves.csv).", ""]  # fmt: skip
