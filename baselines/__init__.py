@@ -105,7 +105,8 @@ CONTROLLERS: dict[str, type[Controller]] = {
 #: The parity switches: each tuned family with one structural feature off (the ablation table shows
 #: what each is worth): the known drag's feedforward, the guard, the in-loop attitude law (off: the
 #: wrench layer at the agent rate), the Kalman bias rate and the dynamic cancellation of d' and d'',
-#: the Kalman filters' start from the disturbance's prior, the adaptive bank's delay hypotheses.
+#: the Kalman filters' start from the disturbance's prior, the adaptive bank's delay hypotheses and
+#: the prediction through the delay its posterior believes in.
 SWITCHES: dict[str, dict[str, Any]] = {
     **{f"{f}_no_drag_feedforward": {"drag_feedforward": False} for f in ("se3", "indi", "l1", "pid")},
     **{f"{f}_no_guard": {"guard": False} for f in ("se3", "indi", "l1", "pid")},
@@ -113,6 +114,7 @@ SWITCHES: dict[str, dict[str, Any]] = {
     **{f"{f}_no_rate": {"rate_state": False, "dynamic_cancellation": False} for f in ("kalman", "kalman_adaptive")},
     **{f"{f}_no_start_prior": {"start_prior": False} for f in ("kalman", "kalman_adaptive")},
     "kalman_adaptive_no_delay": {"delays": (0,)},
+    "kalman_adaptive_no_delay_prediction": {"predict_delay": False},
 }
 CONTROLLERS.update({name: switched(CONTROLLERS[name.partition("_no_")[0]], name,
                                    f"{name.partition('_no_')[0]} with {fixed} (a parity switch off).", **fixed)

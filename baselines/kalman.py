@@ -73,7 +73,11 @@ estimate the posterior-weighted mean. A clean observation makes the low-noise fi
 likely and the estimate fast; a noisy one moves the weight to the filters that average more. The
 hypotheses cover model error as well as noise: each noise scale with the input acting at once and
 one agent step late (the env's own action delay, ``quad_env.scenarios.ActionDelay``), so a delayed
-plant's innovations select the delayed model rather than read as noise. A rotor-lag hypothesis (a
+plant's innovations select the delayed model rather than read as noise; and the law acts on the
+estimate one step ahead in proportion to that belief (``predict_delay``: the state moved by
+w (Phi x + Gamma u - x), w the delayed hypotheses' posterior weight, u the input already in the
+delay line -- a Smith predictor whose delay is the bank's own estimate): ``hard`` over 100 seeds
+8.43 cm with none failed against 22.1 with 1 without it (``docs/review.md``). A rotor-lag hypothesis (a
 first-order lag of the acceleration, the env's mean rise/fall time constant 45 ms, as an input
 state) was tried and left out: the lagged filters take weight on the nominal model (0.79 cm against
 0.01) and in ``hard`` (23.8 cm against 13.6 over 10 seeds). So was MMAE's lower bound on the
@@ -271,6 +275,34 @@ class KalmanBank:
         self._prev, self._v = obs, None
         return self._blend(self.x, self.loglik)
 
+    def ahead(self, rows: np.ndarray, full: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The estimate of ``rows`` one step ahead under the bank's belief in the delay, or None
+        where no hypothesis is delayed: with w the posterior weight of the one-step-delayed
+        hypotheses, the blended state x moves to x + w (Phi x + Gamma u - x), u the input already
+        in the delay line (the last applied v) and the reference's terms of ``full`` (the filtered
+        observation rows, (len(rows), >= FULL_OBS_DIM)); the reference's derivatives advance by w T
+        along their Taylor series. Returns (``full`` with the predicted errors and references,
+        d_hat (len(rows), 3), its derivatives (len(rows), 2, 3)) -- a Smith predictor whose delay
+        is the bank's own estimate (w = 0: the estimate as it is)."""
+        if not np.any(self.delay == 1) or self._v_prev is None:
+            return None
+        post = _posterior(self.loglik[:, rows])
+        w = post[self.delay == 1].sum(axis=0)[:, None]  # (n, 1)
+        x = np.einsum("mn,mnai->nai", post, self.x[:, rows])
+        u = np.zeros((len(rows), 3, N_INPUT))
+        u[..., 0], u[..., 1] = self._v_prev[rows], full[:, OBS.ref_acc]
+        u[..., 2], u[..., 3] = full[:, OBS.ref_jerk], full[:, OBS.ref_snap]
+        x1 = (self.Phi @ x[..., None])[..., 0] + (self.Gamma @ u[..., None])[..., 0]
+        x = x + w[..., None] * (x1 - x)
+        out, T = np.array(full, dtype=np.float64), self.T
+        out[:, self.cols.ravel()] = x[..., :4].reshape(len(rows), -1)
+        acc, jerk, snap = full[:, OBS.ref_acc], full[:, OBS.ref_jerk], full[:, OBS.ref_snap]
+        out[:, OBS.ref_acc] = acc + w * (T * jerk + 0.5 * T * T * snap)
+        out[:, OBS.ref_jerk] = jerk + w * T * snap
+        out[:, OBS.ref_vel] = full[:, OBS.ref_vel] + w * (T * acc + 0.5 * T * T * jerk)
+        rate = x[..., RATE] if self.rate else np.zeros_like(x[..., 4])
+        return out, x[..., 4] + x[..., 5], np.stack([rate, np.zeros_like(rate)], axis=1)
+
     def _blend(self, x: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The bank's (e_p, e_v, e_a, e_j), d_hat and its derivatives from its filters' states ``x``
         (M, n, 3, 6 or 7), weighted by the likelihoods ``loglik`` (M, n)."""
@@ -296,6 +328,9 @@ class KalmanDesign(ResidualBase):
         delays: The bank's input-delay hypotheses (:class:`KalmanBank`).
         start_prior: Start each episode from the disturbance's prior covariance, not the steady
             state (:class:`KalmanBank`).
+        predict_delay: With delay hypotheses, act on the estimate one agent step ahead in
+            proportion to the posterior weight of the delayed ones (a Smith predictor driven by
+            the bank's own belief, :meth:`KalmanBank.ahead`); no effect without them.
         **kwargs: :class:`~baselines.linear_error.WideSplitObserver` arguments (the law's poles,
             guards, Box; its estimate's arguments are not used).
     """
@@ -306,11 +341,12 @@ class KalmanDesign(ResidualBase):
     def __init__(self, noise_scales: Sequence[float] = (1.0,), window: float = 1.0, wind: float = MODEL_WIND,
                  payload: float = 0.3, params: QuadParams | None = None, rate_state: bool = True,
                  dynamic_cancellation: bool = True, rate_time: float | None = None, delays: Sequence[int] = (0,),
-                 start_prior: bool = True, **kwargs: Any) -> None:  # fmt: skip
+                 start_prior: bool = True, predict_delay: bool = True, **kwargs: Any) -> None:  # fmt: skip
         self.design = WideSplitObserver(params=params, **kwargs)
         self.law = self.design.law
         self.gains = disturbance_gains(self.law, params)
         self.rate_gains = disturbance_rate_gains(self.law, params) if dynamic_cancellation else np.zeros((2, 3))
+        self.predict_delay = bool(predict_delay)
         self.filter = KalmanBank(self.law.hold_dt or 0.02, self.law.vz_bandwidth, noise_scales, window, params, wind,
                                  payload, self.design.v_max, rate_state, rate_time, delays, start_prior)  # fmt: skip
         self._cols = self.filter.cols.ravel()
@@ -332,11 +368,22 @@ class KalmanDesign(ResidualBase):
         est, self.d_hat, self.d_rates = self.filter.update(obs)
         self._filtered = np.array(obs, dtype=np.float64)
         self._filtered[:, self._cols] = est.reshape(len(obs), -1)
+        if self.predict_delay:
+            self._ahead(np.arange(len(obs)))
 
     def restart(self, rows: np.ndarray, obs: np.ndarray) -> None:
         est, self.d_hat[rows], self.d_rates[rows] = self.filter.restart(rows, obs)
         self._filtered[rows] = obs
         self._filtered[np.ix_(rows, self._cols)] = est.reshape(len(rows), -1)
+        if self.predict_delay:
+            self._ahead(np.asarray(rows))
+
+    def _ahead(self, rows: np.ndarray) -> None:
+        """The estimates of ``rows`` one agent step ahead in proportion to the bank's belief in a
+        one-step delay (:meth:`KalmanBank.ahead`): errors, reference derivatives, d_hat and d'."""
+        out = self.filter.ahead(rows, self._filtered[rows])
+        if out is not None:
+            self._filtered[rows], self.d_hat[rows], self.d_rates[rows] = out
 
     def command(self, obs: np.ndarray) -> np.ndarray:
         """The law on the filtered errors minus the cancelled estimate (``obs`` is the batch just

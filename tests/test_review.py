@@ -34,6 +34,7 @@ VARIANTS = {
     "kalman_adaptive": [
         "kalman_adaptive_no_rate",
         "kalman_adaptive_no_delay",
+        "kalman_adaptive_no_delay_prediction",
         ("kalman_adaptive", (("noise_scales", (0.05, 0.25, 1.0)),)),
     ],
     "linear_error_observer_tuned": [],
@@ -65,9 +66,9 @@ def _screen_failed(spec: str | tuple[str, tuple]) -> int:
 
 
 #: The families that do not yet hold the floor, and what they miss (docs/review.md).
-SHORT = {"kalman_adaptive": "fails 1 of 100 hard episodes (singular tilt at 7.5 s) at its tuned setting"}
+SHORT: dict[str, str] = {}
 #: The families a few-line variant still beats, and where.
-BEATEN = {"kalman_adaptive": "its no-rate and no-delay variants fly hard at 15.6 and 17.1 cm against 22.1"}
+BEATEN = {"kalman_adaptive": "its no-rate variant flies hard at 7.34 cm against 8.43 (both predict through the delay)"}
 
 
 def _family(family: str, expected: dict[str, str]) -> pytest.param:
