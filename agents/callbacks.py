@@ -204,6 +204,10 @@ def callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> l
     ent = schedule(config.ppo.get("ent_coef", 0.0))
     if isinstance(ent, LinearSchedule):
         cbs.append(EntropySchedule(ent.value))
+    if config.imitation is not None and config.imitation.critic_warmup:
+        from agents.imitation import CriticWarmup
+
+        cbs.append(CriticWarmup(config.imitation.critic_warmup))
     if config.run.checkpoint_freq:
         cbs.append(CheckpointCallback(max(1, config.run.checkpoint_freq // config.n_envs), str(run_dir / "checkpoints"),
                                       save_vecnormalize=True))  # fmt: skip

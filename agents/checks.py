@@ -141,6 +141,21 @@ def validate(c: TrainConfig) -> None:
                          "slowest)")  # fmt: skip
     if c.residual is not None:
         validate_residual(c.residual, a, spec.hand_start, c.env.guard)
+    if c.imitation is not None:
+        validate_imitation(c)
+
+
+def validate_imitation(c: TrainConfig) -> None:
+    i = c.imitation
+    if c.residual is not None:
+        raise ValueError("imitation clones a design into a direct agent; a residual agent starts at its base already")
+    if i.steps < 1 or i.rounds < 0 or i.epochs < 0 or not i.learning_rate > 0 or i.critic_warmup < 0:
+        raise ValueError(f"imitation needs steps >= 1, rounds >= 0, epochs >= 0, learning_rate > 0 and "
+                         f"critic_warmup >= 0, got {i}")  # fmt: skip
+    from agents.wrappers import base_design
+
+    if base_design(i.expert) is None:
+        raise ValueError("imitation.expert is a design with its own estimator (e.g. 'kalman'), not the paper's law")
 
 
 def validate_residual(r: ResidualConfig, a: ActorConfig, hand_start: bool, guard: bool) -> None:

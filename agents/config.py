@@ -9,6 +9,8 @@ that does nothing, unknown keys raise):
   estimates, the integral, the history, the critic's privileged block;
 * ``residual`` (:class:`ResidualConfig`): the base design and the residual's range, penalty and
   start; absent (None) for a direct agent, whose mode that absence is;
+* ``imitation`` (:class:`ImitationConfig`): behaviour cloning of a hand design before PPO
+  (:mod:`agents.imitation`); absent (None) for an agent that starts from PPO's initialisation;
 * ``ppo``: PPO's part, one entry of rl-baselines3-zoo's format (``n_timesteps``, ``n_envs`` and
   the arguments of ``stable_baselines3.PPO``, ``policy_kwargs`` with the actor's widths
   ``net_arch.pi``, the critic's ``net_arch.vf`` and ``log_std_init``), so ``rl_zoo3.train
@@ -126,6 +128,29 @@ class ResidualConfig:
 
 
 @dataclass(frozen=True)
+class ImitationConfig:
+    """Behaviour cloning of a design, then DAgger, before PPO fine-tunes it (a direct agent only):
+    :mod:`agents.imitation`. The expert's env arguments build the agent's envs.
+
+    Attributes:
+        expert: The design cloned: a :class:`baselines.base.ResidualBase` design of
+            :data:`baselines.CONTROLLERS` (e.g. "kalman").
+        steps: Steps per round in every training env (``ppo.n_envs`` of them).
+        rounds: DAgger rounds after the expert's own rollouts (0: behaviour cloning alone).
+        epochs: Passes of the regression over the demonstrations.
+        learning_rate: Adam's step size in the regression.
+        critic_warmup: PPO rollouts whose update trains the critic only (the cloned actor frozen).
+    """
+
+    expert: str
+    steps: int
+    rounds: int
+    epochs: int
+    learning_rate: float
+    critic_warmup: int
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """One run's own settings (no kind sets them).
 
@@ -156,11 +181,13 @@ _TYPES: dict[type, dict[str, Any]] = {
     ActorConfig: {"name": str, "observer_taus": (float,), "estimate_differences": bool, "integral": bool,
                   "history": int, "privileged_critic": bool},
     ResidualConfig: {"base": str, "scale": (float,), "penalty": float, "init": str},
+    ImitationConfig: {"expert": str, "steps": int, "rounds": int, "epochs": int, "learning_rate": float,
+                      "critic_warmup": int},
     RunConfig: {"seed": int, "eval_freq": int, "eval_episodes": int, "eval_scenarios": (str,),
                 "checkpoint_freq": int, "runs_dir": str, "progress_bar": bool},
 }  # fmt: skip
 #: The sections of a configuration mapping, in file order.
-SECTIONS = ("env", "actor", "residual", "ppo", "run")
+SECTIONS = ("env", "actor", "residual", "imitation", "ppo", "run")
 
 
 @dataclass(frozen=True)
@@ -178,6 +205,7 @@ class TrainConfig:
     residual: ResidualConfig | None
     ppo: Mapping[str, Any]
     run: RunConfig = field(default_factory=RunConfig)
+    imitation: ImitationConfig | None = None
 
     def __post_init__(self) -> None:
         validate(self)
@@ -197,6 +225,12 @@ class TrainConfig:
         return int(self.ppo["n_timesteps"])
 
     @property
+    def cloning_steps(self) -> int:
+        """Env steps of the cloning before PPO (:class:`ImitationConfig`; 0 without it)."""
+        i = self.imitation
+        return 0 if i is None else (i.rounds + 1) * i.steps * self.n_envs
+
+    @property
     def n_envs(self) -> int:
         """Envs per rollout (``ppo.n_envs``)."""
         return int(self.ppo["n_envs"])
@@ -213,10 +247,12 @@ class TrainConfig:
 
     def flight_env_kwargs(self) -> dict[str, Any]:
         """The env arguments the agent flies with wherever it is evaluated (its ``agent.yaml``): the
-        base design's, then ``env.kwargs``. The training reference is not one of them."""
+        base design's (a cloned direct agent's: its expert's), then ``env.kwargs``. The training
+        reference is not one of them."""
         from agents.wrappers import base_env_kwargs
 
-        return {**base_env_kwargs(self.base), **self.env.kwargs}
+        design = self.imitation.expert if self.imitation is not None and self.residual is None else self.base
+        return {**base_env_kwargs(design), **self.env.kwargs}
 
     def all_env_kwargs(self) -> dict[str, Any]:
         """The ``gym.make`` arguments of the training envs: :meth:`flight_env_kwargs` and the
@@ -266,7 +302,9 @@ class TrainConfig:
         sections = {name: _section(cls_, merged.get(name) or {}, name)
                     for name, cls_ in (("env", EnvConfig), ("actor", ActorConfig), ("run", RunConfig))}  # fmt: skip
         residual = None if mode == "direct" else _section(ResidualConfig, merged["residual"], "residual")
-        return cls(kind=kind_name, residual=residual, ppo=check_ppo(merged["ppo"]), **sections)
+        imitation = merged.get("imitation")
+        imitation = None if imitation is None else _section(ImitationConfig, imitation, "imitation")
+        return cls(kind=kind_name, residual=residual, ppo=check_ppo(merged["ppo"]), imitation=imitation, **sections)
 
     @classmethod
     def of(cls, kind: str = "residual", sets: Mapping[str, Any] | None = None) -> TrainConfig:

@@ -157,7 +157,7 @@ MODES = ("residual", "direct")
 #: The folder of the kind files: each ``<name>.yml`` there is a kind of the registry.
 KINDS_DIR = Path(__file__).with_name("kinds")
 #: The sections a kind file sets in full (``residual``: residual kinds only).
-KIND_SECTIONS = ("env", "actor", "residual")
+KIND_SECTIONS = ("env", "actor", "residual", "imitation")
 
 
 @dataclass(frozen=True)

@@ -92,6 +92,18 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
     return model, venv
 
 
+def bootstrap(config: TrainConfig, model: Any, venv: Any) -> dict[str, Any]:
+    """Clone ``config.imitation.expert`` into ``model`` on the training envs (behaviour cloning
+    and DAgger rounds: :func:`agents.imitation.dagger`); returns what it did (the run's
+    ``imitation.yaml``: env steps and mean squared error per round, wall time)."""
+    from agents.imitation import dagger
+
+    i = config.imitation
+    t0 = time.perf_counter()
+    rounds = dagger(model, venv, i.expert, i.steps, i.rounds, i.epochs, i.learning_rate, seed=config.run.seed)
+    return {"expert": i.expert, "rounds": rounds, "wall_s": round(time.perf_counter() - t0, 2)}
+
+
 def train(config: TrainConfig, resume: str | Path | None = None, command: list[str] | None = None) -> Path:
     """Train (or resume) one agent; returns its run directory."""
     import torch
@@ -133,6 +145,9 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     from agents.callbacks import callbacks
 
     t0 = time.perf_counter()
+    if config.imitation is not None and resume is None:
+        cloned = bootstrap(config, model, venv)
+        (run_dir / "imitation.yaml").write_text(yaml.safe_dump(cloned, sort_keys=False))
     model.learn(
         total_timesteps=config.total_timesteps,
         callback=callbacks(config, run_dir, meta, venv),
@@ -148,6 +163,10 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
     venv.save(str(run_dir / "vecnormalize.pkl"))
     embed(run_dir / "final_model.zip", meta, run_dir / "vecnormalize.pkl")
     with open(run_dir / "train_time.txt", "a") as f:
-        f.write(f"{model.num_timesteps} timesteps {wall:.1f} s {model.num_timesteps / wall:.0f} steps/s\n")
+        cloning = cloned["wall_s"] if config.imitation is not None and resume is None else 0.0
+        rate = model.num_timesteps / max(wall - cloning, 1e-9)
+        f.write(f"{model.num_timesteps} timesteps {wall:.1f} s {rate:.0f} steps/s\n")
+        if cloning:  # the wall time above includes the cloning; the rate is PPO's
+            f.write(f"cloning {cloned['expert']}: {cloned['rounds'][-1]['env_steps']} env steps, {cloning:.1f} s\n")
     venv.close()
     return run_dir

@@ -322,6 +322,8 @@ class AgentIO:
         if self.history:
             applied = np.clip(v[:, :3], -self.action_high[:3], self.action_high[:3]) / self.action_high[:3]
             self._hist_v = np.concatenate([applied, self._hist_v[:, :-3]], axis=1)
+        #: The v of the last call (what a cloning expert's estimator is told: agents.imitation).
+        self.last_v = v
         return v
 
 

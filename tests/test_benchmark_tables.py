@@ -71,6 +71,8 @@ def test_budget_table_lists_every_tuned_design_beside_the_agents():
     for name in SPACES:
         assert f"| `{name}` | TPE, " in text
     assert "| `ppo_residual` | PPO, 2 seed(s) | 2,000,000 each | 200 each |" in text
+    lines = budget_table([Trained("direct_bootstrapped", 0, "z.zip", 41.0)], {"direct_bootstrapped": 8192})
+    assert "| `ppo_direct_bootstrapped` | cloning `kalman`, PPO, 1 seed(s) | 212,992 each | 41 each |" in lines
 
 
 def test_envelope_score_is_the_capped_mean_of_the_axes():

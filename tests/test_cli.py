@@ -53,7 +53,7 @@ def test_benchmark_cli_tiny(tmp_path):
 
     with open(out / "training.csv") as f:  # each saved agent carries its kind; the folder is named by it
         rows = list(csv.DictReader(f))
-    assert sorted(row["kind"] for row in rows) == ["residual", "residual_general"]  # the quick preset's kinds
+    assert sorted(row["kind"] for row in rows) == ["direct_bootstrapped", "residual"]  # the quick preset's kinds
     for row in rows:
         assert kind_of(row["model"]) == row["kind"] and f"__{row['kind']}__0__" in row["model"]
         assert int(row["timesteps"]) == 8192  # 2048 asked: one rollout of 32 steps x 256 envs, as stated
@@ -71,7 +71,7 @@ def test_benchmark_cli_tiny(tmp_path):
     assert "| `ppo_residual` (1 seeds) |" in gen and "| `kalman_adaptive` |" in gen
     table = run("scripts/benchmark.py", "--table", str(out)).stdout
     assert "| controller | nominal | hard |" in table
-    assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_residual_general` (1 seeds) |" in table
+    assert "| `ppo_residual` (1 seeds) |" in table and "| `ppo_direct_bootstrapped` (1 seeds) |" in table
 
 
 def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
@@ -84,7 +84,7 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     assert proc.stdout.count("trained ") == 2  # the quick preset's agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual | nominal |" in text and "| ppo_residual_general | nominal |" in text
+    assert "| ppo_residual | nominal |" in text and "| ppo_direct_bootstrapped | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):

@@ -71,6 +71,7 @@ def test_a_recorded_experiment_is_its_kind_and_what_it_changes_plus_its_result()
     """Each recorded file names its kind and only the settings it changes from the kind's resolved
     setting (so a new setting of the kinds touches none of them), and carries its result row;
     ``quad-env experiments --table`` is built from those rows, one per file."""
+    from agents.config import SECTIONS
     from agents.records import RESULT_COLUMNS, experiment_result, experiment_table
     from agents.registry import agent_kind
 
@@ -80,7 +81,7 @@ def test_a_recorded_experiment_is_its_kind_and_what_it_changes_plus_its_result()
 
     for path in EXPERIMENTS:
         fields = yaml.safe_load(path.read_text())
-        assert set(fields) <= {"kind", "env", "actor", "residual", "ppo", "run", "result"}, path.name
+        assert set(fields) <= {"kind", *SECTIONS, "result"}, path.name
         kind = dict(leaves(agent_kind(fields["kind"]).mapping((fields.get("env") or {}).get("id"))))
         changed = {k: v for k, v in leaves(fields) if not k.startswith(("kind", "result.", "run."))}
         same = [k for k, v in changed.items() if kind.get(k, object()) == v]
@@ -117,7 +118,7 @@ def test_another_programs_zip_is_refused_before_any_job(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("kind", ["residual", "residual_general", "direct", "direct_randomized"])
+@pytest.mark.parametrize("kind", ["residual", "residual_general", "direct", "direct_randomized", "direct_bootstrapped"])
 def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, tmp_path):
     """``train --kind K --print-config`` prints the kind's configuration in its sections; that file,
     given to ``train --config``, is the same configuration; a direct kind has no residual section."""
@@ -127,8 +128,8 @@ def test_print_config_is_the_kind_resolved_and_reruns_as_a_config(kind, capsys, 
     train.main(["--kind", kind, "--print-config"])
     printed = yaml.safe_load(capsys.readouterr().out)
     assert printed == TrainConfig.of(kind).to_dict()
-    assert list(printed) == ["kind", "env", "actor", *(["residual"] if kind.startswith("residual") else []), "ppo",
-                             "run"]  # fmt: skip
+    assert list(printed) == ["kind", "env", "actor", *(["residual"] if kind.startswith("residual") else []),
+                             *(["imitation"] if kind == "direct_bootstrapped" else []), "ppo", "run"]  # fmt: skip
     path = tmp_path / "mine.yaml"
     path.write_text(yaml.safe_dump(printed))
     train.main(["--config", str(path), "--print-config"])

@@ -260,7 +260,10 @@ def header(p: Plan, trained: Sequence[Trained], wall_s: float) -> list[str]:
 
     if p.timesteps is not None:
         scenario = {k: p.options.train_scenario or AGENTS[k].settings["env"]["scenario"] for k in p.kinds}
-        how = ", ".join(f"{k} {p.timesteps[k]:,} timesteps on `{scenario[k]}`" for k in p.kinds)
+        cloned = {k: AGENTS[k].settings.get("imitation") for k in p.kinds}
+        how = ", ".join(f"{k} {p.timesteps[k]:,} timesteps on `{scenario[k]}`"
+                        + (f" after cloning `{cloned[k]['expert']}`" if cloned[k] else "")
+                        for k in p.kinds)  # fmt: skip
         agents = f"Agents: PPO ({how}), {p.seeds} training seed(s) per kind; "
     else:
         agents = f"Agents: {len(trained)} saved runs ({', '.join(p.kinds)}); "

@@ -128,13 +128,14 @@ class Preset:
     curve_freq: int = 0
 
 
-#: The presets ``quad-env benchmark`` runs (``--preset NAME``). The quick preset trains the
-#: residual kinds (500k timesteps, about 120 s each beside each other on 2 cores, on the adaptive
-#: bank's 12 filters); the direct kinds need their 3M timesteps (315 s beside the residual runs; 45 cm
-#: on the nominal figure-8 at 1M), more than the quick job's whole budget, so only the full preset
-#: trains them.
+#: The presets ``quad-env benchmark`` runs (``--preset NAME``). The quick preset trains the default
+#: residual (500k timesteps) beside the bootstrapped direct agent (its cloning and one PPO rollout);
+#: the PPO-only direct kinds need their 3M timesteps (315 s beside the residual runs; 45 cm on the
+#: nominal figure-8 at 1M), more than the quick job's whole budget, so only the full preset trains
+#: them, with ``residual_general``.
 PRESETS: dict[str, Preset] = {
-    "quick": Preset(seeds=1, timesteps={"residual": 500_000, "residual_general": 500_000},
+    "quick": Preset(seeds=1, timesteps={"residual": 500_000,
+                                        "direct_bootstrapped": AGENTS["direct_bootstrapped"].timesteps},
                     scenarios=SUITES["quick"], episodes=3, designs=FAMILIES + BOUNDS,
                     envelope=EnvelopeSweep(1, 1, ("linear_error", "kalman_adaptive", "se3", "pid"), COARSE_GRIDS)),
     # the full suite and Neural-Fly's time-varying tunnel wind (its other conditions are in the suite)

@@ -154,11 +154,15 @@ def budget_table(trained: Sequence, timesteps: dict[str, int] | None) -> list[st
         b = load(name)["budget"]
         lines.append(f"| `{name}` | TPE, {b['trials']} trials x {b['episodes_per_trial']} episodes, {b['workers']} "
                      f"workers | {b['env_steps']:,} | {b['wall_s']:.0f} |")  # fmt: skip
+    from agents.config import TrainConfig
+
     for kind in dict.fromkeys(t.kind for t in trained):
         walls = [t.wall_s for t in trained if t.kind == kind]
-        steps = "–" if timesteps is None else f"{timesteps[kind]:,}"
+        imitation = None if timesteps is None else TrainConfig.of(kind).imitation  # saved agents: unknown
+        how = "PPO" if imitation is None else f"cloning `{imitation.expert}`, PPO"
+        steps = "–" if timesteps is None else f"{timesteps[kind] + TrainConfig.of(kind).cloning_steps:,}"
         wall = "–" if all(np.isnan(walls)) else f"{np.nanmean(walls):.0f}"
-        lines.append(f"| `ppo_{kind}` | PPO, {len(walls)} seed(s) | {steps} each | {wall} each |")
+        lines.append(f"| `ppo_{kind}` | {how}, {len(walls)} seed(s) | {steps} each | {wall} each |")
     return lines
 
 
