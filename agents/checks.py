@@ -130,6 +130,9 @@ def validate(c: TrainConfig) -> None:
     if width is not None and not (spec.recurrent and isinstance(width, int) and width >= 1):
         raise ValueError(f"ppo.policy_kwargs.lstm_hidden_size is a recurrent actor's LSTM width (an integer >= 1); "
                          f"got {width!r} for actor {a.name!r}")  # fmt: skip
+    if a.privileged_actor and (spec.reads != "estimates" or spec.recurrent or a.history or not a.observer_taus):
+        raise ValueError(f"actor.privileged_actor reads the estimates and then the privileged block: it needs an "
+                         f"actor on the estimates (not {a.name!r}), the observer and history 0")  # fmt: skip
     if a.privileged_critic and spec.reads == "everything":
         raise ValueError(f"actor.privileged_critic needs an actor that does not read everything (not {a.name!r})")
     if any(t <= 0 for t in a.observer_taus):
@@ -147,14 +150,25 @@ def validate(c: TrainConfig) -> None:
 
 def validate_imitation(c: TrainConfig) -> None:
     i = c.imitation
-    if c.residual is not None:
-        raise ValueError("imitation clones a design into a direct agent; a residual agent starts at its base already")
+    if c.imitation_teacher:
+        from agents.config import TrainConfig
+
+        teacher = TrainConfig.of(i.expert)
+        if c.residual is None or teacher.residual is None or (teacher.base, teacher.residual.scale) != (
+                c.base, c.residual.scale):  # fmt: skip
+            raise ValueError(f"a teacher kind ({i.expert!r}) is distilled into a residual student on its base and "
+                             "residual scale")  # fmt: skip
+        if c.actor.privileged_actor or teacher.imitation is not None:
+            raise ValueError("a student reads no privileged block, and its teacher is trained by PPO alone")
+    elif c.residual is not None:
+        raise ValueError("imitation clones a design into a direct agent; a residual agent starts at its base already "
+                         "(or learns from a teacher kind)")  # fmt: skip
     if i.steps < 1 or i.rounds < 0 or i.epochs < 0 or not i.learning_rate > 0 or i.critic_warmup < 0:
         raise ValueError(f"imitation needs steps >= 1, rounds >= 0, epochs >= 0, learning_rate > 0 and "
                          f"critic_warmup >= 0, got {i}")  # fmt: skip
     from agents.wrappers import base_design
 
-    if base_design(i.expert) is None:
+    if not c.imitation_teacher and base_design(i.expert) is None:
         raise ValueError("imitation.expert is a design with its own estimator (e.g. 'kalman'), not the paper's law")
 
 

@@ -95,6 +95,9 @@ class ActorConfig:
         history: Steps of raw measurements and applied inputs appended.
         privileged_critic: Append the episode's plant parameters (:data:`quad_env.plant.PRIVILEGED`)
             for the critic only (an asymmetric actor-critic); no actor reads them.
+        privileged_actor: A privileged teacher: the actor reads, after its estimates, the plant
+            parameters (minus the nominal plant's) and the true disturbance of the last step
+            (:class:`agents.wrappers.AgentIO`); it flies only where its env gives it the truth.
     """
 
     name: str
@@ -103,6 +106,7 @@ class ActorConfig:
     integral: bool
     history: int
     privileged_critic: bool
+    privileged_actor: bool = False
 
 
 @dataclass(frozen=True)
@@ -129,12 +133,14 @@ class ResidualConfig:
 
 @dataclass(frozen=True)
 class ImitationConfig:
-    """Behaviour cloning of a design, then DAgger, before PPO fine-tunes it (a direct agent only):
-    :mod:`agents.imitation`. The expert's env arguments build the agent's envs.
+    """Behaviour cloning, then DAgger, before PPO fine-tunes the result (:mod:`agents.imitation`):
+    a design cloned into a direct agent (the design's env arguments build its envs), or a teacher
+    kind distilled into a residual student on the teacher's base.
 
     Attributes:
-        expert: The design cloned: a :class:`baselines.base.ResidualBase` design of
-            :data:`baselines.CONTROLLERS` (e.g. "kalman").
+        expert: A :class:`baselines.base.ResidualBase` design of :data:`baselines.CONTROLLERS`
+            (e.g. "kalman") for a direct agent, or an agent kind (e.g. "teacher": trained first,
+            with the run's seed) for a residual one.
         steps: Steps per round in every training env (``ppo.n_envs`` of them).
         rounds: DAgger rounds after the expert's own rollouts (0: behaviour cloning alone).
         epochs: Passes of the regression over the demonstrations.
@@ -179,7 +185,7 @@ _TYPES: dict[type, dict[str, Any]] = {
     EnvConfig: {"id": str, "scenario": str, "reference": str, "kwargs": dict, "guard": bool, "tilt": Tilt,
                 "vec_env": str, "threads": int},
     ActorConfig: {"name": str, "observer_taus": (float,), "estimate_differences": bool, "integral": bool,
-                  "history": int, "privileged_critic": bool},
+                  "history": int, "privileged_critic": bool, "privileged_actor": bool},
     ResidualConfig: {"base": str, "scale": (float,), "penalty": float, "init": str},
     ImitationConfig: {"expert": str, "steps": int, "rounds": int, "epochs": int, "learning_rate": float,
                       "critic_warmup": int},
@@ -225,10 +231,22 @@ class TrainConfig:
         return int(self.ppo["n_timesteps"])
 
     @property
+    def imitation_teacher(self) -> bool:
+        """Whether the imitation's expert is an agent kind (a teacher trained first), not a design."""
+        from agents.registry import AGENTS
+
+        e = None if self.imitation is None else self.imitation.expert
+        return e is not None and (e in AGENTS or e.endswith((".yml", ".yaml")))
+
+    @property
     def cloning_steps(self) -> int:
-        """Env steps of the cloning before PPO (:class:`ImitationConfig`; 0 without it)."""
+        """Env steps of the cloning before PPO (:class:`ImitationConfig`; a teacher kind's training
+        included; 0 without it)."""
         i = self.imitation
-        return 0 if i is None else (i.rounds + 1) * i.steps * self.n_envs
+        if i is None:
+            return 0
+        teacher = TrainConfig.of(i.expert) if self.imitation_teacher else None
+        return (i.rounds + 1) * i.steps * self.n_envs + (0 if teacher is None else teacher.total_timesteps)
 
     @property
     def n_envs(self) -> int:

@@ -1,26 +1,29 @@
-"""Behaviour cloning of a hand design before PPO (bootstrapping RL with imitation).
+"""Imitation before PPO: a design cloned into a direct agent, a privileged teacher distilled into
+its student.
 
 A direct agent starts from nothing: PPO needs millions of steps before its linear actor flies the
-figure-8 (docs/agents.md). Cloning a design first and fine-tuning it with PPO after (Xing et al.,
-"Bootstrapping reinforcement learning with imitation for vision-based agile flight", 2024) gives
-PPO a start that already flies. Three steps, each here:
+figure-8 (docs/agents.md). Cloning a design first (Xing et al., "Bootstrapping reinforcement
+learning with imitation for vision-based agile flight", 2024) gives PPO a start that already
+flies. A teacher that reads what no real controller can (the plant's parameters, the true
+disturbance: ``actor.privileged_actor``) is distilled into a student that reads only what a real
+controller reads and its own history (Kumar et al., "RMA: Rapid Motor Adaptation", 2021). Both are
+DAgger (Ross et al. 2011) with an expert that labels:
 
-1. :func:`rollouts` -- the expert design (a :class:`baselines.base.ResidualBase` of
-   :data:`baselines.CONTROLLERS`, e.g. ``kalman``) flies the training envs themselves, through the
-   agent's own I/O: each step its v goes in as the agent action v / v_max (which the direct map
-   sends back to v exactly inside the Box; the env clips at the Box either way, which the design's
-   estimator assumes), so the agent's observer and normalisation see the expert's trajectories as
-   they would their own. It records the raw agent observations and the expert's actions a = v /
-   v_max clipped to [-1, 1], the policy's action space.
-2. :func:`clone` -- the policy's mean action regressed onto those actions (mean squared error in
-   the policy's action space, Adam), on the observations normalised by the statistics the
-   rollouts left.
+1. :func:`rollouts` -- the training envs are flown through the learner's own I/O, by the expert
+   (the first round) or by the learner (DAgger's rounds), and every step is labelled with the
+   expert's action in the learner's action space. A :class:`DesignExpert` (a hand design, for a
+   direct agent: its v enters as the direct action v / v_max, which the action map returns
+   exactly; its estimator is told the v the plant got) or an :class:`AgentExpert` (a trained
+   agent on the same base, for a residual student: its own I/O is a follower of the envs,
+   :attr:`agents.vec.QuadSB3VecEnv.followers`, so it sees its own observation of the same flight).
+2. :func:`clone` -- the policy's mean action regressed onto the labels (mean squared error in the
+   policy's action space, Adam), on the observations normalised by the statistics the rollouts
+   left; :func:`dagger` runs the rounds.
 3. :class:`CriticWarmup` -- the first PPO rollouts train the critic only (the actor's parameters
    frozen): an untrained critic's advantages would otherwise pull the cloned actor off its start.
 
-Only a direct agent is cloned (a residual agent starts at its base already); the expert's env
-arguments build the agent's envs (:meth:`agents.config.TrainConfig.flight_env_kwargs`), so the
-expert flies the env its estimator models.
+The expert's env arguments build the agent's envs (:meth:`agents.config.TrainConfig.flight_env_kwargs`),
+so a design flies the env its estimator models.
 """
 
 from __future__ import annotations
@@ -36,65 +39,125 @@ from agents.wrappers import base_design
 
 @dataclass(frozen=True)
 class Demonstrations:
-    """What the expert's rollouts leave: raw agent observations (N, obs_dim) and the expert's
-    actions in the policy's action space (N, 3)."""
+    """Raw agent observations (N, obs_dim) and the expert's actions in the policy's action space (N, 3)."""
 
     obs: np.ndarray
     actions: np.ndarray
 
 
-def rollouts(venv: Any, expert: str, steps: int, learner: Any = None) -> Demonstrations:
-    """``steps`` steps in every env of ``venv`` (a VecNormalize over a direct agent's training
-    VecEnv, in training mode: its statistics follow the flown trajectories), labelled by
-    ``expert``: flown by the expert (``learner`` None) or by ``learner``'s deterministic action
-    (an SB3 model; DAgger's rounds), the expert's estimator told the v the plant got (through
-    the expert's guards, which it assumes its own input passed).
+def _vec(venv: Any) -> Any:
+    """The :class:`agents.vec.QuadSB3VecEnv` under a VecNormalize."""
+    return venv.venv if hasattr(venv, "venv") else venv
+
+
+class DesignExpert:
+    """A hand design labelling a direct agent's steps: its v / v_max, clipped to [-1, 1].
 
     Raises:
-        ValueError: ``expert`` is not a design a policy can clone (not a residual base), or its
-            estimator assumes another action Box than the env's.
+        ValueError: the agent is not a direct one, ``expert`` is not a design with its own estimator
+            (a residual base), or its estimator assumes another action Box than the env's.
     """
-    base = venv.venv if hasattr(venv, "venv") else venv
-    io = base.io
-    if io.mode != "direct":
-        raise ValueError("behaviour cloning starts a direct agent (a residual agent starts at its base)")
-    design = base_design(expert, io.ctrl_dt, io.vz_bandwidth)
-    if design is None:
-        raise ValueError("the expert is a design of baselines.CONTROLLERS, not the paper's law without its estimator")
-    high = io.action_high.astype(np.float64)
-    if not np.array_equal(design.input_box(), high[:3]):
-        raise ValueError(f"expert {expert!r} models the action Box {tuple(design.input_box())}, the env has "
-                         f"{tuple(high)}: build the envs with its env arguments")  # fmt: skip
-    env_dim = int(base.venv.single_observation_space.shape[0])
-    normalized = venv.reset()
-    raw = venv.get_original_obs()
-    design.reset()
-    design.observe(raw[:, :env_dim].astype(np.float64))
-    obs, actions = [], []
-    for _ in range(int(steps)):
-        env_obs = raw[:, :env_dim].astype(np.float64)
-        label = np.clip(design.finish(design.command(env_obs), env_obs) / high, -1.0, 1.0).astype(np.float32)
-        obs.append(raw.copy())
-        actions.append(label)
-        a = label if learner is None else learner.predict(normalized, deterministic=True)[0]
-        normalized, _, dones, _ = venv.step(a)
-        if learner is not None:  # the estimator follows the v the plant got, not its own
-            design.finish(io.last_v.astype(np.float64), env_obs)
-        raw = venv.get_original_obs()
-        env_obs = raw[:, :env_dim].astype(np.float64)
-        design.observe(env_obs)
+
+    def __init__(self, expert: str, venv: Any) -> None:
+        io = _vec(venv).io
+        if io.mode != "direct":
+            raise ValueError("a design is cloned into a direct agent (a residual agent starts at its base)")
+        self.design = base_design(expert, io.ctrl_dt, io.vz_bandwidth)
+        if self.design is None:
+            raise ValueError("the expert is a design of baselines.CONTROLLERS, not the paper's law without "
+                             "its estimator")  # fmt: skip
+        self.high = io.action_high.astype(np.float64)
+        if not np.array_equal(self.design.input_box(), self.high[:3]):
+            raise ValueError(f"expert {expert!r} models the action Box {tuple(self.design.input_box())}, the env "
+                             f"has {tuple(self.high)}: build the envs with its env arguments")  # fmt: skip
+        self.io, self.env_dim = io, int(_vec(venv).venv.single_observation_space.shape[0])
+
+    def start(self, raw: np.ndarray) -> None:
+        self.design.reset()
+        self.design.observe(raw[:, : self.env_dim].astype(np.float64))
+
+    def label(self, raw: np.ndarray) -> np.ndarray:
+        obs = raw[:, : self.env_dim].astype(np.float64)
+        return np.clip(self.design.finish(self.design.command(obs), obs) / self.high, -1.0, 1.0)
+
+    def after(self, before: np.ndarray, raw: np.ndarray, dones: np.ndarray, flown: bool) -> None:
+        """The step is done: ``before`` the observations it started from, ``raw`` the next ones
+        (new episodes in the rows ``dones``); ``flown``: the learner flew it."""
+        if flown:  # the estimator follows the v the plant got, not its own
+            self.design.finish(self.io.last_v.astype(np.float64), before[:, : self.env_dim].astype(np.float64))
+        obs = raw[:, : self.env_dim].astype(np.float64)
+        self.design.observe(obs)
         done = np.flatnonzero(dones)
         if len(done):  # the autoreset rows hold their new episodes' first observations
-            design.restart(done, env_obs[done])
+            self.design.restart(done, obs[done])
+
+    def stop(self) -> None:
+        pass
+
+
+class AgentExpert:
+    """A trained agent (an :class:`agents.policy.AgentPolicy` on the learner's base and residual
+    scale) labelling a residual learner's steps with its deterministic action; its I/O follows the
+    envs (:attr:`agents.vec.QuadSB3VecEnv.followers`) while it labels."""
+
+    def __init__(self, agent: Any, venv: Any) -> None:
+        self.agent, self.vec = agent, _vec(venv)
+        io = self.vec.io
+        if agent.io.mode != io.mode or agent.io.base != io.base or not np.array_equal(agent.io.scale, io.scale):
+            raise ValueError(f"a teacher is an agent of the learner's mode, base and residual scale; got a "
+                             f"{agent.io.mode} agent on {agent.io.base!r} for a {io.mode} learner on "
+                             f"{io.base!r}")  # fmt: skip
+        if self.vec.followers:
+            raise ValueError("these envs already have a follower")
+
+    def start(self, raw: np.ndarray) -> None:
+        pass
+
+    def label(self, raw: np.ndarray) -> np.ndarray:
+        obs = self.vec.follower_obs[0]
+        return self.agent.model.predict(self.agent._normalize(obs), deterministic=True)[0]
+
+    def after(self, before: np.ndarray, raw: np.ndarray, dones: np.ndarray, flown: bool) -> None:
+        pass
+
+    def attach(self) -> None:
+        self.vec.followers = [self.agent.io]
+
+    def stop(self) -> None:
+        self.vec.followers, self.vec.follower_obs = [], []
+
+
+def rollouts(venv: Any, expert: DesignExpert | AgentExpert, steps: int, learner: Any = None) -> Demonstrations:
+    """``steps`` steps in every env of ``venv`` (a VecNormalize over the learner's training VecEnv,
+    in training mode: its statistics follow the flown trajectories), labelled by ``expert``: flown
+    by the expert (``learner`` None) or by ``learner``'s deterministic action (an SB3 model;
+    DAgger's rounds)."""
+    if isinstance(expert, AgentExpert):
+        expert.attach()
+    try:
+        normalized = venv.reset()
+        raw = venv.get_original_obs()
+        expert.start(raw)
+        obs, actions = [], []
+        for _ in range(int(steps)):
+            label = np.asarray(expert.label(raw), dtype=np.float32)
+            obs.append(raw.copy())
+            actions.append(label)
+            a = label if learner is None else learner.predict(normalized, deterministic=True)[0]
+            normalized, _, dones, _ = venv.step(a)
+            before, raw = raw, venv.get_original_obs()
+            expert.after(before, raw, dones, learner is not None)
+    finally:
+        expert.stop()
     return Demonstrations(np.concatenate(obs), np.concatenate(actions))
 
 
-def dagger(model: Any, venv: Any, expert: str, steps: int, rounds: int, epochs: int, learning_rate: float,
-           seed: int = 0) -> list[dict[str, float]]:  # fmt: skip
-    """Behaviour cloning, then ``rounds`` rounds of DAgger (Ross et al. 2011): the expert flies
-    ``steps`` steps per env and ``model`` is regressed onto its actions; each round ``model``
-    flies ``steps`` more, the expert labels them, and ``model`` is regressed onto everything so
-    far. Returns per round the env steps so far and the last epoch's mean squared error."""
+def dagger(model: Any, venv: Any, expert: DesignExpert | AgentExpert, steps: int, rounds: int, epochs: int,
+           learning_rate: float, seed: int = 0) -> list[dict[str, float]]:  # fmt: skip
+    """Behaviour cloning, then ``rounds`` rounds of DAgger: the expert flies ``steps`` steps per env
+    and ``model`` is regressed onto its actions; each round ``model`` flies ``steps`` more, the
+    expert labels them, and ``model`` is regressed onto everything so far. Returns per round the
+    env steps so far and the last epoch's mean squared error."""
     demos, out = None, []
     for r in range(int(rounds) + 1):
         new = rollouts(venv, expert, steps, None if r == 0 else model)

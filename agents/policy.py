@@ -45,6 +45,16 @@ class AgentPolicy:
         self._fresh = True
         #: A recurrent actor's LSTM state (None: zero, an episode's start).
         self.recurrent, self._state = spec.recurrent, None
+        #: A privileged actor (a teacher) reads its env's truth: it flies one env it is bound to
+        #: (:meth:`bind`, which the evaluation calls), and never a batch.
+        self.privileged = self.io.privileged_actor
+        self.batched = not self.privileged
+        self._env: Any = None
+
+    def bind(self, env: Any) -> None:
+        """The env a privileged actor flies (its plant parameters and noise-free observations);
+        nothing for any other agent."""
+        self._env = env.unwrapped if self.privileged else None
 
     def env_kwargs(self) -> dict:
         return dict(self._env_kwargs)
@@ -66,7 +76,15 @@ class AgentPolicy:
         single = obs.ndim == 1
         batch = obs[None] if single else obs
         fresh, self._fresh = self._fresh, False
-        aug = self.io.reset(batch) if fresh else self.io.observe(batch)
+        truth = None
+        if self.privileged:
+            if self._env is None or len(batch) != 1:
+                raise ValueError("a privileged actor flies one env it reads the truth of: call bind(env) with it "
+                                 "(quad_env.bench.evaluate does) and give one observation at a time")  # fmt: skip
+            truth = self._env.true_observation()[None]
+        aug = self.io.reset(batch, true_obs=truth) if fresh else self.io.observe(batch, truth)
+        if fresh and self.privileged:
+            aug = self.io.set_privileged(aug, self._env.fx.privileged())
         if self.recurrent:  # its memory from the episode's start (an SB3 model's predict carries it)
             starts = np.full(len(batch), fresh)
             a, self._state = self.model.predict(self._normalize(aug), state=self._state, episode_start=starts,

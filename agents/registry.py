@@ -100,8 +100,9 @@ class Actor:
     def raw_columns(self, meta: Mapping[str, Any]) -> tuple[int, int] | None:
         """Columns ``[start, stop)`` of the agent observation the normalisation only scales, or
         None (``"everything"``: SB3's normalisation of every column)."""
-        if self.reads == "estimates":
-            return tuple(meta["estimate_columns"])
+        if self.reads == "estimates":  # a privileged actor's block follows its estimates
+            start, stop = meta["estimate_columns"]
+            return (start, int(meta["obs_dim"])) if meta.get("privileged_actor") else (start, stop)
         if self.reads == "observation":
             return (0, int(meta["obs_dim"]) - n_privileged(meta))
         return None
@@ -272,10 +273,11 @@ def actor_of(meta: Mapping[str, Any]) -> Actor:
 
 
 def n_privileged(meta: Mapping[str, Any]) -> int:
-    """Trailing observation columns only the critic reads (the privileged block, if any)."""
+    """Trailing observation columns only the critic reads (the privileged block, if any; none for a
+    privileged actor, which reads its block)."""
     from quad_env.plant import PRIVILEGED
 
-    return len(PRIVILEGED) if meta.get("privileged") else 0
+    return len(PRIVILEGED) if meta.get("privileged") and not meta.get("privileged_actor") else 0
 
 
 def xyz_blocks(meta: Mapping[str, Any]) -> tuple[int, ...]:

@@ -94,14 +94,34 @@ def new_model(config: TrainConfig, venv: Any, meta: dict, tensorboard_log: str |
 
 def bootstrap(config: TrainConfig, model: Any, venv: Any) -> dict[str, Any]:
     """Clone ``config.imitation.expert`` into ``model`` on the training envs (behaviour cloning
-    and DAgger rounds: :func:`agents.imitation.dagger`); returns what it did (the run's
-    ``imitation.yaml``: env steps and mean squared error per round, wall time)."""
-    from agents.imitation import dagger
+    and DAgger rounds: :func:`agents.imitation.dagger`): a design, or an agent kind, which is
+    trained first (the teacher, same seed and runs folder). Returns what it did (the run's
+    ``imitation.yaml``: the teacher's run, env steps and mean squared error per round, wall time)."""
+    from agents.imitation import AgentExpert, DesignExpert, dagger
 
-    i = config.imitation
+    i, out = config.imitation, {"expert": config.imitation.expert}
     t0 = time.perf_counter()
-    rounds = dagger(model, venv, i.expert, i.steps, i.rounds, i.epochs, i.learning_rate, seed=config.run.seed)
-    return {"expert": i.expert, "rounds": rounds, "wall_s": round(time.perf_counter() - t0, 2)}
+    if config.imitation_teacher:
+        from agents.policy import load_policy
+
+        r = config.run
+        sets = {
+            "seed": r.seed,
+            "runs_dir": r.runs_dir,
+            "eval_freq": r.eval_freq,
+            "eval_episodes": r.eval_episodes,
+            "eval_scenarios": r.eval_scenarios,
+            "checkpoint_freq": 0,
+            "progress_bar": r.progress_bar,
+        }
+        teacher = TrainConfig.of(i.expert, {f"run.{k}": v for k, v in sets.items()})
+        teacher_dir = train(teacher)
+        expert: Any = AgentExpert(load_policy(teacher_dir / "final_model.zip"), venv)
+        out.update(teacher=str(teacher_dir), teacher_wall_s=round(time.perf_counter() - t0, 2))
+    else:
+        expert = DesignExpert(i.expert, venv)
+    rounds = dagger(model, venv, expert, i.steps, i.rounds, i.epochs, i.learning_rate, seed=config.run.seed)
+    return {**out, "rounds": rounds, "wall_s": round(time.perf_counter() - t0, 2)}
 
 
 def train(config: TrainConfig, resume: str | Path | None = None, command: list[str] | None = None) -> Path:

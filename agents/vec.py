@@ -7,6 +7,12 @@ SB3's ``Monitor``, a finished episode's last observation is ``info["terminal_obs
 and the training callbacks expect. The per-env info dicts carry only those keys; the whole step's
 info arrays (the keys of :data:`quad_env.info.INFO_KEYS`) are :attr:`QuadSB3VecEnv.batch_info`,
 which :mod:`agents.train`'s logger reads as arrays.
+
+:attr:`QuadSB3VecEnv.followers` are further agent I/Os stepped in lockstep with the agent's: the
+same raw observations, the same actions, the same resets (a teacher's view of the envs a student
+flies, :mod:`agents.imitation`); :attr:`QuadSB3VecEnv.follower_obs` holds their last
+observations. A privileged actor's I/O (the agent's or a follower's) is given the observations
+without noise.
 """
 
 from __future__ import annotations
@@ -40,6 +46,10 @@ class QuadSB3VecEnv(VecEnv):
         self._t0 = time.time()
         #: The last step's info arrays (one row per env, before autoreset).
         self.batch_info: dict[str, np.ndarray] = {}
+        #: Agent I/Os stepped beside the agent's (same observations, actions and resets).
+        self.followers: list[AgentIO] = []
+        #: Their last agent observations, one array per follower.
+        self.follower_obs: list[np.ndarray] = []
 
     def reset(self) -> np.ndarray:
         seeds = list(self._seeds) if any(s is not None for s in self._seeds) else None
@@ -47,13 +57,38 @@ class QuadSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._ret[:] = 0.0
         self._len[:] = 0
-        out = self.io.reset(obs)
-        return self.io.set_privileged(out, self.venv.privileged()) if self.io.privileged else out
+        self.follower_obs = [self._start(f, obs) for f in self.followers]
+        return self._start(self.io, obs)
+
+    def _start(self, io: AgentIO, obs: np.ndarray) -> np.ndarray:
+        out = io.reset(obs, true_obs=self.venv.true_obs if io.privileged_actor else None)
+        return io.set_privileged(out, self.venv.privileged()) if io.privileged else out
+
+    def _advance(self, io: AgentIO, obs: np.ndarray, info: dict, done: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``io``'s observations after the env step and the finished episodes' last ones: a
+        finished episode's last step folds into its state, then its new episode starts."""
+        truth = self.venv.true_obs if io.privileged_actor else None
+        if not len(done):
+            return io.observe(obs, truth), obs[:0]
+        last = obs.copy()
+        last[done] = np.stack(info["final_obs"][done])
+        if truth is not None:
+            truth = truth.copy()
+            truth[done] = self.venv.final_true_obs[done]
+        out = io.observe(last, truth)
+        fresh = io.reset(obs[done], rows=done, true_obs=None if truth is None else self.venv.true_obs[done])
+        if io.privileged:  # the new episodes' plants (the finished ones' stay in their last obs)
+            fresh = io.set_privileged(fresh, self.venv.privileged(done), rows=done)
+        terminal = out[done].copy()
+        out[done] = fresh
+        return out, terminal
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=np.float32)
 
     def step_wait(self):
+        for f in self.followers:
+            f.action(self._actions)
         obs, rewards, terminated, truncated, info = self.venv.step(self.io.action(self._actions))
         if self.terms:
             for value in self.terms.terms(self._actions, info["tilt"]).values():
@@ -64,25 +99,18 @@ class QuadSB3VecEnv(VecEnv):
         self._len += 1
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = np.flatnonzero(dones)
+        self.follower_obs = [self._advance(f, obs, info, done)[0] for f in self.followers]
+        out, terminal = self._advance(self.io, obs, info, done)
         if len(done):
-            last = obs.copy()
-            last[done] = np.stack(info["final_obs"][done])
-            out = self.io.observe(last)  # the finished episodes' last step folds into their state
             now = time.time() - self._t0
-            for i in done:
+            for k, i in enumerate(done):
                 infos[i] = {
-                    "terminal_observation": out[i].copy(),
+                    "terminal_observation": terminal[k],
                     "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
                     "episode": {"r": float(self._ret[i]), "l": int(self._len[i]), "t": now},
                     "termination_reason": info["termination_reason"][i],
                 }
             self._ret[done], self._len[done] = 0.0, 0
-            fresh = self.io.reset(obs[done], rows=done)
-            if self.io.privileged:  # the new episodes' plants (the finished ones' stay in their last obs)
-                fresh = self.io.set_privileged(fresh, self.venv.privileged(done), rows=done)
-            out[done] = fresh
-        else:
-            out = self.io.observe(obs)
         return out, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:

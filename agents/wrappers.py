@@ -45,6 +45,12 @@ trained.
   (:data:`quad_env.plant.PRIVILEGED`) for the critic of an asymmetric actor-critic: the
   training envs fill them (:meth:`AgentIO.set_privileged`); no actor reads them, and where nobody
   fills them (evaluation) they are zero.
+* ``privileged_actor=True`` (a privileged teacher): the block is what its actor reads too -- the
+  plant parameters minus the nominal plant's (:data:`quad_env.plant.PRIVILEGED_NOMINAL`, so zero
+  there) and the true disturbance of the last step: the disturbance observer's measurement d_raw
+  (m/s^2) on the observations without their noise (:meth:`quad_env.env.QuadEnv.true_observation`),
+  which :meth:`reset` and :meth:`observe` then take as ``true_obs``. Every env that flies such an
+  agent fills them (training, :class:`agents.policy.AgentPolicy` bound to its env).
 
 Observation layout: env observation, then the integral (3, if on), then the estimates (3 k, or
 3 (k - 1) as differences),
@@ -64,7 +70,7 @@ from baselines import CONTROLLERS, LinearErrorController
 from baselines.base import ResidualBase
 from baselines.guard import GUARD_TILT, SETPOINT_LIMITS, guard_tilt
 from baselines.observer import DisturbanceObserver
-from quad_env.plant import PRIVILEGED
+from quad_env.plant import PRIVILEGED, PRIVILEGED_NOMINAL
 from quad_env.tasks import OBS
 
 #: The base of the paper's law (the other bases are the :class:`~baselines.base.ResidualBase` designs of
@@ -120,6 +126,7 @@ class AgentIO:
         history: int = 0,
         privileged: bool = False,
         guard: bool = False,
+        privileged_actor: bool = False,
         base: str = LAW,
         estimate_differences: bool = False,
         base_kwargs: dict | None = None,
@@ -170,9 +177,18 @@ class AgentIO:
             raise ValueError("history needs the disturbance observer (observer_taus)")
         self.history = int(history)
         self._slow_hist_cols = np.tile(slow, self.history)
-        self.privileged = bool(privileged)
-        self.n_privileged = len(PRIVILEGED) if self.privileged else 0
-        self._priv = np.zeros((1, self.n_privileged))
+        self.privileged_actor = bool(privileged_actor)
+        if self.privileged_actor and (self.observer is None or self.history):
+            raise ValueError("a privileged actor reads the estimates then the privileged block: it needs the "
+                             "observer (observer_taus) and no history")  # fmt: skip
+        self.privileged = bool(privileged) or self.privileged_actor
+        self.n_privileged = (len(PRIVILEGED) + 3 * self.privileged_actor) if self.privileged else 0
+        self._priv = np.zeros((1, len(PRIVILEGED) if self.privileged else 0))
+        self.true_observer = None  # a privileged actor's observer on the observations without noise
+        if self.privileged_actor:
+            self.true_observer = DisturbanceObserver(
+                ctrl_dt, vz_bandwidth, self.observer_taus[:1], v_max=self.action_high[:3]
+            )
         self._i = np.zeros((1, 3))
         self._raw: np.ndarray | None = None
         self._hist_d = np.zeros((1, 3 * self.history))
@@ -187,7 +203,8 @@ class AgentIO:
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),
                    privileged=meta.get("privileged", False), guard=meta.get("guard", False),
                    base=meta.get("base", LAW), estimate_differences=meta.get("estimate_differences", False),
-                   base_kwargs=meta.get("base_kwargs"))  # fmt: skip
+                   base_kwargs=meta.get("base_kwargs"),
+                   privileged_actor=meta.get("privileged_actor", False))  # fmt: skip
 
     def meta(self) -> dict:
         """What :meth:`from_meta` needs (plain YAML types)."""
@@ -201,6 +218,7 @@ class AgentIO:
             "vz_bandwidth": self.vz_bandwidth,
             "history": self.history,
             "privileged": self.privileged,
+            "privileged_actor": self.privileged_actor,
             "guard": self.guard,
             "base": self.base,
             "estimate_differences": self.estimate_differences,
@@ -223,12 +241,14 @@ class AgentIO:
         the state (the next observations carry it) and in ``out``, the observations just returned
         for those rows by :meth:`reset`; returns ``out``."""
         if self.privileged:
-            values = np.asarray(values, dtype=float).reshape(-1, self.n_privileged)
+            values = np.asarray(values, dtype=float).reshape(-1, len(PRIVILEGED))
+            if self.privileged_actor:
+                values = values - np.asarray(PRIVILEGED_NOMINAL)
             if rows is None:
                 self._priv[:] = values
             else:
                 self._priv[rows] = values
-            out[:, -self.n_privileged :] = values
+            out[:, -self.n_privileged : out.shape[1] - self.n_privileged + len(PRIVILEGED)] = values
         return out
 
     def observer_slice(self, env_dim: int) -> tuple[int, int]:
@@ -237,13 +257,15 @@ class AgentIO:
         start = env_dim + (3 if self.integral else 0)
         return start, start + (self.n_estimates + 3 * self.history if self.observer else 0)
 
-    def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    def reset(self, raw_obs: np.ndarray, rows: np.ndarray | None = None,
+              true_obs: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Start episodes: every row of the batch ``raw_obs`` (n, env_dim), or only the batch rows
-        ``rows`` (``raw_obs`` then holds those rows' new observations). Returns their agent
-        observations."""
+        ``rows`` (``raw_obs`` then holds those rows' new observations; ``true_obs`` the same rows
+        without noise, for a privileged actor). Returns their agent observations."""
         raw_obs = np.atleast_2d(raw_obs)
+        self._truth(raw_obs, true_obs, rows, start=True)
         if rows is None:
-            self._priv = np.zeros((len(raw_obs), self.n_privileged))
+            self._priv = np.zeros((len(raw_obs), self._priv.shape[1]))
             self._i = np.zeros((len(raw_obs), 3))
             self._hist_d = np.zeros((len(raw_obs), 3 * self.history))
             self._hist_v = np.zeros((len(raw_obs), 3 * self.history))
@@ -266,12 +288,29 @@ class AgentIO:
             self.design.restart(rows, raw_obs)
         self._raw[rows] = raw_obs
         return self._augment(raw_obs, self._i[rows], self.observer.d_hat[rows] if self.observer else None,
-                             self._hist_d[rows], self._hist_v[rows], self._priv[rows])  # fmt: skip
+                             self._hist_d[rows], self._hist_v[rows], self._priv[rows], rows)  # fmt: skip
 
-    def observe(self, raw_obs: np.ndarray) -> np.ndarray:
+    def _truth(self, raw_obs: np.ndarray, true_obs: np.ndarray | None, rows: np.ndarray | None, start: bool) -> None:
+        """Fold the observations without noise into the true disturbance (a privileged actor's)."""
+        if self.true_observer is None:
+            return
+        if true_obs is None:
+            raise ValueError("a privileged actor reads the truth: give true_obs (the env's observation without noise)")
+        true_obs = np.atleast_2d(np.asarray(true_obs, dtype=np.float64))
+        if start and rows is None:
+            self.true_observer.reset()
+            self.true_observer.update(true_obs)
+        elif start:
+            self.true_observer.restart(rows, true_obs)
+        else:
+            self.true_observer.update(true_obs)
+
+    def observe(self, raw_obs: np.ndarray, true_obs: np.ndarray | None = None) -> np.ndarray:
         """Agent observations (n, obs_dim) from the env's (n, env_dim) after an agent step;
-        integrates e_p over the step and folds the step into the disturbance estimate."""
+        integrates e_p over the step and folds the step into the disturbance estimate
+        (``true_obs``: the same without noise, for a privileged actor)."""
         raw_obs = np.atleast_2d(raw_obs)
+        self._truth(raw_obs, true_obs, None, start=False)
         self._raw = raw_obs
         if self.integral:
             self._i = np.clip(self._i + raw_obs[:, OBS.e_p] * self.ctrl_dt, -self.i_max, self.i_max)
@@ -283,7 +322,10 @@ class AgentIO:
         return self._augment(raw_obs, self._i, d_hat, self._hist_d, self._hist_v, self._priv)
 
     def _augment(self, raw: np.ndarray, integral: np.ndarray, d_hat: np.ndarray | None, hist_d: np.ndarray,
-                 hist_v: np.ndarray, priv: np.ndarray) -> np.ndarray:  # fmt: skip
+                 hist_v: np.ndarray, priv: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        true_d = None
+        if self.true_observer is not None:
+            true_d = self.true_observer.d_raw if rows is None else self.true_observer.d_raw[rows]
         parts = [raw]
         if self.integral:
             parts.append(integral)
@@ -295,6 +337,8 @@ class AgentIO:
             parts += [hist_d, hist_v]
         if self.privileged:
             parts.append(priv)
+        if self.privileged_actor:  # the true disturbance of the last step
+            parts.append(true_d)
         return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
 
     def _estimates(self, d_hat: np.ndarray) -> np.ndarray:
@@ -319,6 +363,8 @@ class AgentIO:
             guard_tilt(v, self._raw, GUARD_TILT)
         if self.observer is not None:
             self.observer.applied(v)
+        if self.true_observer is not None:
+            self.true_observer.applied(v)
         if self.history:
             applied = np.clip(v[:, :3], -self.action_high[:3], self.action_high[:3]) / self.action_high[:3]
             self._hist_v = np.concatenate([applied, self._hist_v[:, :-3]], axis=1)
@@ -379,9 +425,12 @@ class AgentEnv(gym.Wrapper):
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, env.action_space.shape, dtype=np.float32)
 
+    def _truth(self) -> np.ndarray | None:
+        return self.env.unwrapped.true_observation()[None] if self.io.privileged_actor else None
+
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        out = self.io.reset(obs[None])
+        out = self.io.reset(obs[None], true_obs=self._truth())
         if self.io.privileged:
             out = self.io.set_privileged(out, self.env.unwrapped.fx.privileged())
         return out[0], info
@@ -392,4 +441,4 @@ class AgentEnv(gym.Wrapper):
             for name, value in self.terms.terms(np.asarray(action)[None], np.array([info["tilt"]])).items():
                 info[f"reward_{name}"] = float(value[0])
                 reward = reward + info[f"reward_{name}"]
-        return self.io.observe(obs[None])[0], reward, terminated, truncated, info
+        return self.io.observe(obs[None], self._truth())[0], reward, terminated, truncated, info

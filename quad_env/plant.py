@@ -55,6 +55,8 @@ class Effects:
 #: Names of :meth:`Effects.privileged`'s entries.
 PRIVILEGED = ("mass_scale", "inertia_scale", "thrust_scale", "lag_rise", "lag_fall", "wind_x", "wind_y",
               "wind_sinusoidal", "wind_dryden", "quadratic_drag", "noise", "action_delay")  # fmt: skip
+#: :meth:`Effects.privileged` of the nominal plant (a privileged actor reads the difference: zero there).
+PRIVILEGED_NOMINAL = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 #: Dryden gusts (MIL-F-8785C, low altitude, h = 1.5 m) per (u, v, w) axis of the mean-wind frame:

@@ -146,6 +146,11 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         # Envs whose batch rows are newer than their own MjData (brought up to date on demand).
         self._stale = np.zeros(n, dtype=bool)
         self._noisy = np.zeros(n, dtype=bool)  # the episode has observation noise
+        #: The last observations without the scenario's noise (privileged, as
+        #: :meth:`QuadEnv.true_observation`: for a teacher that declares it reads the truth), and a
+        #: finished episode's last one (``final_true_obs``, the rows of ``info["final_obs"]``).
+        self.true_obs = np.zeros((n, obs_dim), dtype=np.float32)
+        self.final_true_obs = np.zeros((n, obs_dim), dtype=np.float32)
         self._steps = np.zeros(n, dtype=np.int64)
         self._pending = np.zeros(n, dtype=bool)  # NEXT_STEP: ended last step, reset by this one
         self._threads = max(1, min(int(threads or os.cpu_count() or 1), self.num_envs))
@@ -246,6 +251,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         self._r.line[i, 0] = e.layer.neutral_action()
         self._noisy[i] = fx.noise_std is not None
         self._read_state(i)
+        self.true_obs[i] = e.true_observation()
         return o
 
     def privileged(self, rows: np.ndarray | None = None) -> np.ndarray:
@@ -273,12 +279,14 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         r.ending[:] = 0
         if len(fast):
             self._step_fast(fast, a, obs, rewards)
+            self.true_obs[fast] = obs[fast]
             for i in fast[self._noisy[fast]]:
                 obs[i] = self._envs[i].apply_noise(obs[i])  # QuadEnv's noise, from the env's generator
         info = self._batch_info()
         terminated = r.ending != 0
         for i in slow:
             obs[i], rewards[i], terminated[i], _, inf = self._envs[i].step(a[i].astype(np.float32))
+            self.true_obs[i] = self._envs[i].true_observation()
             for key in INFO_KEYS:
                 value = inf[key]
                 info[key][i] = np.nan if value is None and key == "virtual_input" else value
@@ -292,6 +300,7 @@ class QuadVectorEnv(gym.vector.VectorEnv):
             final_info = np.empty(n, dtype=object)
             for i in np.flatnonzero(done):
                 final_obs[i] = obs[i].copy()
+                self.final_true_obs[i] = self.true_obs[i]
                 final_info[i] = {key: info[key][i] for key in INFO_KEYS}
                 obs[i] = self._reset_one(i, None)
             info["final_obs"], info["_final_obs"] = final_obs, done.copy()

@@ -12,7 +12,7 @@ from conftest import run
 
 import quad_env  # noqa: F401
 from agents.config import TrainConfig
-from agents.imitation import CriticWarmup, actor_parameters, clone, dagger, rollouts
+from agents.imitation import CriticWarmup, DesignExpert, actor_parameters, clone, dagger, rollouts
 from agents.policy import AgentPolicy, load_policy
 from agents.runs import make_io, make_vec_env
 from agents.train import new_model
@@ -43,7 +43,7 @@ def test_the_config_clones_a_design_into_a_direct_agent_only():
                           ({"imitation.stepz": 3}, "unknown keys")):  # fmt: skip
         with pytest.raises((ValueError, TypeError), match=message):
             TrainConfig.of(KIND, sets)
-    with pytest.raises(ValueError, match="residual agent starts at its base"):
+    with pytest.raises(ValueError, match="residual agent starts at its base already"):
         TrainConfig.from_dict({"kind": "residual", "imitation": TrainConfig.of(KIND).to_dict()["imitation"]})
 
 
@@ -51,7 +51,7 @@ def test_the_expert_flies_the_agent_envs_as_it_flies_alone(tmp_path):
     """Through the agent's direct action map the expert's labels are its own actions on the
     observations it met: a fresh design fed the recorded observations commands the same v."""
     cfg, model, venv, meta = _model(tmp_path, scenario="hard")
-    demos = rollouts(venv, "kalman", 60)
+    demos = rollouts(venv, DesignExpert("kalman", venv), 60)
     expert = make_controller("kalman")
     env_dim, high = meta["env_dim"], np.asarray(meta["action_high"])
     obs = demos.obs.reshape(60, 4, -1)[:, :, :env_dim].astype(np.float64)
@@ -66,7 +66,7 @@ def test_the_clone_of_the_nominal_flight_is_exact(tmp_path):
     the linear actor represents: the regression's error vanishes and the clone flies as the
     design (measured 0.007 against 0.006 cm)."""
     cfg, model, venv, meta = _model(tmp_path, n_envs=16, **{"actor.history": 0})
-    demos = rollouts(venv, "kalman", 150)
+    demos = rollouts(venv, DesignExpert("kalman", venv), 150)
     losses = clone(model, venv, demos, epochs=300, learning_rate=3e-3, batch_size=600)
     assert losses[-1] < 1e-6 * losses[0]
     agent = AgentPolicy(model, meta, venv.obs_rms, venv.clip_obs)
@@ -82,7 +82,7 @@ def test_dagger_labels_the_clones_own_flights(tmp_path):
     cfg, model, venv, meta = _model(tmp_path, scenario="hard")
     with torch.no_grad():
         model.policy.action_net.weight.zero_()
-    flown = rollouts(venv, "kalman", 40, learner=model)
+    flown = rollouts(venv, DesignExpert("kalman", venv), 40, learner=model)
     env_dim, high = meta["env_dim"], np.asarray(meta["action_high"])
     obs = flown.obs.reshape(40, 4, -1)[:, :, :env_dim].astype(np.float64)
     labels = flown.actions.reshape(40, 4, 3)
@@ -92,7 +92,7 @@ def test_dagger_labels_the_clones_own_flights(tmp_path):
         np.testing.assert_allclose(labels[t], np.clip(expert.act(obs[t]) / high, -1, 1), rtol=1e-6, atol=1e-7)
         expert.finish(np.zeros((4, 3)), obs[t])  # what the plant got
     assert np.abs(obs[-1, :, :3]).max() > 0.05  # the zero actor's flight left the reference
-    rounds = dagger(model, venv, "kalman", 20, 2, 2, 1e-3)
+    rounds = dagger(model, venv, DesignExpert("kalman", venv), 20, 2, 2, 1e-3)
     assert [r["env_steps"] for r in rounds] == [80, 160, 240]
 
 

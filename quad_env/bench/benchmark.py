@@ -25,6 +25,7 @@ from quad_env.bench.presets import (
     FAMILIES,
     HELD_OUT,
     PRESETS,
+    PRIVILEGED_KINDS,
     SENSOR_ROWS,
     TABLE_ROWS,
     Preset,
@@ -186,7 +187,8 @@ def verdict_section(p: Plan, records: Sequence[EpisodeRecord], hard_all: Sequenc
     bases = {kind: AGENTS[kind].settings["residual"]["base"] for kind in p.kinds
              if kind in AGENTS and AGENTS[kind].mode == "residual"}  # fmt: skip
     over = f" `hard` over its {p.crash_seeds} evaluation seeds (the table's first {p.episodes})." if hard_all else ""
-    md = ["## Verdict", "", rule() + over, "", *verdict(design_rows, agents, bases), ""]
+    real = {kind: rows for kind, rows in agents.items() if kind not in PRIVILEGED_KINDS}
+    md = ["## Verdict", "", rule() + over, "", *verdict(design_rows, real, bases), ""]
     for bound in BOUNDS:
         gap = gap_table(design_rows, agents, bound)
         if gap:

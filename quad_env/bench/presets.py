@@ -61,6 +61,9 @@ SCREEN_REFERENCES = ("pid_px4", "se3_rotorpy")
 PHYSICS_RATE = ("linear_error_in_loop",)
 #: The agent kinds (:data:`agents.registry.AGENTS`); an agent's rows are labelled ``ppo_<kind>``.
 KINDS = tuple(AGENTS)
+#: The kinds whose actor reads privileged information (a teacher, ``actor.privileged_actor``): in
+#: the tables and the gap to the bound, never in the verdict (no real controller could fly them).
+PRIVILEGED_KINDS = tuple(k for k in KINDS if AGENTS[k].settings["actor"].get("privileged_actor"))
 #: The main table's rows: the design families at their tuned settings, the bound, the agent kinds.
 TABLE_ROWS = (*FAMILIES, *BOUNDS, *(f"ppo_{k}" for k in KINDS))
 #: The README's rows: the paper's law, the tuned designs, the classic controllers, the agent kinds.
