@@ -194,7 +194,7 @@ class EntropySchedule(BaseCallback):
         return True
 
 
-def callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> list:
+def callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any, resumed: bool = False) -> list:
     """The callbacks of one training run."""
     from agents.train import LinearSchedule, schedule
 
@@ -204,7 +204,7 @@ def callbacks(config: TrainConfig, run_dir: Path, meta: dict, vecnorm: Any) -> l
     ent = schedule(config.ppo.get("ent_coef", 0.0))
     if isinstance(ent, LinearSchedule):
         cbs.append(EntropySchedule(ent.value))
-    if config.imitation is not None and config.imitation.critic_warmup:
+    if config.imitation is not None and config.imitation.critic_warmup and not resumed:  # a resumed run's actor trains
         from agents.imitation import CriticWarmup
 
         cbs.append(CriticWarmup(config.imitation.critic_warmup))

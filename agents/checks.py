@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from agents.registry import actor
+from agents.registry import ACTORS, actor
 
 if TYPE_CHECKING:
     from agents.config import ActorConfig, ResidualConfig, TrainConfig
@@ -130,9 +130,16 @@ def validate(c: TrainConfig) -> None:
     if width is not None and not (spec.recurrent and isinstance(width, int) and width >= 1):
         raise ValueError(f"ppo.policy_kwargs.lstm_hidden_size is a recurrent actor's LSTM width (an integer >= 1); "
                          f"got {width!r} for actor {a.name!r}")  # fmt: skip
-    if a.privileged_actor and (spec.reads != "estimates" or spec.recurrent or a.history or not a.observer_taus):
+    if a.privileged_actor and (not spec.reads_privileged or a.history or not a.observer_taus):
+        readers = [k for k, v in ACTORS.items() if v.reads_privileged]
         raise ValueError(f"actor.privileged_actor reads the estimates and then the privileged block: it needs an "
-                         f"actor on the estimates (not {a.name!r}), the observer and history 0")  # fmt: skip
+                         f"actor that reads it ({readers}, not {a.name!r}), the observer and history 0")  # fmt: skip
+    if a.privileged_actor:
+        from agents.wrappers import base_design
+
+        if c.residual is None or not hasattr(base_design(c.base), "d_hat"):
+            raise ValueError("actor.privileged_actor reads the error of its base's estimate: it needs a residual on a "
+                             "design that cancels an estimate d_hat (the Kalman designs)")  # fmt: skip
     if a.privileged_critic and spec.reads == "everything":
         raise ValueError(f"actor.privileged_critic needs an actor that does not read everything (not {a.name!r})")
     if any(t <= 0 for t in a.observer_taus):
@@ -150,16 +157,27 @@ def validate(c: TrainConfig) -> None:
 
 def validate_imitation(c: TrainConfig) -> None:
     i = c.imitation
+    if c.env.vec_env != "quad" or actor(c.actor.name).recurrent:
+        raise ValueError("imitation rolls out the batched env (env.vec_env: quad) and regresses a memoryless actor's "
+                         f"mean action; got vec_env {c.env.vec_env!r}, actor {c.actor.name!r}")  # fmt: skip
     if c.imitation_teacher:
+        from pathlib import Path
+
         from agents.config import TrainConfig
 
+        if Path(i.expert).stem == Path(c.kind).stem:
+            raise ValueError(f"kind {c.kind!r} cannot be its own teacher")
         teacher = TrainConfig.of(i.expert)
+        if actor(teacher.actor.name).recurrent:
+            raise ValueError(f"the teacher {i.expert!r} carries an LSTM state its labels would lose: a memoryless one")
         if c.residual is None or teacher.residual is None or (teacher.base, teacher.residual.scale) != (
                 c.base, c.residual.scale):  # fmt: skip
             raise ValueError(f"a teacher kind ({i.expert!r}) is distilled into a residual student on its base and "
                              "residual scale")  # fmt: skip
-        if c.actor.privileged_actor or teacher.imitation is not None:
-            raise ValueError("a student reads no privileged block, and its teacher is trained by PPO alone")
+        if c.actor.privileged_actor:
+            raise ValueError("a student reads no privileged block (actor.privileged_actor: false)")
+        if teacher.imitation is not None:
+            raise ValueError(f"the teacher {i.expert!r} is trained by PPO alone (it has an imitation section)")
     elif c.residual is not None:
         raise ValueError("imitation clones a design into a direct agent; a residual agent starts at its base already "
                          "(or learns from a teacher kind)")  # fmt: skip

@@ -96,8 +96,9 @@ class ActorConfig:
         privileged_critic: Append the episode's plant parameters (:data:`quad_env.plant.PRIVILEGED`)
             for the critic only (an asymmetric actor-critic); no actor reads them.
         privileged_actor: A privileged teacher: the actor reads, after its estimates, the plant
-            parameters (minus the nominal plant's) and the true disturbance of the last step
-            (:class:`agents.wrappers.AgentIO`); it flies only where its env gives it the truth.
+            parameters (minus the nominal plant's) and the true disturbance of the last step minus
+            its base's estimate (:class:`agents.wrappers.AgentIO`); it flies only where its env
+            gives it the truth.
     """
 
     name: str

@@ -4,8 +4,8 @@ its student.
 A direct agent starts from nothing: PPO needs millions of steps before its linear actor flies the
 figure-8 (docs/agents.md). Cloning a design first (Xing et al., "Bootstrapping reinforcement
 learning with imitation for vision-based agile flight", 2024) gives PPO a start that already
-flies. A teacher that reads what no real controller can (the plant's parameters, the true
-disturbance: ``actor.privileged_actor``) is distilled into a student that reads only what a real
+flies. A teacher that reads what no real controller can (the plant's parameters, the error of its
+base's disturbance estimate: ``actor.privileged_actor``) is distilled into a student that reads only what a real
 controller reads and its own history (Kumar et al., "RMA: Rapid Motor Adaptation", 2021). Both are
 DAgger (Ross et al. 2011) with an expert that labels:
 
@@ -46,8 +46,10 @@ class Demonstrations:
 
 
 def _vec(venv: Any) -> Any:
-    """The :class:`agents.vec.QuadSB3VecEnv` under a VecNormalize."""
-    return venv.venv if hasattr(venv, "venv") else venv
+    """The :class:`agents.vec.QuadSB3VecEnv` (under a VecNormalize, or itself)."""
+    from agents.vec import QuadSB3VecEnv
+
+    return venv if isinstance(venv, QuadSB3VecEnv) else venv.venv
 
 
 class DesignExpert:
@@ -102,11 +104,12 @@ class AgentExpert:
 
     def __init__(self, agent: Any, venv: Any) -> None:
         self.agent, self.vec = agent, _vec(venv)
-        io = self.vec.io
-        if agent.io.mode != io.mode or agent.io.base != io.base or not np.array_equal(agent.io.scale, io.scale):
-            raise ValueError(f"a teacher is an agent of the learner's mode, base and residual scale; got a "
-                             f"{agent.io.mode} agent on {agent.io.base!r} for a {io.mode} learner on "
-                             f"{io.base!r}")  # fmt: skip
+        mine, theirs = self.vec.io.meta(), agent.io.meta()
+        same = ("mode", "action_high", "ctrl_dt", "residual_scale", "vz_bandwidth", "guard", "base", "base_kwargs")
+        differ = [k for k in same if mine[k] != theirs[k]]
+        if differ:  # its own base must command the v the plant gets, step for step
+            raise ValueError(f"a teacher flies the learner's action map: it differs in {differ} "
+                             f"({[theirs[k] for k in differ]} against {[mine[k] for k in differ]})")  # fmt: skip
         if self.vec.followers:
             raise ValueError("these envs already have a follower")
 
@@ -127,44 +130,64 @@ class AgentExpert:
         self.vec.followers, self.vec.follower_obs = [], []
 
 
-def rollouts(venv: Any, expert: DesignExpert | AgentExpert, steps: int, learner: Any = None) -> Demonstrations:
-    """``steps`` steps in every env of ``venv`` (a VecNormalize over the learner's training VecEnv,
-    in training mode: its statistics follow the flown trajectories), labelled by ``expert``: flown
-    by the expert (``learner`` None) or by ``learner``'s deterministic action (an SB3 model;
-    DAgger's rounds)."""
-    if isinstance(expert, AgentExpert):
-        expert.attach()
-    try:
-        normalized = venv.reset()
-        raw = venv.get_original_obs()
-        expert.start(raw)
+class Flight:
+    """The training envs flown round after round, labelled by an expert: one reset at the start,
+    then each :meth:`fly` continues the episodes where the last one left them (so DAgger's rounds
+    cover whole episodes, autoresets included, not only their first seconds), the expert's
+    estimator and a teacher's follower I/O running throughout. A context manager."""
+
+    def __init__(self, venv: Any, expert: DesignExpert | AgentExpert) -> None:
+        self.venv, self.expert = venv, expert
+
+    def __enter__(self) -> Flight:
+        if isinstance(self.expert, AgentExpert):
+            self.expert.attach()
+        self._normalized = self.venv.reset()
+        self._raw = self.venv.get_original_obs()
+        self.expert.start(self._raw)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.expert.stop()
+
+    def fly(self, steps: int, learner: Any = None) -> Demonstrations:
+        """``steps`` more steps in every env, flown by the expert (``learner`` None) or by
+        ``learner``'s deterministic action (an SB3 model; DAgger's rounds)."""
         obs, actions = [], []
         for _ in range(int(steps)):
-            label = np.asarray(expert.label(raw), dtype=np.float32)
-            obs.append(raw.copy())
+            label = np.asarray(self.expert.label(self._raw), dtype=np.float32)
+            obs.append(self._raw.copy())
             actions.append(label)
-            a = label if learner is None else learner.predict(normalized, deterministic=True)[0]
-            normalized, _, dones, _ = venv.step(a)
-            before, raw = raw, venv.get_original_obs()
-            expert.after(before, raw, dones, learner is not None)
-    finally:
-        expert.stop()
-    return Demonstrations(np.concatenate(obs), np.concatenate(actions))
+            a = label if learner is None else learner.predict(self._normalized, deterministic=True)[0]
+            self._normalized, _, dones, _ = self.venv.step(a)
+            before, self._raw = self._raw, self.venv.get_original_obs()
+            self.expert.after(before, self._raw, dones, learner is not None)
+        return Demonstrations(np.concatenate(obs), np.concatenate(actions))
+
+
+def rollouts(venv: Any, expert: DesignExpert | AgentExpert, steps: int, learner: Any = None) -> Demonstrations:
+    """``steps`` steps in every env of ``venv`` (a VecNormalize over the learner's training VecEnv,
+    in training mode: its statistics follow the flown trajectories) from a reset, labelled by
+    ``expert``: one :class:`Flight`."""
+    with Flight(venv, expert) as flight:
+        return flight.fly(steps, learner)
 
 
 def dagger(model: Any, venv: Any, expert: DesignExpert | AgentExpert, steps: int, rounds: int, epochs: int,
            learning_rate: float, seed: int = 0) -> list[dict[str, float]]:  # fmt: skip
-    """Behaviour cloning, then ``rounds`` rounds of DAgger: the expert flies ``steps`` steps per env
-    and ``model`` is regressed onto its actions; each round ``model`` flies ``steps`` more, the
-    expert labels them, and ``model`` is regressed onto everything so far. Returns per round the
-    env steps so far and the last epoch's mean squared error."""
+    """Behaviour cloning, then ``rounds`` rounds of DAgger, in one :class:`Flight`: the expert flies
+    ``steps`` steps per env and ``model`` is regressed onto its actions; each round ``model`` flies
+    ``steps`` more (the episodes continued), the expert labels them, and ``model`` is regressed onto
+    everything so far. Returns per round the env steps so far and the last epoch's mean squared
+    error."""
     demos, out = None, []
-    for r in range(int(rounds) + 1):
-        new = rollouts(venv, expert, steps, None if r == 0 else model)
-        demos = new if demos is None else Demonstrations(np.concatenate([demos.obs, new.obs]),
-                                                         np.concatenate([demos.actions, new.actions]))  # fmt: skip
-        losses = clone(model, venv, demos, epochs, learning_rate, seed=seed + r)
-        out.append({"env_steps": len(demos.obs), "mse": losses[-1] if losses else float("nan")})
+    with Flight(venv, expert) as flight:
+        for r in range(int(rounds) + 1):
+            new = flight.fly(steps, None if r == 0 else model)
+            demos = new if demos is None else Demonstrations(np.concatenate([demos.obs, new.obs]),
+                                                             np.concatenate([demos.actions, new.actions]))  # fmt: skip
+            losses = clone(model, venv, demos, epochs, learning_rate, seed=seed + r)
+            out.append({"env_steps": len(demos.obs), "mse": losses[-1] if losses else float("nan")})
     return out
 
 

@@ -17,7 +17,7 @@ Two tables, looked up by name by :mod:`agents.config` (validation, defaults), :m
 Observation layout the column rules refer to (:class:`agents.wrappers.AgentIO`): the env
 observation, the position-error integral (3, if on), the observer's estimates (3 per time
 constant, 3 fewer as differences), the history (3 h raw measurements, 3 h applied inputs), the
-privileged block (critic only).
+privileged block (the critic's, or a privileged actor's).
 """
 
 from __future__ import annotations
@@ -64,6 +64,8 @@ class Actor:
             residual can start at a hand design (``residual.init``).
         needs_observer: The actor is useless without the observer's estimates.
         recurrent: The policy carries an LSTM state (sb3-contrib's ``RecurrentPPO`` trains it).
+        reads_privileged: The actor can read a privileged block after its estimates (any gain
+            matrix on the columns: ``actor.privileged_actor``).
     """
 
     name: str
@@ -75,6 +77,7 @@ class Actor:
     hand_start: bool = False
     needs_observer: bool = False
     recurrent: bool = False
+    reads_privileged: bool = False
 
     def __post_init__(self) -> None:
         if self.reads not in READS:
@@ -138,7 +141,7 @@ ACTORS: dict[str, Actor] = _actors(
           hand_start=True, needs_observer=True),
     # a linear map on the estimates (and history), any gain matrix
     Actor("disturbance", "agents.residual_policy:DisturbanceResidualPolicy", "estimates", modes=("residual",),
-          hand_start=True, needs_observer=True),
+          hand_start=True, needs_observer=True, reads_privileged=True),
     # gains on the estimates scheduled by a tanh MLP of the whole observation and a 4-step history
     Actor("scheduled", "agents.residual_policy:ScheduledResidualPolicy", "estimates", modes=("residual",),
           schedules=True, hand_start=True, needs_observer=True),

@@ -170,7 +170,7 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         (run_dir / "imitation.yaml").write_text(yaml.safe_dump(cloned, sort_keys=False))
     model.learn(
         total_timesteps=config.total_timesteps,
-        callback=callbacks(config, run_dir, meta, venv),
+        callback=callbacks(config, run_dir, meta, venv, resumed=resume is not None),
         progress_bar=False,
         reset_num_timesteps=resume is None,
         tb_log_name="ppo",
@@ -186,7 +186,10 @@ def train(config: TrainConfig, resume: str | Path | None = None, command: list[s
         cloning = cloned["wall_s"] if config.imitation is not None and resume is None else 0.0
         rate = model.num_timesteps / max(wall - cloning, 1e-9)
         f.write(f"{model.num_timesteps} timesteps {wall:.1f} s {rate:.0f} steps/s\n")
-        if cloning:  # the wall time above includes the cloning; the rate is PPO's
-            f.write(f"cloning {cloned['expert']}: {cloned['rounds'][-1]['env_steps']} env steps, {cloning:.1f} s\n")
+        if cloning:  # the wall time above includes the cloning (and a teacher's training); the rate is PPO's
+            teacher = f" (its training {cloned['teacher_wall_s']:.1f} s of them)" if "teacher" in cloned else ""
+            f.write(
+                f"cloning {cloned['expert']}: {cloned['rounds'][-1]['env_steps']} env steps, {cloning:.1f} s{teacher}\n"
+            )
     venv.close()
     return run_dir

@@ -49,7 +49,8 @@ trained.
   plant parameters minus the nominal plant's (:data:`quad_env.plant.PRIVILEGED_NOMINAL`, so zero
   there) and the true disturbance of the last step: the disturbance observer's measurement d_raw
   (m/s^2) on the observations without their noise (:meth:`quad_env.env.QuadEnv.true_observation`),
-  which :meth:`reset` and :meth:`observe` then take as ``true_obs``. Every env that flies such an
+  which :meth:`reset` and :meth:`observe` then take as ``true_obs``, minus the estimate a base
+  design cancels itself (its ``d_hat``, where it has one: the error of its estimate). Every env that flies such an
   agent fills them (training, :class:`agents.policy.AgentPolicy` bound to its env).
 
 Observation layout: env observation, then the integral (3, if on), then the estimates (3 k, or
@@ -326,6 +327,9 @@ class AgentIO:
         true_d = None
         if self.true_observer is not None:
             true_d = self.true_observer.d_raw if rows is None else self.true_observer.d_raw[rows]
+            base = getattr(self.design, "d_hat", None)  # what the base design cancels already
+            if base is not None:
+                true_d = true_d - (base if rows is None else base[rows])
         parts = [raw]
         if self.integral:
             parts.append(integral)
@@ -337,7 +341,7 @@ class AgentIO:
             parts += [hist_d, hist_v]
         if self.privileged:
             parts.append(priv)
-        if self.privileged_actor:  # the true disturbance of the last step
+        if self.privileged_actor:  # the true disturbance of the last step (minus the base's estimate)
             parts.append(true_d)
         return (np.concatenate(parts, axis=1) if len(parts) > 1 else raw).astype(np.float32)
 

@@ -1,6 +1,6 @@
 """The benchmark: train (or load) the default PPO agents, evaluate them with the hand designs.
 
-    quad-env benchmark                  # quick: the residual kinds, one seed each, the quick suite
+    quad-env benchmark                  # quick: the residual and the cloned direct agent, the quick suite
     quad-env benchmark --full           # every agent kind, 5 training seeds, the full suite
     quad-env benchmark --agents runs/<run>/final_model.zip runs/<other>/final_model.zip   # no training
     quad-env benchmark --table results/benchmark_quick    # only print a finished run's main table

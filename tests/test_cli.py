@@ -80,11 +80,12 @@ def test_benchmark_trains_and_evaluates_on_ray(tmp_path):
     out = tmp_path / "bench"
     proc = run("scripts/benchmark.py", "--timesteps", "2048", "--seeds", "1", "--eval-seeds", "1",
                "--scenarios", "nominal", "--runs-dir", str(tmp_path / "runs"), "--out", str(out),
-               "--jobs", "2", "--backend", "ray", "--no-envelope")  # fmt: skip
-    assert proc.stdout.count("trained ") == 2  # the quick preset's agent kinds, as their Ray tasks finished
+               "--jobs", "2", "--backend", "ray", "--no-envelope", "--kinds", "residual",
+               "residual_general")  # fmt: skip
+    assert proc.stdout.count("trained ") == 2  # the two agent kinds, as their Ray tasks finished
     assert "timesteps," in proc.stdout  # the runs' progress lines reach the driver's output
     text = (out / "benchmark.md").read_text()
-    assert "| ppo_residual | nominal |" in text and "| ppo_direct_bootstrapped | nominal |" in text
+    assert "| ppo_residual | nominal |" in text and "| ppo_residual_general | nominal |" in text
 
 
 def test_record_cli_writes_videos_and_a_strip(tmp_path):

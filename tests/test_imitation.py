@@ -78,7 +78,7 @@ def test_the_clone_of_the_nominal_flight_is_exact(tmp_path):
 def test_dagger_labels_the_clones_own_flights(tmp_path):
     """A round flown by the clone is labelled by the expert's v on the clone's trajectory, its
     estimator told the v the plant got (here a zero actor's: v = 0, so the trajectory is not the
-    expert's); each round adds as many steps."""
+    expert's); each round adds as many steps, continuing the episodes."""
     cfg, model, venv, meta = _model(tmp_path, scenario="hard")
     with torch.no_grad():
         model.policy.action_net.weight.zero_()
@@ -94,6 +94,7 @@ def test_dagger_labels_the_clones_own_flights(tmp_path):
     assert np.abs(obs[-1, :, :3]).max() > 0.05  # the zero actor's flight left the reference
     rounds = dagger(model, venv, DesignExpert("kalman", venv), 20, 2, 2, 1e-3)
     assert [r["env_steps"] for r in rounds] == [80, 160, 240]
+    assert (venv.venv.venv._steps == 60).all()  # the rounds continued the episodes: one reset, 3 x 20 steps
 
 
 def test_the_critic_warmup_freezes_the_actor(tmp_path):

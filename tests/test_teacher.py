@@ -1,6 +1,6 @@
 """The privileged teacher and its student (:mod:`agents.imitation`, ``actor.privileged_actor``):
 the vector env's observations without noise, the teacher's block (zero on the nominal plant, the
-true disturbance elsewhere), a zero teacher that is its base and flies only where it reads the
+error of its base's estimate elsewhere), a zero teacher that is its base and flies only where it reads the
 truth, followers in lockstep with the agent's I/O, and a student that reads no privileged input."""
 
 from __future__ import annotations
@@ -48,24 +48,30 @@ def _teacher_env(scenario: str) -> AgentEnv:
     return AgentEnv(gym.make(cfg.env.id, scenario=scenario, **cfg.flight_env_kwargs()), io), meta
 
 
-def test_the_teacher_reads_the_plant_and_the_true_disturbance():
-    """The block after the estimates: the plant's parameters minus the nominal plant's and the true
-    disturbance of the last step -- zero on the nominal model; with a payload its mass and its push
-    m_p (g + z'') / (m + m_p) down, between 0.3/1.3 g (the nominal hover thrust) and 0.3 g (the
-    loaded one), however noisy the observation (the noisy measurement scatters by ~1.4 m/s^2)."""
+def test_the_teacher_reads_the_plant_and_the_error_of_its_base():
+    """The block after the estimates: the plant's parameters minus the nominal plant's, then the true
+    disturbance of the last step minus what the base cancels (its estimate d_hat) -- zero on the
+    nominal model (to 1e-5 m/s^2); with a payload its mass, and an error that vanishes as the base's filter
+    converges on the steady push (0.014 m/s^2 of 3.6 after 2 s, the push 0.3 g at the loaded
+    hover) but not where the observation is noisy (the base's estimate then scatters)."""
     n = len(PRIVILEGED)
     for scenario in ("nominal", "payload", "payload+noise"):
         env, meta = _teacher_env(scenario)
         obs, _ = env.reset(seed=0)
-        for _ in range(20):
+        for _ in range(100):
             obs, *_ = env.step(np.zeros(3, dtype=np.float32))
-        block = obs[-(n + 3) :]
+        block, io = obs[-(n + 3) :], env.io
         assert meta["obs_dim"] == len(obs) and meta["estimate_columns"][1] == len(obs) - n - 3
-        if scenario == "nominal":
-            assert np.abs(block).max() < 1e-6
+        np.testing.assert_allclose(block[n:], io.true_observer.d_raw[0] - io.design.d_hat[0], rtol=1e-5, atol=1e-6)
+        if scenario == "nominal":  # the base's estimate there: 2.8e-6 m/s^2
+            assert np.abs(block).max() < 1e-5
+            continue
+        assert block[PRIVILEGED.index("mass_scale")] == pytest.approx(0.3)
+        assert io.true_observer.d_raw[0, 2] < -2.0
+        if scenario == "payload":
+            assert np.abs(block[n:]).max() < 0.05
         else:
-            assert block[PRIVILEGED.index("mass_scale")] == pytest.approx(0.3)
-            assert -9.81 * 0.3 < block[n + 2] < -9.81 * 0.3 / 1.3
+            assert np.abs(block[n:]).max() > 0.1
 
 
 def test_a_zero_teacher_is_its_base_and_flies_only_bound(tmp_path):
@@ -126,11 +132,16 @@ def test_the_student_reads_no_privileged_input():
     assert cfg.imitation_teacher and cfg.imitation.expert == "teacher"
     for sets, message in (({"imitation.expert": "direct"}, "distilled into a residual student"),
                           ({"residual.scale": [50.0, 50.0, 8.0]}, "distilled into a residual student"),
-                          ({"actor.privileged_actor": True}, "privileged_actor")):  # fmt: skip
+                          ({"actor.privileged_actor": True, "actor.history": 0}, "reads no privileged block"),
+                          ({"imitation.expert": "student"}, "its own teacher"),
+                          ({"env.vec_env": "dummy"}, "batched env"),
+                          ({"actor.name": "recurrent"}, "memoryless")):  # fmt: skip
         with pytest.raises(ValueError, match=message):
             TrainConfig.of("student", sets)
-    with pytest.raises(ValueError, match="history 0"):
-        TrainConfig.of("teacher", {"actor.history": 2})
+    for sets, message in (({"actor.history": 2}, "history 0"), ({"actor.name": "isotropic"}, "reads it"),
+                          ({"residual.base": "linear_error_observer_tuned"}, "d_hat")):  # fmt: skip
+        with pytest.raises(ValueError, match=message):
+            TrainConfig.of("teacher", sets)
 
 
 @pytest.mark.slow

@@ -1,7 +1,7 @@
 # The bootstrapped direct agent: the Kalman design (`kalman`) cloned into an odd isotropic linear
 # actor on the observation, three disturbance estimates, the error integral and a 3-step history,
-# behaviour cloning then DAgger on the training distribution (agents.imitation), with the guards
-# the design has. Why each setting: docs/learning.md.
+# behaviour cloning then DAgger on the training distribution (agents.imitation), with the tilt
+# guard on its v (env.guard). Why each setting: docs/learning.md.
 # The env-id mappings at the end are its PPO part in rl-baselines3-zoo's format (agents.config).
 summary: "direct PPO bootstrapped by cloning the Kalman design: isotropic linear actor on the observation, three estimates and the integral"
 env:
@@ -20,8 +20,9 @@ actor:
   integral: true
   history: 3
   privileged_critic: false
-# 256 envs x 200 steps of the design's flights (4 s of the figure-8 each), then 3 DAgger rounds of
-# as many steps flown by the clone; 20 passes of the regression per round. PPO's one rollout trains
+# 256 envs x 200 steps of the design's flights, then 3 DAgger rounds of as many steps flown by the
+# clone, the episodes continued from round to round (16 s in all: whole episodes, autoresets
+# included); 20 passes of the regression per round. PPO's one rollout trains
 # the critic alone: every fine-tuning of the actor tried so far flew worse than the clone
 # (experiments/agents/direct-bootstrapped-finetune*.yaml).
 imitation:

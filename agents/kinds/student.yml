@@ -27,7 +27,8 @@ residual:
   penalty: 1.0
   init: zero
 # 256 envs x 200 steps flown by the teacher, then 3 DAgger rounds of as many steps flown by the
-# student, 20 passes of the regression per round; PPO's one rollout trains the critic alone.
+# student, the episodes continued from round to round; 20 passes of the regression per round;
+# PPO's one rollout trains the critic alone.
 imitation:
   expert: teacher
   steps: 200

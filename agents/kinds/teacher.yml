@@ -1,10 +1,11 @@
-# The privileged teacher: residual PPO on the Kalman design (`kalman`) whose bias-free tanh MLP
-# (64 x 64) reads the estimate differences and then what no real controller has: the plant's
-# parameters (minus the nominal plant's) and the true disturbance of the last step. It flies only
+# The privileged teacher: residual PPO on the Kalman design (`kalman`) whose bias-free linear actor
+# reads the estimate differences and then what no real controller has: the plant's parameters
+# (minus the nominal plant's) and the error of the base's estimate (the true disturbance of the
+# last step minus the base's d_hat). It flies only
 # where its env gives it the truth (training; an evaluation that binds it); the `student` kind
 # distils it. Why each setting: docs/learning.md.
 # The env-id mappings at the end are its PPO part in rl-baselines3-zoo's format (agents.config).
-summary: "privileged teacher: residual PPO on the Kalman design, a bias-free tanh MLP of its estimate differences, the plant's parameters and the true disturbance"
+summary: "privileged teacher: residual PPO on the Kalman design, a bias-free linear map of its estimate differences, the plant's parameters and the error of its estimate"
 env:
   id: quad_env/Track-v2
   scenario: randomized_sparse
@@ -44,6 +45,6 @@ quad_env/Track-v2: &ppo
   sde_sample_freq: -1
   policy_kwargs:
     log_std_init: -2.0
-    net_arch: {pi: [64, 64], vf: [128, 128]}
+    net_arch: {pi: [], vf: [128, 128]}
 quad_env/Track-v1: *ppo
 quad_env/Hover-v1: *ppo

@@ -14,4 +14,4 @@ result:
   seeds: '1'
   nominal: '2.01'
   hard: '107.3 (1 of 3 failed)'
-  result: 'lost: level for the critic''s 10 updates (nominal 2.10, `hard` 7.33 cm at 100k on 3 evaluation seeds; 1.53 and 6.77 cloned), then one of the 3 `hard` episodes failed from 200k on; 102 s in all'
+  result: 'lost: level for the critic''s 10 updates (nominal 2.10, `hard` 7.33 cm at 100k on 3 evaluation seeds; 1.53 and 6.77 cloned), then one of the 3 `hard` episodes failed from 200k on; 102 s in all; cloned with DAgger rounds that restarted the episodes'

@@ -17,4 +17,4 @@ result:
   seeds: '1'
   nominal: '5.41'
   hard: '19.6'
-  result: 'lost: PPO flew the clone off its start (its learning curve on 3 evaluation seeds: nominal 1.01 and `hard` 9.72 cm cloned, 3.91 and 15.7 after 100k, 5.41 and 19.6 at the end)'
+  result: 'lost: PPO flew the clone off its start (its learning curve on 3 evaluation seeds: nominal 1.01 and `hard` 9.72 cm cloned, 3.91 and 15.7 after 100k, 5.41 and 19.6 at the end; cloned with rounds that restarted the episodes)'

@@ -67,15 +67,23 @@ def agent_spec(run: Trained) -> PolicySpec:
 def train_key(task: TrainTask) -> str:
     """The cache key of a training run: its configuration (the kind file's values included) without
     ``run.runs_dir``, with a residual's base at its tuned setting (``agents.wrappers.base_setting``:
-    a re-tuned base is another run)."""
+    a re-tuned base is another run) and a student's teacher's configuration."""
+    return key(_key_fields(task.config()))
+
+
+def _key_fields(cfg: Any) -> dict:
+    """A configuration's cache fields: its mapping, its base's tuned setting and, for a student,
+    its teacher's own (a changed teacher is another student)."""
+    from agents.config import TrainConfig
     from agents.wrappers import base_setting
 
-    cfg = task.config()
     config = cfg.to_dict()
     config["run"].pop("runs_dir")
     if cfg.mode == "residual" and base_setting(cfg.base):
         config["base_kwargs"] = base_setting(cfg.base)
-    return key(config)
+    if cfg.imitation_teacher:
+        config["teacher"] = _key_fields(TrainConfig.of(cfg.imitation.expert))
+    return config
 
 
 def _train_one(task: TrainTask) -> Trained:
@@ -88,9 +96,13 @@ def _train_one(task: TrainTask) -> Trained:
     run_dir = train(cfg, command=task.command())
     wall = time.perf_counter() - t0
     if task.eval_freq:  # the training's own time: the learning curve's evaluations are not training
+        import yaml
+
         from agents.curves import read_curve
 
+        cloning = run_dir / "imitation.yaml"  # before PPO (and its curve's clock): a teacher, the cloning
         wall = float(read_curve(run_dir).wall_s[-1])
+        wall += yaml.safe_load(cloning.read_text())["wall_s"] if cloning.is_file() else 0.0
     return Trained(task.kind, task.seed, str(run_dir / "final_model.zip"), wall)
 
 
@@ -116,7 +128,8 @@ def train_agents(kinds: Sequence[str], seeds: int, timesteps: Mapping[str, int],
         if ok:
             print(f"reused training run {hit.kind} seed {hit.seed}: {hit.model}", flush=True)
     # the longest runs first: the short ones fill the other workers meanwhile
-    todo = sorted((i for i, r in enumerate(out) if r is None), key=lambda i: -tasks[i].timesteps)
+    todo = sorted((i for i, r in enumerate(out) if r is None),
+                  key=lambda i: -(tasks[i].timesteps + tasks[i].config().cloning_steps))  # fmt: skip
 
     def done(k: int, result: Trained) -> None:
         print(f"trained {result.kind} seed {result.seed} in {result.wall_s:.0f} s -> {result.model}", flush=True)

@@ -52,6 +52,8 @@ def record_episode(policy: object, name: str, scenario: str, framing: Frames) ->
     env = gym.make(framing.env_id, scenario=scenario, render_mode="rgb_array", width=framing.width,
                    height=framing.height, camera=framing.camera, **kwargs)  # fmt: skip
     obs, _ = env.reset(seed=eval_seeds(1)[0])
+    if hasattr(policy, "bind"):  # a privileged controller reads this env's truth
+        policy.bind(env)
     if hasattr(policy, "reset"):
         policy.reset()
     dt = env.unwrapped.ctrl_dt
