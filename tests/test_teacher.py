@@ -106,7 +106,7 @@ def test_a_zero_teacher_is_its_base_and_flies_only_bound(tmp_path):
 def test_a_follower_steps_in_lockstep_with_the_agent(tmp_path):
     """A follower I/O sees the same flight as the agent's: a copy of the agent's own I/O gives its
     observations bit for bit through autoresets; the teacher's, the privileged block of the same
-    envs."""
+    envs; both their bases command the agent's v, step for step."""
     cfg = TrainConfig.of("student", {"ppo.n_envs": 3, "env.scenario": "hard"})
     vec = make_vec_env(cfg)
     teacher_io, _ = make_io(TrainConfig.of("teacher"))
@@ -119,6 +119,8 @@ def test_a_follower_steps_in_lockstep_with_the_agent(tmp_path):
         priv = vec.follower_obs[1][:, -(len(PRIVILEGED) + 3) : -3]
         np.testing.assert_allclose(priv + np.array(PRIVILEGED_NOMINAL), vec.venv.privileged(), atol=1e-6)
         obs, _, dones, _ = vec.step(rng.uniform(-0.3, 0.3, (3, 3)).astype(np.float32))
+        for f in vec.followers:  # their own bases commanded the v the plant got
+            np.testing.assert_array_equal(f.last_v, vec.io.last_v)
     np.testing.assert_array_equal(vec.follower_obs[0], obs)
 
 
