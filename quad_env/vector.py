@@ -279,7 +279,10 @@ class QuadVectorEnv(gym.vector.VectorEnv):
         r.ending[:] = 0
         if len(fast):
             self._step_fast(fast, a, obs, rewards)
-            self.true_obs[fast] = obs[fast]
+            if fast is self._all:  # the usual case: one copy, no index arrays
+                np.copyto(self.true_obs, obs)
+            else:
+                self.true_obs[fast] = obs[fast]
             for i in fast[self._noisy[fast]]:
                 obs[i] = self._envs[i].apply_noise(obs[i])  # QuadEnv's noise, from the env's generator
         info = self._batch_info()
