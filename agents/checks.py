@@ -181,9 +181,10 @@ def validate_imitation(c: TrainConfig) -> None:
     elif c.residual is not None:
         raise ValueError("imitation clones a design into a direct agent; a residual agent starts at its base already "
                          "(or learns from a teacher kind)")  # fmt: skip
-    if i.steps < 1 or i.rounds < 0 or i.epochs < 0 or not i.learning_rate > 0 or i.critic_warmup < 0:
-        raise ValueError(f"imitation needs steps >= 1, rounds >= 0, epochs >= 0, learning_rate > 0 and "
-                         f"critic_warmup >= 0, got {i}")  # fmt: skip
+    if i.steps < 1 or i.rounds < 0 or i.epochs < 0 or not i.learning_rate > 0 or i.critic_warmup < 0 or (
+            i.teacher_timesteps < 0):  # fmt: skip
+        raise ValueError(f"imitation needs steps >= 1, rounds >= 0, epochs >= 0, learning_rate > 0, "
+                         f"critic_warmup >= 0 and teacher_timesteps >= 0, got {i}")  # fmt: skip
     from agents.wrappers import base_design
 
     if not c.imitation_teacher and base_design(i.expert) is None:

@@ -147,6 +147,7 @@ class ImitationConfig:
         epochs: Passes of the regression over the demonstrations.
         learning_rate: Adam's step size in the regression.
         critic_warmup: PPO rollouts whose update trains the critic only (the cloned actor frozen).
+        teacher_timesteps: A teacher kind's PPO timesteps (0: its kind's own budget).
     """
 
     expert: str
@@ -155,6 +156,7 @@ class ImitationConfig:
     epochs: int
     learning_rate: float
     critic_warmup: int
+    teacher_timesteps: int = 0
 
 
 @dataclass(frozen=True)
@@ -189,7 +191,7 @@ _TYPES: dict[type, dict[str, Any]] = {
                   "history": int, "privileged_critic": bool, "privileged_actor": bool},
     ResidualConfig: {"base": str, "scale": (float,), "penalty": float, "init": str},
     ImitationConfig: {"expert": str, "steps": int, "rounds": int, "epochs": int, "learning_rate": float,
-                      "critic_warmup": int},
+                      "critic_warmup": int, "teacher_timesteps": int},
     RunConfig: {"seed": int, "eval_freq": int, "eval_episodes": int, "eval_scenarios": (str,),
                 "checkpoint_freq": int, "runs_dir": str, "progress_bar": bool},
 }  # fmt: skip
@@ -247,7 +249,8 @@ class TrainConfig:
         if i is None:
             return 0
         teacher = TrainConfig.of(i.expert) if self.imitation_teacher else None
-        return (i.rounds + 1) * i.steps * self.n_envs + (0 if teacher is None else teacher.total_timesteps)
+        taught = 0 if teacher is None else (i.teacher_timesteps or teacher.total_timesteps)
+        return (i.rounds + 1) * i.steps * self.n_envs + taught
 
     @property
     def n_envs(self) -> int:

@@ -114,7 +114,8 @@ def bootstrap(config: TrainConfig, model: Any, venv: Any) -> dict[str, Any]:
             "checkpoint_freq": 0,
             "progress_bar": r.progress_bar,
         }
-        teacher = TrainConfig.of(i.expert, {f"run.{k}": v for k, v in sets.items()})
+        budget = {"ppo.n_timesteps": i.teacher_timesteps} if i.teacher_timesteps else {}
+        teacher = TrainConfig.of(i.expert, {**{f"run.{k}": v for k, v in sets.items()}, **budget})
         teacher_dir = train(teacher)
         expert: Any = AgentExpert(load_policy(teacher_dir / "final_model.zip"), venv)
         out.update(teacher=str(teacher_dir), teacher_wall_s=round(time.perf_counter() - t0, 2))

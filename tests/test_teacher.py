@@ -146,6 +146,19 @@ def test_the_student_reads_no_privileged_input():
             TrainConfig.of("teacher", sets)
 
 
+def test_a_smoke_budget_shrinks_the_cloning_and_the_teacher():
+    """The benchmark's budget below a cloned kind's own (``--timesteps`` for a smoke run) gives its
+    cloning as many env steps and its teacher as many timesteps; its own budget changes nothing."""
+    from quad_env.bench.training import TrainTask
+
+    small = TrainTask("student", 0, 2048, None, "runs").config()
+    assert (small.imitation.steps, small.imitation.teacher_timesteps) == (2, 2048)
+    assert small.cloning_steps == 2 * 4 * 256 + 2048
+    assert TrainTask("direct_bootstrapped", 0, 2048, None, "runs").config().imitation.teacher_timesteps == 0
+    full = TrainTask("student", 0, 8192, None, "runs").config()
+    assert full.imitation == TrainConfig.of("student").imitation and full.cloning_steps == 4 * 200 * 256 + 1_007_616
+
+
 @pytest.mark.slow
 def test_the_student_trains_its_teacher_then_learns_from_it(tmp_path):
     """``train --kind student`` trains its teacher first (a small teacher kind here), distils it,

@@ -22,7 +22,9 @@ from quad_env.bench.jobs import PolicySpec, run_parallel
 @dataclass(frozen=True)
 class TrainTask:
     """One training run of the benchmark: ``kind`` (:data:`agents.registry.AGENTS`) with ``seed``
-    for ``timesteps``, on ``scenario`` (None: the kind's own), its run folder under ``runs_dir``."""
+    for ``timesteps``, on ``scenario`` (None: the kind's own), its run folder under ``runs_dir``.
+    A budget below a cloned kind's own (a smoke run) shrinks its cloning in proportion: as many
+    cloning env steps as PPO timesteps, a teacher trained for as many (:meth:`imitation_sets`)."""
 
     kind: str
     seed: int
@@ -35,18 +37,31 @@ class TrainTask:
         """The run's :class:`~agents.config.TrainConfig` (``run``: bookkeeping keys of its run section)."""
         from agents.config import TrainConfig
 
-        sets = {"run.seed": self.seed, "ppo.n_timesteps": self.timesteps, "run.eval_freq": self.eval_freq}
+        sets = {"run.seed": self.seed, "ppo.n_timesteps": self.timesteps, "run.eval_freq": self.eval_freq,
+                **self.imitation_sets()}  # fmt: skip
         sets.update({f"run.{k}": v for k, v in (run or {}).items()})
         if self.scenario is not None:
             sets["env.scenario"] = self.scenario
         return TrainConfig.of(self.kind, sets)
+
+    def imitation_sets(self) -> dict[str, int]:
+        """The cloning's settings of a smoke run (``timesteps`` below the kind's own budget), else none."""
+        from agents.config import TrainConfig
+
+        kind = TrainConfig.of(self.kind)
+        i = kind.imitation
+        if i is None or self.timesteps >= kind.total_timesteps:
+            return {}
+        out = {"imitation.steps": max(1, self.timesteps // (kind.n_envs * (i.rounds + 1)))}
+        return {**out, "imitation.teacher_timesteps": self.timesteps} if kind.imitation_teacher else out
 
     def command(self) -> list[str]:
         """The ``quad-env train`` command that reruns this run alone."""
         return ["quad-env", "train", "--kind", self.kind, "--seed", str(self.seed), "--timesteps",
                 str(self.timesteps), "--runs-dir", self.runs_dir, "--eval-freq", str(self.eval_freq),
                 "--checkpoint-freq", "0",
-                *(["--train-scenario", self.scenario] if self.scenario else [])]  # fmt: skip
+                *(["--train-scenario", self.scenario] if self.scenario else []),
+                *(x for k, v in self.imitation_sets().items() for x in ("--set", f"{k}={v}"))]  # fmt: skip
 
 
 @dataclass(frozen=True)
