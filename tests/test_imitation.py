@@ -98,18 +98,23 @@ def test_dagger_labels_the_clones_own_flights(tmp_path):
 
 
 def test_the_critic_warmup_freezes_the_actor(tmp_path):
-    """The first PPO updates change the critic and leave every actor parameter as cloned; the
-    updates after change the actor too."""
+    """The first PPO updates change the critic and leave every actor parameter as cloned (and so
+    the deterministic actions on a fixed batch, whatever the list of parameters says); the updates
+    after change the actor too."""
     cfg, model, venv, meta = _model(tmp_path)
     model.learn(total_timesteps=2 * 128, callback=CriticWarmup(2))
+    batch = np.random.default_rng(0).normal(size=(8, model.observation_space.shape[0])).astype(np.float32)
+    acted = model.predict(batch, deterministic=True)[0]
     before = [p.detach().clone() for p in actor_parameters(model.policy)]
     assert all(p.requires_grad for p in actor_parameters(model.policy))  # released at the end
     value = model.policy.value_net.weight.detach().clone()
     model.learn(total_timesteps=2 * 128, callback=CriticWarmup(2), reset_num_timesteps=True)
     assert all(torch.equal(a, b) for a, b in zip(before, actor_parameters(model.policy), strict=True))
+    np.testing.assert_array_equal(model.predict(batch, deterministic=True)[0], acted)
     assert not torch.equal(value, model.policy.value_net.weight)
     model.learn(total_timesteps=128, callback=CriticWarmup(0))
     assert not all(torch.equal(a, b) for a, b in zip(before, actor_parameters(model.policy), strict=True))
+    assert not np.array_equal(model.predict(batch, deterministic=True)[0], acted)
 
 
 @pytest.mark.slow

@@ -158,9 +158,9 @@ def budget_table(trained: Sequence, timesteps: dict[str, int] | None) -> list[st
 
     for kind in dict.fromkeys(t.kind for t in trained):
         walls = [t.wall_s for t in trained if t.kind == kind]
-        imitation = None if timesteps is None else TrainConfig.of(kind).imitation  # saved agents: unknown
-        how = "PPO" if imitation is None else f"cloning `{imitation.expert}`, PPO"
-        steps = "–" if timesteps is None else f"{timesteps[kind] + TrainConfig.of(kind).cloning_steps:,}"
+        config = None if timesteps is None else TrainConfig.of(kind)  # saved agents: budgets unknown here
+        how = "PPO" if config is None or config.imitation is None else f"cloning `{config.imitation.expert}`, PPO"
+        steps = "–" if config is None else f"{timesteps[kind] + config.cloning_steps:,}"
         wall = "–" if all(np.isnan(walls)) else f"{np.nanmean(walls):.0f}"
         lines.append(f"| `ppo_{kind}` | {how}, {len(walls)} seed(s) | {steps} each | {wall} each |")
     return lines
