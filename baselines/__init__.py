@@ -129,6 +129,14 @@ CONTROLLERS.update({f"{name}_imu": sensed(CONTROLLERS[name], f"{name}_imu", f"{n
                                           "IMU-like sensor.") for name in SENSED})  # fmt: skip
 
 
+def tuning_of(name: str) -> str | None:
+    """The tuned id whose setting the controller ``name`` loads (itself, or the tuned design a
+    parity switch or sensor variant is built on), or None for a design with no tuned setting."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}")
+    return getattr(CONTROLLERS[name], "tuned_setting", None)
+
+
 def make_controller(name: str, **kwargs: Any) -> Controller:
     """A baseline controller by name."""
     try:
@@ -159,4 +167,5 @@ __all__ = [
     "SplitObserver",
     "WideSplitObserver",
     "make_controller",
+    "tuning_of",
 ]

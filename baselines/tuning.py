@@ -3,8 +3,10 @@
 A design's free parameters are a :class:`Space` (:data:`SPACES`, keyed by the controller id of its
 tuned setting); ``quad-env tune`` searches it by the one protocol of :mod:`quad_env.bench.tuning`
 (distribution, seeds, objective, robustness screen, budget) and writes the best trial to
-``baselines/tuned/<id>.json``, which that controller id loads as its defaults (:func:`tuned`).
-Loading needs nothing but the standard library: the designs fly without the benchmark's extra.
+``baselines/tuned/<id>.json`` (the Hummingbird's) or ``baselines/tuned/<vehicle>/<id>.json``
+(``quad-env tune --vehicle``), which that controller id loads as its defaults on that vehicle
+(:func:`tuned`; ``tuned_on=`` flies another vehicle's setting: the transfer table). Loading needs
+nothing but the standard library: the designs fly without the benchmark's extra.
 
 The paper's law keeps the paper's gains (``linear_error``): it is the mission's reference point,
 not a design to tune.
@@ -151,22 +153,31 @@ def space(name: str) -> Space:
     return SPACES[name]
 
 
-def tuned_file(name: str, directory: str | Path | None = None) -> Path:
-    """The tuned-setting file of controller id ``name``."""
-    return Path(directory if directory is not None else TUNED_DIR) / f"{name}.json"
+#: The vehicle whose settings sit at the top of a tuned directory (every other one's in its folder).
+REFERENCE = "hummingbird"
 
 
-def load(name: str, directory: str | Path | None = None) -> dict[str, Any]:
-    """The tuned-setting record of ``name`` (parameters, objective, budget, command)."""
-    path = tuned_file(name, directory)
+def tuned_file(name: str, directory: str | Path | None = None, vehicle: str = REFERENCE) -> Path:
+    """The tuned-setting file of controller id ``name`` for ``vehicle`` (a name of
+    :data:`quad_env.params.VEHICLES`): ``<directory>/<name>.json`` for the Hummingbird,
+    ``<directory>/<vehicle>/<name>.json`` for another."""
+    root = Path(directory if directory is not None else TUNED_DIR)
+    return root / f"{name}.json" if vehicle == REFERENCE else root / vehicle / f"{name}.json"
+
+
+def load(name: str, directory: str | Path | None = None, vehicle: str = REFERENCE) -> dict[str, Any]:
+    """The tuned-setting record of ``name`` on ``vehicle`` (parameters, objective, budget, command)."""
+    path = tuned_file(name, directory, vehicle)
     if not path.exists():
-        raise FileNotFoundError(f"{path} is missing: `quad-env tune --controllers {name}` writes it")
+        flag = "" if vehicle == REFERENCE else f" --vehicle {vehicle}"
+        raise FileNotFoundError(f"{path} is missing: `quad-env tune --controllers {name}{flag}` writes it")
     return json.loads(path.read_text())
 
 
-def tuned_kwargs(name: str) -> dict[str, Any]:
-    """The base controller's keyword arguments at the tuned setting of ``name`` (from :data:`TUNED_DIR`)."""
-    return space(name).kwargs(load(name)["params"])
+def tuned_kwargs(name: str, vehicle: str = REFERENCE) -> dict[str, Any]:
+    """The base controller's keyword arguments at the tuned setting of ``name`` on ``vehicle`` (from
+    :data:`TUNED_DIR`)."""
+    return space(name).kwargs(load(name, vehicle=vehicle)["params"])
 
 
 def switched(cls: type, name: str, doc: str, **fixed: Any) -> type:
@@ -193,11 +204,20 @@ def sensed(cls: type, name: str, doc: str) -> type:
 
 
 def tuned(cls: type, name: str, doc: str) -> type:
-    """A subclass of ``cls`` named ``name`` whose defaults are the tuned setting of ``name``
-    (read at construction; keyword arguments given override them)."""
+    """A subclass of ``cls`` named ``name`` whose defaults are the tuned setting of ``name`` for the
+    vehicle it flies (``params``; read at construction; keyword arguments given override them).
 
-    def init(self: Any, **kwargs: Any) -> None:
-        cls.__init__(self, **{**tuned_kwargs(name), **kwargs})
+    ``tuned_on`` (a vehicle name) takes another vehicle's setting instead: the design still assumes
+    the model of ``params``, only its tuned parameters come from that vehicle's study (how the
+    transfer table flies a setting on the airframe it was not tuned on).
+    """
+
+    def init(self: Any, *, tuned_on: str | None = None, **kwargs: Any) -> None:
+        from baselines.base import design_params
+
+        vehicle = tuned_on if tuned_on is not None else design_params(kwargs.get("params")).name
+        cls.__init__(self, **{**tuned_kwargs(name, vehicle), **kwargs})
+        self.tuned_on = vehicle
 
     return type(f"Tuned{cls.__name__}", (cls,), {"__init__": init, "name": name, "__doc__": doc,
-                                                 "__module__": __name__})  # fmt: skip
+                                                 "__module__": __name__, "tuned_setting": name})  # fmt: skip

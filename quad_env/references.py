@@ -12,6 +12,7 @@ batched vector env read the same numbers.
 from __future__ import annotations
 
 import abc
+import copy
 import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -92,10 +93,11 @@ class _Harmonic(Reference):
 
     Every one has the field ``speed``: it multiplies every omega, the same path flown slower (< 1)
     or faster; the env sets it to its vehicle's :func:`vehicle_speed` on a reference it builds by
-    name (1 on the Hummingbird).
+    name (1 on the Hummingbird), and on a copy of a Reference object given with ``speed=None``
+    (its omegas relative to the vehicle's own speed: the envelope's speed axis on every vehicle).
     """
 
-    speed: float
+    speed: float | None
 
     @abc.abstractmethod
     def terms(self) -> Sequence[tuple[int, float, float, float]]:
@@ -125,6 +127,8 @@ class _Harmonic(Reference):
 
     def _eval(self, t: np.ndarray) -> np.ndarray:
         if self._tab is None:
+            if self.speed is None:
+                raise ValueError("speed=None (the vehicle's speed) is set by the env that flies the reference")
             if not (math.isfinite(self.speed) and self.speed > 0.0):
                 raise ValueError(f"speed must be finite and > 0, got {self.speed!r}")
             self._tab, self._off = _table(self.terms(), self.speed), np.asarray(self.offset(), dtype=np.float64)
@@ -311,13 +315,17 @@ def vehicle_speed(params: QuadParams) -> float:
 def make_reference(reference: str | Reference, speed: float | Callable[[], float] = 1.0) -> Reference:
     """A reference by name (``REFERENCES``; a moving one flown at ``speed``, :class:`_Harmonic`,
     or at what the callable ``speed`` returns, asked only for a moving one) or a
-    :class:`Reference` instance passed through as it is."""
-    if isinstance(reference, Reference):
+    :class:`Reference` instance passed through as it is (a copy flown at ``speed`` where a moving
+    one's own ``speed`` is None)."""
+    if isinstance(reference, Reference) and not (isinstance(reference, _Harmonic) and reference.speed is None):
         return reference
-    try:
-        ref = REFERENCES[reference]()
-    except KeyError:
-        raise ValueError(f"unknown reference {reference!r}; choose one of {sorted(REFERENCES)}") from None
+    if isinstance(reference, Reference):
+        ref = copy.copy(reference)  # speed=None: flown at the vehicle's speed, the caller's object untouched
+    else:
+        try:
+            ref = REFERENCES[reference]()
+        except KeyError:
+            raise ValueError(f"unknown reference {reference!r}; choose one of {sorted(REFERENCES)}") from None
     if isinstance(ref, _Harmonic):
         k = speed() if callable(speed) else speed
         if not (math.isfinite(k) and k > 0.0):

@@ -60,7 +60,7 @@ class Axis:
 
 
 def _speed(x: float) -> tuple[Any, dict[str, Any]]:
-    return Nominal(), {"reference": Figure8(omega=float(x))}
+    return Nominal(), {"reference": Figure8(omega=float(x), speed=None)}  # at the vehicle's speed x omega
 
 
 def _lag(x: float) -> tuple[Any, dict[str, Any]]:
@@ -91,7 +91,7 @@ def _delay(x: float) -> tuple[Any, dict[str, Any]]:
 AXES: dict[str, Axis] = {
     a.name: a
     for a in (
-        Axis("speed", "figure-8 time scale (1 = the default: 1.25 m at 1 rad/s)", _speed,
+        Axis("speed", "figure-8 time scale (1 = the vehicle's default: 1.25 m at 1 rad/s on the Hummingbird)", _speed,
              (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0), (1.5, 2.0), 4.0, zero=1.0),
         Axis("rotor_lag", "rotor lag rise time constant [s] (fall 2x)", _lag,
              (0.0, 0.02, 0.04, 0.06, 0.08, 0.12, 0.16), (0.03, 0.05), 0.16),

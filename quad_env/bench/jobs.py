@@ -13,6 +13,7 @@ from dataclasses import fields as fields_of
 from pathlib import Path
 from typing import Any
 
+from baselines.tuning import REFERENCE, tuned_file
 from quad_env.bench.cache import Cache, key
 from quad_env.bench.evaluation import EpisodeRecord, progress_bar, run_seeds
 from quad_env.scenarios import Scenario
@@ -34,18 +35,26 @@ class PolicySpec:
         return getattr(importlib.import_module(module), func)(**dict(self.kwargs))
 
 
-def controller_spec(name: str, vehicle: str = "hummingbird") -> PolicySpec:
+def controller_spec(name: str, vehicle: str = REFERENCE, tuned_on: str | None = None) -> PolicySpec:
     """The recipe of the baseline ``name`` (:data:`baselines.CONTROLLERS`) for ``vehicle`` (a name of
-    :data:`quad_env.params.VEHICLES`; its env is built for it); a tuned id depends on its setting's
-    file, so a re-tuned design is evaluated anew rather than taken from a job cache."""
-    from baselines import CONTROLLERS
-    from baselines.tuning import SPACES, tuned_file
+    :data:`quad_env.params.VEHICLES`; its env is built for it) at the tuned setting of ``tuned_on``
+    (default: ``vehicle``'s; another vehicle's is the transfer table's row, labelled ``name@tuned_on``);
+    a tuned id depends on its setting's file, so a re-tuned design is evaluated anew rather than
+    taken from a job cache."""
+    from baselines import CONTROLLERS, tuning_of
 
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}")
-    depends = (str(tuned_file(name)),) if name in SPACES else ()
-    kwargs = (("name", name),) if vehicle == "hummingbird" else (("name", name), ("params", vehicle))
-    return PolicySpec(name, "baselines:make_controller", kwargs, depends)
+    tuned = tuning_of(name)
+    on = vehicle if tuned_on is None else tuned_on
+    depends = (str(tuned_file(tuned, vehicle=on)),) if tuned is not None else ()
+    kwargs: tuple[tuple[str, Any], ...] = (("name", name),)
+    if vehicle != REFERENCE:
+        kwargs += (("params", vehicle),)
+    if tuned is not None and on != vehicle:
+        kwargs += (("tuned_on", on),)
+    label = name if tuned is None or on == vehicle else f"{name}@{on}"
+    return PolicySpec(label, "baselines:make_controller", kwargs, depends)
 
 
 def named_specs(controllers: Sequence[str], agents: Sequence[str], vehicle: str = "hummingbird") -> list[PolicySpec]:

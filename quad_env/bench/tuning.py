@@ -1,9 +1,11 @@
 """One tuning protocol for every hand design with free parameters (``quad-env tune``).
 
 A design's free parameters are a :class:`baselines.tuning.Space`; :func:`study` searches it with
-Optuna's TPE sampler and :func:`write` stores the best trial as ``baselines/tuned/<id>.json``, which
-that controller id loads as its defaults (:func:`baselines.tuning.tuned`). The protocol, the same
-for every design:
+Optuna's TPE sampler and :func:`write` stores the best trial as ``baselines/tuned/<id>.json``
+(``baselines/tuned/<vehicle>/<id>.json`` on a vehicle other than the Hummingbird: the design assumes
+that vehicle's model and flies its env), which that controller id loads as its defaults on that
+vehicle (:func:`baselines.tuning.tuned`). The protocol, the same for every design and vehicle (the
+screen's magnitudes in the vehicle-relative units of docs/vehicles.md):
 
 * **Distribution**: the agents' training distribution (``randomized_sparse``: every effect alone, in
   combination or none) on ``Track-v2``, episodes from the tuning seeds :data:`TUNE_SEED_BASE` + i,
@@ -44,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from baselines.tuning import space, tuned_file
+from baselines.tuning import REFERENCE, space, tuned_file
 
 #: Tuning episode i uses env seed TUNE_SEED_BASE + i: below the evaluation seeds (1,000,000 + i),
 #: above the training runs' seeds.
@@ -69,6 +71,22 @@ STRESS_PENALTY = 1.0
 STRESS_SEED_BASE = TUNE_SEED_BASE + 10_000
 #: Episode i of a combined screen point uses env seed SCENARIO_SEED_BASE + i.
 SCENARIO_SEED_BASE = STRESS_SEED_BASE + 100
+
+
+def stress_points(vehicle: str = REFERENCE) -> dict[str, float]:
+    """The screen's axis magnitudes on ``vehicle``: :data:`STRESS`, its payload cut to what the
+    vehicle lifts within the references' thrust share (``quad_env.references.SPEED_THRUST_SHARE``
+    of its rotors' thrust: 0.377 of its mass on the Crazyflie, whose rotors lift 1.53 times its
+    weight; the Hummingbird's 1.0 untouched). Every other magnitude is already vehicle-relative
+    where it has to be (the env scales the wind and the figure-8's speed, docs/vehicles.md)."""
+    from quad_env.params import vehicle_params
+    from quad_env.references import SPEED_THRUST_SHARE
+
+    p = vehicle_params(vehicle)
+    lift = SPEED_THRUST_SHARE * p.total_thrust_max / (p.mass * p.gravity) - 1.0
+    return {**STRESS, "payload": min(STRESS["payload"], round(lift, 3))}
+
+
 #: How many points the screen has.
 SCREEN_POINTS = len(STRESS) + len(SCREEN_SCENARIOS)
 #: How many episodes the screen flies.
@@ -145,6 +163,7 @@ class StudyResult:
 
     name: str
     params: dict[str, float]
+    vehicle: str = REFERENCE
     best: TrialResult | None = None
     start: TrialResult | None = None
     trials: list[dict[str, Any]] = field(default_factory=list)
@@ -158,6 +177,7 @@ class StudyResult:
         return {
             "controller": self.name,
             "base": sp.base,
+            **({} if self.vehicle == REFERENCE else {"vehicle": self.vehicle}),
             "params": self.params,
             "rmse_cm": round(100 * self.best.rmse, 4),
             "stress_failed": list(self.best.stress_failed),
@@ -168,7 +188,7 @@ class StudyResult:
             "rule": "the least RMSE among the trials that fail the fewest screen points",
             "scenario": TUNE_SCENARIO,
             "seeds": [TUNE_SEED_BASE, TUNE_SEED_BASE + episodes],
-            "stress": dict(STRESS) if screen else {},
+            "stress": stress_points(self.vehicle) if screen else {},
             "screen_scenarios": dict(SCREEN_SCENARIOS) if screen else {},
             "budget": {"trials": len(self.trials), "episodes_per_trial": episodes + SCREEN_EPISODES * screen,
                        "tuning_episodes": episodes, "screen_episodes": SCREEN_EPISODES * screen,
@@ -188,8 +208,9 @@ def study(
     sampler_seed: int = 0,
     on_trial: Callable[[int, dict, TrialResult], None] | None = None,
     screen: bool = True,
+    vehicle: str = REFERENCE,
 ) -> StudyResult:
-    """Tune the design ``name`` (:data:`SPACES`) with TPE: ``trials`` trials of ``episodes``
+    """Tune the design ``name`` (:data:`SPACES`) on ``vehicle`` with TPE: ``trials`` trials of ``episodes``
     tuning episodes (and, with ``screen``, the robustness screen), ``workers`` trials at a time on
     ``backend`` (:class:`quad_env.bench.jobs.TaskPool`); a new trial is asked for as soon as one
     finishes. ``on_trial(number, params, result)`` is called as each finishes. Without the screen
@@ -202,20 +223,21 @@ def study(
         raise ValueError(f"trials and episodes must be >= 1, got {trials}, {episodes}")
     sp = space(name)
     seeds = tuple(TUNE_SEED_BASE + i for i in range(episodes))
-    stress, combined = tuple(STRESS.items()), tuple(SCREEN_SCENARIOS.items())
+    stress, combined = tuple(stress_points(vehicle).items()), tuple(SCREEN_SCENARIOS.items())
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     opt = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
     opt.enqueue_trial(dict(sp.start))
     dists = {p.name: optuna.distributions.FloatDistribution(p.low, p.high, log=p.log) for p in sp.params}
     t0 = time.perf_counter()
-    out = StudyResult(name, {})
+    out = StudyResult(name, {}, vehicle)
+    on = () if vehicle == REFERENCE else (("params", vehicle),)
     with TaskPool(backend, workers) as pool:
         asked = 0
 
         def ask() -> None:
             nonlocal asked
             t = opt.ask(dists)
-            trial = Trial(sp.base, tuple(sp.kwargs(t.params).items()), seeds, stress if screen else (),
+            trial = Trial(sp.base, (*sp.kwargs(t.params).items(), *on), seeds, stress if screen else (),
                           combined if screen else ())  # fmt: skip
             pool.submit(run_trial, trial, (t, dict(t.params)))
             asked += 1
@@ -246,7 +268,7 @@ def write(result: StudyResult, record: Mapping[str, Any], directory: str | Path 
     """Write the tuned-setting file of ``result`` (atomically); returns its path."""
     from quad_env.bench.reports import atomic_open
 
-    path = tuned_file(result.name, directory)
+    path = tuned_file(result.name, directory, result.vehicle)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(path) as f:
         f.write(json.dumps(record, indent=1) + "\n")
@@ -254,10 +276,12 @@ def write(result: StudyResult, record: Mapping[str, Any], directory: str | Path 
 
 
 def run_studies(names: Sequence[str], trials: int, episodes: int, jobs: int, backend: str, sampler_seed: int,
-                screen: bool, tuned_dir: str | Path, out: str | Path, command: str) -> list[Path]:  # fmt: skip
-    """A study per design of ``names`` (:func:`study`): its setting written to ``tuned_dir``
-    (:func:`write`), every trial to ``<out>/<name>/trials.csv``, a line of progress every 10
-    trials and one of the outcome; returns the settings' files."""
+                screen: bool, tuned_dir: str | Path, out: str | Path, command: str,
+                vehicle: str = REFERENCE) -> list[Path]:  # fmt: skip
+    """A study per design of ``names`` on ``vehicle`` (:func:`study`): its setting written to
+    ``tuned_dir`` (:func:`write`), every trial to ``<out>/<name>/trials.csv`` (``<out>/<vehicle>/<name>/``
+    on another vehicle than the Hummingbird), a line of progress every 10 trials and one of the
+    outcome; returns the settings' files."""
     import csv
 
     paths = []
@@ -268,9 +292,9 @@ def run_studies(names: Sequence[str], trials: int, episodes: int, jobs: int, bac
                 print(f"{name}: trial {number + 1}/{trials} {100 * res.rmse:.2f} cm ({res.failures} failed; "
                       f"screen failed: {' '.join(res.stress_failed) or 'none'})", flush=True)  # fmt: skip
 
-        result = study(name, trials, episodes, jobs, backend, sampler_seed, progress, screen)
+        result = study(name, trials, episodes, jobs, backend, sampler_seed, progress, screen, vehicle)
         path = write(result, result.record(command, episodes, jobs, backend, sampler_seed, screen), tuned_dir)
-        folder = Path(out) / name
+        folder = Path(out) / name if vehicle == REFERENCE else Path(out) / vehicle / name
         folder.mkdir(parents=True, exist_ok=True)
         with open(folder / "trials.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(result.trials[0]))
@@ -285,16 +309,16 @@ def run_studies(names: Sequence[str], trials: int, episodes: int, jobs: int, bac
     return paths
 
 
-def summary(names: Sequence[str], directory: str | Path) -> str:
-    """Markdown: per tuned design its objective at the hand setting and tuned, the budget, the
-    parameters (hand -> tuned)."""
+def summary(names: Sequence[str], directory: str | Path, vehicle: str = REFERENCE) -> str:
+    """Markdown: per tuned design on ``vehicle`` its objective at the hand setting and tuned, the
+    budget, the parameters (hand -> tuned)."""
     from baselines.tuning import SPACES, load
 
     lines = ["| design | RMSE, hand setting [cm] | screen failed, hand | RMSE, tuned [cm] | screen failed, tuned | "
              "trials x episodes | env steps | wall [s] | parameters (hand -> tuned) |",
              "|---|---:|---|---:|---|---:|---:|---:|---|"]  # fmt: skip
     for name in names:
-        r, sp = load(name, directory), SPACES[name]
+        r, sp = load(name, directory, vehicle), SPACES[name]
         b = r["budget"]
         params = ", ".join(f"{k} {sp.start[k]:.4g} -> {v:.4g}" for k, v in r["params"].items())
         lines.append(f"| `{name}` (`{r['base']}`) | {r['start_rmse_cm']:.2f} | "
