@@ -151,6 +151,17 @@ def identity(path: str | Path) -> tuple[str, int | None]:
     return kind, seed
 
 
+def vehicle_of(path: str | Path) -> str:
+    """The vehicle a saved agent was trained on (and flies): from the zip's I/O record, else from
+    its run's ``config.yaml`` (:func:`agents.wrappers.meta_vehicle`)."""
+    from agents.wrappers import meta_vehicle
+
+    inside = embedded(path)
+    if inside is not None:
+        return meta_vehicle(inside[0])
+    return str(config_from_run(run_dir_of(Path(path))).env.kwargs.get("vehicle", "hummingbird"))
+
+
 def make_eval_vec_env(path: str | Path, scenario: str = "nominal", n_envs: int = 1) -> Any:
     """A VecEnv on which SB3's ``evaluate_policy(PPO.load(path), venv)`` runs a saved agent.
 

@@ -76,6 +76,12 @@ from quad_env.plant import PRIVILEGED, PRIVILEGED_NOMINAL
 from quad_env.tasks import OBS
 
 
+def meta_vehicle(meta: dict) -> str:
+    """The vehicle an agent's I/O record (``agent.yaml``, a zip's metadata) was trained on: its own
+    key, else its env arguments', else the Hummingbird (runs before the vehicles existed)."""
+    return str(meta.get("vehicle", (meta.get("env_kwargs") or {}).get("vehicle", "hummingbird")))
+
+
 class AgentIO:
     """Observation augmentation and action map of an agent over a batch of envs (stateful: call
     :meth:`reset`). Every method takes and returns arrays with one row per env; a single env is a
@@ -169,7 +175,7 @@ class AgentIO:
     def from_meta(cls, meta: dict) -> AgentIO:
         """Rebuild from :meth:`meta` (a run's ``agent.yaml``; older runs lack the observer keys)."""
         scale = meta["residual_scale"] if meta["mode"] == "residual" else None  # older direct runs saved one
-        vehicle = meta.get("vehicle", (meta.get("env_kwargs") or {}).get("vehicle", "hummingbird"))
+        vehicle = meta_vehicle(meta)
         return cls(meta["mode"], np.asarray(meta["action_high"]), meta["ctrl_dt"], scale,
                    meta["integral"], observer_taus=meta.get("observer_taus", ()),
                    vz_bandwidth=meta.get("vz_bandwidth", 20.0), history=meta.get("history", 0),

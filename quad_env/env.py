@@ -24,7 +24,7 @@ from quad_env.program import Single
 from quad_env.references import Reference, vehicle_speed
 from quad_env.scenarios import Scenario, make_scenario
 from quad_env.tasks import ENDINGS, Envelope, RewardWeights, make_task
-from quad_env.vehicles import wind_scale
+from quad_env.vehicles import max_mass_ratio, wind_scale
 
 
 class QuadEnv(gym.Env):
@@ -202,7 +202,7 @@ class QuadEnv(gym.Env):
         self.scenario = make_scenario(scenario)
         self.scenario.check(self.params, envelope.max_tilt)
         self.physics = Physics(self.params, self.sim_dt, motor_lag=self.scenario.needs_motor_lag)
-        self.plant = Plant(self.physics, wind_scale(self.params))
+        self.plant = Plant(self.physics, wind_scale(self.params), max_mass_ratio(self.params))
         prm = K.pack_params(self.params, max_tilt, min_thrust_fraction * self.params.hover_thrust, yaw_gains)
         self.layer = make_layer(action_layer, dict(layer_options) if layer_options else None)
         self.layer.bind(LayerContext(self.physics, self.params, prm, self.ctrl_dt, self.sim_dt, self.task.reference))

@@ -37,6 +37,9 @@ class Effects:
     action_delay: int = 0
     #: The vehicle's wind speed factor (:func:`quad_env.vehicles.wind_scale`; 1 on the Hummingbird).
     wind_scale: float = 1.0
+    #: The heaviest mass scale / thrust scale a randomised draw may give on the vehicle
+    #: (:func:`quad_env.vehicles.max_mass_ratio`).
+    max_mass_ratio: float = math.inf
 
     def add_wind(self, kind: str, speed: float, heading: float, rng: np.random.Generator,
                  amplitude: float | None = None, period: float = 5.0) -> None:  # fmt: skip
@@ -138,10 +141,11 @@ class Plant:
     at most one wind (composing two winds raises at reset).
     """
 
-    def __init__(self, physics: Physics, wind_scale: float = 1.0) -> None:
+    def __init__(self, physics: Physics, wind_scale: float = 1.0, max_mass_ratio: float = math.inf) -> None:
         self.physics = physics
         self.drag = np.asarray(physics.params.drag, dtype=float)
         self.wind_scale = float(wind_scale)  # the vehicle's (quad_env.vehicles.wind_scale)
+        self.max_mass_ratio = float(max_mass_ratio)  # the vehicle's (quad_env.vehicles.max_mass_ratio)
         self.fx = Effects()
         self.per_substep = False
         self.row = np.zeros(plant_kernels.N_ROW)
@@ -161,7 +165,7 @@ class Plant:
         """The next episode's effects of ``scenario`` (a :class:`quad_env.scenarios.Scenario`),
         applied to the model and packed into the plant row and wind state."""
         ph = self.physics
-        fx = Effects(wind_scale=self.wind_scale)
+        fx = Effects(wind_scale=self.wind_scale, max_mass_ratio=self.max_mass_ratio)
         scenario.apply(rng, fx)
         if fx.motor_lag is not None and not ph.has_motor_lag:
             raise ValueError("this scenario needs rotor lag states; build the env with that scenario")

@@ -274,6 +274,10 @@ class Compose(Scenario):
         return f"Compose({', '.join(map(repr, self.parts))}, name={self.name!r})"
 
 
+#: How often :class:`DomainRandomization` draws a plant again before cutting its mass.
+_REDRAWS = 100
+
+
 @dataclass(repr=True)
 class DomainRandomization(Scenario):
     """Training-time randomisation over the same knobs, drawn per episode (uniform ranges).
@@ -283,6 +287,11 @@ class DomainRandomization(Scenario):
     per episode (else the group stays nominal), so the episodes include each effect alone, in
     every combination and none at all (``randomized_sparse``: 0.5, a sixteenth of its episodes
     nominal). With 1 (``randomized``) every group is drawn every episode.
+
+    A plant draw heavier relative to its thrust than the vehicle flies its references with
+    (:func:`quad_env.vehicles.max_mass_ratio`: 1.3 on the Crazyflie) is drawn again (at most
+    100 times, then the last draw's thrust is kept and its mass cut to the ratio); on the Hummingbird
+    (7.0) no draw of these ranges comes near, so its episodes are unchanged.
     """
 
     mass_scale: tuple[float, float] = (0.9, 1.4)
@@ -311,9 +320,15 @@ class DomainRandomization(Scenario):
 
     def apply(self, rng: np.random.Generator, fx: Effects) -> None:
         if self._draw(rng):
-            fx.mass_scale *= rng.uniform(*self.mass_scale)
-            fx.inertia_scale *= rng.uniform(*self.inertia_scale)
-            fx.thrust_scale *= rng.uniform(*self.thrust_scale)
+            for _ in range(_REDRAWS):  # a plant the vehicle cannot fly its references with is drawn again
+                m, j, t = (rng.uniform(*r) for r in (self.mass_scale, self.inertia_scale, self.thrust_scale))
+                if fx.mass_scale * m <= fx.max_mass_ratio * fx.thrust_scale * t:
+                    break
+            else:
+                m = fx.max_mass_ratio * fx.thrust_scale * t / fx.mass_scale
+            fx.mass_scale *= m
+            fx.inertia_scale *= j
+            fx.thrust_scale *= t
         if self._draw(rng):
             rise = rng.uniform(*self.lag_rise)
             fx.motor_lag = (rise, rise * rng.uniform(*self.lag_fall_ratio))

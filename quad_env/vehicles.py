@@ -35,6 +35,20 @@ def wind_scale(params: QuadParams) -> float:
     return authority * drag
 
 
+def max_mass_ratio(params: QuadParams) -> float:
+    """The heaviest plant relative to its thrust (mass scale / thrust scale) on which ``params``'
+    vehicle still flies the built-in references at its speed within 90 % of its rotors' thrust
+    (the rule of :func:`quad_env.references.vehicle_speed`): 1.3 on the Crazyflie, whose speed the
+    suites' 30 % payload sets, 7.0 on the Hummingbird. A randomised plant draw past it is drawn
+    again (:class:`quad_env.scenarios.DomainRandomization`): an episode no controller can fly (the
+    Crazyflie at 1.38 times its mass on 0.9 of its thrust cannot climb) measures nothing."""
+    from quad_env.references import SPEED_THRUST_SHARE, Figure8, vehicle_speed
+
+    fig = Figure8()
+    peak = fig.b * (2.0 * fig.omega * vehicle_speed(params)) ** 2
+    return SPEED_THRUST_SHARE * params.total_thrust_max / (params.mass * (params.gravity + peak))
+
+
 def max_wind(params: QuadParams, max_tilt: float) -> float:
     """The steadiest wind [m/s] a vehicle can hold against: its linear drag d_xy w, balanced by the
     thrust's horizontal part at hover, tilts the thrust axis by atan(d_xy w / (m g)); past

@@ -2,6 +2,7 @@
 
     quad-env benchmark                  # quick: the residual and the cloned direct agent, the quick suite
     quad-env benchmark --full           # every agent kind, 5 training seeds, the full suite
+    quad-env benchmark --vehicle crazyflie   # the quick preset on the Crazyflie (designs tuned on it)
     quad-env benchmark --agents runs/<run>/final_model.zip runs/<other>/final_model.zip   # no training
     quad-env benchmark --table results/benchmark_quick    # only print a finished run's main table
 
@@ -14,9 +15,18 @@ evaluation episodes; agents' CIs are over training seeds.
 from __future__ import annotations
 
 from quad_env.bench import benchmark as bench
-from quad_env.bench.cli import add_shared, check_agents, check_positive, check_scenarios, command_line, parser
+from quad_env.bench.cli import (
+    add_shared,
+    check_agents,
+    check_positive,
+    check_scenarios,
+    check_vehicle,
+    command_line,
+    parser,
+)
 from quad_env.bench.envelope import AXES
 from quad_env.bench.presets import KINDS
+from quad_env.params import VEHICLES
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -30,6 +40,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", help="evaluation scenarios or suites (default: the preset's suite)")
     ap.add_argument("--no-envelope", action="store_true", help="skip the envelope sweep")
     ap.add_argument("--no-generalization", action="store_true", help="skip the held-out cells (full preset)")
+    ap.add_argument(
+        "--no-transfer",
+        action="store_true",
+        help="skip the transfer table (full preset: the families at the other vehicles' settings)",
+    )
+    ap.add_argument("--vehicle", default="hummingbird", choices=sorted(VEHICLES),
+                    help="the vehicle the designs are tuned on and the agents train on (docs/vehicles.md); "
+                         "results/benchmark_<preset>_<vehicle> unless --out")  # fmt: skip
     ap.add_argument("--no-curves", action="store_true",
                     help="skip the training runs' periodic evaluations for the learning curves (--full only; part of "
                          "the training cache key, so runs cached with the other choice train again)")  # fmt: skip
@@ -50,9 +68,10 @@ def main(argv: list[str] | None = None) -> None:
                   else f"wrote {bench.replot(args.replot)}")  # fmt: skip
             return
         for names in (args.scenarios, [args.train_scenario] if args.train_scenario else None):
-            check_scenarios(ap, names or [])
+            check_scenarios(ap, names or [], args.vehicle)
         check_agents(ap, args.agents or None)  # --agents alone: the designs, no agent
-        bench.saved_agents(args.agents or [])  # two saved agents of one kind and seed: said before any work
+        # two saved agents of one kind and seed, or one trained on another vehicle: said before any work
+        check_vehicle([t.model for t in bench.saved_agents(args.agents or [])], args.vehicle)
     except (FileNotFoundError, ValueError) as e:
         ap.error(str(e))
     options = bench.Options(
@@ -60,7 +79,8 @@ def main(argv: list[str] | None = None) -> None:
         eval_seeds=args.eval_seeds, crash_seeds=args.crash_seeds, scenarios=tuple(args.scenarios or ()) or None,
         kinds=tuple(args.kinds or ()) or None, train_scenario=args.train_scenario,
         agents=None if args.agents is None else tuple(args.agents), envelope=not args.no_envelope,
-        generalization=not args.no_generalization, curves=not args.no_curves,
+        generalization=not args.no_generalization, curves=not args.no_curves, transfer=not args.no_transfer,
+        vehicle=args.vehicle,
         envelope_axes=tuple(args.envelope_axes or ()) or None,
         jobs=args.jobs, backend=args.backend, runs_dir=args.runs_dir, out=args.out)  # fmt: skip
     bench.run(options, command_line("benchmark", argv))

@@ -4,11 +4,13 @@
     quad-env evaluate --controllers linear_error --agents runs/<run>/final_model.zip
     quad-env evaluate --scenarios suite --eval-seeds 10 --jobs 2 --backend process
     quad-env evaluate --controllers kalman indi --scenarios quick --vehicle crazyflie
+    quad-env evaluate --controllers indi pid --scenarios quick --vehicle crazyflie --tuned-on hummingbird
 
 Without ``--controllers`` the default baselines run, unless ``--agents`` is given: then only the
-agents (``--controllers`` names the baselines to add). Every name and path is checked before any
-job starts. Writes <out>/summary.md, summary.csv, episodes.csv, episodes.npz, trajectories_*.png,
-errors_*.png, rmse_by_scenario.png and command.txt.
+agents (``--controllers`` names the baselines to add). ``--tuned-on`` flies the tuned designs at
+the setting tuned on another vehicle (rows ``<name>@<vehicle>``: the transfer table). Every name
+and path is checked before any job starts. Writes <out>/summary.md, summary.csv, episodes.csv,
+episodes.npz, trajectories_*.png, errors_*.png, rmse_by_scenario.png and command.txt.
 """
 
 from __future__ import annotations
@@ -36,8 +38,14 @@ def main(argv: list[str] | None = None) -> None:
                     help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full; quad_env.scenarios)")  # fmt: skip
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
-    ap.add_argument("--vehicle", default="hummingbird", choices=sorted(VEHICLES),
-                    help="the vehicle the baselines assume and fly (docs/vehicles.md)")  # fmt: skip
+    ap.add_argument(
+        "--vehicle",
+        default="hummingbird",
+        choices=sorted(VEHICLES),
+        help="the vehicle the baselines assume and fly, and the agents were trained on (docs/vehicles.md)",
+    )
+    ap.add_argument("--tuned-on", default=None, choices=sorted(VEHICLES),
+                    help="the tuned designs at the setting tuned on this vehicle (default: --vehicle's)")  # fmt: skip
     cli.add_shared(ap, "--agents", "--eval-seeds", "--backend", "--jobs")
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
@@ -51,12 +59,14 @@ def main(argv: list[str] | None = None) -> None:
     cli.check_controllers(ap, controllers)
     if not controllers and not agents:
         ap.error("nothing to evaluate: give --controllers or --agents")
-    if agents and args.vehicle != "hummingbird":
-        ap.error("--vehicle applies to the baselines: the agents fly the vehicle they were trained on")
+    try:
+        cli.check_vehicle(agents, args.vehicle)
+    except ValueError as e:
+        ap.error(str(e))
     print(f"evaluating {' '.join(controllers + agents)} on {' '.join(scenarios)}", flush=True)
     seeds = tuple(eval_seeds(args.eval_seeds))
-    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in named_specs(controllers, agents, args.vehicle)
-            for s in scenarios]  # fmt: skip
+    specs = named_specs(controllers, agents, args.vehicle, args.tuned_on)
+    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in specs for s in scenarios]
     rows = write_results(run_jobs(jobs, backend=args.backend, workers=args.jobs), args.out, plots=not args.no_plots)
     Path(args.out, "command.txt").write_text(cli.command_line("evaluate", argv) + "\n")
     print(summary_table(rows))

@@ -143,3 +143,29 @@ def test_the_full_presets_learning_curves_are_plotted_beside_the_designs(tmp_pat
     assert all(d in line for d in CURVE_DESIGNS) and "every 200,000 timesteps" in line
     assert (p.out / "curves.png").stat().st_size > 10_000
     assert len((p.out / "curves.csv").read_text().splitlines()) == 1 + 6 + 2 * len(CURVE_DESIGNS)
+
+
+def test_a_run_on_the_crazyflie_trains_there_and_shows_the_transfer_rows(tmp_path):
+    """``--vehicle crazyflie``: its own results folder, agents trained with the vehicle set (their
+    rerun command too), and the full preset's transfer table: each tuned family at its own setting
+    and at the Hummingbird's, on the Crazyflie, as measured rows (the quick preset has none)."""
+    from quad_env.bench.benchmark import Options, plan, transfer_section
+    from quad_env.bench.evaluation import eval_seeds
+    from quad_env.bench.jobs import Job, controller_spec
+
+    assert plan(Options(vehicle="crazyflie")).out == Path("results/benchmark_quick_crazyflie")
+    assert plan(Options()).out == Path("results/benchmark_quick") and not plan(Options()).preset.transfer
+    task = TrainTask("residual", 0, 2048, None, "runs", vehicle="crazyflie")
+    assert task.config().env.kwargs["vehicle"] == "crazyflie"
+    assert "env.kwargs.vehicle=crazyflie" in task.command() and train_key(task) != train_key(
+        TrainTask("residual", 0, 2048, None, "runs")
+    )
+    p = plan(Options(preset="full", vehicle="crazyflie", scenarios=("nominal",), eval_seeds=1,
+                     out=str(tmp_path), jobs=1, backend="serial"))  # fmt: skip
+    own = p.run_jobs([Job(controller_spec(n, "crazyflie"), "nominal", tuple(eval_seeds(1))) for n in ("indi", "pid")])
+    md = "\n".join(transfer_section(p, own))
+    assert "## Transfer" in md and "Flown on the crazyflie" in md
+    rows = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| `")}
+    assert {"`indi`", "`indi@hummingbird`", "`pid`", "`pid@hummingbird`", "`kalman_adaptive@hummingbird`"} <= set(rows)
+    assert "`kalman@hummingbird`" not in rows  # nothing tuned: nothing to move
+    assert all(len(line.split("|")) == 4 and line.split("|")[2].strip() for line in rows.values())

@@ -94,6 +94,11 @@ def test_benchmark_cli_tiny(tmp_path):
     assert sorted(row["kind"] for row in rows) == ["direct_bootstrapped", "residual"]  # the quick preset's kinds
     for row in rows:
         assert kind_of(row["model"]) == row["kind"] and f"__{row['kind']}__0__" in row["model"]
+    from quad_env.bench.cli import check_vehicle
+
+    check_vehicle([rows[0]["model"]], "hummingbird")
+    with pytest.raises(ValueError, match="trained on the hummingbird, this run is on the crazyflie"):
+        check_vehicle([rows[0]["model"]], "crazyflie")
         assert int(row["timesteps"]) == 8192  # 2048 asked: one rollout of 32 steps x 256 envs, as stated
     for name in ("summary.csv", "episodes.csv", "training.csv", "commands.txt", "rmse_by_scenario.png",
                  "rmse_summary.png"):  # fmt: skip

@@ -160,6 +160,9 @@ BAD = [
     ("benchmark", ["--scenarios", "windy"]),
     ("benchmark", ["--train-scenario", "windy"]),
     ("benchmark", ["--agents", "runs/nope/final_model.zip"]),
+    ("benchmark", ["--vehicle", "moon"]),
+    ("benchmark", ["--vehicle", "crazyflie", "--scenarios", "payload_0.6"]),  # more than its rotors lift
+    ("tune", ["--vehicle", "moon"]),
     ("record", ["--controllers", "lqr"]),
     ("record", ["--scenarios", "payload+windy"]),
     ("envelope", ["--agents", "runs/nope/final_model.zip"]),

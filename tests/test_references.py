@@ -127,3 +127,22 @@ def test_each_vehicle_flies_the_references_at_the_speed_its_thrust_allows():
     gym.make("quad_env/Track-v2", vehicle=cf.replace(rotor_thrust_max=0.085), reference=Figure8(speed=0.3))  # given
     with pytest.raises(ValueError, match="speed must be finite"):
         Figure8(speed=0.0).derivatives(0.0)
+
+
+def test_a_reference_given_without_a_speed_flies_at_the_vehicles():
+    """``speed=None`` (the envelope's speed axis): each env flies a copy at its vehicle's speed, the
+    omegas relative to it; the caller's object keeps None and cannot be flown on its own."""
+    import gymnasium as gym
+
+    rel = Figure8(omega=1.5, speed=None)
+    t = np.linspace(0.0, 3.0, 7)
+    for vehicle in ("hummingbird", "crazyflie"):
+        env = gym.make("quad_env/Track-v2", vehicle=vehicle, reference=rel)
+        k = vehicle_speed(env.unwrapped.params)
+        np.testing.assert_array_equal(env.unwrapped.task.reference.derivatives_batch(t),
+                                      Figure8(omega=1.5, speed=k).derivatives_batch(t))  # fmt: skip
+        env.close()
+    assert rel.speed is None
+    with pytest.raises(ValueError, match="speed=None"):
+        rel.derivatives(0.0)
+    assert make_reference(rel, 0.5).speed == 0.5

@@ -380,3 +380,47 @@ def test_quadratic_drag_is_per_unit_mass_on_every_vehicle():
         np.testing.assert_allclose(u.plant.row[R.R_CX : R.R_CZ + 1] / p.mass, np.asarray(QUADRATIC_DRAG) / P.mass,
                                    rtol=1e-15)  # fmt: skip
     assert hover("quadratic_drag").unwrapped.plant.row[R.R_CX] == QUADRATIC_DRAG[0]  # the Hummingbird to the bit
+
+
+@pytest.mark.parametrize("name", ["randomized", "randomized_sparse"])
+def test_a_randomised_plant_stays_within_what_its_vehicle_lifts(name):
+    """Plant draws past the vehicle's max_mass_ratio (1.3 on the Crazyflie: what its references'
+    speed allows) are drawn again; on the Hummingbird (7.0) every draw is the unguarded one, bit for
+    bit; a ratio no draw meets cuts the mass to it."""
+    from quad_env.vehicles import max_mass_ratio
+
+    assert max_mass_ratio(VEHICLES["crazyflie"]) == pytest.approx(1.3)
+    assert max_mass_ratio(VEHICLES["hummingbird"]) == pytest.approx(7.04, abs=0.01)
+    sc = make_scenario(name)
+
+    def draws(ratio: float) -> np.ndarray:
+        out = []
+        for seed in range(300):
+            fx = Effects(max_mass_ratio=ratio)
+            sc.apply(np.random.default_rng(seed), fx)
+            out.append((fx.mass_scale, fx.inertia_scale, fx.thrust_scale, fx.action_delay))
+        return np.array(out)
+
+    free = draws(np.inf)
+    np.testing.assert_array_equal(draws(max_mass_ratio(VEHICLES["hummingbird"])), free)
+    cf = draws(1.3)
+    assert np.all(cf[:, 0] <= 1.3 * cf[:, 2]) and np.any(free[:, 0] > 1.3 * free[:, 2])
+    ok = free[:, 0] <= 1.3 * free[:, 2]  # only the draws past the ratio are drawn again
+    np.testing.assert_array_equal(cf[ok, :3], free[ok, :3])
+    assert np.all(np.any(cf[~ok, :3] != free[~ok, :3], axis=1))
+    cut = draws(0.5)  # below every draw's mass/thrust (0.9 / 1.05): the mass is cut to the ratio
+    drawn = cut[:, 0] != 1.0
+    assert np.any(drawn) and np.allclose(cut[drawn, 0], 0.5 * cut[drawn, 2])
+
+
+def test_no_training_episode_on_the_crazyflie_asks_more_than_its_rotors_give():
+    """On the Crazyflie the training distribution's episodes are flyable: the model-based design flies
+    every one of 20 tuning seeds of ``randomized_sparse`` without a failure (before the redraw, 2
+    of them crashed on a plant at 1.00-1.03 times its weight in thrust)."""
+    from baselines import make_controller
+    from quad_env.bench.evaluation import run_episodes
+
+    records = run_episodes(make_controller("kalman", params="crazyflie"), "randomized_sparse",
+                           tuple(500_000 + i for i in range(20)), "quad_env/Track-v2")  # fmt: skip
+    assert not any(r.failed for r in records)
+    assert np.mean([r.rmse for r in records]) < 0.015  # measured 0.97 cm

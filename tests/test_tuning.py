@@ -43,16 +43,19 @@ def test_space_start_is_the_hand_setting(name):
         sp.kwargs({})
 
 
+@pytest.mark.parametrize("vehicle", ["hummingbird", "crazyflie"])
 @pytest.mark.parametrize("name", list(spaces.SPACES))
-def test_tuned_id_loads_its_shipped_setting(name):
-    """The shipped file's parameters are the tuned id's defaults; a keyword argument still overrides
-    them; the study stayed within the protocol's budget (an agent's training) and beat its start."""
-    record = spaces.load(name)
+def test_tuned_id_loads_its_shipped_setting(name, vehicle):
+    """The shipped file of each vehicle holds its parameters, the tuned id's defaults on that
+    vehicle; the study stayed within the protocol's budget (an agent's training) and beat its start."""
+    record = spaces.load(name, vehicle=vehicle)
     sp = spaces.space(name)
     assert record["controller"] == name and record["base"] == sp.base
+    assert record.get("vehicle", "hummingbird") == vehicle
     assert set(record["params"]) == {p.name for p in sp.params}
-    np.testing.assert_array_equal(_actions(make_controller(name)),
-                                  _actions(make_controller(sp.base, **sp.kwargs(record["params"]))))  # fmt: skip
+    np.testing.assert_array_equal(_actions(make_controller(name, params=vehicle)),
+                                  _actions(make_controller(sp.base, params=vehicle,
+                                                           **sp.kwargs(record["params"]))))  # fmt: skip
     budget = record["budget"]
     assert budget["trials"] * budget["episodes_per_trial"] * 500 <= AGENTS["residual"].timesteps
     assert budget["env_steps"] <= budget["trials"] * budget["episodes_per_trial"] * 500
@@ -61,7 +64,44 @@ def test_tuned_id_loads_its_shipped_setting(name):
                                                                         record["start_rmse_cm"])  # fmt: skip
     assert rank <= start, (rank, start)
     assert record["command"].startswith("quad-env tune")
+    assert ("--vehicle crazyflie" in record["command"]) == (vehicle == "crazyflie")
+    assert record["stress"] == tuning.stress_points(vehicle)
     assert record["seeds"][1] <= EVAL_SEED_BASE  # tuning episodes never use an evaluation seed
+
+
+def test_a_tuned_id_takes_its_vehicles_setting_or_the_one_named(tmp_path, monkeypatch):
+    """On each vehicle a tuned id loads that vehicle's file (the Hummingbird's at the top, another's
+    in its folder); ``tuned_on`` takes another vehicle's setting with this vehicle's model; a
+    vehicle with no study names the command that writes it."""
+    record = spaces.load("pid")
+    monkeypatch.setattr(spaces, "TUNED_DIR", tmp_path)
+    (tmp_path / "crazyflie").mkdir()
+    other = {**record, "params": {**record["params"], "k_rate": 33.0}}
+    (tmp_path / "pid.json").write_text(json.dumps(record))
+    (tmp_path / "crazyflie" / "pid.json").write_text(json.dumps(other))
+    assert spaces.tuned_file("pid", vehicle="crazyflie") == tmp_path / "crazyflie" / "pid.json"
+    assert make_controller("pid").k_rate == pytest.approx(record["params"]["k_rate"])
+    cf = make_controller("pid", params="crazyflie")
+    assert cf.k_rate == 33.0 and cf.tuned_on == "crazyflie" and cf.params.name == "crazyflie"
+    moved = make_controller("pid", params="crazyflie", tuned_on="hummingbird")
+    assert moved.k_rate == pytest.approx(record["params"]["k_rate"]) and moved.params.name == "crazyflie"
+    assert make_controller("pid_no_guard", params="crazyflie").k_rate == 33.0  # a switch on the tuned id
+    (tmp_path / "crazyflie" / "pid.json").unlink()
+    with pytest.raises(FileNotFoundError, match="quad-env tune --controllers pid --vehicle crazyflie"):
+        make_controller("pid", params="crazyflie")
+
+
+def test_the_screen_asks_of_a_vehicle_what_it_can_lift():
+    """The screen's payload point is cut to what the vehicle lifts within 90 % of its rotors' thrust
+    (the Crazyflie: 0.38 of its mass); every other point, and the Hummingbird's, stay the protocol's."""
+    from quad_env.params import CRAZYFLIE
+
+    cf = tuning.stress_points("crazyflie")
+    lift = 0.9 * CRAZYFLIE.total_thrust_max / (CRAZYFLIE.mass * CRAZYFLIE.gravity) - 1.0
+    assert cf["payload"] == pytest.approx(lift, abs=5e-4) and 0.37 < cf["payload"] < 0.39
+    assert {k: v for k, v in cf.items() if k != "payload"} == {k: v for k, v in tuning.STRESS.items()
+                                                               if k != "payload"}  # fmt: skip
+    assert tuning.stress_points() == tuning.STRESS
 
 
 def test_missing_tuned_file_names_the_command(tmp_path, monkeypatch):
@@ -152,6 +192,18 @@ def test_a_tuned_ids_cache_key_follows_its_setting_file(tmp_path):
 
     assert controller_spec("pid").depends == (str(spaces.tuned_file("pid")),)
     assert controller_spec("pid_px4").depends == ()
+    # a switch or sensor variant reads its tuned family's file; another vehicle's row reads that one's
+    assert (
+        controller_spec("pid_no_guard").depends
+        == controller_spec("pid_imu").depends
+        == (str(spaces.tuned_file("pid")),)
+    )
+    cf = spaces.tuned_file("pid", vehicle="crazyflie")
+    assert controller_spec("pid", "crazyflie").depends == (str(cf),)
+    moved = controller_spec("pid", "crazyflie", "hummingbird")
+    assert moved.name == "pid@hummingbird" and moved.depends == (str(spaces.tuned_file("pid")),)
+    assert dict(moved.kwargs) == {"name": "pid", "params": "crazyflie", "tuned_on": "hummingbird"}
+    assert controller_spec("kalman", "crazyflie", "hummingbird").name == "kalman"  # nothing tuned to move
     f = tmp_path / "pid.json"
     f.write_text("{}")
     job = Job(PolicySpec("pid", "baselines:make_controller", (("name", "pid"),), (str(f),)), "nominal", (1,))

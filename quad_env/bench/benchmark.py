@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from quad_env.bench.cli import check_vehicle
 from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, controller_spec, run_jobs
 from quad_env.bench.presets import (
@@ -54,8 +55,10 @@ class Options:
         seeds, timesteps, eval_seeds, crash_seeds, scenarios, kinds: Override the preset's.
         train_scenario: Every kind's training scenario (None: each kind's own).
         agents: Saved agents to evaluate instead of training (None: train).
-        envelope, generalization, curves: Run these parts where the preset has them (curves:
-            the training runs' evaluations for their learning curves).
+        envelope, generalization, curves, transfer: Run these parts where the preset has them
+            (curves: the training runs' evaluations for their learning curves).
+        vehicle: The vehicle the designs assume and are tuned on, and the agents train on (a name
+            of :data:`quad_env.params.VEHICLES`).
         envelope_axes: Sweep only these axes (None: all).
         jobs, backend: Parallel jobs and where they run (:class:`quad_env.bench.jobs.TaskPool`).
         runs_dir: Parent of the training run folders.
@@ -74,6 +77,8 @@ class Options:
     envelope: bool = True
     generalization: bool = True
     curves: bool = True
+    transfer: bool = True
+    vehicle: str = "hummingbird"
     envelope_axes: tuple[str, ...] | None = None
     jobs: int | None = None
     backend: str = "process"
@@ -129,8 +134,14 @@ def plan(options: Options) -> Plan:
     crash = preset.crash_seeds if options.crash_seeds is None else options.crash_seeds
     return Plan(options, preset, options.seeds or preset.seeds, kinds, timesteps,
                 options.eval_seeds or preset.episodes, scenarios, crash,
-                Path(options.out or f"results/benchmark_{options.preset}"), options.jobs or os.cpu_count() or 1,
+                Path(options.out or default_out(options.preset, options.vehicle)), options.jobs or os.cpu_count() or 1,
                 lines)  # fmt: skip
+
+
+def default_out(preset: str, vehicle: str = "hummingbird") -> str:
+    """The results folder of a preset's run on ``vehicle``: ``results/benchmark_<preset>``, with
+    ``_<vehicle>`` appended on a vehicle other than the Hummingbird."""
+    return f"results/benchmark_{preset}" + ("" if vehicle == "hummingbird" else f"_{vehicle}")
 
 
 def saved_agents(paths: Sequence[str]) -> list[Trained]:
@@ -199,6 +210,27 @@ def verdict_section(p: Plan, records: Sequence[EpisodeRecord], hard_all: Sequenc
     return md
 
 
+def transfer_section(p: Plan, records: Sequence[EpisodeRecord]) -> list[str]:
+    """The transfer table: each tuned family of the preset on the plan's vehicle at its own tuned
+    setting (the main table's records) and at the setting tuned on every other vehicle
+    (``<family>@<vehicle>``, the design's model still this vehicle's), on the plan's scenarios and
+    seeds; [] where the plan has none."""
+    from baselines import tuning_of
+    from quad_env.params import VEHICLES
+
+    if not (p.preset.transfer and p.options.transfer):
+        return []
+    here = p.options.vehicle
+    families = [n for n in FAMILIES if n in p.preset.designs and tuning_of(n) is not None]
+    specs = [controller_spec(n, here, v) for n in families for v in VEHICLES if v != here]
+    more = p.run_jobs([Job(spec, s, tuple(eval_seeds(p.episodes))) for spec in specs for s in p.scenarios])
+    rows = [x for n in families for x in (n, *(f"{n}@{v}" for v in VEHICLES if v != here))]
+    return ["## Transfer: each tuned family at the setting tuned on another vehicle", "",
+            f"Flown on the {here}, each family's model this vehicle's; `<family>@<vehicle>`: its tuned parameters "
+            "from that vehicle's study (baselines/tuned/).", "",
+            combined_table([*records, *more], p.scenarios, rows), ""]  # fmt: skip
+
+
 def curves_section(p: Plan, trained: Sequence[Trained]) -> list[str]:
     """The learning curves of the runs trained here with their evaluations (the preset's
     ``curve_freq``), beside :data:`agents.curves.CURVE_DESIGNS` on the same seeds, written to
@@ -212,7 +244,7 @@ def curves_section(p: Plan, trained: Sequence[Trained]) -> list[str]:
     curves = [read_curve(r) for r in runs]
     scenarios = sorted({s for c in curves for s in c.rmse})
     seeds = tuple(eval_seeds(3))  # agents.config.RunConfig.eval_episodes: the runs' evaluation seeds
-    jobs = [Job(controller_spec(d), s, seeds) for d in CURVE_DESIGNS for s in scenarios]
+    jobs = [Job(controller_spec(d, p.options.vehicle), s, seeds) for d in CURVE_DESIGNS for s in scenarios]
     lines: dict[str, dict[str, float]] = {}
     for r in summarize(p.run_jobs(jobs)):
         lines.setdefault(r.controller, {})[r.scenario] = r.rmse
@@ -269,7 +301,8 @@ def header(p: Plan, trained: Sequence[Trained], wall_s: float) -> list[str]:
         agents = f"Agents: PPO ({how}), {p.seeds} training seed(s) per kind; "
     else:
         agents = f"Agents: {len(trained)} saved runs ({', '.join(p.kinds)}); "
-    return [f"# quad_env benchmark ({p.options.preset})", "",
+    on = "" if p.options.vehicle == "hummingbird" else f", the {p.options.vehicle}"
+    return [f"# quad_env benchmark ({p.options.preset}{on})", "",
             agents + f"evaluation: {p.episodes} fixed seeds per scenario, RMSE after 3 s warm-up; total wall time "
             f"{wall_s:.0f} s.", ""]  # fmt: skip
 
@@ -294,7 +327,7 @@ def results_sections(p: Plan, records: Sequence[EpisodeRecord], trained: Sequenc
         md += ["## Neural-Fly's conditions (their figure-8, their tunnel winds)", "", *nf, ""]
     md += ["## Budgets: tuning studies and training runs", "",
            "A tuned design's study (baselines/tuned/) gets no more env steps than an agent's training.", "",
-           *budget_table(trained, p.timesteps), ""]  # fmt: skip
+           *budget_table(trained, p.timesteps, p.options.vehicle), ""]  # fmt: skip
     if hard_all:
         md += [f"## `hard` over {p.crash_seeds} evaluation seeds", "",
                f"The first {p.episodes} are the tables' seeds; ten seeds cannot resolve failure rates of a few "
@@ -309,23 +342,25 @@ def run(options: Options, command: str) -> Path:
     t_start = time.perf_counter()
     p = plan(options)
     trained = saved_agents(options.agents) if options.agents is not None else []  # checked before any work
+    check_vehicle([t.model for t in trained], options.vehicle)
     for line in p.lines:
         print(line, flush=True)
     p.out.mkdir(parents=True, exist_ok=True)
     if options.agents is None:
         trained = train_agents(p.kinds, p.seeds, p.timesteps, options.train_scenario, options.runs_dir, p.workers,
-                               options.backend, p.cache, p.preset.curve_freq if options.curves else 0)  # fmt: skip
+                               options.backend, p.cache, p.preset.curve_freq if options.curves else 0,
+                               options.vehicle)  # fmt: skip
     else:
         p.kinds = list(dict.fromkeys(t.kind for t in trained))  # the header names these, not a preset's
     write_training(trained, p.timesteps, p.out / "training.csv")
-    specs = [controller_spec(name) for name in p.preset.designs] + [agent_spec(t) for t in trained]
+    specs = [controller_spec(name, options.vehicle) for name in p.preset.designs] + [agent_spec(t) for t in trained]
     records = p.run_jobs([Job(spec, s, tuple(eval_seeds(p.episodes))) for spec in specs for s in p.scenarios])
     rows = write_results(records, p.out)
     design_rows = write_results([r for r in records if "/" not in r.controller], p.out / "baselines", plots=False)
     hard_all = crash_section(p, specs, records)
     summary_plot(records, p.scenarios, p.out / "rmse_summary.png")
     md = [*verdict_section(p, records, hard_all), *results_sections(p, records, trained, hard_all),
-          *curves_section(p, trained), *generalization_section(p, specs),
+          *transfer_section(p, records), *curves_section(p, trained), *generalization_section(p, specs),
           *envelope_section(p, specs, trained, command)]  # fmt: skip
     agents = {kind: agent_rows(records, f"ppo_{kind}", p.scenarios) for kind in p.kinds}
     md += ["## Agents (mean over training seeds, 95 % CI over seeds)", "", *agent_table(agents), "",

@@ -63,6 +63,17 @@ def command_line(name: str, argv: Sequence[str] | None) -> str:
     return shlex.join(["quad-env", name, *(sys.argv[1:] if argv is None else argv)])
 
 
+def check_vehicle(agents: Sequence[str], vehicle: str) -> None:
+    """Saved agents fly the vehicle they were trained on: one trained on another than ``vehicle`` is
+    a ValueError (its row would sit in another vehicle's table)."""
+    from agents.policy import vehicle_of
+
+    for path in agents:
+        if (theirs := vehicle_of(path)) != vehicle:
+            raise ValueError(f"{path} was trained on the {theirs}, this run is on the {vehicle} "
+                             f"(--vehicle {theirs} evaluates it)")  # fmt: skip
+
+
 def check_scenarios(ap: argparse.ArgumentParser, names: Sequence[str], vehicle: str = "hummingbird") -> list[str]:
     """The scenarios of ``names`` (suites expanded); an unknown one, or one ``vehicle`` cannot fly
     (:meth:`quad_env.scenarios.Scenario.check`), is a usage error (exit 2) naming the choices or

@@ -57,12 +57,14 @@ def controller_spec(name: str, vehicle: str = REFERENCE, tuned_on: str | None = 
     return PolicySpec(label, "baselines:make_controller", kwargs, depends)
 
 
-def named_specs(controllers: Sequence[str], agents: Sequence[str], vehicle: str = "hummingbird") -> list[PolicySpec]:
-    """The recipes of baselines by name (for ``vehicle``) and saved agents by path, each agent
-    labelled by its run (:func:`quad_env.bench.cli.agent_labels`: no two share a label)."""
+def named_specs(controllers: Sequence[str], agents: Sequence[str], vehicle: str = REFERENCE,
+                tuned_on: str | None = None) -> list[PolicySpec]:  # fmt: skip
+    """The recipes of baselines by name (for ``vehicle``, tuned on ``tuned_on``: :func:`controller_spec`)
+    and saved agents by path, each agent labelled by its run (:func:`quad_env.bench.cli.agent_labels`:
+    no two share a label)."""
     from quad_env.bench.cli import agent_labels
 
-    specs = [controller_spec(name, vehicle) for name in controllers]
+    specs = [controller_spec(name, vehicle, tuned_on) for name in controllers]
     for label, path in zip(agent_labels(agents), agents, strict=True):
         specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
     return specs

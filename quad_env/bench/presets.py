@@ -118,6 +118,8 @@ class Preset:
         generalization: Also evaluate the held-out cells (:data:`CELLS`).
         envelope: The envelope sweep, or None.
         curve_freq: Timesteps between a training run's evaluations for its learning curve (0: none).
+        transfer: Also fly each tuned family at the settings tuned on the other vehicles (the
+            transfer table).
     """
 
     seeds: int
@@ -129,6 +131,7 @@ class Preset:
     generalization: bool = False
     envelope: EnvelopeSweep | None = field(default=None)
     curve_freq: int = 0
+    transfer: bool = False
 
 
 #: The presets ``quad-env benchmark`` runs (``--preset NAME``). The quick preset trains the default
@@ -146,5 +149,5 @@ PRESETS: dict[str, Preset] = {
                    scenarios=tuple(dict.fromkeys(SUITES["full"] + SUITES["neural_fly"])), episodes=10,
                    designs=FAMILIES + BOUNDS + ABLATION + tuple(f"{f}_imu" for f in SENSED), crash_seeds=100,
                    generalization=True, envelope=EnvelopeSweep(5, 3, (*FAMILIES, *SCREEN_REFERENCES)),
-                   curve_freq=200_000),
+                   curve_freq=200_000, transfer=True),
 }  # fmt: skip

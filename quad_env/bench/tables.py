@@ -143,15 +143,15 @@ def neural_fly_table(records: Sequence[EpisodeRecord], rows: Sequence[str] = TAB
     return lines
 
 
-def budget_table(trained: Sequence, timesteps: dict[str, int] | None) -> list[str]:
-    """Markdown lines: each tuned design's study budget (``baselines/tuned/``) beside each agent
-    kind's training budget (``trained``: :class:`quad_env.bench.training.Trained` runs), in env
-    steps and wall time; ``timesteps`` None: saved agents, budgets unknown here."""
+def budget_table(trained: Sequence, timesteps: dict[str, int] | None, vehicle: str = "hummingbird") -> list[str]:
+    """Markdown lines: each tuned design's study budget on ``vehicle`` (``baselines/tuned/``) beside
+    each agent kind's training budget (``trained``: :class:`quad_env.bench.training.Trained` runs),
+    in env steps and wall time; ``timesteps`` None: saved agents, budgets unknown here."""
     from baselines.tuning import SPACES, load
 
     lines = ["| design or agent | how | env steps | wall time [s] |", "|---|---|---:|---:|"]
     for name in SPACES:
-        b = load(name)["budget"]
+        b = load(name, vehicle=vehicle)["budget"]
         lines.append(f"| `{name}` | TPE, {b['trials']} trials x {b['episodes_per_trial']} episodes, {b['workers']} "
                      f"workers | {b['env_steps']:,} | {b['wall_s']:.0f} |")  # fmt: skip
     from agents.config import TrainConfig

@@ -32,6 +32,7 @@ class TrainTask:
     scenario: str | None
     runs_dir: str
     eval_freq: int = 0  # timesteps between the run's evaluations for its learning curve (0: none)
+    vehicle: str = "hummingbird"  # the vehicle it trains on (env.kwargs.vehicle; its base design's model)
 
     def config(self, run: Mapping[str, Any] | None = None) -> Any:
         """The run's :class:`~agents.config.TrainConfig` (``run``: bookkeeping keys of its run section)."""
@@ -42,7 +43,12 @@ class TrainTask:
         sets.update({f"run.{k}": v for k, v in (run or {}).items()})
         if self.scenario is not None:
             sets["env.scenario"] = self.scenario
+        sets.update(self.vehicle_sets())
         return TrainConfig.of(self.kind, sets)
+
+    def vehicle_sets(self) -> dict[str, str]:
+        """The setting that trains on :attr:`vehicle` (none on the Hummingbird, every kind's default)."""
+        return {} if self.vehicle == "hummingbird" else {"env.kwargs.vehicle": self.vehicle}
 
     def imitation_sets(self) -> dict[str, int]:
         """The cloning's settings of a smoke run (``timesteps`` below the kind's own budget), else none."""
@@ -61,7 +67,8 @@ class TrainTask:
                 str(self.timesteps), "--runs-dir", self.runs_dir, "--eval-freq", str(self.eval_freq),
                 "--checkpoint-freq", "0",
                 *(["--train-scenario", self.scenario] if self.scenario else []),
-                *(x for k, v in self.imitation_sets().items() for x in ("--set", f"{k}={v}"))]  # fmt: skip
+                *(x for k, v in {**self.imitation_sets(), **self.vehicle_sets()}.items()
+                  for x in ("--set", f"{k}={v}"))]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -123,15 +130,17 @@ def _train_one(task: TrainTask) -> Trained:
 
 def train_agents(kinds: Sequence[str], seeds: int, timesteps: Mapping[str, int], scenario: str | None,
                  runs_dir: str, workers: int, backend: str = "process",
-                 cache_dir: str | Path | None = None, eval_freq: int = 0) -> list[Trained]:  # fmt: skip
+                 cache_dir: str | Path | None = None, eval_freq: int = 0,
+                 vehicle: str = "hummingbird") -> list[Trained]:  # fmt: skip
     """Train ``seeds`` x ``kinds`` agents as parallel tasks (local processes or Ray), the longest
-    first; ``timesteps`` per kind; ``scenario`` None: each kind's own. Each run prints its progress;
-    with ``eval_freq`` it evaluates itself that many timesteps apart (its learning curve).
+    first; ``timesteps`` per kind; ``scenario`` None: each kind's own; on ``vehicle``. Each run
+    prints its progress; with ``eval_freq`` it evaluates itself that many timesteps apart (its
+    learning curve).
 
     With ``cache_dir`` a finished run is recorded there as it finishes (:func:`train_key`); a rerun
     reuses the runs whose model is still on disk and says so. Returns the runs by kind, then seed.
     """
-    tasks = [TrainTask(kind, seed, timesteps[kind], scenario, runs_dir, eval_freq) for seed in range(seeds)
+    tasks = [TrainTask(kind, seed, timesteps[kind], scenario, runs_dir, eval_freq, vehicle) for seed in range(seeds)
              for kind in kinds]  # fmt: skip
     cache = Cache(cache_dir)
     keys = [train_key(t) for t in tasks] if cache_dir is not None else [""] * len(tasks)
