@@ -41,11 +41,19 @@ def max_mass_ratio(params: QuadParams) -> float:
     (the rule of :func:`quad_env.references.vehicle_speed`): 1.3 on the Crazyflie, whose speed the
     suites' 30 % payload sets, 7.0 on the Hummingbird. A randomised plant draw past it is drawn
     again (:class:`quad_env.scenarios.DomainRandomization`): an episode no controller can fly (the
-    Crazyflie at 1.38 times its mass on 0.9 of its thrust cannot climb) measures nothing."""
+    Crazyflie at 1.38 times its mass on 0.9 of its thrust cannot climb) measures nothing. A vehicle
+    no named reference suits (it cannot hover within 90 % of its thrust) gets the ratio at hover."""
+    import warnings
+
     from quad_env.references import SPEED_THRUST_SHARE, Figure8, vehicle_speed
 
     fig = Figure8()
-    peak = fig.b * (2.0 * fig.omega * vehicle_speed(params)) ** 2
+    with warnings.catch_warnings():  # the env that flies a reference says what vehicle_speed finds
+        warnings.simplefilter("ignore")
+        try:
+            peak = fig.b * (2.0 * fig.omega * vehicle_speed(params)) ** 2
+        except ValueError:  # no named reference suits the vehicle: the ratio at which it hovers
+            peak = 0.0
     return SPEED_THRUST_SHARE * params.total_thrust_max / (params.mass * (params.gravity + peak))
 
 
