@@ -87,27 +87,31 @@ def _compile(cmd: list[str]) -> None:
         raise RuntimeError(f"{' '.join(cmd)} failed or warned:\n{run.stderr}")
 
 
-def measure_cost(src_dir: str | Path, cc: str = "cc") -> dict[str, float]:
-    """Build ``bench_law.c`` with the exported law of ``src_dir`` (:data:`CFLAGS`) and run it:
-    {"ns_per_law": wall time per evaluation [ns], "ticks_per_law": time-stamp-counter ticks per
-    evaluation (x86; 0 elsewhere)} over two million evaluations on one core."""
+def measure_cost(src_dir: str | Path, cc: str = "cc", program: str = BENCH,
+                 sources: tuple[str, ...] = ("quad_law.c",)) -> dict[str, float]:  # fmt: skip
+    """Build the timing ``program`` (this folder's; default ``bench_law.c``) with the exported
+    ``sources`` of ``src_dir`` (:data:`CFLAGS`) and run it: what it prints, e.g. {"ns_per_law": wall
+    time per evaluation [ns], "ticks_per_law": time-stamp-counter ticks per evaluation (x86; 0
+    elsewhere)} over millions of evaluations on one core (its checksum left out)."""
     src = Path(src_dir)
-    shutil.copyfile(_HERE / BENCH, src / BENCH)
-    exe = src / "bench_law"
-    _compile([cc, *CFLAGS, f"-I{src}", "-o", str(exe), str(src / BENCH), str(src / "quad_law.c"), "-lm"])
+    shutil.copyfile(_HERE / program, src / program)
+    exe = src / Path(program).stem
+    _compile([cc, *CFLAGS, f"-I{src}", "-o", str(exe), str(src / program), *(str(src / s) for s in sources), "-lm"])
     out = json.loads(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
-    return {key: float(out[key]) for key in ("ns_per_law", "ticks_per_law")}
+    return {key: float(value) for key, value in out.items() if key != "checksum"}
 
 
-def compile_library(src_dir: str | Path, out: str | Path | None = None, cc: str = "cc") -> Path:
-    """Compile ``quad_law.c`` of ``src_dir`` into a shared library with :data:`CFLAGS`.
+def compile_library(src_dir: str | Path, out: str | Path | None = None, cc: str = "cc",
+                    source: str = "quad_law.c") -> Path:  # fmt: skip
+    """Compile ``source`` of ``src_dir`` (``quad_law.c``; the design's ``quad_kalman.c``) into a
+    shared library (default ``lib<stem>.so`` beside it) with :data:`CFLAGS`.
 
     Raises:
         RuntimeError: The compiler failed or warned (its output in the message).
     """
     src = Path(src_dir)
-    lib = Path(out) if out is not None else src / "libquad_law.so"
-    _compile([cc, *CFLAGS, "-shared", "-fPIC", "-o", str(lib), str(src / "quad_law.c"), "-lm"])
+    lib = Path(out) if out is not None else src / f"lib{Path(source).stem}.so"
+    _compile([cc, *CFLAGS, "-shared", "-fPIC", f"-I{src}", "-o", str(lib), str(src / source), "-lm"])
     return lib
 
 
