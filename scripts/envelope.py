@@ -3,11 +3,14 @@
     quad-env envelope                                   # every baseline, every axis
     quad-env envelope --controllers linear_error pid --axes speed rotor_lag --eval-seeds 3
     quad-env envelope --agents runs/<run>/final_model.zip --controllers se3
+    quad-env envelope --controllers kalman pid --vehicle crazyflie --eval-seeds 3
 
 Writes <out>/envelope.md (breaking points, RMSE at fixed magnitudes, the plots), envelope.csv (every
 evaluated point), envelope_<axis>.png and command.txt. Finished jobs are cached under <out>/cache:
 rerunning with the same --out after a kill evaluates only what is missing. The axes and how the
-breaking point is found: quad_env/bench/envelope.py.
+breaking point is found: quad_env/bench/envelope.py. ``--vehicle``: the baselines assume and fly that
+vehicle (the agents must have been trained on it); the axes are in its relative units
+(docs/vehicles.md), a magnitude it cannot fly at all counted as failed.
 """
 
 from __future__ import annotations
@@ -17,21 +20,16 @@ from pathlib import Path
 from baselines import CONTROLLERS
 from quad_env.bench.cli import (
     add_shared,
-    agent_labels,
     check_agents,
     check_controllers,
     check_positive,
+    check_vehicle,
     command_line,
     parser,
 )
 from quad_env.bench.envelope import AXES, report, sweep
-from quad_env.bench.jobs import PolicySpec, controller_spec
-
-
-def agent_specs(paths: list[str]) -> list[PolicySpec]:
-    """Recipes of saved agents, named after their runs (:func:`quad_env.bench.cli.agent_labels`)."""
-    return [PolicySpec(label, "agents.policy:load_policy", (("path", str(p)),))
-            for label, p in zip(agent_labels(paths), paths, strict=True)]  # fmt: skip
+from quad_env.bench.jobs import named_specs
+from quad_env.params import VEHICLES
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -44,19 +42,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
     add_shared(ap, "--agents", "--eval-seeds", "--jobs", "--backend")
     ap.add_argument("--out", default="results/envelope", help="output directory")
+    ap.add_argument("--vehicle", default="hummingbird", choices=sorted(VEHICLES),
+                    help="the vehicle the baselines assume and fly (docs/vehicles.md)")  # fmt: skip
     args = ap.parse_args(argv)
     args.agents = check_agents(ap, args.agents)
     if args.controllers is None:
         args.controllers = [] if args.agents else list(CONTROLLERS)
     check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     check_controllers(ap, args.controllers)
-    specs = [controller_spec(n) for n in args.controllers]
-    specs += agent_specs(args.agents)
+    try:
+        check_vehicle(args.agents, args.vehicle)
+    except ValueError as e:
+        ap.error(str(e))
+    specs = named_specs(args.controllers, args.agents, args.vehicle)
     if not specs:
         raise SystemExit("nothing to sweep: give --controllers or --agents")
     out = Path(args.out)
     points = sweep(specs, args.axes, args.eval_seeds, args.refine, args.env_id, args.backend, args.jobs,
-                   out / "cache")  # fmt: skip
+                   out / "cache", vehicle=args.vehicle)  # fmt: skip
     command = command_line("envelope", argv)
     print(report(points, args.axes, out, args.eval_seeds, command))
     (out / "command.txt").write_text(command + "\n")

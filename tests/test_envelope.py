@@ -87,3 +87,21 @@ def test_wide_split_observer_flies_the_payloads_the_default_box_crashes():
             np.testing.assert_allclose(x.position, y.position, rtol=0, atol=1e-8)
     with pytest.raises(ValueError, match="v_max"):
         make_controller("linear_error_observer_wide", v_max=(1000.0, 1000.0, 4.0))
+
+
+def test_a_magnitude_the_vehicle_cannot_fly_is_failed_without_a_job(tmp_path):
+    """On the Crazyflie (it lifts 1.53 times its weight) a payload of 0.6 is no scenario at all: the
+    sweep marks it failed for every seed instead of building an env the scenario check refuses, and
+    bisects towards it like any failure; the speed axis is relative to the vehicle's own speed."""
+    from quad_env.bench.jobs import controller_spec
+
+    spec = controller_spec("kalman", "crazyflie")
+    points = sweep([spec], ["payload"], n_seeds=1, refine=1, backend="serial", grids={"payload": (0.0, 0.6)},
+                   cache_dir=tmp_path, vehicle="crazyflie")  # fmt: skip
+    by = {p.magnitude: p for p in points}
+    assert by[0.6].failed == by[0.6].seeds == 1 and by[0.6].rmse == 3.0 and by[0.0].flies
+    assert 0.3 in by  # the bisection's midpoint, flown
+    assert len(list(tmp_path.rglob("*.pkl"))) == len(points) - 1  # a job (cached) for every point but 0.6
+    env = gym.make("quad_env/Track-v2", vehicle="crazyflie", **AXES["speed"].build(2.0)[1])
+    assert env.unwrapped.task.reference.speed == pytest.approx(0.45, abs=1e-3)  # omega 2, at the vehicle's 0.45
+    assert env.unwrapped.task.reference.omega == 2.0

@@ -282,7 +282,8 @@ def envelope_section(p: Plan, specs: Sequence[PolicySpec], trained: Sequence[Tra
     wanted = set(p.preset.designs if sweep_of.designs is None else sweep_of.designs) | set(first.values())
     axes = tuple(p.options.envelope_axes or AXES)
     points = sweep([x for x in specs if x.name in wanted], axes, sweep_of.seeds, sweep_of.refine,
-                   backend=p.options.backend, workers=p.workers, cache_dir=p.cache, grids=sweep_of.grids)  # fmt: skip
+                   backend=p.options.backend, workers=p.workers, cache_dir=p.cache, grids=sweep_of.grids,
+                   vehicle=p.options.vehicle)  # fmt: skip
     report(points, axes, p.out / "envelope", sweep_of.seeds, command)
     see = "See [the envelope](envelope/envelope.md) for every plot and the RMSE at fixed magnitudes."
     return ["## Envelope: breaking points", "", breaking_table(points, axes), "", see, ""]

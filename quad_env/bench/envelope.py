@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_env.bench.evaluation import EpisodeRecord, eval_seeds
+from quad_env.bench.evaluation import FAILURE_ERROR, EpisodeRecord, eval_seeds
 from quad_env.bench.jobs import Job, PolicySpec, run_jobs
 from quad_env.references import Figure8
 from quad_env.scenarios import ActionDelay, MotorLag, Nominal, ObservationNoise, ScaleModel, Wind
@@ -172,9 +172,14 @@ def sweep(
     workers: int | None = None,
     cache_dir: str | Path | None = None,
     grids: dict[str, Sequence[float]] | None = None,
+    vehicle: str = "hummingbird",
 ) -> list[Point]:
     """Every controller on every axis: the grid, then ``refine`` bisection rounds on the interval
     where each breaks, and the table's marks. Returns all points evaluated.
+
+    A magnitude the ``vehicle`` cannot fly at all (its scenario's ``check`` refuses it: a payload
+    past what the Crazyflie's rotors lift) is a point every seed of which failed, not a job: no
+    controller flies it, and the sweep's envelope ends there on every vehicle alike.
 
     Args:
         specs: The controllers (picklable recipes).
@@ -185,14 +190,30 @@ def sweep(
         backend, workers: Where the jobs run (:func:`quad_env.bench.jobs.run_parallel`).
         cache_dir: Finished jobs are stored there and reused by a rerun.
         grids: Replacement grids per axis name (a coarse sweep).
+        vehicle: The vehicle the specs fly (their env's; a name of ``quad_env.params.VEHICLES``).
     """
+    from quad_env.params import vehicle_params
+    from quad_env.tasks import Envelope
+
     seeds = tuple(eval_seeds(n_seeds))
+    params = vehicle_params(vehicle)
+
+    def beyond(a: Axis, x: float) -> bool:
+        try:
+            a.build(x)[0].check(params, Envelope().max_tilt)
+        except ValueError:
+            return True
+        return False
+
     axis_of = {name: AXES[name] if not grids or name not in grids else replace(AXES[name], grid=tuple(grids[name]))
                for name in axes}  # fmt: skip
     done: dict[tuple[str, str, float], Point] = {}
 
     def evaluate(todo: list[tuple[PolicySpec, Axis, float]]) -> None:
         todo = [(s, a, x) for s, a, x in dict.fromkeys(todo) if (s.name, a.name, x) not in done]
+        for s, a, x in [t for t in todo if beyond(t[1], t[2])]:
+            done[s.name, a.name, x] = Point(s.name, a.name, x, FAILURE_ERROR, len(seeds), len(seeds))
+        todo = [t for t in todo if (t[0].name, t[1].name, t[2]) not in done]
         if not todo:
             return
         jobs = [a.job(s, x, seeds, env_id) for s, a, x in todo]
