@@ -31,10 +31,14 @@ def test_export_c_cli_writes_compiles_and_times_the_law(tmp_path):
     if shutil.which("cc") is None:
         pytest.skip("needs the system C compiler (cc)")
     out = tmp_path / "cf"
-    proc = run("scripts/export_c.py", "--vehicle", "crazyflie", "--out", str(out), "--bench")
-    assert "without a warning" in proc.stdout and '"vehicle": "crazyflie"' in proc.stdout
-    assert {p.name for p in out.iterdir()} >= {"quad_law.c", "quad_law.h", "quad_vehicle.h", "libquad_law.so"}
+    proc = run("scripts/export_c.py", "--vehicle", "crazyflie", "--out", str(out), "--bench", "--design", "kalman")
+    assert proc.stdout.count("without a warning") == 2 and '"vehicle": "crazyflie"' in proc.stdout
+    assert {p.name for p in out.iterdir()} >= {"quad_law.c", "quad_law.h", "quad_vehicle.h", "libquad_law.so",
+                                               "quad_kalman.c", "quad_kalman.h", "quad_design.h",
+                                               "quad_design_tables.h", "libquad_kalman.so"}  # fmt: skip
     assert ".mass = 0.0319f," in (out / "quad_vehicle.h").read_text()
+    assert "#define QK_NSTART 83" in (out / "quad_design.h").read_text()  # the Crazyflie's start gains
+    assert '"ns_per_step": ' in proc.stdout and '"design": "kalman"' in proc.stdout
 
 
 def test_export_c_writes_a_saved_agents_actor_for_its_vehicle(tmp_path):

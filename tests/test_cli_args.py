@@ -163,6 +163,9 @@ BAD = [
     ("benchmark", ["--vehicle", "moon"]),
     ("benchmark", ["--vehicle", "crazyflie", "--scenarios", "payload_0.6"]),  # more than its rotors lift
     ("tune", ["--vehicle", "moon"]),
+    ("export-c", ["--design", "kalman_adaptive"]),  # the bank is not written in C
+    ("export-c", ["--design", "lqr"]),
+    ("envelope", ["--vehicle", "moon"]),
     ("record", ["--controllers", "lqr"]),
     ("record", ["--scenarios", "payload+windy"]),
     ("envelope", ["--agents", "runs/nope/final_model.zip"]),
