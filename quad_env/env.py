@@ -114,9 +114,10 @@ class QuadEnv(gym.Env):
 
     ## Arguments
     ``task`` ("track" | "hover"), ``reference`` ("figure8" (default), "lemniscate", "circle",
-    "random", "training" (per episode the figure-8 at a drawn speed or a random one), or a
-    Reference), ``action_layer`` ("linearized" | "wrench" | "rotors" | an
-    ActionLayer), ``layer_options`` (constructor arguments of the named layer, e.g.
+    "random", "training" (per episode the figure-8 at a drawn speed or a random one),
+    "crazyswarm_figure8" (the Crazyflie community's, at its own speed), or a Reference),
+    ``action_layer`` ("linearized" | "wrench" | "rotors" | an ActionLayer), ``layer_options``
+    (constructor arguments of the named layer, e.g.
     ``{"law": "sampled", "law_dt": 0.002}``), ``scenario`` (name, Scenario or list; see
     :data:`~quad_env.scenarios.SCENARIOS`), ``vehicle`` (a name of
     :data:`~quad_env.params.VEHICLES`, "hummingbird" (default) or "crazyflie", or a QuadParams: the

@@ -271,6 +271,73 @@ class TrainingReferences(_Harmonic):
         return self._offset
 
 
+#: The Crazyswarm figure-8 (USC-ACTLab/crazyswarm, ``figure8.csv``, MIT licence; the examples'
+#: ``figure8.py`` flies it): per piece its duration [s] and the x and y polynomials' coefficients of
+#: t^0 .. t^7 in the piece's own time (z and yaw are zero). 7.28 s, at rest at the origin at both
+#: ends.
+CRAZYSWARM_FIGURE8 = (
+    (1.050000, (-0.0, 0.0, -0.0, 0.480798, 0.022675, -0.128325, -0.063306, 0.043016),
+     (0.0, -0.0, 0.0, -0.998070, 0.319252, 0.383615, -0.079148, -0.043921)),
+    (0.710000, (0.396058, 0.834075, 0.177659, -0.474431, 0.044917, 0.006196, 0.023509, -0.012529),
+     (-0.445604, -0.509485, 0.788518, 0.871157, -0.755213, -0.077059, 0.058616, 0.057071)),
+    (0.620000, (0.922409, 0.455261, -0.632709, -0.258786, 0.087728, 0.107725, 0.045679, -0.057769),
+     (-0.291165, 0.863185, 0.523727, -0.734922, 0.129373, 0.009896, 0.008797, -0.023621)),
+    (0.700000, (0.923174, -0.462370, -0.664872, 0.291840, 0.203181, -0.052775, -0.092636, 0.030602),
+     (0.289869, 0.791184, -0.547199, -0.456261, 0.013746, 0.138316, 0.098124, -0.077992)),
+    (0.560000, (0.405364, -0.816991, 0.138708, 0.223831, -0.295030, -0.045158, 0.026762, 0.062636),
+     (0.450742, -0.425968, -0.912384, 0.277703, 0.282769, 0.017778, -0.047575, -0.033170)),
+    (0.560000, (0.001062, -0.658146, -0.007770, -0.269057, 0.089414, 0.098149, 0.032476, -0.047275),
+     (0.001593, -1.002081, 0.008890, 0.685582, -0.095129, -0.061464, -0.028222, 0.037227)),
+    (0.700000, (-0.402804, -0.808380, -0.125946, 0.190369, 0.226421, -0.022765, -0.069116, 0.012615),
+     (-0.449354, -0.445467, 0.875153, 0.308753, -0.171169, -0.146177, -0.058826, 0.079921)),
+    (0.620000, (-0.921641, -0.480850, 0.657024, 0.344668, -0.209824, -0.096006, -0.021079, 0.060385),
+     (-0.292459, 0.829781, 0.589126, -0.618718, -0.155707, 0.074789, 0.087006, -0.034754)),
+    (0.710000, (-0.923935, 0.472794, 0.654811, -0.332923, -0.125283, 0.028854, 0.060527, -0.026578),
+     (0.288570, 0.787618, -0.616585, -0.482397, 0.287922, 0.070102, 0.000375, -0.034362)),
+    (1.053185, (-0.398611, 0.798140, -0.199957, -0.346390, 0.101890, 0.024508, 0.025445, -0.005129),
+     (0.447039, -0.346597, -0.651106, 0.385746, 0.109165, 0.156675, 0.044322, -0.144883)),
+)  # fmt: skip
+
+
+@dataclass
+class CrazyswarmFigure8(Reference):
+    """The Crazyflie community's figure-8 (Crazyswarm's examples, :data:`CRAZYSWARM_FIGURE8`): a
+    horizontal figure-8 of 2.0 m by 1.0 m in ten 7th-order polynomial pieces (peak 1.2 m/s, 2.35
+    m/s^2, snap 101 m/s^4), flown at its own speed on every vehicle and repeated after its 7.28 s.
+    Published to six decimals, its pieces meet to 1e-5 in acceleration and 2e-4 in snap. Its ends
+    are at rest with jerk free: it starts with a jerk of (2.9, -6.0) m/s^3 and ends with (4.4,
+    -15.7), so at each repeat jerk and snap jump (by 9.7 m/s^3 and 110 m/s^4 in y) and the law's
+    v with them.
+    """
+
+    height: float = DEFAULT_HEIGHT
+
+    def __post_init__(self) -> None:
+        durations = np.array([row[0] for row in CRAZYSWARM_FIGURE8])
+        self._start = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+        self.period = float(durations.sum())
+        coeffs = np.zeros((len(durations), 3, 8))  # (piece, axis, power)
+        coeffs[:, 0] = [row[1] for row in CRAZYSWARM_FIGURE8]
+        coeffs[:, 1] = [row[2] for row in CRAZYSWARM_FIGURE8]
+        # per derivative d the coefficients of tau^k: k!/(k-d)! c_{k+d}
+        self._deriv = np.zeros((len(durations), 5, 3, 8))
+        for d in range(5):
+            k = np.arange(8 - d)
+            self._deriv[:, d, :, : 8 - d] = coeffs[:, :, d:] * (np.array([math.perm(j + d, d) for j in k]))
+
+    def derivatives_batch(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        tt = np.where(t < 0.0, t, np.mod(t, self.period))  # before the start: the first piece extended
+        piece = np.clip(np.searchsorted(self._start, tt, side="right") - 1, 0, len(self._start) - 1)
+        tau = (tt - self._start[piece])[:, None, None]
+        c = self._deriv[piece]  # (n, 5, 3, 8)
+        out = c[..., 7].copy()
+        for k in range(6, -1, -1):  # Horner, element by element: one time and a batch agree bit for bit
+            out = out * tau + c[..., k]
+        out[:, 0, 2] += self.height
+        return out
+
+
 REFERENCES: dict[str, type[Reference]] = {
     "figure8": Figure8,
     "lemniscate": Lemniscate,
@@ -278,6 +345,7 @@ REFERENCES: dict[str, type[Reference]] = {
     "random": RandomSmooth,
     "training": TrainingReferences,
     "setpoint": SetPoint,
+    "crazyswarm_figure8": CrazyswarmFigure8,
 }
 
 

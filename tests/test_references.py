@@ -8,7 +8,15 @@ import pytest
 
 import quad_env  # noqa: F401
 from quad_env.params import VEHICLES
-from quad_env.references import DEFAULT_HEIGHT, REFERENCES, Figure8, RandomSmooth, make_reference, vehicle_speed
+from quad_env.references import (
+    CRAZYSWARM_FIGURE8,
+    DEFAULT_HEIGHT,
+    REFERENCES,
+    Figure8,
+    RandomSmooth,
+    make_reference,
+    vehicle_speed,
+)
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCES))
@@ -146,3 +154,26 @@ def test_a_reference_given_without_a_speed_flies_at_the_vehicles():
     with pytest.raises(ValueError, match="speed=None"):
         rel.derivatives(0.0)
     assert make_reference(rel, 0.5).speed == 0.5
+
+
+def test_the_crazyswarm_figure8_is_the_communitys_trajectory():
+    """Crazyswarm's figure-8: at rest at the centre at both ends of its 7.28 s (to 1e-4: six digits), its ten pieces
+    meeting to the published digits (1e-5 in acceleration), flown at its own speed on every vehicle
+    (no vehicle_speed scaling) and repeated; one time and a batch agree bit for bit."""
+    import gymnasium as gym
+
+    ref = make_reference("crazyswarm_figure8")
+    assert ref.period == pytest.approx(7.283185)
+    for t in (0.0, ref.period - 1e-9):
+        np.testing.assert_allclose(ref.derivatives(t)[:3], [[0.0, 0.0, DEFAULT_HEIGHT], [0, 0, 0], [0, 0, 0]],
+                                   atol=1e-4)  # fmt: skip
+    for joint in np.cumsum([row[0] for row in CRAZYSWARM_FIGURE8])[:-1]:
+        a, b = ref.derivatives_batch(np.array([joint - 1e-12, joint + 1e-12]))
+        assert np.abs(a[:3] - b[:3]).max() < 2e-5 and np.abs(a - b).max() < 5e-4
+    t = np.linspace(0.0, 20.0, 301)
+    np.testing.assert_array_equal(ref.derivatives_batch(t)[150], ref.derivatives(t[150]))
+    np.testing.assert_array_equal(ref.derivatives(1.0), ref.derivatives(1.0 + ref.period))
+    peak = np.linalg.norm(ref.derivatives_batch(np.linspace(0.0, ref.period, 5001))[:, 1], axis=1).max()
+    assert 1.15 < peak < 1.25
+    env = gym.make("quad_env/Track-v2", vehicle="crazyflie", reference="crazyswarm_figure8")
+    np.testing.assert_array_equal(env.unwrapped.task.reference.derivatives(2.0), ref.derivatives(2.0))
