@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.controllers is None:
         args.controllers = [] if args.agents else list(CONTROLLERS)
     check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
-    check_controllers(ap, args.controllers)
+    check_controllers(ap, args.controllers, args.vehicle)
     try:
         check_vehicle(args.agents, args.vehicle)
     except ValueError as e:

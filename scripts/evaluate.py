@@ -5,6 +5,7 @@
     quad-env evaluate --scenarios suite --eval-seeds 10 --jobs 2 --backend process
     quad-env evaluate --controllers kalman indi --scenarios quick --vehicle crazyflie
     quad-env evaluate --controllers indi pid --scenarios quick --vehicle crazyflie --tuned-on hummingbird
+    quad-env evaluate --controllers kalman pid --vehicle crazyflie --reference crazyswarm_figure8
 
 Without ``--controllers`` the default baselines run, unless ``--agents`` is given: then only the
 agents (``--controllers`` names the baselines to add). ``--tuned-on`` flies the tuned designs at
@@ -24,6 +25,7 @@ from quad_env.bench.presets import SUITES
 from quad_env.bench.reports import write_results
 from quad_env.bench.tables import summary_table
 from quad_env.params import VEHICLES
+from quad_env.references import REFERENCES
 
 #: The baselines evaluated when neither --controllers nor --agents is given.
 DEFAULT_CONTROLLERS = ("linear_error", "linear_error_in_loop", "kalman_adaptive", "se3", "pid")
@@ -37,6 +39,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", nargs="+", default=["nominal", "payload", "wind_constant_8.5", "hard"],
                     help=f"scenarios or suites ({', '.join(SUITES)}; 'suite' = full; quad_env.scenarios)")  # fmt: skip
     ap.add_argument("--env-id", default="quad_env/Track-v2", help="env id")
+    ap.add_argument("--reference", default=None, choices=sorted(REFERENCES),
+                    help="the reference flown (default: the env's, the figure-8)")  # fmt: skip
     ap.add_argument("--warmup", type=float, default=3.0, help="seconds excluded from the RMSE")
     ap.add_argument(
         "--vehicle",
@@ -56,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
     controllers = ([] if agents else list(DEFAULT_CONTROLLERS)) if args.controllers is None else args.controllers
     cli.check_positive(ap, eval_seeds=args.eval_seeds, jobs=args.jobs)
     scenarios = cli.check_scenarios(ap, args.scenarios, args.vehicle)
-    cli.check_controllers(ap, controllers)
+    cli.check_controllers(ap, controllers, args.vehicle, args.tuned_on)
     if not controllers and not agents:
         ap.error("nothing to evaluate: give --controllers or --agents")
     try:
@@ -66,7 +70,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"evaluating {' '.join(controllers + agents)} on {' '.join(scenarios)}", flush=True)
     seeds = tuple(eval_seeds(args.eval_seeds))
     specs = named_specs(controllers, agents, args.vehicle, args.tuned_on)
-    jobs = [Job(spec, s, seeds, args.env_id, (), args.warmup) for spec in specs for s in scenarios]
+    extra = () if args.reference is None else (("reference", args.reference),)
+    jobs = [Job(spec, s, seeds, args.env_id, extra, args.warmup) for spec in specs for s in scenarios]
     rows = write_results(run_jobs(jobs, backend=args.backend, workers=args.jobs), args.out, plots=not args.no_plots)
     Path(args.out, "command.txt").write_text(cli.command_line("evaluate", argv) + "\n")
     print(summary_table(rows))

@@ -92,13 +92,23 @@ def check_scenarios(ap: argparse.ArgumentParser, names: Sequence[str], vehicle: 
     return out
 
 
-def check_controllers(ap: argparse.ArgumentParser, names: Sequence[str]) -> list[str]:
-    """``names`` if each is a baseline (:data:`baselines.CONTROLLERS`), else a usage error listing them."""
-    from baselines import CONTROLLERS
+def check_controllers(ap: argparse.ArgumentParser, names: Sequence[str], vehicle: str = "hummingbird",
+                      tuned_on: str | None = None) -> list[str]:  # fmt: skip
+    """``names`` if each is a baseline (:data:`baselines.CONTROLLERS`) whose tuned setting for
+    ``vehicle`` (or ``tuned_on``'s) exists, else a usage error listing them or naming the command
+    that writes the setting."""
+    from baselines import CONTROLLERS, tuning_of
+    from baselines.tuning import load
 
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         ap.error(f"unknown controllers {unknown}; choose from {sorted(CONTROLLERS)}")
+    for name in names:
+        if (tuned := tuning_of(name)) is not None:
+            try:
+                load(tuned, vehicle=tuned_on or vehicle)
+            except FileNotFoundError as e:
+                ap.error(str(e))
     return list(names)
 
 
