@@ -95,11 +95,14 @@ class AgentPolicy:
         return (v[0] if single else v), None
 
 
-def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
+def load_policy(path: str | Path, name: str | None = None, vehicle: str | None = None) -> AgentPolicy:
     """Load a saved agent: ``final_model.zip`` or ``best_model.zip`` on its own (they carry their
     agent I/O and observation statistics, :func:`agents.runs.embed`), or a checkpoint (or a zip of
     an older version) from its run directory (``agent.yaml``, the matching VecNormalize file).
-    ``name``: the controller's name in records (default: the run folder's name)."""
+    ``name``: the controller's name in records (default: the run folder's name). ``vehicle``: fly
+    it on another vehicle than it was trained on (the transfer table): its env is built for that
+    vehicle and its base design and guard assume it (:func:`agents.bases.base_design`), while
+    its actor and observation statistics stay the trained ones."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no saved agent at {path}")
@@ -117,6 +120,17 @@ def load_policy(path: str | Path, name: str | None = None) -> AgentPolicy:
         if stats is not None:
             with open(stats, "rb") as f:
                 vn = pickle.load(f)
+    if vehicle is not None:
+        from quad_env.params import VEHICLES
+
+        if vehicle not in VEHICLES:
+            raise ValueError(f"vehicle must be one of {sorted(VEHICLES)}, got {vehicle!r}")
+        env = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "vehicle"}
+        meta = {
+            **meta,
+            "vehicle": vehicle,
+            "env_kwargs": env if vehicle == "hummingbird" else {**env, "vehicle": vehicle},
+        }
     import torch
 
     torch.set_num_threads(1)

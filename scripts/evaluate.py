@@ -6,10 +6,12 @@
     quad-env evaluate --controllers kalman indi --scenarios quick --vehicle crazyflie
     quad-env evaluate --controllers indi pid --scenarios quick --vehicle crazyflie --tuned-on hummingbird
     quad-env evaluate --controllers kalman pid --vehicle crazyflie --reference crazyswarm_figure8
+    quad-env evaluate --agents runs/<run>/final_model.zip --vehicle crazyflie --transfer
 
 Without ``--controllers`` the default baselines run, unless ``--agents`` is given: then only the
 agents (``--controllers`` names the baselines to add). ``--tuned-on`` flies the tuned designs at
-the setting tuned on another vehicle (rows ``<name>@<vehicle>``: the transfer table). Every name
+the setting tuned on another vehicle (rows ``<name>@<vehicle>``: the transfer table), ``--transfer``
+the agents on ``--vehicle`` whatever they trained on (``<run>@<vehicle>``). Every name
 and path is checked before any job starts. Writes <out>/summary.md, summary.csv, episodes.csv,
 episodes.npz, trajectories_*.png, errors_*.png, rmse_by_scenario.png and command.txt.
 """
@@ -48,8 +50,15 @@ def main(argv: list[str] | None = None) -> None:
         choices=sorted(VEHICLES),
         help="the vehicle the baselines assume and fly, and the agents were trained on (docs/vehicles.md)",
     )
-    ap.add_argument("--tuned-on", default=None, choices=sorted(VEHICLES),
-                    help="the tuned designs at the setting tuned on this vehicle (default: --vehicle's)")  # fmt: skip
+    ap.add_argument(
+        "--tuned-on",
+        default=None,
+        choices=sorted(VEHICLES),
+        help="the tuned designs at the setting tuned on this vehicle (default: --vehicle's)",
+    )
+    ap.add_argument("--transfer", action="store_true",
+                    help="fly the agents on --vehicle whatever they trained on (their base design rebuilt for it; "
+                         "rows <run>@<trained vehicle>)")  # fmt: skip
     cli.add_shared(ap, "--agents", "--eval-seeds", "--backend", "--jobs")
     ap.add_argument("--out", default="results/eval", help="output directory")
     ap.add_argument("--no-plots", action="store_true", help="tables and files only")
@@ -64,12 +73,13 @@ def main(argv: list[str] | None = None) -> None:
     if not controllers and not agents:
         ap.error("nothing to evaluate: give --controllers or --agents")
     try:
-        cli.check_vehicle(agents, args.vehicle)
+        if not args.transfer:
+            cli.check_vehicle(agents, args.vehicle)
     except ValueError as e:
         ap.error(str(e))
     print(f"evaluating {' '.join(controllers + agents)} on {' '.join(scenarios)}", flush=True)
     seeds = tuple(eval_seeds(args.eval_seeds))
-    specs = named_specs(controllers, agents, args.vehicle, args.tuned_on)
+    specs = named_specs(controllers, agents, args.vehicle, args.tuned_on, args.transfer)
     extra = () if args.reference is None else (("reference", args.reference),)
     jobs = [Job(spec, s, seeds, args.env_id, extra, args.warmup) for spec in specs for s in scenarios]
     rows = write_results(run_jobs(jobs, backend=args.backend, workers=args.jobs), args.out, plots=not args.no_plots)

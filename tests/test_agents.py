@@ -142,6 +142,39 @@ def test_a_residual_on_the_crazyflie_rides_the_crazyflies_design_bit_for_bit(tmp
         TrainConfig.of("residual", {"env.kwargs": {"vehicle": "blackbird"}})
 
 
+def test_a_saved_agent_flown_on_another_vehicle_rides_that_vehicles_design(tmp_path):
+    """``load_policy(path, vehicle=...)`` (``quad-env evaluate --transfer``): a residual saved on
+    the Hummingbird, flown on the Crazyflie, has its env, base design and guard rebuilt for the
+    Crazyflie (untrained, it is the Crazyflie's ``kalman`` bit for bit), its actor and statistics
+    unchanged; the transfer row is labelled by the vehicle it trained on."""
+    from agents.policy import load_policy, vehicle_of
+    from agents.runs import embed, make_io, make_vec_env
+    from agents.train import new_model
+    from baselines import make_controller
+    from quad_env.bench.jobs import named_specs
+
+    cfg = TrainConfig.of("residual", {"ppo.n_envs": 1, "run.runs_dir": str(tmp_path)})
+    _, meta = make_io(cfg)
+    model, venv = new_model(cfg, make_vec_env(cfg), meta)
+    path = tmp_path / "final_model.zip"
+    model.save(path)
+    venv.save(tmp_path / "vecnormalize.pkl")
+    embed(path, meta, tmp_path / "vecnormalize.pkl")
+    assert vehicle_of(path) == "hummingbird" and "vehicle" not in load_policy(path).env_kwargs()
+    moved = load_policy(path, vehicle="crazyflie")
+    assert moved.env_kwargs()["vehicle"] == "crazyflie" and set(moved.env_kwargs()) == set(
+        make_controller("kalman", params="crazyflie").env_kwargs()
+    )
+    assert moved.io.design.params.name == "crazyflie"
+    a = [r.scalars() for r in evaluate(moved, "x", ["hard"], 2)]
+    b = [r.scalars() for r in evaluate(make_controller("kalman", params="crazyflie"), "x", ["hard"], 2)]
+    assert a == b
+    (spec,) = named_specs([], [str(path)], "crazyflie", transfer=True)
+    assert spec.name.endswith("@hummingbird") and dict(spec.kwargs)["vehicle"] == "crazyflie"
+    with pytest.raises(ValueError, match="vehicle must be one of"):
+        load_policy(path, vehicle="blackbird")
+
+
 @pytest.mark.parametrize("base", ["linear_error_observer_tuned", "kalman_adaptive"])
 def test_a_base_restarted_in_some_rows_is_a_fresh_design_there(base):
     """ResidualBase.restart (a vector env's autoreset): a row restarted mid-batch flies from there

@@ -58,15 +58,24 @@ def controller_spec(name: str, vehicle: str = REFERENCE, tuned_on: str | None = 
 
 
 def named_specs(controllers: Sequence[str], agents: Sequence[str], vehicle: str = REFERENCE,
-                tuned_on: str | None = None) -> list[PolicySpec]:  # fmt: skip
+                tuned_on: str | None = None, transfer: bool = False) -> list[PolicySpec]:  # fmt: skip
     """The recipes of baselines by name (for ``vehicle``, tuned on ``tuned_on``: :func:`controller_spec`)
     and saved agents by path, each agent labelled by its run (:func:`quad_env.bench.cli.agent_labels`:
-    no two share a label)."""
+    no two share a label). With ``transfer`` every agent flies ``vehicle`` whatever it trained on
+    (``agents.policy.load_policy``'s ``vehicle``), labelled ``<label>@<its vehicle>`` where that
+    differs."""
     from quad_env.bench.cli import agent_labels
 
     specs = [controller_spec(name, vehicle, tuned_on) for name in controllers]
     for label, path in zip(agent_labels(agents), agents, strict=True):
-        specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
+        if not transfer:
+            specs.append(PolicySpec(label, "agents.policy:load_policy", (("path", str(path)),)))
+            continue
+        from agents.policy import vehicle_of
+
+        trained = vehicle_of(path)
+        specs.append(PolicySpec(label if trained == vehicle else f"{label}@{trained}", "agents.policy:load_policy",
+                                (("path", str(path)), ("vehicle", vehicle))))  # fmt: skip
     return specs
 
 
