@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +13,7 @@ from baselines import LinearErrorController
 from quad_env import frames as F
 from quad_env import kernel as K
 from quad_env import linearization as L
-from quad_env.flight import CFLAGS, DIAG_ROWS, CompiledLaw, c_float, compile_library, export
+from quad_env.flight import DIAG_ROWS, CompiledLaw, c_float, compile_library, export, run_program
 from quad_env.params import VEHICLES
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler (cc)")
@@ -123,11 +122,7 @@ def test_the_exported_header_compiles_into_a_flight_program_and_reads_the_envs_r
         "  ql_command cmd = {0};\n  int r = ql_law(0.0f, qpos, qvel, &cmd, &QL_VEHICLE, rotor, 0);\n"
         '  printf("%d %.9g %.9g %.9g %.9g\\n", r, rotor[0], rotor[1], rotor[2], rotor[3]);\n  return 0;\n}\n'
     )
-    exe = tmp_path / "hover"
-    run = subprocess.run(["cc", *CFLAGS, f"-I{out}", "-o", str(exe), str(main), str(out / "quad_law.c"), "-lm"],
-                         capture_output=True, text=True, check=False)  # fmt: skip
-    assert run.returncode == 0 and not run.stderr.strip(), run.stderr
-    reason, *rotor = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    reason, *rotor = run_program(out, main).split()  # every warning an error
     p = VEHICLES[vehicle]
     assert int(reason) == K.REASON_OK
     np.testing.assert_allclose(np.array(rotor, dtype=float), p.hover_thrust / 4, rtol=1e-6)  # hover at rest

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import gymnasium as gym
 import numpy as np
@@ -13,7 +12,7 @@ import quad_env  # noqa: F401
 from baselines import make_controller
 from baselines.flight import CompiledDesign, check_exportable, export_design
 from quad_env.bench.evaluation import EVAL_SEED_BASE
-from quad_env.flight import CFLAGS, compile_library
+from quad_env.flight import compile_library, run_program
 from quad_env.params import VEHICLES
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler (cc)")
@@ -93,11 +92,7 @@ def test_the_design_builds_into_a_program_of_its_own(compiled, tmp_path):
         '    for (int i = 0; i < 200; ++i) qk_step(&s, obs, v);\n    printf("%g %g %g\\n", v[0], v[1], v[2]);\n'
         "    return 0;\n}\n"
     )
-    exe = tmp_path / "hover"
-    run = subprocess.run(["cc", *CFLAGS, f"-I{src}", "-o", str(exe), str(main), str(src / "quad_kalman.c"), "-lm"],
-                         capture_output=True, text=True, check=False)  # fmt: skip
-    assert run.returncode == 0 and not run.stderr.strip(), run.stderr
-    v = np.array(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split(), dtype=float)
+    v = np.array(run_program(src, main, ("quad_kalman.c",)).split(), dtype=float)  # every warning an error
     np.testing.assert_array_equal(v, 0.0)
 
 

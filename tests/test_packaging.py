@@ -39,6 +39,7 @@ FLY = textwrap.dedent(
     for _ in range(100):
         obs, r, term, trunc, info = env.step(ctrl.predict(obs)[0])
     assert not term and np.linalg.norm(info["position"] - info["reference_position"]) < 0.1
+    assert make_controller("kalman_adaptive", params="crazyflie").params.name == "crazyflie"  # its setting ships
     venv = gym.make_vec("quad_env/Track-v2", num_envs=4, vectorization_mode="vector_entry_point")
     obs, _ = venv.reset(seed=0)
     venv.step(np.zeros((4, 3), dtype=np.float32))

@@ -23,11 +23,11 @@ from quad_env import kernel as K
 from quad_env.params import QuadParams, vehicle_params
 
 __all__ = ["CFLAGS", "DIAG_ROWS", "SOURCES", "CompiledLaw", "c_float", "compile_library", "export", "measure_cost",
-           "vehicle_header"]  # fmt: skip
+           "run_program", "vehicle_header"]  # fmt: skip
 
 #: The C files of the law (this folder), and the timing program of :func:`measure_cost`.
 SOURCES = ("quad_law.h", "quad_law.c")
-BENCH = "bench_law.c"
+BENCH, BENCH_CLOCK = "bench_law.c", "bench_clock.h"
 #: The compiler flags: C11, optimised, every warning an error.
 CFLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 _HERE = Path(__file__).resolve().parent
@@ -87,17 +87,27 @@ def _compile(cmd: list[str]) -> None:
         raise RuntimeError(f"{' '.join(cmd)} failed or warned:\n{run.stderr}")
 
 
+def run_program(src_dir: str | Path, program: str | Path, sources: tuple[str, ...] = ("quad_law.c",),
+                cc: str = "cc") -> str:  # fmt: skip
+    """Build the C ``program`` (a path) with the exported ``sources`` of ``src_dir`` (:data:`CFLAGS`:
+    every warning an error, a RuntimeError with the compiler's output) and run it; returns what it
+    printed."""
+    src, program = Path(src_dir), Path(program)
+    exe = program.with_suffix("")
+    _compile([cc, *CFLAGS, f"-I{src}", "-o", str(exe), str(program), *(str(src / s) for s in sources), "-lm"])
+    return subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+
+
 def measure_cost(src_dir: str | Path, cc: str = "cc", program: str = BENCH,
                  sources: tuple[str, ...] = ("quad_law.c",)) -> dict[str, float]:  # fmt: skip
-    """Build the timing ``program`` (this folder's; default ``bench_law.c``) with the exported
-    ``sources`` of ``src_dir`` (:data:`CFLAGS`) and run it: what it prints, e.g. {"ns_per_law": wall
-    time per evaluation [ns], "ticks_per_law": time-stamp-counter ticks per evaluation (x86; 0
-    elsewhere)} over millions of evaluations on one core (its checksum left out)."""
+    """Run the timing ``program`` (this folder's; default ``bench_law.c``, with ``bench_clock.h``)
+    on the exported ``sources`` of ``src_dir`` (:func:`run_program`): what it prints, e.g.
+    {"ns_per_law": wall time per evaluation [ns], "ticks_per_law": time-stamp-counter ticks per
+    evaluation (x86; 0 elsewhere)} over millions of evaluations on one core (its checksum left out)."""
     src = Path(src_dir)
-    shutil.copyfile(_HERE / program, src / program)
-    exe = src / Path(program).stem
-    _compile([cc, *CFLAGS, f"-I{src}", "-o", str(exe), str(src / program), *(str(src / s) for s in sources), "-lm"])
-    out = json.loads(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
+    for name in (program, BENCH_CLOCK):
+        shutil.copyfile(_HERE / name, src / name)
+    out = json.loads(run_program(src, src / program, sources, cc))
     return {key: float(value) for key, value in out.items() if key != "checksum"}
 
 

@@ -2,23 +2,10 @@
  * export-c --design kalman --bench` builds and runs it. The observation sweeps errors and a
  * reference so that no step is folded away; every step runs the steady-state gain after the first
  * QK_NSTART (the start gains cost the same); the figure is the fastest block's. */
-#define _POSIX_C_SOURCE 199309L
+#include "bench_clock.h"
 #include <stdio.h>
-#include <time.h>
 
 #include "quad_kalman.h"
-#if defined(__x86_64__) || defined(__i386__)
-#include <x86intrin.h>
-#define QK_TICKS() __rdtsc()
-#else
-#define QK_TICKS() 0ULL
-#endif
-
-static double now_ns(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
 
 int main(void) {
     enum { N = 200000, BLOCKS = 20 };
@@ -29,8 +16,8 @@ int main(void) {
     qk_state s;
     qk_reset(&s);
     for (int b = 0; b < BLOCKS; ++b) {
-        double a = now_ns();
-        unsigned long long t0 = QK_TICKS();
+        double a = qb_now_ns();
+        unsigned long long t0 = QB_TICKS();
         for (int i = 0; i < N; ++i) {
             const float e = 0.001f * (float)((i & 127) - 64);
             for (int k = 0; k < 3; ++k) {
@@ -42,8 +29,8 @@ int main(void) {
             qk_step(&s, obs, v);
             sink += v[0] + v[2];
         }
-        unsigned long long t1 = QK_TICKS();
-        double ns = (now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
+        unsigned long long t1 = QB_TICKS();
+        double ns = (qb_now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
         if (ns < best_ns) {
             best_ns = ns;
             best_ticks = ticks;

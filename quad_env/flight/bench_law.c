@@ -1,23 +1,10 @@
 /* The cost of one evaluation of the law (quad_law.c) on this machine: `quad-env export-c --bench`
  * builds and runs it. The state sweeps tilts and rates so that no evaluation is folded away; the
  * figure is the fastest block's. */
-#define _POSIX_C_SOURCE 199309L
+#include "bench_clock.h"
 #include <stdio.h>
-#include <time.h>
 
 #include "quad_vehicle.h"
-#if defined(__x86_64__) || defined(__i386__)
-#include <x86intrin.h>
-#define QL_TICKS() __rdtsc()
-#else
-#define QL_TICKS() 0ULL
-#endif
-
-static double now_ns(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
 
 /* The fastest of BLOCKS blocks of N evaluations (a shared machine's other work only slows a block). */
 int main(void) {
@@ -29,8 +16,8 @@ int main(void) {
     float sink = 0.0f;
     double best_ns = 1e300, best_ticks = 1e300;
     for (int b = 0; b < BLOCKS; ++b) {
-        double a = now_ns();
-        unsigned long long t0 = QL_TICKS();
+        double a = qb_now_ns();
+        unsigned long long t0 = QB_TICKS();
         for (int i = 0; i < N; ++i) {
             float tilt = 0.002f * (float)(i & 127); /* 0 .. 0.25 quaternion x */
             qpos[3] = 1.0f - 0.5f * tilt * tilt;
@@ -38,8 +25,8 @@ int main(void) {
             qvel[3] = 0.001f * (float)(i & 63);
             sink += (float)ql_law(0.001f * (float)(i & 15), qpos, qvel, &cmd, &QL_VEHICLE, rotor, 0) + rotor[0];
         }
-        unsigned long long t1 = QL_TICKS();
-        double ns = (now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
+        unsigned long long t1 = QB_TICKS();
+        double ns = (qb_now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
         if (ns < best_ns) {
             best_ns = ns;
             best_ticks = ticks;
