@@ -18,6 +18,7 @@ from quad_env.bench import benchmark as bench
 from quad_env.bench.cli import (
     add_shared,
     check_agents,
+    check_controllers,
     check_positive,
     check_scenarios,
     check_vehicle,
@@ -25,7 +26,7 @@ from quad_env.bench.cli import (
     parser,
 )
 from quad_env.bench.envelope import AXES
-from quad_env.bench.presets import KINDS
+from quad_env.bench.presets import KINDS, PRESETS
 from quad_env.params import VEHICLES
 
 
@@ -70,6 +71,7 @@ def main(argv: list[str] | None = None) -> None:
         for names in (args.scenarios, [args.train_scenario] if args.train_scenario else None):
             check_scenarios(ap, names or [], args.vehicle)
         check_agents(ap, args.agents or None)  # --agents alone: the designs, no agent
+        check_controllers(ap, PRESETS["full" if args.full else "quick"].designs, args.vehicle)  # their settings
         # two saved agents of one kind and seed, or one trained on another vehicle: said before any work
         check_vehicle([t.model for t in bench.saved_agents(args.agents or [])], args.vehicle)
     except (FileNotFoundError, ValueError) as e:
