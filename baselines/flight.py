@@ -65,7 +65,7 @@ def design_header(design: Any) -> str:
         "QK_NX": str(f.n_state), "QK_NSTART": str(f.n_start), "QK_OBS_DIM": str(FULL_OBS_DIM),
         **{f"QK_{name.upper()}": str(getattr(OBS, name).start)
            for name in ("e_p", "e_v", "e_a", "e_j", "ref_vel", "ref_acc", "ref_jerk", "ref_snap")},
-        "QK_T": c_float(f.T), "QK_HOLD_DT": c_float(law.hold_dt or f.T), "QK_VZ_BANDWIDTH": c_float(law.vz_bandwidth),
+        "QK_T": c_float(f.T), "QK_HOLD_DT": c_float(law.hold_dt), "QK_VZ_BANDWIDTH": c_float(law.vz_bandwidth),
         "QK_HAS_LIMITS": str(int(law.limits is not None)), "QK_HAS_GUARD": str(int(tilt is not None)),
         "QK_HAS_CEILING": str(int(tilt is not None and ceiling)),
         "QK_TAN_TILT": c_float(np.tan(tilt) if tilt is not None else 1.0), "QK_GRAVITY": c_float(p.gravity),

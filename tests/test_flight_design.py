@@ -43,15 +43,24 @@ def _flight(design, scenario: str, seed: int = EVAL_SEED_BASE, step=None):
         if term or trunc:
             break
     env.close()
-    return np.array(seen), np.array(vs), 100.0 * float(np.sqrt(np.mean(np.square(err))))
+    return np.array(seen), np.array(vs), 100.0 * float(np.sqrt(np.mean(np.square(err)))) if err else np.nan
 
 
-@pytest.fixture(scope="module", params=[(v, d) for v in sorted(VEHICLES) for d in ("kalman", "kalman_no_rate")],
+#: The exported designs: ``kalman``, without its rate state, and bare (no setpoint limits, no guard,
+#: the steady-state gain from the first step, no look-ahead in z): every switch of the C code.
+DESIGNS = {
+    "kalman": {},
+    "kalman_no_rate": {},
+    "bare": {"limits": None, "tilt_guard": None, "min_thrust": 0.0, "start_prior": False, "hold_dt": 0.0},
+}
+
+
+@pytest.fixture(scope="module", params=[(v, d) for v in sorted(VEHICLES) for d in DESIGNS],
                 ids=lambda p: f"{p[0]}-{p[1]}")  # fmt: skip
 def compiled(request, tmp_path_factory):
     vehicle, name = request.param
     out = tmp_path_factory.mktemp(f"design_{vehicle}_{name}")
-    design = make_controller(name, params=vehicle)
+    design = make_controller("kalman" if name == "bare" else name, params=vehicle, **DESIGNS[name])
     export_design(out, design)
     lib = compile_library(out, source="quad_kalman.c")
     return design, CompiledDesign(lib, design.filter.n_state), out
@@ -64,7 +73,7 @@ def test_the_c_design_is_the_python_design_on_recorded_flights(compiled, scenari
     setpoint limits and guards (``hard``'s start transient reaches them)."""
     design, c, _ = compiled
     seen, vs, _ = _flight(design, scenario)
-    assert len(seen) == 500
+    assert len(seen) == 500 or design.design.tilt_guard is None  # unguarded, hard's start crashes it
     c.reset()
     out = np.array([c.step(o) for o in seen])
     worst = np.max(np.abs(out - vs) / (1.0 + np.abs(vs)))
@@ -72,11 +81,13 @@ def test_the_c_design_is_the_python_design_on_recorded_flights(compiled, scenari
 
 
 def test_the_c_design_flies_the_env_as_the_python_design(compiled):
-    """Closed loop: the C design's v flies ``hard``; the episode is the Python design's to rounding."""
+    """Closed loop: the C design's v flies ``hard`` (the unguarded one the gusts); the episode is the
+    Python design's to rounding."""
     design, c, _ = compiled
-    _, _, python_rmse = _flight(design, "hard")
+    scenario = "hard" if design.design.tilt_guard is not None else "wind_dryden_8.5"
+    _, _, python_rmse = _flight(design, scenario)
     c.reset()
-    _, _, c_rmse = _flight(design, "hard", step=c.step)
+    _, _, c_rmse = _flight(design, scenario, step=c.step)
     assert abs(c_rmse - python_rmse) <= RMSE_TOL, (c_rmse, python_rmse)
 
 

@@ -76,7 +76,7 @@ SCENARIO_SEED_BASE = STRESS_SEED_BASE + 100
 def stress_points(vehicle: str = REFERENCE) -> dict[str, float]:
     """The screen's axis magnitudes on ``vehicle``: :data:`STRESS`, its payload cut to what the
     vehicle lifts within the references' thrust share (``quad_env.references.SPEED_THRUST_SHARE``
-    of its rotors' thrust: 0.377 of its mass on the Crazyflie, whose rotors lift 1.53 times its
+    of its rotors' thrust: 0.38 of its mass on the Crazyflie, whose rotors lift 1.53 times its
     weight; the Hummingbird's 1.0 untouched). Every other magnitude is already vehicle-relative
     where it has to be (the env scales the wind and the figure-8's speed, docs/vehicles.md)."""
     from quad_env.params import vehicle_params
