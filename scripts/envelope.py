@@ -4,13 +4,16 @@
     quad-env envelope --controllers linear_error pid --axes speed rotor_lag --eval-seeds 3
     quad-env envelope --agents runs/<run>/final_model.zip --controllers se3
     quad-env envelope --controllers kalman pid --vehicle crazyflie --eval-seeds 3
+    quad-env envelope --compare results/envelope_hb results/envelope_cf --labels hummingbird crazyflie
 
 Writes <out>/envelope.md (breaking points, RMSE at fixed magnitudes, the plots), envelope.csv (every
 evaluated point), envelope_<axis>.png and command.txt. Finished jobs are cached under <out>/cache:
 rerunning with the same --out after a kill evaluates only what is missing. The axes and how the
 breaking point is found: quad_env/bench/envelope.py. ``--vehicle``: the baselines assume and fly that
 vehicle (the agents must have been trained on it); the axes are in its relative units
-(docs/vehicles.md), a magnitude it cannot fly at all counted as failed.
+(docs/vehicles.md), a magnitude it cannot fly at all counted as failed. ``--compare DIR DIR``
+puts finished runs (their envelope.csv) on one report and one plot per axis, each controller
+labelled by its run (``--labels``, default the folders' names): two vehicles' envelopes side by side.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from quad_env.bench.cli import (
     command_line,
     parser,
 )
-from quad_env.bench.envelope import AXES, report, sweep
+from quad_env.bench.envelope import AXES, compare, report, sweep
 from quad_env.bench.jobs import named_specs
 from quad_env.params import VEHICLES
 
@@ -44,7 +47,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default="results/envelope", help="output directory")
     ap.add_argument("--vehicle", default="hummingbird", choices=sorted(VEHICLES),
                     help="the vehicle the baselines assume and fly (docs/vehicles.md)")  # fmt: skip
+    ap.add_argument("--compare", nargs="+", metavar="DIR", help="only put these finished runs on one report")
+    ap.add_argument("--labels", nargs="+", help="with --compare: a label per run (default: the folders' names)")
     args = ap.parse_args(argv)
+    if args.compare is not None:
+        labels = args.labels or [Path(d).name for d in args.compare]
+        missing = [d for d in args.compare if not (Path(d) / "envelope.csv").is_file()]
+        if missing or len(args.compare) < 2 or len(labels) != len(args.compare):
+            ap.error(f"--compare needs two or more folders holding envelope.csv and one label each; missing: {missing}")
+        command = command_line("envelope", argv)
+        print(compare(args.compare, labels, args.out, command))
+        (Path(args.out) / "command.txt").write_text(command + "\n")
+        return
     args.agents = check_agents(ap, args.agents)
     if args.controllers is None:
         args.controllers = [] if args.agents else list(CONTROLLERS)

@@ -166,6 +166,7 @@ BAD = [
     ("export-c", ["--design", "kalman_adaptive"]),  # the bank is not written in C
     ("export-c", ["--design", "lqr"]),
     ("envelope", ["--vehicle", "moon"]),
+    ("envelope", ["--compare", "results/nope", "results/nada"]),
     ("record", ["--controllers", "lqr"]),
     ("record", ["--scenarios", "payload+windy"]),
     ("envelope", ["--agents", "runs/nope/final_model.zip"]),

@@ -105,3 +105,24 @@ def test_a_magnitude_the_vehicle_cannot_fly_is_failed_without_a_job(tmp_path):
     env = gym.make("quad_env/Track-v2", vehicle="crazyflie", **AXES["speed"].build(2.0)[1])
     assert env.unwrapped.task.reference.speed == pytest.approx(0.45, abs=1e-3)  # omega 2, at the vehicle's 0.45
     assert env.unwrapped.task.reference.omega == 2.0
+
+
+def test_two_runs_envelopes_on_one_report(tmp_path):
+    """``quad-env envelope --compare``: two finished runs' points, each controller labelled by its
+    run, on one breaking table and one plot per axis they share."""
+    from quad_env.bench.envelope import compare, read_csv, write_csv
+
+    a = [Point("pid", "delay", 0.0, 0.01, 0, 2), Point("pid", "delay", 2.0, 0.5, 1, 2),
+         Point("pid", "wind", 0.0, 0.01, 0, 2)]  # fmt: skip
+    b = [Point("pid", "delay", 0.0, 0.02, 0, 2), Point("pid", "delay", 2.0, 0.03, 0, 2)]
+    for name, pts in (("hb", a), ("cf", b)):
+        (tmp_path / name).mkdir()
+        write_csv(pts, tmp_path / name / "envelope.csv")
+    assert read_csv(tmp_path / "hb" / "envelope.csv") == [Point(p.controller, p.axis, p.magnitude, p.rmse, p.failed,
+                                                                 p.seeds) for p in a]  # fmt: skip
+    md = compare([tmp_path / "hb", tmp_path / "cf"], ["hummingbird", "crazyflie"], tmp_path / "out")
+    assert "| pid (hummingbird) | 0 |" in md and "| pid (crazyflie) | ≥ 2 |" in md
+    assert "wind" not in md.split("## Breaking points")[1].split("\n")[2]  # only the shared axis
+    assert (tmp_path / "out" / "envelope_delay.png").exists() and not (tmp_path / "out" / "envelope_wind.png").exists()
+    with pytest.raises(ValueError, match="two or more"):
+        compare([tmp_path / "hb"], ["hb"], tmp_path / "x")

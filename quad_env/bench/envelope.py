@@ -338,6 +338,30 @@ def write_csv(points: Sequence[Point], path: str | Path) -> None:
             w.writerow([p.controller, p.axis, p.magnitude, f"{p.rmse:.6g}", p.failed, p.seeds])
 
 
+def read_csv(path: str | Path) -> list[Point]:
+    """The points of an ``envelope.csv`` (:func:`write_csv`)."""
+    import csv
+
+    with open(path, newline="") as f:
+        return [Point(r["controller"], r["axis"], float(r["magnitude"]), float(r["rmse_m"]), int(r["failed"]),
+                      int(r["seeds"])) for r in csv.DictReader(f)]  # fmt: skip
+
+
+def compare(dirs: Sequence[str | Path], labels: Sequence[str], out_dir: str | Path, command: str | None = None) -> str:
+    """Envelopes of several runs on one report (:func:`report`): each run's points (its
+    ``envelope.csv``) with its controllers labelled ``<controller> (<label>)``, on the axes the runs
+    share. The axes' magnitudes are relative to each vehicle (docs/vehicles.md), so the runs of
+    two vehicles sit on one plot per axis."""
+    if len(dirs) != len(labels) or len(dirs) < 2:
+        raise ValueError(f"compare needs two or more results folders with a label each, got {dirs!r}, {labels!r}")
+    runs = [read_csv(Path(d) / "envelope.csv") for d in dirs]
+    axes = [a for a in AXES if all(any(p.axis == a for p in run) for run in runs)]
+    points = [replace(p, controller=f"{p.controller} ({label})") for run, label in zip(runs, labels, strict=True)
+              for p in run if p.axis in axes]  # fmt: skip
+    seeds = max(p.seeds for p in points)
+    return report(points, axes, out_dir, seeds, command)
+
+
 def report(points: Sequence[Point], axes: Sequence[str], out_dir: str | Path, n_seeds: int,
            command: str | None = None) -> str:  # fmt: skip
     """Write ``envelope.md`` (the breaking points and the RMSE at the marks), ``envelope.csv`` and
