@@ -18,4 +18,25 @@ static double qb_now_ns(void) {
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
+/* One timed block: started by qb_start, ended by qb_stop, which keeps the fastest block's wall
+ * time and ticks per evaluation (a shared machine's other work only slows a block). */
+typedef struct {
+    double ns;
+    unsigned long long ticks;
+} qb_block;
+
+static qb_block qb_start(void) {
+    qb_block b = {qb_now_ns(), QB_TICKS()};
+    return b;
+}
+
+static void qb_stop(qb_block b, int n, double *best_ns, double *best_ticks) {
+    const unsigned long long t1 = QB_TICKS();
+    const double ns = (qb_now_ns() - b.ns) / n, ticks = (double)(t1 - b.ticks) / n;
+    if (ns < *best_ns) {
+        *best_ns = ns;
+        *best_ticks = ticks;
+    }
+}
+
 #endif

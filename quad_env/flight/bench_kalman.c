@@ -16,8 +16,7 @@ int main(void) {
     qk_state s;
     qk_reset(&s);
     for (int b = 0; b < BLOCKS; ++b) {
-        double a = qb_now_ns();
-        unsigned long long t0 = QB_TICKS();
+        const qb_block blk = qb_start();
         for (int i = 0; i < N; ++i) {
             const float e = 0.001f * (float)((i & 127) - 64);
             for (int k = 0; k < 3; ++k) {
@@ -29,12 +28,7 @@ int main(void) {
             qk_step(&s, obs, v);
             sink += v[0] + v[2];
         }
-        unsigned long long t1 = QB_TICKS();
-        double ns = (qb_now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
-        if (ns < best_ns) {
-            best_ns = ns;
-            best_ticks = ticks;
-        }
+        qb_stop(blk, N, &best_ns, &best_ticks);
     }
     printf("{\"ns_per_step\": %.2f, \"ticks_per_step\": %.1f, \"checksum\": %g}\n", best_ns, best_ticks, (double)sink);
     return 0;

@@ -16,8 +16,7 @@ int main(void) {
     float sink = 0.0f;
     double best_ns = 1e300, best_ticks = 1e300;
     for (int b = 0; b < BLOCKS; ++b) {
-        double a = qb_now_ns();
-        unsigned long long t0 = QB_TICKS();
+        const qb_block blk = qb_start();
         for (int i = 0; i < N; ++i) {
             float tilt = 0.002f * (float)(i & 127); /* 0 .. 0.25 quaternion x */
             qpos[3] = 1.0f - 0.5f * tilt * tilt;
@@ -25,12 +24,7 @@ int main(void) {
             qvel[3] = 0.001f * (float)(i & 63);
             sink += (float)ql_law(0.001f * (float)(i & 15), qpos, qvel, &cmd, &QL_VEHICLE, rotor, 0) + rotor[0];
         }
-        unsigned long long t1 = QB_TICKS();
-        double ns = (qb_now_ns() - a) / N, ticks = (double)(t1 - t0) / N;
-        if (ns < best_ns) {
-            best_ns = ns;
-            best_ticks = ticks;
-        }
+        qb_stop(blk, N, &best_ns, &best_ticks);
     }
     printf("{\"ns_per_law\": %.2f, \"ticks_per_law\": %.1f, \"checksum\": %g}\n", best_ns, best_ticks, (double)sink);
     return 0;
