@@ -27,17 +27,13 @@ Magnitudes and their sources:
   1e-2) N/(m/s)^2, beyond the modelled linear D; on another vehicle per unit mass (c m / 0.5 kg).
 * Observation noise: Gaussian, motion-capture quality (position 5 mm, velocity 2 cm/s,
   acceleration 0.05 m/s^2, jerk 0.2 m/s^3, yaw 0.01 rad, yaw rate 0.02 rad/s).
-* One-step action delay: the action acts one agent step late (the first step gets the layer's
-  neutral action).
+* One-step action delay: the action acts one agent step late (the first: the neutral action).
 * "hard": payload + motor lag + Dryden wind at 8.5 m/s + quadratic drag + noise + delay.
 
-The magnitudes are stated for the Hummingbird. On another vehicle (``vehicle=``) payload and
-model errors are the same fractions; a wind's speed is scaled by :func:`wind_scale` (its force per
-unit mass takes the share of the vehicle's :func:`lateral_authority` the named speed takes of the
-Hummingbird's: 0.41 on the Crazyflie, whose 8.5 m/s flies at 3.48); the quadratic drag is per unit
-mass. Noise, delay and the rotor time constants are absolute (the sensor, the computer, the
-motors as the scenario states them; ``motor_lag_<rise>_<fall>`` states others, e.g. the
-Crazyflie's identified 0.14 s). docs/vehicles.md.
+The magnitudes are stated for the Hummingbird; on another vehicle (``vehicle=``, docs/vehicles.md)
+payload and model errors are the same fractions, a wind's speed is scaled by :func:`wind_scale`
+(0.41 on the Crazyflie), the quadratic drag is per unit mass, and noise, delay and rotor time
+constants are absolute (``motor_lag_<rise>_<fall>`` states others, e.g. the Crazyflie's 0.14 s).
 """
 
 from __future__ import annotations
@@ -289,9 +285,8 @@ class DomainRandomization(Scenario):
     nominal). With 1 (``randomized``) every group is drawn every episode.
 
     A plant draw heavier relative to its thrust than the vehicle flies its references with
-    (:func:`quad_env.vehicles.max_mass_ratio`: 1.3 on the Crazyflie) is drawn again (at most
-    100 times, then the last draw's thrust is kept and its mass cut to the ratio); on the Hummingbird
-    (7.0) no draw of these ranges comes near, so its episodes are unchanged.
+    (:func:`quad_env.vehicles.max_mass_ratio`: 1.3 on the Crazyflie, 7.0 on the Hummingbird, where no
+    draw comes near) is drawn again, at most 100 times, then its mass is cut to the ratio.
     """
 
     mass_scale: tuple[float, float] = (0.9, 1.4)
@@ -344,14 +339,9 @@ class DomainRandomization(Scenario):
 
 
 class Mixture(Scenario):
-    """One of several scenarios per episode, drawn with the given probabilities (a training
-    mixture: e.g. half the episodes domain randomisation, half the ``hard`` combination).
-
-    Args:
-        parts: The scenarios (instances or names).
-        weights: Their probabilities (normalised; default equal).
-        name: The mixture's name.
-    """
+    """One of ``parts`` (scenarios or names) per episode, drawn with the probabilities ``weights``
+    (normalised; default equal), called ``name``: a training mixture, e.g. half the episodes domain
+    randomisation, half the ``hard`` combination."""
 
     def __init__(self, parts: Iterable[Scenario | str], weights: Iterable[float] | None = None,
                  name: str | None = None) -> None:  # fmt: skip
@@ -384,9 +374,8 @@ def _positive(name: str, value: float) -> None:
 
 
 def _hard() -> Scenario:
-    return Compose(
-        Payload(), MotorLag(), Wind("dryden", 8.5), QuadraticDrag(), ObservationNoise(), ActionDelay(), name="hard"
-    )
+    return Compose(Payload(), MotorLag(), Wind("dryden", 8.5), QuadraticDrag(), ObservationNoise(), ActionDelay(),
+                   name="hard")  # fmt: skip
 
 
 #: Named scenarios for ``gym.make(..., scenario=NAME)`` and the benchmark.
@@ -403,8 +392,7 @@ SCENARIOS: dict[str, object] = {
     "randomized": DomainRandomization,
     # each effect group drawn with probability 0.5: every effect alone, combined, or none
     "randomized_sparse": lambda: DomainRandomization(effect_probability=0.5, name="randomized_sparse"),
-    # a training mixture: half the episodes domain randomisation, half the "hard" combination
-    # (fresh wind headings and gusts each episode; docs/agents.md says why)
+    # a training mixture: half domain randomisation, half "hard" (fresh gusts each episode; docs/agents.md)
     "randomized_hard": lambda: Mixture(("randomized", "hard"), name="randomized_hard"),
 }
 for _kind in ("constant", "sinusoidal", "dryden"):
